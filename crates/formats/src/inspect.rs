@@ -1,0 +1,156 @@
+//! Validation summaries for `socialteach inspect`.
+
+use std::path::Path;
+
+use serde::Serialize;
+use socialteach_types::Skeleton;
+
+use crate::error::{FormatError, Result};
+use crate::images::{self, DepthEncoding};
+use crate::session::{Session, MANIFEST};
+use crate::{openpose, yarp_openpose};
+
+/// What `inspect` found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// `openpose_json`, `openpose_folder`, `yarp_bottle` or `session`.
+    pub kind: &'static str,
+    pub path: String,
+    pub frames: usize,
+    /// People in each frame.
+    pub people_per_frame: Vec<usize>,
+    /// For each frame, for each person, keypoints with confidence > 0.
+    pub keypoints_per_person: Vec<Vec<usize>>,
+    /// Sessions only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub session: Option<SessionSummary>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SessionSummary {
+    pub name: String,
+    pub source: Option<String>,
+    pub intrinsics: socialteach_types::Intrinsics,
+    pub depth_encoding: DepthEncoding,
+    pub duration_s: f64,
+    pub frames_with_skeletons: usize,
+    /// Ground-truth annotations per category, when the session has ground truth.
+    pub ground_truth: Option<std::collections::BTreeMap<String, usize>>,
+}
+
+/// Validates `path` (an OpenPose JSON file or folder, a yarpOpenPose bottle text file, or a
+/// session folder) and summarises it.
+pub fn inspect(path: &Path) -> Result<Summary> {
+    let meta = std::fs::metadata(path).map_err(|e| FormatError::io(path, &e))?;
+    if meta.is_dir() {
+        if path.join(MANIFEST).is_file() {
+            return inspect_session(path);
+        }
+        let files = openpose::list_folder(path)?;
+        let frames = files
+            .iter()
+            .map(|f| openpose::read_file(f))
+            .collect::<Result<Vec<_>>>()?;
+        return Ok(summary("openpose_folder", path, &frames, None));
+    }
+    let is_json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    if is_json {
+        let people = openpose::read_file(path)?;
+        Ok(summary(
+            "openpose_json",
+            path,
+            std::slice::from_ref(&people),
+            None,
+        ))
+    } else {
+        let frames = yarp_openpose::read_file(path)?;
+        Ok(summary("yarp_bottle", path, &frames, None))
+    }
+}
+
+fn inspect_session(dir: &Path) -> Result<Summary> {
+    let session = Session::open(dir)?;
+    let m = &session.manifest;
+    let (w, h) = (m.intrinsics.width, m.intrinsics.height);
+    let mut frames = Vec::with_capacity(session.len());
+    for (i, f) in m.frames.iter().enumerate() {
+        check_header(&session.path(&f.rgb), w, h, true)?;
+        check_header(
+            &session.path(&f.depth),
+            w,
+            h,
+            m.depth_encoding == DepthEncoding::Ho3d,
+        )?;
+        frames.push(session.read_skeletons(i)?);
+    }
+    let gt = session.read_ground_truth()?;
+    let duration_s = match (m.frames.first(), m.frames.last()) {
+        (Some(a), Some(b)) => b.timestamp_s - a.timestamp_s,
+        _ => 0.0,
+    };
+    let extra = SessionSummary {
+        name: m.name.clone(),
+        source: m.source.clone(),
+        intrinsics: m.intrinsics,
+        depth_encoding: m.depth_encoding,
+        duration_s,
+        frames_with_skeletons: m.frames.iter().filter(|f| f.skeletons.is_some()).count(),
+        ground_truth: gt.map(|g| g.count_by_category()),
+    };
+    Ok(summary("session", dir, &frames, Some(extra)))
+}
+
+/// Size and pixel format from the header: 8-bit colour, or 16-bit single channel for depth.
+fn check_header(path: &Path, w: u32, h: u32, colour: bool) -> Result<()> {
+    use image::ColorType;
+    let (iw, ih, ct) = images::probe(path)?;
+    if (iw, ih) != (w, h) {
+        return Err(FormatError::new(
+            path,
+            "(image size)",
+            format!("image is {iw}x{ih}; expected {w}x{h}"),
+        ));
+    }
+    let ok = if colour {
+        matches!(
+            ct,
+            ColorType::L8 | ColorType::La8 | ColorType::Rgb8 | ColorType::Rgba8
+        )
+    } else {
+        ct == ColorType::L16
+    };
+    if !ok {
+        let want = if colour {
+            "8-bit colour"
+        } else {
+            "single-channel 16-bit (millimetres)"
+        };
+        return Err(FormatError::new(
+            path,
+            "(pixel format)",
+            format!("found {ct:?}; expected {want}"),
+        ));
+    }
+    Ok(())
+}
+
+fn summary(
+    kind: &'static str,
+    path: &Path,
+    frames: &[Vec<Skeleton>],
+    session: Option<SessionSummary>,
+) -> Summary {
+    Summary {
+        kind,
+        path: path.display().to_string(),
+        frames: frames.len(),
+        people_per_frame: frames.iter().map(Vec::len).collect(),
+        keypoints_per_person: frames
+            .iter()
+            .map(|people| people.iter().map(|s| s.count_detected(0.0)).collect())
+            .collect(),
+        session,
+    }
+}

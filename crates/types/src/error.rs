@@ -1,0 +1,38 @@
+/// Errors raised when a value would break a type's invariant.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum TypesError {
+    /// A buffer does not have the length its declared size needs.
+    #[error("{what}: expected {expected} values for {width}x{height}, got {actual}")]
+    BufferSize {
+        what: &'static str,
+        width: u32,
+        height: u32,
+        expected: usize,
+        actual: usize,
+    },
+    /// Two images that must share a size do not.
+    #[error("{what}: size {actual_w}x{actual_h} does not match {expected_w}x{expected_h}")]
+    SizeMismatch {
+        what: &'static str,
+        expected_w: u32,
+        expected_h: u32,
+        actual_w: u32,
+        actual_h: u32,
+    },
+    /// A depth value that is neither a distance nor the invalid marker 0.
+    #[error("depth at pixel ({x}, {y}) is {value}: depth must be finite and >= 0 (0 = invalid)")]
+    BadDepth { x: u32, y: u32, value: f32 },
+    /// A numeric field outside its domain.
+    #[error("{field} is {value}: {reason}")]
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    /// A label that cannot name an object.
+    #[error("label {0:?} is invalid: use 1-64 characters of letters, digits, '_', '-' or ' '")]
+    BadLabel(String),
+}
+
+/// Result with [`TypesError`].
+pub type Result<T> = std::result::Result<T, TypesError>;

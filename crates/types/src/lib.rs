@@ -1,0 +1,22 @@
+//! Core data types shared by every socialteach crate.
+//!
+//! Nothing here does I/O or depends on an image library: readers and writers live in
+//! `socialteach-formats`. Units are in the names: `_px` pixels, `_m` metres, `_s` seconds.
+
+mod bbox;
+mod camera;
+mod error;
+mod frame;
+mod image;
+mod label;
+mod mask;
+pub mod skeleton;
+
+pub use bbox::{BBox, Detection};
+pub use camera::{Intrinsics, Point3};
+pub use error::{Result, TypesError};
+pub use frame::Frame;
+pub use image::{DepthImage, Rgb8Image};
+pub use label::Label;
+pub use mask::Mask;
+pub use skeleton::{Keypoint, Skeleton};

@@ -1,0 +1,178 @@
+//! A person's 2-D keypoints in the OpenPose layout: BODY_25 body, face-70 (iBUG-68 + 2 pupils),
+//! left and right hand-21.
+//!
+//! A keypoint OpenPose did not find is `(0, 0, 0)`; a part OpenPose was not asked for (face or
+//! hands disabled, empty arrays in its JSON) is `None` here and reads as all-missing.
+
+use serde::{Deserialize, Serialize};
+
+/// Number of body keypoints in BODY_25.
+pub const BODY_25: usize = 25;
+/// Number of face keypoints (iBUG-68 + left/right pupil).
+pub const FACE_70: usize = 70;
+/// Number of keypoints per hand.
+pub const HAND_21: usize = 21;
+
+/// BODY_25 part names in index order, as OpenPose's `poseParameters.cpp` and yarpOpenPose's
+/// `target:o` bottle spell them.
+pub const BODY_25_NAMES: [&str; BODY_25] = [
+    "Nose",
+    "Neck",
+    "RShoulder",
+    "RElbow",
+    "RWrist",
+    "LShoulder",
+    "LElbow",
+    "LWrist",
+    "MidHip",
+    "RHip",
+    "RKnee",
+    "RAnkle",
+    "LHip",
+    "LKnee",
+    "LAnkle",
+    "REye",
+    "LEye",
+    "REar",
+    "LEar",
+    "LBigToe",
+    "LSmallToe",
+    "LHeel",
+    "RBigToe",
+    "RSmallToe",
+    "RHeel",
+];
+
+/// BODY_25 indices used across the project.
+pub mod body {
+    pub const NOSE: usize = 0;
+    pub const NECK: usize = 1;
+    pub const R_SHOULDER: usize = 2;
+    pub const R_ELBOW: usize = 3;
+    pub const R_WRIST: usize = 4;
+    pub const L_SHOULDER: usize = 5;
+    pub const L_ELBOW: usize = 6;
+    pub const L_WRIST: usize = 7;
+    pub const MID_HIP: usize = 8;
+    pub const R_HIP: usize = 9;
+    pub const L_HIP: usize = 12;
+    pub const R_EYE: usize = 15;
+    pub const L_EYE: usize = 16;
+    pub const R_EAR: usize = 17;
+    pub const L_EAR: usize = 18;
+}
+
+/// Face-70 indices used across the project (iBUG-68 numbering, pupils appended).
+pub mod face {
+    /// First and last index of the right eye contour (iBUG 36..=41).
+    pub const R_EYE_CONTOUR: std::ops::RangeInclusive<usize> = 36..=41;
+    /// First and last index of the left eye contour (iBUG 42..=47).
+    pub const L_EYE_CONTOUR: std::ops::RangeInclusive<usize> = 42..=47;
+    pub const R_PUPIL: usize = 68;
+    pub const L_PUPIL: usize = 69;
+}
+
+/// One keypoint: pixel coordinates and OpenPose confidence (`0` = not detected).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Keypoint {
+    pub x: f32,
+    pub y: f32,
+    pub c: f32,
+}
+
+impl Keypoint {
+    /// The value OpenPose writes for a keypoint it did not find.
+    pub const MISSING: Keypoint = Keypoint {
+        x: 0.0,
+        y: 0.0,
+        c: 0.0,
+    };
+
+    pub const fn new(x: f32, y: f32, c: f32) -> Self {
+        Self { x, y, c }
+    }
+
+    /// Detected with confidence above `min_c` (and so usable).
+    pub fn is_detected(&self, min_c: f32) -> bool {
+        self.c > min_c
+    }
+}
+
+/// One person's keypoints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Skeleton {
+    pub body: [Keypoint; BODY_25],
+    pub face: Option<Box<[Keypoint; FACE_70]>>,
+    pub hand_left: Option<Box<[Keypoint; HAND_21]>>,
+    pub hand_right: Option<Box<[Keypoint; HAND_21]>>,
+}
+
+impl Default for Skeleton {
+    fn default() -> Self {
+        Self {
+            body: [Keypoint::MISSING; BODY_25],
+            face: None,
+            hand_left: None,
+            hand_right: None,
+        }
+    }
+}
+
+impl Skeleton {
+    /// Body keypoint `i` (BODY_25 index); missing when out of range.
+    pub fn body_kp(&self, i: usize) -> Keypoint {
+        self.body.get(i).copied().unwrap_or(Keypoint::MISSING)
+    }
+
+    /// Face keypoint `i` (face-70 index); missing when the face part is absent or out of range.
+    pub fn face_kp(&self, i: usize) -> Keypoint {
+        self.face
+            .as_ref()
+            .and_then(|f| f.get(i).copied())
+            .unwrap_or(Keypoint::MISSING)
+    }
+
+    /// Every keypoint of the person (body, face, left hand, right hand).
+    pub fn all_keypoints(&self) -> impl Iterator<Item = &Keypoint> {
+        self.body
+            .iter()
+            .chain(self.face.iter().flat_map(|f| f.iter()))
+            .chain(self.hand_left.iter().flat_map(|h| h.iter()))
+            .chain(self.hand_right.iter().flat_map(|h| h.iter()))
+    }
+
+    /// Number of keypoints with confidence `> min_c`.
+    pub fn count_detected(&self, min_c: f32) -> usize {
+        self.all_keypoints()
+            .filter(|k| k.is_detected(min_c))
+            .count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_match_indices() {
+        assert_eq!(BODY_25_NAMES[body::R_WRIST], "RWrist");
+        assert_eq!(BODY_25_NAMES[body::L_WRIST], "LWrist");
+        assert_eq!(BODY_25_NAMES[body::MID_HIP], "MidHip");
+        assert_eq!(BODY_25_NAMES[body::L_EAR], "LEar");
+        assert_eq!(BODY_25_NAMES[24], "RHeel");
+    }
+
+    #[test]
+    fn missing_parts_read_as_missing() {
+        let mut s = Skeleton::default();
+        assert_eq!(s.face_kp(face::L_PUPIL), Keypoint::MISSING);
+        assert_eq!(s.body_kp(99), Keypoint::MISSING);
+        s.body[body::NOSE] = Keypoint::new(320.0, 100.0, 0.9);
+        let mut f = Box::new([Keypoint::MISSING; FACE_70]);
+        f[face::R_PUPIL] = Keypoint::new(310.0, 95.0, 0.05);
+        s.face = Some(f);
+        assert_eq!(s.count_detected(0.0), 2);
+        assert_eq!(s.count_detected(0.1), 1);
+        assert_eq!(s.all_keypoints().count(), BODY_25 + FACE_70);
+    }
+}
