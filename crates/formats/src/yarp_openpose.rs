@@ -185,7 +185,11 @@ fn triplet(items: &[Value], file: &Path, field: &str) -> Result<Keypoint> {
             return Err(FormatError::new(
                 file,
                 format!("{field}.{axis}"),
-                format!("expected a number, found {}", item.kind()),
+                format!(
+                    "expected a number, found {} {}",
+                    item.kind(),
+                    socialteach_yarp::to_text(std::slice::from_ref(item))
+                ),
             ));
         };
         if !(f as f32).is_finite() {
@@ -302,7 +306,7 @@ mod tests {
         );
         assert_eq!(
             err("(((Nose 1.0 abc 0.5)))"),
-            "target.txt: person[0].Nose.y: expected a number, found string"
+            "target.txt: person[0].Nose.y: expected a number, found string abc"
         );
         assert!(err("(((Elbow 1 2 3)))").contains("unknown part \"Elbow\""));
         assert!(err("(((Nose 1 2 0.5) (Nose 1 2 0.5)))").contains("appears twice"));

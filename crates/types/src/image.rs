@@ -158,7 +158,8 @@ impl DepthImage {
         Ok(Self {
             width,
             height,
-            depth_m: depth_mm.iter().map(|&mm| f32::from(mm) * 1e-3).collect(),
+            // Division (not * 1e-3) so whole millimetres map to the nearest f32 (3000 -> 3.0).
+            depth_m: depth_mm.iter().map(|&mm| f32::from(mm) / 1000.0).collect(),
         })
     }
 
