@@ -1,0 +1,412 @@
+//! Cross-validation splits, binary metrics, and grid search for the RBF C-SVC.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use faer::{Mat, MatRef, Par};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use crate::check_training_set;
+use crate::error::{LearnError, Result};
+use crate::kernel::squared_distances;
+use crate::svm::{solve, ClassWeight, Precomputed};
+
+/// Stratified k-fold: the test fold of every sample.
+///
+/// Unshuffled (`seed = None`) it assigns folds exactly as scikit-learn's `StratifiedKFold`
+/// (>= 0.22): classes in order of first appearance, the sorted labels dealt round-robin to
+/// count each fold's share of each class, then each class's samples, in order, filled into
+/// folds 0, 1, ... With a seed, each class's fold list is shuffled (our own generator, so
+/// not numpy's permutation).
+pub fn stratified_kfold(y: &[bool], k: usize, seed: Option<u64>) -> Result<Vec<usize>> {
+    if k < 2 {
+        return Err(LearnError::Param {
+            name: "folds",
+            value: k as f64,
+            reason: "needs at least 2 folds",
+        });
+    }
+    // Class codes by first appearance.
+    let first = y.first().copied().unwrap_or(false);
+    let code = |b: bool| usize::from(b != first);
+    let counts = [
+        y.iter().filter(|&&b| code(b) == 0).count(),
+        y.iter().filter(|&&b| code(b) == 1).count(),
+    ];
+    if counts.iter().any(|&c| c > 0 && c < k) || y.len() < k {
+        return Err(LearnError::Shape(format!(
+            "{k} folds need at least {k} samples of each class; have {} and {}",
+            counts[0], counts[1]
+        )));
+    }
+    // Sorted codes: counts[0] zeros then counts[1] ones; fold i gets every k-th from i.
+    let n = y.len();
+    let mut allocation = vec![[0usize; 2]; k];
+    for (pos, _) in (0..n).enumerate() {
+        let c = usize::from(pos >= counts[0]);
+        allocation[pos % k][c] += 1;
+    }
+    let mut rng = seed.map(rand::rngs::SmallRng::seed_from_u64);
+    let mut test_fold = vec![0usize; n];
+    for class in 0..2 {
+        let mut folds: Vec<usize> = allocation
+            .iter()
+            .enumerate()
+            .flat_map(|(f, a)| std::iter::repeat_n(f, a[class]))
+            .collect();
+        if let Some(rng) = rng.as_mut() {
+            folds.shuffle(rng);
+        }
+        let members = (0..n).filter(|&i| code(y[i]) == class);
+        for (i, f) in members.zip(folds) {
+            test_fold[i] = f;
+        }
+    }
+    Ok(test_fold)
+}
+
+/// Leave-groups-out trials: in each of `trials`, `n_test_groups` distinct groups (e.g.
+/// participants) are drawn without replacement for testing, the rest train. The paper's
+/// hand-selection protocol is 24 participants, 5 test, 5 trials.
+pub fn leave_groups_out(
+    groups: &[u32],
+    n_test_groups: usize,
+    trials: usize,
+    seed: u64,
+) -> Result<Vec<(Vec<usize>, Vec<usize>)>> {
+    let mut unique: Vec<u32> = groups.to_vec();
+    unique.sort_unstable();
+    unique.dedup();
+    if n_test_groups == 0 || n_test_groups >= unique.len() {
+        return Err(LearnError::Shape(format!(
+            "cannot hold out {n_test_groups} of {} groups",
+            unique.len()
+        )));
+    }
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
+    Ok((0..trials)
+        .map(|_| {
+            let mut g = unique.clone();
+            g.shuffle(&mut rng);
+            let test: std::collections::HashSet<u32> = g[..n_test_groups].iter().copied().collect();
+            (0..groups.len()).partition(|&i| !test.contains(&groups[i]))
+        })
+        .collect())
+}
+
+/// Accuracy, precision, recall and F1 of the positive class.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BinaryMetrics {
+    pub accuracy: f64,
+    pub precision: f64,
+    pub recall: f64,
+    pub f1: f64,
+}
+
+impl BinaryMetrics {
+    /// Precision, recall and F1 are 0 when undefined (scikit-learn's `zero_division=0`).
+    pub fn new(truth: &[bool], pred: &[bool]) -> Self {
+        let (mut tp, mut fp, mut fneg, mut tn) = (0.0, 0.0, 0.0, 0.0);
+        for (&t, &p) in truth.iter().zip(pred) {
+            match (t, p) {
+                (true, true) => tp += 1.0,
+                (false, true) => fp += 1.0,
+                (true, false) => fneg += 1.0,
+                (false, false) => tn += 1.0,
+            }
+        }
+        let div = |a: f64, b: f64| if b > 0.0 { a / b } else { 0.0 };
+        let precision = div(tp, tp + fp);
+        let recall = div(tp, tp + fneg);
+        BinaryMetrics {
+            accuracy: div(tp + tn, tp + tn + fp + fneg),
+            precision,
+            recall,
+            f1: div(2.0 * precision * recall, precision + recall),
+        }
+    }
+}
+
+/// Mean and population standard deviation (numpy's default, as scikit-learn's `cv_results_`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeanStd {
+    pub mean: f64,
+    pub std: f64,
+}
+
+impl MeanStd {
+    pub fn of(values: &[f64]) -> Self {
+        let n = values.len().max(1) as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
+        MeanStd {
+            mean,
+            std: var.sqrt(),
+        }
+    }
+}
+
+/// Mean and std of each metric over folds or trials.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MetricsSummary {
+    pub accuracy: MeanStd,
+    pub precision: MeanStd,
+    pub recall: MeanStd,
+    pub f1: MeanStd,
+}
+
+impl MetricsSummary {
+    pub fn of(per_split: &[BinaryMetrics]) -> Self {
+        let pick = |f: fn(&BinaryMetrics) -> f64| {
+            MeanStd::of(&per_split.iter().map(f).collect::<Vec<_>>())
+        };
+        MetricsSummary {
+            accuracy: pick(|m| m.accuracy),
+            precision: pick(|m| m.precision),
+            recall: pick(|m| m.recall),
+            f1: pick(|m| m.f1),
+        }
+    }
+}
+
+/// Grid search over `C` x `gamma` for the RBF C-SVC, scored by accuracy on each fold.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GridSearch {
+    pub cs: Vec<f64>,
+    pub gammas: Vec<f64>,
+    /// Test fold of every sample (from [`stratified_kfold`] or your own grouping).
+    pub test_fold: Vec<usize>,
+    pub tol: f64,
+    pub class_weight: ClassWeight,
+    /// Worker threads (1 = sequential).
+    pub threads: usize,
+}
+
+/// One grid point's scores.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GridPoint {
+    pub c: f64,
+    pub gamma: f64,
+    pub fold_accuracy: Vec<f64>,
+    pub mean_accuracy: f64,
+    pub std_accuracy: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GridReport {
+    /// In scikit-learn's `ParameterGrid` order: `C` outer, `gamma` inner.
+    pub points: Vec<GridPoint>,
+    pub best_index: usize,
+}
+
+impl GridReport {
+    pub fn best(&self) -> &GridPoint {
+        &self.points[self.best_index]
+    }
+}
+
+impl GridSearch {
+    /// Runs the search. Speed comes from sharing work that scikit-learn repeats per fit:
+    /// pairwise distances once, one kernel matrix per (gamma, fold), and the C values of a
+    /// (gamma, fold) solved in increasing order, each warm-started from the previous solution.
+    /// Ties go to the first grid point, as `GridSearchCV`'s `best_index_`.
+    pub fn run(&self, x: MatRef<'_, f64>, y: &[bool]) -> Result<GridReport> {
+        check_training_set(x, y)?;
+        if self.test_fold.len() != y.len() {
+            return Err(LearnError::Shape(format!(
+                "{} fold labels for {} samples",
+                self.test_fold.len(),
+                y.len()
+            )));
+        }
+        for (name, v) in self
+            .cs
+            .iter()
+            .map(|&c| ("C", c))
+            .chain(self.gammas.iter().map(|&g| ("gamma", g)))
+        {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(LearnError::Param {
+                    name,
+                    value: v,
+                    reason: "grid values must be finite and > 0",
+                });
+            }
+        }
+        if self.cs.is_empty() || self.gammas.is_empty() {
+            return Err(LearnError::Shape("the grid is empty".into()));
+        }
+        let n_folds = self.test_fold.iter().max().map_or(0, |m| m + 1);
+        let dist = squared_distances(x, Par::Seq);
+        // C values in increasing order for warm starts, remembered by grid position.
+        let mut c_order: Vec<usize> = (0..self.cs.len()).collect();
+        c_order.sort_by(|&a, &b| self.cs[a].total_cmp(&self.cs[b]));
+
+        let tasks: Vec<(usize, usize)> = (0..self.gammas.len())
+            .flat_map(|g| (0..n_folds).map(move |f| (g, f)))
+            .collect();
+        // accuracy[g][f][c]
+        let results = Mutex::new(vec![
+            vec![vec![0.0; self.cs.len()]; n_folds];
+            self.gammas.len()
+        ]);
+        let next = AtomicUsize::new(0);
+        let worker = || loop {
+            let t = next.fetch_add(1, Ordering::Relaxed);
+            let Some(&(g, f)) = tasks.get(t) else { break };
+            let acc = self.fold_accuracies(&dist, y, self.gammas[g], f, &c_order);
+            if let Ok(mut r) = results.lock() {
+                r[g][f] = acc;
+            }
+        };
+        std::thread::scope(|s| {
+            for _ in 1..self.threads.max(1) {
+                s.spawn(worker);
+            }
+            worker();
+        });
+        let acc = results
+            .into_inner()
+            .map_err(|_| LearnError::Shape("a grid-search worker failed".into()))?;
+
+        let mut points = Vec::with_capacity(self.cs.len() * self.gammas.len());
+        for (ci, &c) in self.cs.iter().enumerate() {
+            for (gi, &gamma) in self.gammas.iter().enumerate() {
+                let fold_accuracy: Vec<f64> = (0..n_folds).map(|f| acc[gi][f][ci]).collect();
+                let ms = MeanStd::of(&fold_accuracy);
+                points.push(GridPoint {
+                    c,
+                    gamma,
+                    fold_accuracy,
+                    mean_accuracy: ms.mean,
+                    std_accuracy: ms.std,
+                });
+            }
+        }
+        let mut best_index = 0;
+        for (i, p) in points.iter().enumerate() {
+            if p.mean_accuracy > points[best_index].mean_accuracy {
+                best_index = i;
+            }
+        }
+        Ok(GridReport { points, best_index })
+    }
+
+    /// Accuracy on fold `f` for every C (indexed by grid position).
+    fn fold_accuracies(
+        &self,
+        dist: &Mat<f64>,
+        y: &[bool],
+        gamma: f64,
+        f: usize,
+        c_order: &[usize],
+    ) -> Vec<f64> {
+        let (train, test): (Vec<usize>, Vec<usize>) =
+            (0..y.len()).partition(|&i| self.test_fold[i] != f);
+        let yt: Vec<bool> = train.iter().map(|&i| y[i]).collect();
+        let ys: Vec<bool> = test.iter().map(|&i| y[i]).collect();
+        let nt = train.len();
+        let mut k_train = Vec::with_capacity(nt * nt);
+        for &j in &train {
+            k_train.extend(train.iter().map(|&i| (-gamma * dist[(i, j)]).exp()));
+        }
+        let k_test = Mat::from_fn(test.len(), nt, |a, b| {
+            (-gamma * dist[(test[a], train[b])]).exp()
+        });
+        let mut cols = Precomputed::from_vec(k_train, nt);
+        let mut out = vec![0.0; self.cs.len()];
+        let mut warm: Option<Vec<f64>> = None;
+        for &ci in c_order {
+            let c = self.class_weight.per_sample(self.cs[ci], &yt);
+            let sol = solve(&mut cols, &yt, &c, self.tol, true, warm.as_deref());
+            let dec = sol.decision_from_kernel(&yt, k_test.as_ref());
+            let correct = dec
+                .iter()
+                .zip(&ys)
+                .filter(|(d, &l)| (**d > 0.0) == l)
+                .count();
+            out[ci] = correct as f64 / ys.len().max(1) as f64;
+            warm = Some(sol.alpha);
+        }
+        out
+    }
+}
+
+/// `n` values evenly spaced over `[lo, hi]` (numpy's `linspace`).
+pub fn linspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    match n {
+        0 => Vec::new(),
+        1 => vec![lo],
+        _ => {
+            let step = (hi - lo) / (n - 1) as f64;
+            (0..n)
+                .map(|i| if i == n - 1 { hi } else { lo + step * i as f64 })
+                .collect()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stratified_folds_balance_classes() {
+        let y: Vec<bool> = (0..23).map(|i| i % 3 == 0).collect();
+        let f = stratified_kfold(&y, 5, None).unwrap();
+        for fold in 0..5 {
+            let pos = (0..23).filter(|&i| f[i] == fold && y[i]).count();
+            let neg = (0..23).filter(|&i| f[i] == fold && !y[i]).count();
+            assert!(
+                (1..=2).contains(&pos) && (3..=4).contains(&neg),
+                "{fold}: {pos} {neg}"
+            );
+        }
+        assert!(stratified_kfold(&y, 1, None).is_err());
+        assert!(stratified_kfold(&y[..6], 5, None).is_err());
+        let shuffled = stratified_kfold(&y, 5, Some(3)).unwrap();
+        let mut a = f.clone();
+        let mut b = shuffled.clone();
+        a.sort_unstable();
+        b.sort_unstable();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn leave_groups_out_holds_out_whole_groups() {
+        let groups: Vec<u32> = (0..240).map(|i| i / 10).collect();
+        let trials = leave_groups_out(&groups, 5, 5, 1).unwrap();
+        assert_eq!(trials.len(), 5);
+        for (train, test) in &trials {
+            assert_eq!(test.len(), 50);
+            assert_eq!(train.len() + test.len(), 240);
+            let tg: std::collections::HashSet<u32> = test.iter().map(|&i| groups[i]).collect();
+            assert_eq!(tg.len(), 5);
+            assert!(train.iter().all(|i| !tg.contains(&groups[*i])));
+        }
+        assert!(leave_groups_out(&groups, 24, 1, 0).is_err());
+    }
+
+    #[test]
+    fn metrics_known_values() {
+        let t = [true, true, false, false, true];
+        let p = [true, false, true, false, true];
+        let m = BinaryMetrics::new(&t, &p);
+        assert!((m.accuracy - 0.6).abs() < 1e-12);
+        assert!((m.precision - 2.0 / 3.0).abs() < 1e-12);
+        assert!((m.recall - 2.0 / 3.0).abs() < 1e-12);
+        assert!((m.f1 - 2.0 / 3.0).abs() < 1e-12);
+        let none = BinaryMetrics::new(&[false, false], &[false, false]);
+        assert_eq!((none.precision, none.recall, none.f1), (0.0, 0.0, 0.0));
+        let s = MeanStd::of(&[1.0, 0.0]);
+        assert_eq!((s.mean, s.std), (0.5, 0.5));
+    }
+
+    #[test]
+    fn linspace_matches_numpy() {
+        assert_eq!(linspace(3.0, 10.0, 3), vec![3.0, 6.5, 10.0]);
+        assert_eq!(linspace(1.0, 2.0, 1), vec![1.0]);
+    }
+}

@@ -1,0 +1,30 @@
+/// Errors of the learning code.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LearnError {
+    /// A hyperparameter outside its domain.
+    #[error("parameter {name} = {value}: {reason}")]
+    Param {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    /// Inconsistent sizes.
+    #[error("{0}")]
+    Shape(String),
+    #[error("sample {row}, feature {col} is {value}: features must be finite")]
+    NotFinite { row: usize, col: usize, value: f64 },
+    #[error("all {n} training labels are {}: a binary classifier needs both classes", if *.positive { "positive" } else { "negative" })]
+    OneClass { n: usize, positive: bool },
+    /// A factorisation failed (matrix not positive definite at working precision).
+    #[error("{what} is not positive definite at working precision; {hint}")]
+    NotPositiveDefinite {
+        what: &'static str,
+        hint: &'static str,
+    },
+    /// A model file that cannot be used.
+    #[error("model file: {0}")]
+    ModelFile(String),
+}
+
+/// Result with [`LearnError`].
+pub type Result<T> = std::result::Result<T, LearnError>;

@@ -1,0 +1,129 @@
+//! Versioned model files: `{"format": "socialteach-model", "version": 1, "model": {...}}`.
+//!
+//! JSON with shortest round-trip floats (serde_json `float_roundtrip`), so a model loads back
+//! bit for bit and predicts exactly as before saving.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{LearnError, Result};
+use crate::falkon::FalkonModel;
+use crate::rls::BoxRegressor;
+use crate::svm::SvmModel;
+
+pub const FORMAT_NAME: &str = "socialteach-model";
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Any model the learning core trains.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum AnyModel {
+    Svm(SvmModel),
+    Falkon(FalkonModel),
+    BoxRegressor(BoxRegressor),
+}
+
+#[derive(Serialize, Deserialize)]
+struct Envelope {
+    format: String,
+    version: u32,
+    model: AnyModel,
+}
+
+/// Serialises a model to its file text.
+pub fn to_string(model: &AnyModel) -> Result<String> {
+    serde_json::to_string(&Envelope {
+        format: FORMAT_NAME.into(),
+        version: FORMAT_VERSION,
+        model: model.clone(),
+    })
+    .map_err(|e| LearnError::ModelFile(e.to_string()))
+}
+
+/// Parses model file text, checking format and version first.
+pub fn from_str(text: &str) -> Result<AnyModel> {
+    #[derive(Deserialize)]
+    struct Header {
+        format: Option<String>,
+        version: Option<u32>,
+    }
+    let header: Header = serde_json::from_str(text)
+        .map_err(|e| LearnError::ModelFile(format!("not a model file: {e}")))?;
+    if header.format.as_deref() != Some(FORMAT_NAME) {
+        return Err(LearnError::ModelFile(format!(
+            "format is {:?}; expected {FORMAT_NAME:?}",
+            header.format
+        )));
+    }
+    if header.version != Some(FORMAT_VERSION) {
+        return Err(LearnError::ModelFile(format!(
+            "version {:?}; this build reads version {FORMAT_VERSION}",
+            header.version
+        )));
+    }
+    let env: Envelope =
+        serde_json::from_str(text).map_err(|e| LearnError::ModelFile(e.to_string()))?;
+    Ok(env.model)
+}
+
+/// Writes a model file atomically (temporary file, fsync, rename).
+pub fn save(model: &AnyModel, path: &Path) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let text = to_string(model).map_err(|e| std::io::Error::other(e.to_string()))?;
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// Serde for `faer::Mat<T>`: `{"rows": r, "cols": c, "data": [row-major values]}`.
+pub mod mat_serde {
+    use faer::Mat;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Dense<T> {
+        rows: usize,
+        cols: usize,
+        data: Vec<T>,
+    }
+
+    pub fn serialize<T: Copy + Serialize, S: Serializer>(
+        m: &Mat<T>,
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
+        let mut data = Vec::with_capacity(m.nrows() * m.ncols());
+        for i in 0..m.nrows() {
+            for j in 0..m.ncols() {
+                data.push(m[(i, j)]);
+            }
+        }
+        Dense {
+            rows: m.nrows(),
+            cols: m.ncols(),
+            data,
+        }
+        .serialize(s)
+    }
+
+    pub fn deserialize<'de, T: Copy + Deserialize<'de>, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Mat<T>, D::Error> {
+        let dense = Dense::<T>::deserialize(d)?;
+        if dense.rows.checked_mul(dense.cols) != Some(dense.data.len()) {
+            return Err(serde::de::Error::custom(format!(
+                "matrix of {}x{} has {} values",
+                dense.rows,
+                dense.cols,
+                dense.data.len()
+            )));
+        }
+        Ok(Mat::from_fn(dense.rows, dense.cols, |i, j| {
+            dense.data[i * dense.cols + j]
+        }))
+    }
+}
