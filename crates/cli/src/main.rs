@@ -5,6 +5,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod classifier;
+
 /// Exit code for input that is malformed or inconsistent.
 const EXIT_BAD_INPUT: u8 = 2;
 
@@ -28,26 +30,51 @@ enum Command {
         /// File or folder to check.
         path: PathBuf,
     },
+    /// Train and apply the learning core's classifiers (RBF-SVM, FALKON) on CSV data.
+    #[command(subcommand)]
+    Classifier(classifier::ClassifierCmd),
+}
+
+/// A failed command: its exit code and the one line to print.
+#[derive(Debug)]
+pub struct Failure {
+    code: u8,
+    message: String,
+}
+
+impl Failure {
+    pub fn bad_input(message: String) -> Self {
+        Self {
+            code: EXIT_BAD_INPUT,
+            message,
+        }
+    }
+
+    pub fn other(message: String) -> Self {
+        Self { code: 1, message }
+    }
+}
+
+fn inspect(path: PathBuf) -> Result<(), Failure> {
+    let summary = socialteach_formats::inspect::inspect(&path)
+        .map_err(|e| Failure::bad_input(e.to_string()))?;
+    let text = serde_json::to_string_pretty(&summary)
+        .map_err(|e| Failure::other(format!("cannot print the summary: {e}")))?;
+    println!("{text}");
+    Ok(())
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
-        Command::Inspect { path } => match socialteach_formats::inspect::inspect(&path) {
-            Ok(summary) => match serde_json::to_string_pretty(&summary) {
-                Ok(text) => {
-                    println!("{text}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: cannot print the summary: {e}");
-                    ExitCode::FAILURE
-                }
-            },
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(EXIT_BAD_INPUT)
-            }
-        },
+    let result = match cli.command {
+        Command::Inspect { path } => inspect(path),
+        Command::Classifier(cmd) => classifier::run(cmd),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            ExitCode::from(f.code)
+        }
     }
 }

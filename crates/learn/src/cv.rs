@@ -67,6 +67,45 @@ pub fn stratified_kfold(y: &[bool], k: usize, seed: Option<u64>) -> Result<Vec<u
     Ok(test_fold)
 }
 
+/// Out-of-fold decision values: for each fold `f`, `fit_decide(train, test)` trains on the
+/// samples outside `f` and returns decisions for the samples of `f`.
+pub fn out_of_fold_decisions(
+    test_fold: &[usize],
+    mut fit_decide: impl FnMut(&[usize], &[usize]) -> Result<Vec<f64>>,
+) -> Result<Vec<f64>> {
+    let n_folds = test_fold.iter().max().map_or(0, |m| m + 1);
+    let mut dec = vec![0.0; test_fold.len()];
+    for f in 0..n_folds {
+        let (train, test): (Vec<usize>, Vec<usize>) =
+            (0..test_fold.len()).partition(|&i| test_fold[i] != f);
+        let d = fit_decide(&train, &test)?;
+        if d.len() != test.len() {
+            return Err(LearnError::Shape(format!(
+                "fold {f}: {} decisions for {} samples",
+                d.len(),
+                test.len()
+            )));
+        }
+        for (k, &i) in test.iter().enumerate() {
+            dec[i] = d[k];
+        }
+    }
+    Ok(dec)
+}
+
+/// Per-fold metrics of out-of-fold decisions (`decision > 0` = positive).
+pub fn fold_metrics(y: &[bool], test_fold: &[usize], decisions: &[f64]) -> Vec<BinaryMetrics> {
+    let n_folds = test_fold.iter().max().map_or(0, |m| m + 1);
+    (0..n_folds)
+        .map(|f| {
+            let idx: Vec<usize> = (0..y.len()).filter(|&i| test_fold[i] == f).collect();
+            let truth: Vec<bool> = idx.iter().map(|&i| y[i]).collect();
+            let pred: Vec<bool> = idx.iter().map(|&i| decisions[i] > 0.0).collect();
+            BinaryMetrics::new(&truth, &pred)
+        })
+        .collect()
+}
+
 /// Leave-groups-out trials: in each of `trials`, `n_test_groups` distinct groups (e.g.
 /// participants) are drawn without replacement for testing, the rest train. The paper's
 /// hand-selection protocol is 24 participants, 5 test, 5 trials.

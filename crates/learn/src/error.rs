@@ -21,6 +21,9 @@ pub enum LearnError {
         what: &'static str,
         hint: &'static str,
     },
+    /// A data file that cannot be used (`line L, column C: problem`).
+    #[error("data: {0}")]
+    Data(String),
     /// A model file that cannot be used.
     #[error("model file: {0}")]
     ModelFile(String),

@@ -14,6 +14,7 @@
 //! otherwise. Several target columns are solved together, each with its own CG scalars.
 
 use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::BlockStructure;
 use faer::reborrow::ReborrowMut;
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 use rand::seq::index::sample;
@@ -203,12 +204,16 @@ impl ValidFalkonParams {
             })?;
         let l = l.L().to_owned();
         // A = chol(T T' / M + lambda I) = chol(L' L / M + lambda I), kept as lower factor.
+        // Only the lower triangle is formed and read: L' is upper, L lower triangular.
         let mut s = Mat::<T>::zeros(m, m);
-        matmul(
+        faer::linalg::matmul::triangular::matmul(
             s.as_mut(),
+            BlockStructure::TriangularLower,
             Accum::Replace,
             l.transpose(),
+            BlockStructure::TriangularUpper,
             l.as_ref(),
+            BlockStructure::TriangularLower,
             T::one() / T::from_f64(m as f64),
             par,
         );
@@ -224,7 +229,7 @@ impl ValidFalkonParams {
             })?;
         let la = la.L().to_owned();
 
-        let knm = KnM::new(x, c.as_ref(), kernel, p.knm_cache_mb, par);
+        let knm = KnM::new(x, c.as_ref(), kernel, p.knm_cache_mb, par, p.threads.max(1));
         let inv_n = T::one() / T::from_f64(n as f64);
         let k = y.ncols();
 
@@ -417,21 +422,31 @@ struct KnM<'a, T: Scalar> {
     c_sq: Vec<T>,
     kernel: Kernel,
     full: Option<Mat<T>>,
+    /// Rows per block when recomputing.
     block: usize,
+    threads: usize,
 }
 
 impl<'a, T: Scalar> KnM<'a, T> {
-    fn new(x: MatRef<'a, T>, c: MatRef<'a, T>, kernel: Kernel, cache_mb: f64, par: Par) -> Self {
+    fn new(
+        x: MatRef<'a, T>,
+        c: MatRef<'a, T>,
+        kernel: Kernel,
+        cache_mb: f64,
+        par: Par,
+        threads: usize,
+    ) -> Self {
         let bytes = (x.nrows() * c.nrows() * std::mem::size_of::<T>()) as f64;
         let x_sq = squared_norms(x);
         let c_sq = squared_norms(c);
+        // Stored transposed (M x n, column-major) so that a block of samples is contiguous.
         let full = (bytes <= cache_mb * 1024.0 * 1024.0).then(|| {
-            let mut k = Mat::<T>::zeros(x.nrows(), c.nrows());
-            kernel.matrix_into(x, c, &x_sq, &c_sq, k.as_mut(), par);
+            let mut k = Mat::<T>::zeros(c.nrows(), x.nrows());
+            kernel.matrix_into(c, x, &c_sq, &x_sq, k.as_mut(), par);
             k
         });
-        // Blocks of about 64 MiB.
-        let block = ((64.0 * 1024.0 * 1024.0)
+        // Recomputed blocks of about 16 MiB per thread.
+        let block = ((16.0 * 1024.0 * 1024.0)
             / (c.nrows().max(1) * std::mem::size_of::<T>()) as f64) as usize;
         Self {
             x,
@@ -441,65 +456,103 @@ impl<'a, T: Scalar> KnM<'a, T> {
             kernel,
             full,
             block: block.max(1),
+            threads,
         }
     }
 
-    fn for_blocks(&self, par: Par, mut f: impl FnMut(usize, MatRef<'_, T>)) {
-        if let Some(k) = &self.full {
-            f(0, k.as_ref());
-            return;
-        }
+    /// Sum over blocks `b` of samples of `f(K_b', first sample of b, acc)`, where `K_b'` is the
+    /// `M x |b|` transposed kernel block, split across threads; each thread accumulates its
+    /// own `M x k` partial sum.
+    fn reduce_blocks(
+        &self,
+        k: usize,
+        f: impl Fn(MatRef<'_, T>, usize, MatMut<'_, T>) + Sync,
+    ) -> Mat<T> {
         let n = self.x.nrows();
-        let mut buf = Mat::<T>::zeros(self.block.min(n), self.c.nrows());
-        let mut start = 0;
-        while start < n {
-            let rows = self.block.min(n - start);
-            let mut kb = buf.as_mut().subrows_mut(0, rows);
-            self.kernel.matrix_into(
-                self.x.subrows(start, rows),
-                self.c,
-                &self.x_sq[start..start + rows],
-                &self.c_sq,
-                kb.rb_mut(),
-                par,
-            );
-            f(start, buf.as_ref().subrows(0, rows));
-            start += rows;
+        let m = self.c.nrows();
+        // In memory: blocks of ~256 KiB so that K_b stays in cache between its two uses.
+        let rows = if self.full.is_some() {
+            ((256 * 1024) / (m.max(1) * std::mem::size_of::<T>())).max(8)
+        } else {
+            self.block
+        };
+        let starts: Vec<usize> = (0..n).step_by(rows).collect();
+        let threads = self.threads.min(starts.len()).max(1);
+        let per = starts.len().div_ceil(threads);
+        let work = |chunk: &[usize]| {
+            let mut acc = Mat::<T>::zeros(m, k);
+            let mut buf = if self.full.is_none() {
+                Some(Mat::<T>::zeros(m, rows.min(n)))
+            } else {
+                None
+            };
+            for &start in chunk {
+                let len = rows.min(n - start);
+                match (&self.full, buf.as_mut()) {
+                    (Some(full), _) => f(full.as_ref().subcols(start, len), start, acc.as_mut()),
+                    (None, Some(buf)) => {
+                        let mut kb = buf.as_mut().subcols_mut(0, len);
+                        self.kernel.matrix_into(
+                            self.c,
+                            self.x.subrows(start, len),
+                            &self.c_sq,
+                            &self.x_sq[start..start + len],
+                            kb.rb_mut(),
+                            Par::Seq,
+                        );
+                        f(buf.as_ref().subcols(0, len), start, acc.as_mut());
+                    }
+                    (None, None) => {}
+                }
+            }
+            acc
+        };
+        let mut parts: Vec<Mat<T>> = if threads == 1 {
+            vec![work(&starts)]
+        } else {
+            std::thread::scope(|s| {
+                let handles: Vec<_> = starts
+                    .chunks(per)
+                    .map(|chunk| s.spawn(move || work(chunk)))
+                    .collect();
+                handles.into_iter().filter_map(|h| h.join().ok()).collect()
+            })
+        };
+        let mut out = parts.pop().unwrap_or_else(|| Mat::<T>::zeros(m, k));
+        for p in parts {
+            out += p;
         }
+        out
     }
 
     /// `K_nM' y`.
-    fn t_mul(&self, y: MatRef<'_, T>, par: Par) -> Mat<T> {
-        let mut out = Mat::<T>::zeros(self.c.nrows(), y.ncols());
-        self.for_blocks(par, |start, kb| {
+    fn t_mul(&self, y: MatRef<'_, T>, _par: Par) -> Mat<T> {
+        self.reduce_blocks(y.ncols(), |kbt, start, acc| {
             matmul(
-                out.as_mut(),
+                acc,
                 Accum::Add,
-                kb.transpose(),
-                y.subrows(start, kb.nrows()),
+                kbt,
+                y.subrows(start, kbt.ncols()),
                 T::one(),
-                par,
+                Par::Seq,
             );
-        });
-        out
+        })
     }
 
-    /// `K_nM' K_nM w`.
-    fn t_mul_mul(&self, w: MatRef<'_, T>, par: Par) -> Mat<T> {
-        let mut out = Mat::<T>::zeros(self.c.nrows(), w.ncols());
-        self.for_blocks(par, |_, kb| {
-            let mut t = Mat::<T>::zeros(kb.nrows(), w.ncols());
-            matmul(t.as_mut(), Accum::Replace, kb, w, T::one(), par);
+    /// `K_nM' K_nM w`, each block used twice while it is in cache.
+    fn t_mul_mul(&self, w: MatRef<'_, T>, _par: Par) -> Mat<T> {
+        self.reduce_blocks(w.ncols(), |kbt, _, acc| {
+            let mut t = Mat::<T>::zeros(kbt.ncols(), w.ncols());
             matmul(
-                out.as_mut(),
-                Accum::Add,
-                kb.transpose(),
-                t.as_ref(),
+                t.as_mut(),
+                Accum::Replace,
+                kbt.transpose(),
+                w,
                 T::one(),
-                par,
+                Par::Seq,
             );
-        });
-        out
+            matmul(acc, Accum::Add, kbt, t.as_ref(), T::one(), Par::Seq);
+        })
     }
 }
 

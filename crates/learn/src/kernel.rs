@@ -91,24 +91,154 @@ impl Kernel {
         mut out: faer::MatMut<'_, T>,
         par: Par,
     ) {
-        matmul(
-            out.rb_mut(),
-            Accum::Replace,
-            a,
-            b.transpose(),
-            T::one(),
-            par,
-        );
+        // Few features: squared distances directly (one pass, and no |a|^2 + |b|^2 - 2ab
+        // cancellation); otherwise through a matrix product.
+        let direct = matches!(self, Kernel::Rbf { .. }) && a.ncols() <= 8;
+        if !direct {
+            matmul(
+                out.rb_mut(),
+                Accum::Replace,
+                a,
+                b.transpose(),
+                T::one(),
+                par,
+            );
+        }
         if let Kernel::Rbf { gamma } = self {
             let g = T::from_f64(*gamma);
-            for j in 0..out.ncols() {
-                for i in 0..out.nrows() {
-                    let dot = out[(i, j)];
-                    let d2 = (a_sq[i] + b_sq[j] - (dot + dot)).max(T::zero());
-                    out[(i, j)] = (-(g * d2)).exp();
-                }
+            let rbf = |mut block: faer::MatMut<'_, T>, col0: usize| {
+                let mut arg = vec![0.0f64; block.nrows()];
+                let a_cols: Vec<Vec<f64>> = if direct {
+                    (0..a.ncols())
+                        .map(|k| (0..a.nrows()).map(|i| a[(i, k)].to_f64()).collect())
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                // One run-time-dispatched region so every loop below is compiled for the CPU.
+                pulp::Arch::new().dispatch(
+                    #[inline(always)]
+                    || {
+                        for j in 0..block.ncols() {
+                            let mut col = block.rb_mut().col_mut(j);
+                            if direct {
+                                arg.fill(0.0);
+                                for (k, ak) in a_cols.iter().enumerate() {
+                                    let bk = b[(col0 + j, k)].to_f64();
+                                    for (acc, &v) in arg.iter_mut().zip(ak) {
+                                        *acc += (v - bk) * (v - bk);
+                                    }
+                                }
+                                let gf = g.to_f64();
+                                for acc in arg.iter_mut() {
+                                    *acc *= -gf;
+                                }
+                            } else {
+                                let bj = b_sq[col0 + j];
+                                match col.rb_mut().try_as_col_major_mut() {
+                                    Some(c) => {
+                                        for ((a, &dot), &asq) in
+                                            arg.iter_mut().zip(c.as_slice_mut().iter()).zip(a_sq)
+                                        {
+                                            *a = -(g * (asq + bj - (dot + dot)).max(T::zero()))
+                                                .to_f64();
+                                        }
+                                    }
+                                    None => {
+                                        for (i, a) in arg.iter_mut().enumerate() {
+                                            let dot = col[i];
+                                            *a = -(g * (a_sq[i] + bj - (dot + dot)).max(T::zero()))
+                                                .to_f64();
+                                        }
+                                    }
+                                }
+                            }
+                            exp_kernel(&mut arg);
+                            match col.rb_mut().try_as_col_major_mut() {
+                                Some(c) => {
+                                    for (o, a) in c.as_slice_mut().iter_mut().zip(&arg) {
+                                        *o = T::from_f64(*a);
+                                    }
+                                }
+                                None => {
+                                    for (i, a) in arg.iter().enumerate() {
+                                        col[i] = T::from_f64(*a);
+                                    }
+                                }
+                            }
+                        }
+                    },
+                );
+            };
+            let threads = par.degree().max(1);
+            let cols = out.ncols();
+            if threads == 1 || out.nrows() * cols < 1 << 16 {
+                rbf(out, 0);
+            } else {
+                // Split the columns between threads.
+                let per = cols.div_ceil(threads);
+                std::thread::scope(|s| {
+                    let mut rest = out;
+                    let mut col0 = 0;
+                    while rest.ncols() > per {
+                        let (head, tail) = rest.split_at_col_mut(per);
+                        let rbf = &rbf;
+                        s.spawn(move || rbf(head, col0));
+                        col0 += per;
+                        rest = tail;
+                    }
+                    rbf(rest, col0);
+                });
             }
         }
+    }
+}
+
+/// `exp` of every value, for arguments `<= 0` (kernel values), in a form the compiler
+/// vectorises: Cody-Waite reduction `x = n ln2 + r`, `|r| <= ln2 / 2`, a degree-12 Taylor
+/// polynomial (truncation below 2e-16 relative), and `2^n` built from the exponent bits.
+/// Within 2 ulp of `f64::exp`; arguments below -708 give 0 (the true value is < 4e-308).
+/// Written by hand because libm's scalar `exp` was the largest cost of kernel matrices.
+pub fn exp_in_place(v: &mut [f64]) {
+    // Compiled for the best instruction set the CPU has (AVX2 + FMA when present), checked at
+    // run time by pulp; the baseline build would be SSE2 only.
+    pulp::Arch::new().dispatch(
+        #[inline(always)]
+        || exp_kernel(v),
+    );
+}
+
+#[inline(always)]
+fn exp_kernel(v: &mut [f64]) {
+    const LOG2E: f64 = std::f64::consts::LOG2_E;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // 1.5 * 2^52: adding it rounds to an integer kept in the low mantissa bits.
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    for x in v.iter_mut() {
+        let xc = x.clamp(-708.0, 0.0);
+        let t = xc * LOG2E + MAGIC;
+        let n = t - MAGIC;
+        let r = (xc - n * LN2_HI) - n * LN2_LO;
+        let mut p = 1.0 / 479_001_600.0;
+        p = p * r + 1.0 / 39_916_800.0;
+        p = p * r + 1.0 / 3_628_800.0;
+        p = p * r + 1.0 / 362_880.0;
+        p = p * r + 1.0 / 40_320.0;
+        p = p * r + 1.0 / 5_040.0;
+        p = p * r + 1.0 / 720.0;
+        p = p * r + 1.0 / 120.0;
+        p = p * r + 1.0 / 24.0;
+        p = p * r + 1.0 / 6.0;
+        p = p * r + 0.5;
+        p = p * r + 1.0;
+        p = p * r + 1.0;
+        // t = MAGIC + n exactly, so n is the difference of the bit patterns; only u64 add and
+        // shift (no 64-bit arithmetic shift, which SSE2 lacks) so the loop vectorises.
+        let bits = t.to_bits().wrapping_sub(MAGIC.to_bits()).wrapping_add(1023);
+        let scale = f64::from_bits(bits << 52);
+        let e = p * scale;
+        *x = if *x < -708.0 { 0.0 } else { e };
     }
 }
 
@@ -144,6 +274,26 @@ pub fn squared_distances(x: MatRef<'_, f64>, par: Par) -> Mat<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exp_matches_std() {
+        let mut worst: f64 = 0.0;
+        let xs: Vec<f64> = (0..200_001)
+            .map(|i| -(i as f64) * 0.0037)
+            .chain([0.0, -1e-300, -707.9, -708.5, -1e9])
+            .collect();
+        let mut v = xs.clone();
+        exp_in_place(&mut v);
+        for (x, e) in xs.iter().zip(&v) {
+            let want = x.exp();
+            if want > 1e-300 {
+                worst = worst.max(((e - want) / want).abs());
+            } else {
+                assert!(*e < 1e-300);
+            }
+        }
+        assert!(worst < 5e-16, "relative error {worst:e}");
+    }
 
     #[test]
     fn conventions_agree() {

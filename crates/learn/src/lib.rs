@@ -7,6 +7,7 @@
 //! (`true` = positive class); decision values are positive for the positive class.
 
 pub mod cv;
+pub mod dataset;
 mod error;
 pub mod falkon;
 pub mod kernel;

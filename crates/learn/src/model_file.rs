@@ -7,6 +7,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::dataset::LabelCoding;
 use crate::error::{LearnError, Result};
 use crate::falkon::FalkonModel;
 use crate::rls::BoxRegressor;
@@ -24,25 +25,47 @@ pub enum AnyModel {
     BoxRegressor(BoxRegressor),
 }
 
+/// What a model file holds: the model, how its training labels were written, and a free-form
+/// record of how it was trained (parameters, grid-search scores, timings).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelFile {
+    pub model: AnyModel,
+    #[serde(default)]
+    pub label_coding: Option<LabelCoding>,
+    #[serde(default)]
+    pub training: Option<serde_json::Value>,
+}
+
+impl From<AnyModel> for ModelFile {
+    fn from(model: AnyModel) -> Self {
+        Self {
+            model,
+            label_coding: None,
+            training: None,
+        }
+    }
+}
+
 #[derive(Serialize, Deserialize)]
 struct Envelope {
     format: String,
     version: u32,
-    model: AnyModel,
+    #[serde(flatten)]
+    file: ModelFile,
 }
 
-/// Serialises a model to its file text.
-pub fn to_string(model: &AnyModel) -> Result<String> {
+/// Serialises a model file to text.
+pub fn to_string(file: &ModelFile) -> Result<String> {
     serde_json::to_string(&Envelope {
         format: FORMAT_NAME.into(),
         version: FORMAT_VERSION,
-        model: model.clone(),
+        file: file.clone(),
     })
     .map_err(|e| LearnError::ModelFile(e.to_string()))
 }
 
 /// Parses model file text, checking format and version first.
-pub fn from_str(text: &str) -> Result<AnyModel> {
+pub fn from_str(text: &str) -> Result<ModelFile> {
     #[derive(Deserialize)]
     struct Header {
         format: Option<String>,
@@ -64,13 +87,13 @@ pub fn from_str(text: &str) -> Result<AnyModel> {
     }
     let env: Envelope =
         serde_json::from_str(text).map_err(|e| LearnError::ModelFile(e.to_string()))?;
-    Ok(env.model)
+    Ok(env.file)
 }
 
 /// Writes a model file atomically (temporary file, fsync, rename).
-pub fn save(model: &AnyModel, path: &Path) -> std::io::Result<()> {
+pub fn save(file: &ModelFile, path: &Path) -> std::io::Result<()> {
     use std::io::Write as _;
-    let text = to_string(model).map_err(|e| std::io::Error::other(e.to_string()))?;
+    let text = to_string(file).map_err(|e| std::io::Error::other(e.to_string()))?;
     let tmp = path.with_extension("tmp");
     {
         let mut f = std::fs::File::create(&tmp)?;

@@ -332,8 +332,8 @@ fn model_files_reload_with_identical_predictions() {
     .unwrap()
     .fit(xtr.as_ref(), &ytr)
     .unwrap();
-    let text = model_file::to_string(&AnyModel::Svm(svm.clone())).unwrap();
-    let AnyModel::Svm(back) = model_file::from_str(&text).unwrap() else {
+    let text = model_file::to_string(&AnyModel::Svm(svm.clone()).into()).unwrap();
+    let AnyModel::Svm(back) = model_file::from_str(&text).unwrap().model else {
         panic!("kind")
     };
     assert_eq!(back, svm);
@@ -359,10 +359,7 @@ fn model_files_reload_with_identical_predictions() {
         .unwrap()
         .fit(xtr.as_ref(), y.as_ref())
         .unwrap();
-        let AnyModel::Falkon(back) =
-            model_file::from_str(&model_file::to_string(&AnyModel::Falkon(fk.clone())).unwrap())
-                .unwrap()
-        else {
+        let AnyModel::Falkon(back) = round_trip(AnyModel::Falkon(fk.clone())) else {
             panic!("kind")
         };
         assert_eq!(
@@ -371,10 +368,7 @@ fn model_files_reload_with_identical_predictions() {
         );
     }
     let rls = BoxRegressor::fit(xtr.as_ref(), xtr.as_ref(), 1.0).unwrap();
-    let AnyModel::BoxRegressor(back) =
-        model_file::from_str(&model_file::to_string(&AnyModel::BoxRegressor(rls.clone())).unwrap())
-            .unwrap()
-    else {
+    let AnyModel::BoxRegressor(back) = round_trip(AnyModel::BoxRegressor(rls.clone())) else {
         panic!("kind")
     };
     assert_eq!(
@@ -392,4 +386,9 @@ fn model_files_reload_with_identical_predictions() {
             .to_string()
             .contains("version Some(9)")
     );
+}
+
+fn round_trip(model: AnyModel) -> AnyModel {
+    let text = model_file::to_string(&model.into()).unwrap();
+    model_file::from_str(&text).unwrap().model
 }
