@@ -2,7 +2,7 @@
 """Side-by-side timings of the learning core against its oracles, in one run on one machine.
 
     pip install numpy scipy scikit-learn==1.9.1
-    cargo build --release -p socialteach --example falkon_fit -p socialteach-learn
+    cargo build --release -p socialteach && cargo build --release -p socialteach-learn --example falkon_fit
     python3 bench/learn_vs_reference.py [--repeat N]
 
 1. Grid search, 5-fold 40x40 (C in [3,10], gamma in [1,10]) on 770x38 gaze-like data:
@@ -127,12 +127,14 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--grid-repeat", type=int, default=1, help="the grid search is slow in sklearn")
     ap.add_argument("--skip-grid", action="store_true")
+    ap.add_argument("--skip-falkon", action="store_true")
     args = ap.parse_args()
     for path in (BIN, EXAMPLE):
         if not os.path.exists(path):
-            sys.exit(f"{path} is missing: cargo build --release -p socialteach -p socialteach-learn --example falkon_fit")
+            sys.exit(f"{path} is missing: cargo build --release -p socialteach && cargo build --release -p socialteach-learn --example falkon_fit")
     with tempfile.TemporaryDirectory() as tmp:
-        falkon_bench(args.repeat, tmp)
+        if not args.skip_falkon:
+            falkon_bench(args.repeat, tmp)
         if not args.skip_grid:
             grid(args.grid_repeat, tmp)
 

@@ -190,6 +190,13 @@ pub fn run(cmd: ClassifierCmd) -> Result<(), Failure> {
 }
 
 fn fit(a: FitArgs) -> Result<(), Failure> {
+    // Arguments first, so a typo fails before any work.
+    let grid = a
+        .grid
+        .as_deref()
+        .map(parse_grid)
+        .transpose()
+        .map_err(|e| Failure::bad_input(format!("--grid {e}")))?;
     let table = read_table(&a.data, None)?;
     let y = table
         .y
@@ -214,9 +221,7 @@ fn fit(a: FitArgs) -> Result<(), Failure> {
                     "--sigma is a FALKON parameter; the SVM takes --gamma".into(),
                 ));
             }
-            let (c, gamma) = if let Some(spec) = &a.grid {
-                let (cs, gammas) =
-                    parse_grid(spec).map_err(|e| Failure::bad_input(format!("--grid {e}")))?;
+            let (c, gamma) = if let Some((cs, gammas)) = grid {
                 let t = Instant::now();
                 let search = GridSearch {
                     cs,
