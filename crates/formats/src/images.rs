@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use image::{ColorType, DynamicImage, ImageBuffer, ImageReader, Luma};
+use image::{ColorType, DynamicImage, ImageReader};
 use socialteach_types::{DepthImage, Rgb8Image};
 
 use crate::error::{FormatError, Result};
@@ -71,15 +71,35 @@ pub fn read_rgb(path: &Path, expected: Option<(u32, u32)>) -> Result<Rgb8Image> 
 
 /// Writes an RGB image as PNG.
 pub fn write_rgb_png(path: &Path, img: &Rgb8Image) -> Result<()> {
-    image::save_buffer_with_format(
+    write_png(
         path,
         img.as_raw(),
         img.width(),
         img.height(),
-        ColorType::Rgb8,
-        image::ImageFormat::Png,
+        image::ExtendedColorType::Rgb8,
     )
-    .map_err(|e| FormatError::new(path, "(image)", format!("cannot write PNG: {e}")))
+}
+
+/// PNG with fast compression (sessions are written at frame rate; size matters less).
+fn write_png(
+    path: &Path,
+    bytes: &[u8],
+    w: u32,
+    h: u32,
+    ct: image::ExtendedColorType,
+) -> Result<()> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::ImageEncoder as _;
+    let err = |e: &dyn std::fmt::Display| {
+        FormatError::new(path, "(image)", format!("cannot write PNG: {e}"))
+    };
+    let file = std::fs::File::create(path).map_err(|e| FormatError::io(path, &e))?;
+    let mut out = std::io::BufWriter::new(file);
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Sub)
+        .write_image(bytes, w, h, ct)
+        .map_err(|e| err(&e))?;
+    use std::io::Write as _;
+    out.flush().map_err(|e| err(&e))
 }
 
 /// Reads depth in the given encoding. `expected` checks the size.
@@ -115,12 +135,31 @@ pub fn read_depth_png16_mm(path: &Path, expected: Option<(u32, u32)>) -> Result<
 
 /// Writes depth as a 16-bit millimetre PNG (values beyond 65.535 m saturate).
 pub fn write_depth_png16_mm(path: &Path, depth: &DepthImage) -> Result<()> {
-    let buf: ImageBuffer<Luma<u16>, Vec<u16>> =
-        ImageBuffer::from_raw(depth.width(), depth.height(), depth.to_millimetres()).ok_or_else(
-            || FormatError::new(path, "(image)", "depth buffer does not match its size"),
-        )?;
-    buf.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| FormatError::new(path, "(image)", format!("cannot write PNG: {e}")))
+    // The encoder takes 16-bit samples in native byte order.
+    let bytes: Vec<u8> = depth
+        .to_millimetres()
+        .iter()
+        .flat_map(|v| v.to_ne_bytes())
+        .collect();
+    write_png(
+        path,
+        &bytes,
+        depth.width(),
+        depth.height(),
+        image::ExtendedColorType::L16,
+    )
+}
+
+/// Writes a binary mask as an 8-bit PNG (0 / 255).
+pub fn write_mask_png(path: &Path, mask: &socialteach_types::Mask) -> Result<()> {
+    let bytes: Vec<u8> = mask.as_raw().iter().map(|&b| b * 255).collect();
+    write_png(
+        path,
+        &bytes,
+        mask.width(),
+        mask.height(),
+        image::ExtendedColorType::L8,
+    )
 }
 
 /// Reads a Ho3D depth PNG.

@@ -61,6 +61,29 @@ pub struct FrameEntry {
     pub depth: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub skeletons: Option<String>,
+    /// Optional per-frame JSON with exact ground truth and simulated observations (simulator).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<String>,
+    /// Optional ground-truth object mask, 8-bit PNG (0 / 255).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mask: Option<String>,
+}
+
+impl FrameEntry {
+    /// Every file the entry names, with its field name.
+    pub fn files(&self) -> Vec<(&'static str, &str)> {
+        let mut v = vec![("rgb", self.rgb.as_str()), ("depth", self.depth.as_str())];
+        for (k, p) in [
+            ("skeletons", &self.skeletons),
+            ("truth", &self.truth),
+            ("mask", &self.mask),
+        ] {
+            if let Some(p) = p {
+                v.push((k, p.as_str()));
+            }
+        }
+        v
+    }
 }
 
 impl Manifest {
@@ -139,6 +162,13 @@ impl Manifest {
             check_relative(gt).map_err(|why| FormatError::new(file, "ground_truth", why))?;
         }
         Ok(())
+    }
+}
+
+fn create_parent(path: &Path) -> Result<()> {
+    match path.parent() {
+        Some(dir) => std::fs::create_dir_all(dir).map_err(|e| FormatError::io(dir, &e)),
+        None => Ok(()),
     }
 }
 
@@ -329,6 +359,17 @@ impl SessionWriter {
 
     /// Adds a frame and the skeletons seen in it (`None`: not recorded).
     pub fn add_frame(&mut self, frame: &Frame, skeletons: Option<&[Skeleton]>) -> Result<()> {
+        self.add_frame_with_truth(frame, skeletons, None, None)
+    }
+
+    /// [`add_frame`](Self::add_frame) plus a per-frame truth JSON and an object mask.
+    pub fn add_frame_with_truth(
+        &mut self,
+        frame: &Frame,
+        skeletons: Option<&[Skeleton]>,
+        truth: Option<&serde_json::Value>,
+        mask: Option<&socialteach_types::Mask>,
+    ) -> Result<()> {
         let manifest_path = self.root.join(MANIFEST);
         if frame.intrinsics != self.manifest.intrinsics {
             return Err(FormatError::new(
@@ -362,12 +403,36 @@ impl SessionWriter {
             }
             None => None,
         };
+        let truth = match truth {
+            Some(v) => {
+                let rel = format!("truth/{stem}.json");
+                let path = self.root.join(&rel);
+                create_parent(&path)?;
+                let text = serde_json::to_string(v)
+                    .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
+                write_atomic(&path, text.as_bytes())?;
+                Some(rel)
+            }
+            None => None,
+        };
+        let mask = match mask {
+            Some(m) => {
+                let rel = format!("masks/{stem}.png");
+                let path = self.root.join(&rel);
+                create_parent(&path)?;
+                images::write_mask_png(&path, m)?;
+                Some(rel)
+            }
+            None => None,
+        };
         self.manifest.frames.push(FrameEntry {
             id: frame.id,
             timestamp_s: frame.timestamp_s,
             rgb,
             depth,
             skeletons,
+            truth,
+            mask,
         });
         Ok(())
     }
