@@ -1,0 +1,33 @@
+//! Synthetic RGB-D teaching sessions, written in the session format with exact ground truth.
+//!
+//! A scene (wall, floor, the teacher holding one YCB object, optional distractor people and
+//! props) is posed for every frame at 7 frames per second, rendered by [`render`] to colour
+//! and depth with the default intrinsics, degraded like a RealSense (depth noise growing with
+//! the square of distance, holes at edges and grazing angles, limited range, millimetre
+//! quantisation), and observed like OpenPose ([`people::observe`]). Faces are observed as
+//! embeddings drawn from a per-identity model calibrated to a 128-D face embedding (see
+//! [`faces`]), because no real face network can run on rendered heads.
+
+pub mod faces;
+pub mod geom;
+pub mod objects;
+pub mod people;
+pub mod render;
+mod scene;
+
+pub use scene::{simulate, Scenario, SimConfig, SimSummary};
+
+/// Errors of the simulator.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("unknown scenario {0:?}; use constrained, from-afar, with-distractors, test or test-shifted")]
+    Scenario(String),
+    #[error("unknown object {0:?}; use one of the nine YCB names (e.g. 025_mug) or all")]
+    Object(String),
+    #[error("{0}")]
+    Config(String),
+    #[error(transparent)]
+    Write(#[from] socialteach_formats::FormatError),
+}
+
+pub type Result<T> = std::result::Result<T, SimError>;

@@ -1,0 +1,481 @@
+//! A small software renderer: analytic primitives ray-cast inside their projected screen
+//! rectangle into a z-buffer (colour, depth along the optical axis, surface id, incidence).
+//! Written by hand: the scenes are a few dozen spheres, capsules, cylinders and boxes, for which
+//! exact ray intersection is simpler and faster than tessellating for a triangle rasteriser.
+
+use socialteach_types::Intrinsics;
+
+use crate::geom::{v3, Rot, V3};
+
+/// What a pixel's surface belongs to (for masks and ground truth).
+pub type SurfaceId = u16;
+pub const ID_BACKGROUND: SurfaceId = 0;
+
+/// Surface appearance.
+#[derive(Clone, Copy, Debug)]
+pub struct Material {
+    pub colour: [f32; 3],
+    pub pattern: Pattern,
+    pub id: SurfaceId,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub enum Pattern {
+    Plain,
+    /// Stripes along a local axis with a second colour and a period in metres.
+    Stripes {
+        other: [f32; 3],
+        period: f64,
+    },
+    /// A checkerboard in local coordinates.
+    Checker {
+        other: [f32; 3],
+        period: f64,
+    },
+}
+
+#[derive(Clone, Copy, Debug)]
+pub enum Shape {
+    Sphere {
+        c: V3,
+        r: f64,
+    },
+    /// Segment `a`-`b` with radius `r` and hemispherical ends.
+    Capsule {
+        a: V3,
+        b: V3,
+        r: f64,
+    },
+    /// Flat-ended cylinder from `a` to `b`.
+    Cylinder {
+        a: V3,
+        b: V3,
+        r: f64,
+    },
+    /// Oriented box: centre, rotation, half-extents along its local axes.
+    Box {
+        c: V3,
+        rot: Rot,
+        half: V3,
+    },
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Primitive {
+    pub shape: Shape,
+    pub material: Material,
+}
+
+/// Ray hit: distance along the (unit) ray, normal, local coordinates for the pattern.
+struct Hit {
+    t: f64,
+    n: V3,
+    local: V3,
+}
+
+fn hit_sphere(o: V3, d: V3, c: V3, r: f64) -> Option<Hit> {
+    let oc = o - c;
+    let b = oc.dot(d);
+    let q = oc.dot(oc) - r * r;
+    let disc = b * b - q;
+    if disc < 0.0 {
+        return None;
+    }
+    let t = -b - disc.sqrt();
+    if t <= 1e-6 {
+        return None;
+    }
+    let p = o + d * t;
+    Some(Hit {
+        t,
+        n: (p - c) * (1.0 / r),
+        local: p - c,
+    })
+}
+
+fn hit_cylinder(o: V3, d: V3, a: V3, b: V3, r: f64, capsule: bool) -> Option<Hit> {
+    let axis = b - a;
+    let len = axis.norm();
+    if len < 1e-9 {
+        return hit_sphere(o, d, a, r);
+    }
+    let u = axis * (1.0 / len);
+    let oa = o - a;
+    let dd = d - u * d.dot(u);
+    let oo = oa - u * oa.dot(u);
+    let qa = dd.dot(dd);
+    let qb = 2.0 * dd.dot(oo);
+    let qc = oo.dot(oo) - r * r;
+    let mut best: Option<Hit> = None;
+    let mut consider = |h: Hit| {
+        if h.t > 1e-6 && best.as_ref().is_none_or(|b| h.t < b.t) {
+            best = Some(h);
+        }
+    };
+    if qa > 1e-12 {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc >= 0.0 {
+            let t = (-qb - disc.sqrt()) / (2.0 * qa);
+            let p = o + d * t;
+            let s = (p - a).dot(u);
+            if (0.0..=len).contains(&s) {
+                let n = ((p - a) - u * s).normalized();
+                consider(Hit {
+                    t,
+                    n,
+                    local: v3(s, (p - a).dot(n), 0.0),
+                });
+            }
+        }
+    }
+    if capsule {
+        for c in [a, b] {
+            if let Some(h) = hit_sphere(o, d, c, r) {
+                consider(h);
+            }
+        }
+    } else {
+        for (c, n) in [(a, -u), (b, u)] {
+            let den = d.dot(n);
+            if den.abs() > 1e-12 {
+                let t = (c - o).dot(n) / den;
+                let p = o + d * t;
+                if (p - c).norm() <= r {
+                    consider(Hit { t, n, local: p - c });
+                }
+            }
+        }
+    }
+    best
+}
+
+fn hit_box(o: V3, d: V3, c: V3, rot: &Rot, half: V3) -> Option<Hit> {
+    let lo = rot.apply_inv(o - c);
+    let ld = rot.apply_inv(d);
+    let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut axis = 0;
+    let mut sign = 1.0;
+    let h = [half.x, half.y, half.z];
+    let p = [lo.x, lo.y, lo.z];
+    let q = [ld.x, ld.y, ld.z];
+    for k in 0..3 {
+        if q[k].abs() < 1e-12 {
+            if p[k].abs() > h[k] {
+                return None;
+            }
+            continue;
+        }
+        let mut ta = (-h[k] - p[k]) / q[k];
+        let mut tb = (h[k] - p[k]) / q[k];
+        let mut s = -1.0;
+        if ta > tb {
+            std::mem::swap(&mut ta, &mut tb);
+            s = 1.0;
+        }
+        if ta > t0 {
+            t0 = ta;
+            axis = k;
+            sign = s;
+        }
+        t1 = t1.min(tb);
+        if t0 > t1 {
+            return None;
+        }
+    }
+    if t0 <= 1e-6 {
+        return None;
+    }
+    let mut ln = [0.0; 3];
+    ln[axis] = sign;
+    let local = lo + ld * t0;
+    Some(Hit {
+        t: t0,
+        n: rot.apply(v3(ln[0], ln[1], ln[2])),
+        local,
+    })
+}
+
+impl Primitive {
+    fn intersect(&self, o: V3, d: V3) -> Option<Hit> {
+        match self.shape {
+            Shape::Sphere { c, r } => hit_sphere(o, d, c, r),
+            Shape::Capsule { a, b, r } => hit_cylinder(o, d, a, b, r, true),
+            Shape::Cylinder { a, b, r } => hit_cylinder(o, d, a, b, r, false),
+            Shape::Box { c, ref rot, half } => hit_box(o, d, c, rot, half),
+        }
+    }
+
+    /// Conservative pixel rectangle `[x0, x1) x [y0, y1)`, or `None` if behind the camera.
+    fn screen_rect(&self, k: &Intrinsics) -> Option<(f64, f64, f64, f64)> {
+        let sphere = |c: V3, r: f64| -> Option<(f64, f64, f64, f64)> {
+            let zn = c.z - r;
+            if zn <= 0.05 {
+                return None;
+            }
+            let (mut x0, mut x1, mut y0, mut y1) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
+            for z in [zn, c.z + r] {
+                for (dx, dy) in [(-r, -r), (r, r)] {
+                    let u = k.fx * (c.x + dx) / z + k.cx;
+                    let v = k.fy * (c.y + dy) / z + k.cy;
+                    x0 = x0.min(u);
+                    x1 = x1.max(u);
+                    y0 = y0.min(v);
+                    y1 = y1.max(v);
+                }
+            }
+            Some((x0, x1, y0, y1))
+        };
+        let union = |a: Option<(f64, f64, f64, f64)>, b: Option<(f64, f64, f64, f64)>| match (a, b)
+        {
+            (Some(a), Some(b)) => Some((a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3))),
+            _ => None,
+        };
+        match self.shape {
+            Shape::Sphere { c, r } => sphere(c, r),
+            // The convex hull of the two end spheres holds the capsule and the cylinder.
+            Shape::Capsule { a, b, r } | Shape::Cylinder { a, b, r } => {
+                union(sphere(a, r), sphere(b, r))
+            }
+            Shape::Box { c, ref rot, half } => {
+                let mut acc: Option<(f64, f64, f64, f64)> = None;
+                for sx in [-1.0, 1.0] {
+                    for sy in [-1.0, 1.0] {
+                        for sz in [-1.0, 1.0] {
+                            let p = c + rot.apply(v3(sx * half.x, sy * half.y, sz * half.z));
+                            let r = sphere(p, 1e-6);
+                            acc = match acc {
+                                None => r,
+                                some => union(some, r),
+                            };
+                            acc?;
+                        }
+                    }
+                }
+                acc
+            }
+        }
+    }
+}
+
+/// Render targets.
+#[derive(Debug)]
+pub struct Buffers {
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGB in [0, 1].
+    pub colour: Vec<[f32; 3]>,
+    /// Depth along the optical axis, metres; `f32::INFINITY` where nothing was hit.
+    pub depth: Vec<f32>,
+    pub id: Vec<SurfaceId>,
+    /// |cos| of the angle between the view ray and the surface normal.
+    pub incidence: Vec<f32>,
+}
+
+/// Scene lighting and background.
+#[derive(Clone, Copy, Debug)]
+pub struct Environment {
+    pub wall_z: f64,
+    pub wall_colour: [f32; 3],
+    pub floor_y: f64,
+    pub floor_colour: [f32; 3],
+    /// Direction the light travels (unit).
+    pub light: V3,
+    pub ambient: f32,
+    pub brightness: f32,
+}
+
+pub fn render(k: &Intrinsics, env: &Environment, prims: &[Primitive]) -> Buffers {
+    let (w, h) = (k.width, k.height);
+    let n = (w * h) as usize;
+    let mut b = Buffers {
+        width: w,
+        height: h,
+        colour: vec![[0.0; 3]; n],
+        depth: vec![f32::INFINITY; n],
+        id: vec![ID_BACKGROUND; n],
+        incidence: vec![1.0; n],
+    };
+    let shade = |n: V3, base: [f32; 3]| {
+        let lambert = (-(n.dot(env.light))).max(0.0) as f32;
+        let s = (env.ambient + (1.0 - env.ambient) * lambert) * env.brightness;
+        [base[0] * s, base[1] * s, base[2] * s]
+    };
+    // Background: wall and floor planes, analytically per pixel.
+    for y in 0..h {
+        for x in 0..w {
+            let d = v3(
+                (f64::from(x) + 0.5 - k.cx) / k.fx,
+                (f64::from(y) + 0.5 - k.cy) / k.fy,
+                1.0,
+            );
+            let i = (y * w + x) as usize;
+            let t_wall = env.wall_z;
+            let t_floor = if d.y > 1e-9 {
+                env.floor_y / d.y
+            } else {
+                f64::INFINITY
+            };
+            let (z, normal, base, tex) = if t_floor < t_wall {
+                let p = d * t_floor;
+                let chk = ((p.x * 2.0).floor() + (p.z * 2.0).floor()) as i64 % 2 == 0;
+                (
+                    t_floor,
+                    v3(0.0, -1.0, 0.0),
+                    env.floor_colour,
+                    if chk { 1.0 } else { 0.85 },
+                )
+            } else {
+                let p = d * t_wall;
+                let band = ((p.y * 3.0).floor() as i64).rem_euclid(2) == 0;
+                (
+                    t_wall,
+                    v3(0.0, 0.0, -1.0),
+                    env.wall_colour,
+                    if band { 1.0 } else { 0.93 },
+                )
+            };
+            let c = shade(normal, base);
+            b.colour[i] = [c[0] * tex, c[1] * tex, c[2] * tex];
+            b.depth[i] = z as f32;
+            let ray = d.normalized();
+            b.incidence[i] = ray.dot(normal).abs() as f32;
+        }
+    }
+    for p in prims {
+        let Some((x0, x1, y0, y1)) = p.screen_rect(k) else {
+            continue;
+        };
+        let xa = x0.floor().max(0.0) as u32;
+        let xb = x1.ceil().clamp(0.0, f64::from(w)) as u32;
+        let ya = y0.floor().max(0.0) as u32;
+        let yb = y1.ceil().clamp(0.0, f64::from(h)) as u32;
+        for y in ya..yb {
+            for x in xa..xb {
+                let d = v3(
+                    (f64::from(x) + 0.5 - k.cx) / k.fx,
+                    (f64::from(y) + 0.5 - k.cy) / k.fy,
+                    1.0,
+                );
+                let dn = d.normalized();
+                let Some(hit) = p.intersect(V3::default(), dn) else {
+                    continue;
+                };
+                let z = hit.t * dn.z;
+                let i = (y * w + x) as usize;
+                if (z as f32) < b.depth[i] {
+                    let base = match p.material.pattern {
+                        Pattern::Plain => p.material.colour,
+                        Pattern::Stripes { other, period } => {
+                            if ((hit.local.x / period).floor() as i64).rem_euclid(2) == 0 {
+                                p.material.colour
+                            } else {
+                                other
+                            }
+                        }
+                        Pattern::Checker { other, period } => {
+                            let s = (hit.local.x / period).floor()
+                                + (hit.local.y / period).floor()
+                                + (hit.local.z / period).floor();
+                            if (s as i64).rem_euclid(2) == 0 {
+                                p.material.colour
+                            } else {
+                                other
+                            }
+                        }
+                    };
+                    b.colour[i] = shade(hit.n, base);
+                    b.depth[i] = z as f32;
+                    b.id[i] = p.material.id;
+                    b.incidence[i] = dn.dot(hit.n).abs() as f32;
+                }
+            }
+        }
+    }
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env() -> Environment {
+        Environment {
+            wall_z: 4.0,
+            wall_colour: [0.8, 0.8, 0.8],
+            floor_y: 1.1,
+            floor_colour: [0.5, 0.4, 0.3],
+            light: v3(0.0, 0.6, 0.8).normalized(),
+            ambient: 0.4,
+            brightness: 1.0,
+        }
+    }
+
+    #[test]
+    fn sphere_depth_and_id() {
+        let k = Intrinsics::default();
+        let m = Material {
+            colour: [1.0, 0.0, 0.0],
+            pattern: Pattern::Plain,
+            id: 7,
+        };
+        let prims = [Primitive {
+            shape: Shape::Sphere {
+                c: v3(0.0, 0.0, 2.0),
+                r: 0.1,
+            },
+            material: m,
+        }];
+        let b = render(&k, &env(), &prims);
+        let centre = (240 * 640 + 320) as usize;
+        assert_eq!(b.id[centre], 7);
+        assert!((b.depth[centre] - 1.9).abs() < 1e-3, "{}", b.depth[centre]);
+        // Radius 0.1 m at 2 m spans about 617 * 0.1 / 2 = 31 px either side.
+        assert_eq!(b.id[(240 * 640 + 320 + 25) as usize], 7);
+        assert_eq!(b.id[(240 * 640 + 320 + 36) as usize], ID_BACKGROUND);
+        // Background: the wall at 4 m at the image centre, the floor below.
+        assert_eq!(b.depth[(10 * 640 + 10) as usize], 4.0);
+        assert!(b.depth[(479 * 640 + 320) as usize] < 4.0);
+    }
+
+    #[test]
+    fn box_and_cylinder_faces() {
+        let k = Intrinsics::default();
+        let m = Material {
+            colour: [0.0, 1.0, 0.0],
+            pattern: Pattern::Plain,
+            id: 3,
+        };
+        let prims = [
+            Primitive {
+                shape: Shape::Box {
+                    c: v3(-0.3, 0.0, 1.5),
+                    rot: Rot::IDENTITY,
+                    half: v3(0.05, 0.05, 0.05),
+                },
+                material: m,
+            },
+            Primitive {
+                shape: Shape::Cylinder {
+                    a: v3(0.3, -0.1, 1.5),
+                    b: v3(0.3, 0.1, 1.5),
+                    r: 0.04,
+                },
+                material: m,
+            },
+        ];
+        let b = render(&k, &env(), &prims);
+        let (u, v) = ((-0.3 / 1.45 * 617.0 + 320.0) as u32, 240u32);
+        assert!((b.depth[(v * 640 + u) as usize] - 1.45).abs() < 1e-3);
+        let (u, v) = ((0.3 / 1.46 * 617.0 + 320.0) as u32, 240u32);
+        assert!(
+            (b.depth[(v * 640 + u) as usize] - 1.46).abs() < 2e-3,
+            "{}",
+            b.depth[(v * 640 + u) as usize]
+        );
+    }
+}

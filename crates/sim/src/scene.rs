@@ -1,0 +1,585 @@
+//! Scenarios, the teacher's behaviour, and the per-frame loop that writes a session.
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+use serde_json::json;
+use socialteach_formats::coco::{CocoAnnotation, CocoCategory, CocoGroundTruth, CocoImage};
+use socialteach_formats::session::SessionWriter;
+use socialteach_types::{DepthImage, Frame, Intrinsics, Mask, Rgb8Image, Skeleton};
+
+use crate::geom::{v3, Rot, V3};
+use crate::objects::{self, ObjectModel};
+use crate::people::{observe, DetectorModel, Person, Pose};
+use crate::render::{render, Buffers, Environment, Primitive, SurfaceId};
+use crate::{faces, Result, SimError};
+
+/// Frames per second of simulated time (the paper's acquisition rate).
+pub const FPS: f64 = 7.0;
+/// Camera height above the floor, metres.
+pub const CAMERA_HEIGHT: f64 = 1.35;
+const ID_OBJECT: SurfaceId = 1;
+const ID_PROP: SurfaceId = 2;
+const ID_TEACHER: SurfaceId = 10;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scenario {
+    /// Teacher alone, object at 0.5-0.65 m and the closest thing.
+    Constrained,
+    /// Teacher at about 2 m, object still the closest thing.
+    FromAfar,
+    /// Teacher at about 2 m with people and props between the camera and the teacher, and
+    /// behind.
+    WithDistractors,
+    /// The constrained conditions, for detector evaluation.
+    Test,
+    /// Another background, lighting and distance: a second, shifted test set.
+    TestShifted,
+}
+
+impl std::str::FromStr for Scenario {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Self> {
+        Ok(match s {
+            "constrained" => Scenario::Constrained,
+            "from-afar" => Scenario::FromAfar,
+            "with-distractors" => Scenario::WithDistractors,
+            "test" => Scenario::Test,
+            "test-shifted" => Scenario::TestShifted,
+            other => return Err(SimError::Scenario(other.into())),
+        })
+    }
+}
+
+impl Scenario {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Scenario::Constrained => "constrained",
+            Scenario::FromAfar => "from-afar",
+            Scenario::WithDistractors => "with-distractors",
+            Scenario::Test => "test",
+            Scenario::TestShifted => "test-shifted",
+        }
+    }
+
+    /// Frames per sequence in the paper's protocol.
+    pub fn default_frames(&self) -> usize {
+        match self {
+            Scenario::Test | Scenario::TestShifted => 100,
+            _ => 300,
+        }
+    }
+
+    /// Teacher distance range (metres, body).
+    fn teacher_distance(&self) -> (f64, f64) {
+        match self {
+            Scenario::Constrained | Scenario::Test => (0.9, 1.05),
+            Scenario::FromAfar | Scenario::WithDistractors => (2.0, 2.3),
+            Scenario::TestShifted => (1.2, 1.4),
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct SimConfig {
+    pub scenario: Scenario,
+    pub object: ObjectModel,
+    pub frames: usize,
+    pub seed: u64,
+}
+
+/// What a written sequence contains.
+#[derive(Clone, Debug, Serialize)]
+pub struct SimSummary {
+    pub scenario: Scenario,
+    pub object: String,
+    pub frames: usize,
+    pub frames_with_object: usize,
+    pub eye_contact_frames: usize,
+    pub frames_distractor_closer: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+enum Gaze {
+    Camera,
+    Object,
+    Away,
+}
+
+/// The teacher's gaze phases, in frames. Eye-contact phases last 0.5-4 s.
+fn gaze_timeline(frames: usize, rng: &mut impl Rng) -> Vec<Gaze> {
+    let secs = |rng: &mut dyn rand::RngCore, lo: f64, hi: f64| {
+        ((rng.random_range(lo..hi) * FPS).round() as usize).max(1)
+    };
+    let mut out = Vec::with_capacity(frames);
+    // Approach looking around, then the eye contact that engages the robot.
+    let first_away = secs(rng, 0.8, 1.5);
+    out.extend(std::iter::repeat_n(Gaze::Away, first_away));
+    out.extend(std::iter::repeat_n(Gaze::Camera, secs(rng, 1.6, 3.0)));
+    let mut last = Gaze::Camera;
+    while out.len() < frames {
+        let r: f64 = rng.random();
+        let next = match last {
+            Gaze::Camera => {
+                if r < 0.8 {
+                    Gaze::Object
+                } else {
+                    Gaze::Away
+                }
+            }
+            Gaze::Object => {
+                if r < 0.55 {
+                    Gaze::Camera
+                } else {
+                    Gaze::Away
+                }
+            }
+            Gaze::Away => {
+                if r < 0.6 {
+                    Gaze::Object
+                } else {
+                    Gaze::Camera
+                }
+            }
+        };
+        let n = match next {
+            Gaze::Camera => secs(rng, 0.5, 4.0).max(4),
+            Gaze::Object => secs(rng, 1.5, 5.0),
+            Gaze::Away => secs(rng, 0.5, 2.0),
+        };
+        out.extend(std::iter::repeat_n(next, n));
+        last = next;
+    }
+    out.truncate(frames);
+    out
+}
+
+fn environment(s: Scenario) -> Environment {
+    match s {
+        Scenario::TestShifted => Environment {
+            wall_z: 3.6,
+            wall_colour: [0.55, 0.62, 0.5],
+            floor_y: CAMERA_HEIGHT,
+            floor_colour: [0.35, 0.33, 0.4],
+            light: v3(0.5, 0.6, 0.62).normalized(),
+            ambient: 0.5,
+            brightness: 0.75,
+        },
+        _ => Environment {
+            wall_z: 4.5,
+            wall_colour: [0.82, 0.8, 0.74],
+            floor_y: CAMERA_HEIGHT,
+            floor_colour: [0.55, 0.45, 0.35],
+            light: v3(-0.3, 0.8, 0.52).normalized(),
+            ambient: 0.4,
+            brightness: 1.0,
+        },
+    }
+}
+
+fn people_for(s: Scenario) -> Vec<Person> {
+    let mut v = vec![Person {
+        name: "teacher".into(),
+        surface: ID_TEACHER,
+        scale: 1.0,
+        skin: [0.86, 0.66, 0.55],
+        hair: [0.25, 0.15, 0.08],
+        shirt: [0.2, 0.35, 0.65],
+        trousers: [0.18, 0.18, 0.22],
+    }];
+    if s == Scenario::WithDistractors {
+        v.push(Person {
+            name: "distractor-1".into(),
+            surface: ID_TEACHER + 1,
+            scale: 0.97,
+            skin: [0.6, 0.45, 0.35],
+            hair: [0.08, 0.06, 0.05],
+            shirt: [0.7, 0.2, 0.2],
+            trousers: [0.3, 0.3, 0.35],
+        });
+        v.push(Person {
+            name: "distractor-2".into(),
+            surface: ID_TEACHER + 2,
+            scale: 1.03,
+            skin: [0.92, 0.76, 0.66],
+            hair: [0.6, 0.45, 0.2],
+            shirt: [0.25, 0.55, 0.3],
+            trousers: [0.35, 0.25, 0.2],
+        });
+    }
+    v
+}
+
+/// Towards `target` from `from`.
+fn dir(from: V3, target: V3) -> V3 {
+    (target - from).normalized()
+}
+
+fn smooth(prev: V3, target: V3, alpha: f64) -> V3 {
+    (prev * (1.0 - alpha) + target * alpha).normalized()
+}
+
+/// RealSense-like depth: per-pixel noise `sigma = 0.004 z^2` (the stereo relation
+/// `sigma = z^2 * subpixel / (f B)` with 0.08 px subpixel, f = 385 px, B = 50 mm), holes at
+/// depth edges and grazing surfaces, nothing nearer than 0.2 m or beyond 6 m.
+fn sensor_depth(b: &Buffers, rng: &mut impl Rng) -> Vec<f32> {
+    let (w, h) = (b.width as usize, b.height as usize);
+    let mut out = vec![0.0f32; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let z = b.depth[i];
+            if !(0.2..=6.0).contains(&z) || b.incidence[i] < 0.12 {
+                continue;
+            }
+            let mut edge = 0.0f32;
+            for j in [i.wrapping_sub(1), i + 1, i.wrapping_sub(w), i + w] {
+                if let Some(&zn) = b.depth.get(j) {
+                    edge = edge.max((zn - z).abs());
+                }
+            }
+            if edge > 0.05 + 0.02 * z && rng.random::<f32>() < 0.6 {
+                continue;
+            }
+            let g: f32 = StandardNormal.sample(rng);
+            out[i] = (z + 0.004 * z * z * g).max(0.0);
+        }
+    }
+    out
+}
+
+/// Linear colour to 8-bit (gamma 2.2) with a little sensor noise.
+fn sensor_rgb(b: &Buffers, rng: &mut impl Rng) -> Vec<u8> {
+    const STEPS: usize = 4096;
+    let lut: Vec<f32> = (0..=STEPS)
+        .map(|i| (i as f32 / STEPS as f32).powf(1.0 / 2.2) * 255.0)
+        .collect();
+    let mut out = Vec::with_capacity(b.colour.len() * 3);
+    for c in &b.colour {
+        // One noise draw per pixel, split over the channels.
+        let n = rng.random::<u32>();
+        for (k, ch) in c.iter().enumerate() {
+            let v = lut[(ch.clamp(0.0, 1.0) * STEPS as f32) as usize];
+            let noise = ((n >> (k * 8)) & 0xff) as f32 / 51.0 - 2.5;
+            out.push((v + noise + 0.5).clamp(0.0, 255.0) as u8);
+        }
+    }
+    out
+}
+
+/// Writes one sequence as a session folder in `out`. `progress` is called after each frame.
+pub fn simulate(
+    config: &SimConfig,
+    out: &Path,
+    progress: &mut dyn FnMut(usize),
+) -> Result<SimSummary> {
+    if config.frames == 0 {
+        return Err(SimError::Config("--frames must be at least 1".into()));
+    }
+    let k = Intrinsics::default();
+    let s = config.scenario;
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(
+        config.seed ^ (s as u64) << 32 ^ fnv(config.object.name),
+    );
+    let env = environment(s);
+    let people = people_for(s);
+    let means: Vec<Vec<f64>> = people
+        .iter()
+        .map(|p| faces::identity_mean(&p.name))
+        .collect();
+    let (dmin, dmax) = s.teacher_distance();
+    let teacher_z = rng.random_range(dmin..dmax);
+    let teacher_x = rng.random_range(-0.12..0.12);
+    let right_hand = rng.random::<bool>();
+    let gaze = gaze_timeline(config.frames, &mut rng);
+    let model = DetectorModel::default();
+    let mut writer = SessionWriter::create(
+        out,
+        &format!(
+            "{} / {} (simulated, seed {})",
+            s.name(),
+            config.object.name,
+            config.seed
+        ),
+        Some("simulator"),
+        k,
+    )?;
+    let label = config.object.name;
+    let mut images = Vec::new();
+    let mut annotations = Vec::new();
+    let mut summary = SimSummary {
+        scenario: s,
+        object: label.into(),
+        frames: config.frames,
+        frames_with_object: 0,
+        eye_contact_frames: 0,
+        frames_distractor_closer: 0,
+    };
+    let mut head = vec![v3(0.0, 0.0, -1.0); people.len()];
+    let walk_phase = rng.random_range(0.0..std::f64::consts::TAU);
+    let away_side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+    let mut prims: Vec<Primitive> = Vec::new();
+    for f in 0..config.frames {
+        let t = f as f64 / FPS;
+        prims.clear();
+        // Teacher.
+        let feet = v3(
+            teacher_x + 0.03 * (0.4 * t).sin(),
+            CAMERA_HEIGHT,
+            teacher_z + 0.03 * (0.3 * t).cos(),
+        );
+        let facing = dir(feet, v3(0.0, CAMERA_HEIGHT, 0.0));
+        let teacher = &people[0];
+        // Pose the body once with a guess of the head direction to place the hand.
+        let reach = if s == Scenario::Constrained || s == Scenario::Test {
+            0.42
+        } else {
+            0.36
+        };
+        let side = if right_hand { 1.0 } else { -1.0 };
+        let right_vec = v3(0.0, 1.0, 0.0).cross(facing);
+        let chest = v3(feet.x, CAMERA_HEIGHT - 1.25, feet.z);
+        let wrist_target = chest
+            + facing * (reach + 0.05 * (0.9 * t).sin())
+            + right_vec * (side * (0.14 + 0.05 * (0.6 * t).cos()))
+            + v3(0.0, 0.06 * (0.7 * t).sin(), 0.0);
+        let mut pose = Pose {
+            feet,
+            facing,
+            head_dir: head[0],
+            gaze_dir: head[0],
+            right_wrist: right_hand.then_some(wrist_target),
+            left_wrist: (!right_hand).then_some(wrist_target),
+            stride: 0.0,
+        };
+        let j0 = teacher.joints(&pose, CAMERA_HEIGHT);
+        let (hand, wrist, elbow) = if right_hand {
+            (j0.right_hand, j0.body[4], j0.body[3])
+        } else {
+            (j0.left_hand, j0.body[7], j0.body[6])
+        };
+        let fore = (wrist - elbow).normalized();
+        let obj_c = hand + fore * 0.05 + v3(0.0, -0.04, 0.0);
+        let obj_rot =
+            Rot::yaw_pitch_roll(0.5 * t + 1.0, 0.3 * (0.7 * t).sin(), 0.25 * (0.5 * t).sin());
+        // Gaze and head.
+        let eyes = (j0.body[15] + j0.body[16]) * 0.5;
+        let target = match gaze[f] {
+            Gaze::Camera => v3(0.0, 0.0, 0.0),
+            Gaze::Object => obj_c,
+            Gaze::Away => v3(away_side * 1.8, CAMERA_HEIGHT - 1.5, feet.z * 0.5),
+        };
+        let gaze_dir = dir(eyes, target);
+        let head_goal = (facing * 0.25 + gaze_dir * 0.75).normalized();
+        head[0] = smooth(head[0], head_goal, 1.0 - (-1.0 / (FPS * 0.25)).exp());
+        pose.head_dir = head[0];
+        pose.gaze_dir = gaze_dir;
+        let mut joints = vec![teacher.joints(&pose, CAMERA_HEIGHT)];
+        let mut poses = vec![pose];
+        // Distractors.
+        if s == Scenario::WithDistractors {
+            // A walker crossing between the camera and the teacher.
+            let phase = (0.25 * t + walk_phase).sin();
+            let x = 1.7 * phase;
+            let vx = (0.25 * t + walk_phase).cos();
+            let walker_feet = v3(x, CAMERA_HEIGHT, 1.25);
+            let walk_dir = v3(vx.signum(), 0.0, 0.0);
+            let look = if (t * 0.4).sin() > 0.7 {
+                dir(walker_feet + v3(0.0, -1.6, 0.0), v3(0.0, 0.0, 0.0))
+            } else {
+                walk_dir
+            };
+            head[1] = smooth(head[1], look, 0.4);
+            let p1 = Pose {
+                feet: walker_feet,
+                facing: walk_dir,
+                head_dir: head[1],
+                gaze_dir: head[1],
+                right_wrist: None,
+                left_wrist: None,
+                stride: t * 5.0,
+            };
+            joints.push(people[1].joints(&p1, CAMERA_HEIGHT));
+            poses.push(p1);
+            // A bystander behind the teacher who looks around, sometimes at the robot.
+            let by_feet = v3(-0.95, CAMERA_HEIGHT, 3.1);
+            let look = if (t * 0.3 + 1.0).sin() > 0.5 {
+                dir(by_feet + v3(0.0, -1.6, 0.0), v3(0.0, 0.0, 0.0))
+            } else {
+                v3((0.5 * t).sin(), 0.0, -0.4).normalized()
+            };
+            head[2] = smooth(head[2], look, 0.3);
+            let p2 = Pose {
+                feet: by_feet,
+                facing: v3(0.3, 0.0, -1.0).normalized(),
+                head_dir: head[2],
+                gaze_dir: head[2],
+                right_wrist: None,
+                left_wrist: None,
+                stride: 0.0,
+            };
+            joints.push(people[2].joints(&p2, CAMERA_HEIGHT));
+            poses.push(p2);
+            // A crate on a stand, nearer than the held object.
+            objects::primitives(
+                "crate",
+                v3(-0.36, 0.22, 1.05),
+                &Rot::yaw_pitch(0.3, 0.0),
+                ID_PROP,
+                &mut prims,
+            );
+        }
+        for (p, j) in people.iter().zip(&joints) {
+            p.primitives(j, &mut prims);
+        }
+        objects::primitives(label, obj_c, &obj_rot, ID_OBJECT, &mut prims);
+        let buffers = render(&k, &env, &prims);
+
+        // Ground truth from the render.
+        let mut mask = Mask::new(k.width, k.height);
+        let mut obj_depths = Vec::new();
+        let mut nearest_other = f32::INFINITY;
+        for (i, (&id, &z)) in buffers.id.iter().zip(&buffers.depth).enumerate() {
+            if id == ID_OBJECT {
+                mask.set((i as u32) % k.width, (i as u32) / k.width, true);
+                obj_depths.push(z);
+            } else if id != ID_TEACHER && id != 0 {
+                nearest_other = nearest_other.min(z);
+            }
+        }
+        obj_depths.sort_by(f32::total_cmp);
+        let obj_depth = obj_depths.get(obj_depths.len() / 2).copied();
+        let area = mask.area();
+        let bbox = if area >= 30 { mask.bbox() } else { None };
+        let distractor_closer = obj_depth.is_some_and(|d| nearest_other < d);
+        summary.frames_distractor_closer += usize::from(distractor_closer);
+
+        // Observations: skeletons (in a shuffled order, as OpenPose does not keep identities)
+        // and face embeddings.
+        let mut observed: Vec<(usize, Skeleton)> = Vec::new();
+        for (pi, (p, j)) in people.iter().zip(&joints).enumerate() {
+            if let Some(sk) = observe(p, j, &k, &buffers, &model, &mut rng) {
+                observed.push((pi, sk));
+            }
+        }
+        let n_obs = observed.len();
+        for i in (1..n_obs).rev() {
+            observed.swap(i, rng.random_range(0..=i));
+        }
+        let mut people_json = Vec::new();
+        for (pi, p) in people.iter().enumerate() {
+            let idx = observed.iter().position(|(q, _)| *q == pi);
+            let j = &joints[pi];
+            let head_fwd = j.head_rot.apply(v3(0.0, 0.0, 1.0));
+            let angle = head_fwd
+                .dot(dir(j.head_centre, v3(0.0, 0.0, 0.0)))
+                .clamp(-1.0, 1.0)
+                .acos();
+            let face_seen = idx.is_some_and(|i| observed[i].1.face.is_some()) && angle < 1.3;
+            let embedding =
+                face_seen.then(|| faces::observe(&means[pi], j.head_centre.z, angle, &mut rng));
+            people_json.push(json!({
+                "name": p.name,
+                "skeleton_index": idx,
+                "distance_m": poses[pi].feet.z,
+                "head_angle_to_camera_rad": angle,
+                "face_embedding": embedding,
+            }));
+        }
+        let skeletons: Vec<Skeleton> = observed.into_iter().map(|(_, s)| s).collect();
+        let eye_contact = gaze[f] == Gaze::Camera;
+        summary.eye_contact_frames += usize::from(eye_contact);
+        summary.frames_with_object += usize::from(bbox.is_some());
+        let hand_name = if right_hand { "right" } else { "left" };
+        let truth = json!({
+            "frame": f,
+            "timestamp_s": t,
+            "scenario": s.name(),
+            "object": label,
+            "teacher_skeleton_index": people_json[0]["skeleton_index"],
+            "eye_contact": eye_contact,
+            "gaze_target": gaze[f],
+            "holding_hand": hand_name,
+            "looked_at_hand": (gaze[f] == Gaze::Object).then_some(hand_name),
+            "object_box_xywh": bbox.map(|b| b.to_xywh()),
+            "object_area_px": area,
+            "object_depth_m": obj_depth,
+            "distractor_closer_than_object": distractor_closer,
+            "people": people_json,
+        });
+
+        let rgb = Rgb8Image::from_raw(k.width, k.height, sensor_rgb(&buffers, &mut rng))
+            .map_err(|e| SimError::Config(e.to_string()))?;
+        let depth = DepthImage::from_metres(k.width, k.height, sensor_depth(&buffers, &mut rng))
+            .map_err(|e| SimError::Config(e.to_string()))?;
+        let frame =
+            Frame::new(f as u64, t, rgb, depth, k).map_err(|e| SimError::Config(e.to_string()))?;
+        writer.add_frame_with_truth(&frame, Some(&skeletons), Some(&truth), Some(&mask))?;
+        images.push(CocoImage {
+            id: f as u64,
+            file_name: format!("rgb/{f:06}.png"),
+            width: k.width,
+            height: k.height,
+        });
+        if let Some(b) = bbox {
+            annotations.push(CocoAnnotation {
+                id: annotations.len() as u64 + 1,
+                image_id: f as u64,
+                category_id: 1,
+                bbox: b.to_xywh(),
+                area: Some(area as f64),
+                iscrowd: 0,
+            });
+        }
+        progress(f + 1);
+    }
+    writer.set_ground_truth(&CocoGroundTruth {
+        images,
+        annotations,
+        categories: vec![CocoCategory {
+            id: 1,
+            name: label.into(),
+        }],
+    })?;
+    writer.finish()?;
+    Ok(summary)
+}
+
+fn fnv(s: &str) -> u64 {
+    s.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x1000_0000_01b3)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eye_contact_phases_have_the_stated_lengths() {
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(4);
+        for _ in 0..20 {
+            let g = gaze_timeline(300, &mut rng);
+            assert_eq!(g.len(), 300);
+            let mut run = 0;
+            for (i, x) in g.iter().enumerate() {
+                if *x == Gaze::Camera {
+                    run += 1;
+                }
+                let ends = *x != Gaze::Camera || i == g.len() - 1;
+                if ends && run > 0 {
+                    let secs = run as f64 / FPS;
+                    if i != g.len() - 1 {
+                        assert!((0.5..=4.05).contains(&secs), "phase of {secs} s");
+                    }
+                    run = 0;
+                }
+            }
+            assert!(g.contains(&Gaze::Object) && g.contains(&Gaze::Away));
+        }
+    }
+}
