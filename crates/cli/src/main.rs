@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod classifier;
+mod sim;
 
 /// Exit code for input that is malformed or inconsistent.
 const EXIT_BAD_INPUT: u8 = 2;
@@ -33,6 +34,8 @@ enum Command {
     /// Train and apply the learning core's classifiers (RBF-SVM, FALKON) on CSV data.
     #[command(subcommand)]
     Classifier(classifier::ClassifierCmd),
+    /// Write simulated RGB-D teaching sessions (the paper's scenarios) with exact ground truth.
+    Sim(sim::SimArgs),
 }
 
 /// A failed command: its exit code and the one line to print.
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Inspect { path } => inspect(path),
         Command::Classifier(cmd) => classifier::run(cmd),
+        Command::Sim(a) => sim::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -12,6 +12,7 @@ pub mod faces;
 pub mod geom;
 pub mod objects;
 pub mod people;
+pub mod preview;
 pub mod render;
 mod scene;
 

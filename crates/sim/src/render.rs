@@ -205,6 +205,15 @@ impl Primitive {
         }
     }
 
+    /// A lower bound of the primitive's depth (z) anywhere.
+    fn near_z(&self) -> f64 {
+        match self.shape {
+            Shape::Sphere { c, r } => c.z - r,
+            Shape::Capsule { a, b, r } | Shape::Cylinder { a, b, r } => a.z.min(b.z) - r,
+            Shape::Box { c, half, .. } => c.z - half.norm(),
+        }
+    }
+
     /// Conservative pixel rectangle `[x0, x1) x [y0, y1)`, or `None` if behind the camera.
     fn screen_rect(&self, k: &Intrinsics) -> Option<(f64, f64, f64, f64)> {
         let sphere = |c: V3, r: f64| -> Option<(f64, f64, f64, f64)> {
@@ -289,7 +298,13 @@ pub struct Environment {
     pub brightness: f32,
 }
 
+/// Renders the background and `prims`.
 pub fn render(k: &Intrinsics, env: &Environment, prims: &[Primitive]) -> Buffers {
+    render_over(k, env, &background(k, env), prims)
+}
+
+/// The wall and floor alone (the same for every frame of a session).
+pub fn background(k: &Intrinsics, env: &Environment) -> Buffers {
     let (w, h) = (k.width, k.height);
     let n = (w * h) as usize;
     let mut b = Buffers {
@@ -346,7 +361,35 @@ pub fn render(k: &Intrinsics, env: &Environment, prims: &[Primitive]) -> Buffers
             b.incidence[i] = ray.dot(normal).abs() as f32;
         }
     }
-    for p in prims {
+    b
+}
+
+/// Renders `prims` over a copy of `background`.
+pub fn render_over(
+    k: &Intrinsics,
+    env: &Environment,
+    background: &Buffers,
+    prims: &[Primitive],
+) -> Buffers {
+    let (w, h) = (k.width, k.height);
+    let mut b = Buffers {
+        width: w,
+        height: h,
+        colour: background.colour.clone(),
+        depth: background.depth.clone(),
+        id: background.id.clone(),
+        incidence: background.incidence.clone(),
+    };
+    let shade = |n: V3, base: [f32; 3]| {
+        let lambert = (-(n.dot(env.light))).max(0.0) as f32;
+        let s = (env.ambient + (1.0 - env.ambient) * lambert) * env.brightness;
+        [base[0] * s, base[1] * s, base[2] * s]
+    };
+    // Front to back, so that pixels already covered by something nearer skip the ray test.
+    let mut order: Vec<(f64, &Primitive)> = prims.iter().map(|p| (p.near_z(), p)).collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (near, p) in order {
+        let near = near as f32;
         let Some((x0, x1, y0, y1)) = p.screen_rect(k) else {
             continue;
         };
@@ -356,6 +399,9 @@ pub fn render(k: &Intrinsics, env: &Environment, prims: &[Primitive]) -> Buffers
         let yb = y1.ceil().clamp(0.0, f64::from(h)) as u32;
         for y in ya..yb {
             for x in xa..xb {
+                if b.depth[(y * w + x) as usize] <= near {
+                    continue;
+                }
                 let d = v3(
                     (f64::from(x) + 0.5 - k.cx) / k.fx,
                     (f64::from(y) + 0.5 - k.cy) / k.fy,

@@ -13,7 +13,7 @@ use socialteach_types::{DepthImage, Frame, Intrinsics, Mask, Rgb8Image, Skeleton
 use crate::geom::{v3, Rot, V3};
 use crate::objects::{self, ObjectModel};
 use crate::people::{observe, DetectorModel, Person, Pose};
-use crate::render::{render, Buffers, Environment, Primitive, SurfaceId};
+use crate::render::{background, render_over, Buffers, Environment, Primitive, SurfaceId};
 use crate::{faces, Result, SimError};
 
 /// Frames per second of simulated time (the paper's acquisition rate).
@@ -226,7 +226,7 @@ fn smooth(prev: V3, target: V3, alpha: f64) -> V3 {
 /// RealSense-like depth: per-pixel noise `sigma = 0.004 z^2` (the stereo relation
 /// `sigma = z^2 * subpixel / (f B)` with 0.08 px subpixel, f = 385 px, B = 50 mm), holes at
 /// depth edges and grazing surfaces, nothing nearer than 0.2 m or beyond 6 m.
-fn sensor_depth(b: &Buffers, rng: &mut impl Rng) -> Vec<f32> {
+pub(crate) fn sensor_depth(b: &Buffers, rng: &mut impl Rng) -> Vec<f32> {
     let (w, h) = (b.width as usize, b.height as usize);
     let mut out = vec![0.0f32; w * h];
     for y in 0..h {
@@ -323,7 +323,8 @@ pub fn simulate(
     let walk_phase = rng.random_range(0.0..std::f64::consts::TAU);
     let away_side = if rng.random::<bool>() { 1.0 } else { -1.0 };
     let mut prims: Vec<Primitive> = Vec::new();
-    for f in 0..config.frames {
+    let backdrop = background(&k, &env);
+    for (f, &phase) in gaze.iter().enumerate() {
         let t = f as f64 / FPS;
         prims.clear();
         // Teacher.
@@ -368,7 +369,7 @@ pub fn simulate(
             Rot::yaw_pitch_roll(0.5 * t + 1.0, 0.3 * (0.7 * t).sin(), 0.25 * (0.5 * t).sin());
         // Gaze and head.
         let eyes = (j0.body[15] + j0.body[16]) * 0.5;
-        let target = match gaze[f] {
+        let target = match phase {
             Gaze::Camera => v3(0.0, 0.0, 0.0),
             Gaze::Object => obj_c,
             Gaze::Away => v3(away_side * 1.8, CAMERA_HEIGHT - 1.5, feet.z * 0.5),
@@ -383,8 +384,8 @@ pub fn simulate(
         // Distractors.
         if s == Scenario::WithDistractors {
             // A walker crossing between the camera and the teacher.
-            let phase = (0.25 * t + walk_phase).sin();
-            let x = 1.7 * phase;
+            let walk = (0.25 * t + walk_phase).sin();
+            let x = 1.7 * walk;
             let vx = (0.25 * t + walk_phase).cos();
             let walker_feet = v3(x, CAMERA_HEIGHT, 1.25);
             let walk_dir = v3(vx.signum(), 0.0, 0.0);
@@ -437,7 +438,7 @@ pub fn simulate(
             p.primitives(j, &mut prims);
         }
         objects::primitives(label, obj_c, &obj_rot, ID_OBJECT, &mut prims);
-        let buffers = render(&k, &env, &prims);
+        let buffers = render_over(&k, &env, &backdrop, &prims);
 
         // Ground truth from the render.
         let mut mask = Mask::new(k.width, k.height);
@@ -455,7 +456,8 @@ pub fn simulate(
         let obj_depth = obj_depths.get(obj_depths.len() / 2).copied();
         let area = mask.area();
         let bbox = if area >= 30 { mask.bbox() } else { None };
-        let distractor_closer = obj_depth.is_some_and(|d| nearest_other < d);
+        // Against the held object's true distance, so that a distractor hiding it counts.
+        let distractor_closer = f64::from(nearest_other) < obj_c.z - 0.03;
         summary.frames_distractor_closer += usize::from(distractor_closer);
 
         // Observations: skeletons (in a shuffled order, as OpenPose does not keep identities)
@@ -491,7 +493,7 @@ pub fn simulate(
             }));
         }
         let skeletons: Vec<Skeleton> = observed.into_iter().map(|(_, s)| s).collect();
-        let eye_contact = gaze[f] == Gaze::Camera;
+        let eye_contact = phase == Gaze::Camera;
         summary.eye_contact_frames += usize::from(eye_contact);
         summary.frames_with_object += usize::from(bbox.is_some());
         let hand_name = if right_hand { "right" } else { "left" };
@@ -502,9 +504,9 @@ pub fn simulate(
             "object": label,
             "teacher_skeleton_index": people_json[0]["skeleton_index"],
             "eye_contact": eye_contact,
-            "gaze_target": gaze[f],
+            "gaze_target": phase,
             "holding_hand": hand_name,
-            "looked_at_hand": (gaze[f] == Gaze::Object).then_some(hand_name),
+            "looked_at_hand": (phase == Gaze::Object).then_some(hand_name),
             "object_box_xywh": bbox.map(|b| b.to_xywh()),
             "object_area_px": area,
             "object_depth_m": obj_depth,
@@ -558,6 +560,46 @@ fn fnv(s: &str) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn flat(z: f32) -> Buffers {
+        let n = 200 * 100;
+        Buffers {
+            width: 200,
+            height: 100,
+            colour: vec![[0.5; 3]; n],
+            depth: vec![z; n],
+            id: vec![0; n],
+            incidence: vec![1.0; n],
+        }
+    }
+
+    fn noise_std(z: f32) -> f64 {
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(9);
+        let d = sensor_depth(&flat(z), &mut rng);
+        let e: Vec<f64> = d
+            .iter()
+            .filter(|&&v| v > 0.0)
+            .map(|&v| f64::from(v - z))
+            .collect();
+        (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt()
+    }
+
+    #[test]
+    fn depth_noise_grows_with_the_square_of_distance() {
+        let (near, far) = (noise_std(0.7), noise_std(2.0));
+        println!(
+            "depth noise std: {:.2} mm at 0.7 m, {:.2} mm at 2 m",
+            near * 1e3,
+            far * 1e3
+        );
+        assert!(far >= 4.0 * near, "{far} vs {near}");
+        // Out of range and grazing surfaces give holes.
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(1);
+        assert!(sensor_depth(&flat(7.0), &mut rng).iter().all(|&v| v == 0.0));
+        let mut grazing = flat(1.0);
+        grazing.incidence.fill(0.05);
+        assert!(sensor_depth(&grazing, &mut rng).iter().all(|&v| v == 0.0));
+    }
 
     #[test]
     fn eye_contact_phases_have_the_stated_lengths() {
