@@ -36,6 +36,15 @@ enum Command {
     Classifier(classifier::ClassifierCmd),
     /// Write simulated RGB-D teaching sessions (the paper's scenarios) with exact ground truth.
     Sim(sim::SimArgs),
+    /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
+    Eval {
+        /// Ground truth, COCO JSON.
+        #[arg(long)]
+        gt: PathBuf,
+        /// Detections, COCO results JSON (array of image_id, category_id, bbox, score).
+        #[arg(long)]
+        dt: PathBuf,
+    },
 }
 
 /// A failed command: its exit code and the one line to print.
@@ -67,12 +76,23 @@ fn inspect(path: PathBuf) -> Result<(), Failure> {
     Ok(())
 }
 
+fn eval(gt: PathBuf, dt: PathBuf) -> Result<(), Failure> {
+    let report = socialteach_eval::evaluate_files(&gt, &dt).map_err(|e| match e {
+        socialteach_eval::EvalError::Input(e) => Failure::bad_input(e.to_string()),
+        other => Failure::other(other.to_string()),
+    })?;
+    let text = serde_json::to_string_pretty(&report).map_err(|e| Failure::other(e.to_string()))?;
+    println!("{text}");
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect { path } => inspect(path),
         Command::Classifier(cmd) => classifier::run(cmd),
         Command::Sim(a) => sim::run(a),
+        Command::Eval { gt, dt } => eval(gt, dt),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

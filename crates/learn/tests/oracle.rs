@@ -1,7 +1,7 @@
 //! The learning core held to its oracles: scikit-learn 1.9.1 and numpy references, run on the
 //! same data by `oracles/learn/make_fixtures.py` (fixtures in `tests/fixtures/`).
 
-#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
 

@@ -1,0 +1,209 @@
+//! COCO bounding-box evaluation: the 12 standard statistics and AP@0.5 per class, computed by
+//! `hotcoco` (checked bit-identical to pycocotools, see `tests/golden.rs`) after our own
+//! validation of both files, because hotcoco is more lenient than pycocotools (unknown image
+//! ids only warn, a missing `area` is filled from the box) and a bad file must fail with the
+//! field named instead of giving a silently different score.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use socialteach_formats::coco::CocoGroundTruth;
+use socialteach_formats::FormatError;
+
+/// Names of the 12 COCO statistics, in pycocotools' `summarize()` order.
+pub const STAT_NAMES: [&str; 12] = [
+    "AP@[.50:.95] all 100",
+    "AP@.50 all 100",
+    "AP@.75 all 100",
+    "AP small",
+    "AP medium",
+    "AP large",
+    "AR all 1",
+    "AR all 10",
+    "AR all 100",
+    "AR small",
+    "AR medium",
+    "AR large",
+];
+
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// A malformed input file, with the field named.
+    #[error(transparent)]
+    Input(#[from] FormatError),
+    /// The evaluator failed on validated input.
+    #[error("evaluation failed: {0}")]
+    Evaluator(String),
+}
+
+pub type Result<T> = std::result::Result<T, EvalError>;
+
+/// One detection in the COCO results format.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CocoDetection {
+    pub image_id: u64,
+    pub category_id: u64,
+    /// `[x, y, width, height]`.
+    pub bbox: [f64; 4],
+    pub score: f64,
+}
+
+/// What `socialteach eval` prints.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EvalReport {
+    /// The 12 COCO statistics (`-1` where undefined, as pycocotools).
+    pub stats: Vec<f64>,
+    /// AP at IoU 0.5 (all areas, 100 detections) per category name; `-1` for a category with
+    /// no ground truth.
+    pub ap50_per_class: BTreeMap<String, f64>,
+    /// `stats[1]`.
+    pub map50: f64,
+    pub images: usize,
+    pub ground_truth_boxes: usize,
+    pub detections: usize,
+}
+
+/// Reads and validates a detections file against the ground truth.
+pub fn read_detections(path: &Path, gt: &CocoGroundTruth) -> Result<Vec<CocoDetection>> {
+    let text = std::fs::read_to_string(path).map_err(|e| FormatError::io(path, &e))?;
+    let mut de = serde_json::Deserializer::from_str(&text);
+    let dets: Vec<CocoDetection> = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let field = match e.path().to_string().as_str() {
+            "." => "(root)".to_string(),
+            p => p.to_string(),
+        };
+        let msg = e.into_inner().to_string();
+        let msg = msg.find(" at line ").map_or(msg.as_str(), |i| &msg[..i]).to_string();
+        FormatError::new(path, field, format!("{msg} (a detections file is a JSON array of {{image_id, category_id, bbox, score}})"))
+    })?;
+    let images: HashSet<u64> = gt.images.iter().map(|i| i.id).collect();
+    let cats: HashSet<u64> = gt.categories.iter().map(|c| c.id).collect();
+    for (i, d) in dets.iter().enumerate() {
+        let here = |f: &str| format!("[{i}].{f}");
+        if !images.contains(&d.image_id) {
+            return Err(FormatError::new(
+                path,
+                here("image_id"),
+                format!("{} is not an image of the ground truth", d.image_id),
+            )
+            .into());
+        }
+        if !cats.contains(&d.category_id) {
+            return Err(FormatError::new(
+                path,
+                here("category_id"),
+                format!("{} is not a category of the ground truth", d.category_id),
+            )
+            .into());
+        }
+        let [x, y, w, h] = d.bbox;
+        if !(x.is_finite()
+            && y.is_finite()
+            && w.is_finite()
+            && h.is_finite()
+            && w >= 0.0
+            && h >= 0.0)
+        {
+            return Err(FormatError::new(
+                path,
+                here("bbox"),
+                format!(
+                    "{:?} is not a box: finite values, width and height >= 0",
+                    d.bbox
+                ),
+            )
+            .into());
+        }
+        if !d.score.is_finite() {
+            return Err(FormatError::new(
+                path,
+                here("score"),
+                format!("{} is not a finite score", d.score),
+            )
+            .into());
+        }
+    }
+    Ok(dets)
+}
+
+/// Validates both files and evaluates.
+pub fn evaluate_files(gt_path: &Path, dt_path: &Path) -> Result<EvalReport> {
+    let gt = CocoGroundTruth::read(gt_path)?;
+    if gt.annotations.iter().any(|a| a.area.is_none()) {
+        let i = gt
+            .annotations
+            .iter()
+            .position(|a| a.area.is_none())
+            .unwrap_or(0);
+        return Err(FormatError::new(
+            gt_path,
+            format!("annotations[{i}].area"),
+            "missing; COCO evaluation bins boxes by it",
+        )
+        .into());
+    }
+    let dets = read_detections(dt_path, &gt)?;
+    let coco_gt =
+        hotcoco::coco::COCO::new(gt_path).map_err(|e| EvalError::Evaluator(e.to_string()))?;
+    let report_empty = dets.is_empty();
+    let mut stats = vec![-1.0; 12];
+    let mut per_class = BTreeMap::new();
+    let names: HashMap<u64, &str> = gt
+        .categories
+        .iter()
+        .map(|c| (c.id, c.name.as_str()))
+        .collect();
+    if !report_empty {
+        let coco_dt = coco_gt
+            .load_res(dt_path)
+            .map_err(|e| EvalError::Evaluator(e.to_string()))?;
+        let mut ev =
+            hotcoco::detection::COCOeval::new(coco_gt, coco_dt, hotcoco::params::IouType::Bbox);
+        // evaluate + accumulate + summarize_lines (which fills `stats` without printing).
+        ev.evaluate()
+            .map_err(|e| EvalError::Evaluator(e.to_string()))?;
+        ev.accumulate();
+        let _ = ev.summarize_lines();
+        stats = ev
+            .stats()
+            .map(<[f64]>::to_vec)
+            .ok_or_else(|| EvalError::Evaluator("no statistics".into()))?;
+        if let Some(acc) = ev.accumulated() {
+            let s = acc.shape;
+            for (k, cat) in acc.cat_ids.iter().enumerate() {
+                let vals: Vec<f64> = (0..s.r)
+                    .map(|r| acc.precision[s.precision_idx(0, r, k, 0, s.m - 1)])
+                    .filter(|&p| p > -1.0)
+                    .collect();
+                let ap = if vals.is_empty() {
+                    -1.0
+                } else {
+                    vals.iter().sum::<f64>() / vals.len() as f64
+                };
+                per_class.insert(names.get(cat).copied().unwrap_or("?").to_string(), ap);
+            }
+        }
+    } else {
+        for c in &gt.categories {
+            let has_gt = gt
+                .annotations
+                .iter()
+                .any(|a| a.category_id == c.id && a.iscrowd == 0);
+            per_class.insert(c.name.clone(), if has_gt { 0.0 } else { -1.0 });
+        }
+        // No detections: AP and AR are 0 where ground truth exists (pycocotools cannot load an
+        // empty result file at all).
+        if gt.annotations.iter().any(|a| a.iscrowd == 0) {
+            stats = vec![0.0; 12];
+        }
+    }
+    Ok(EvalReport {
+        map50: stats[1],
+        stats,
+        ap50_per_class: per_class,
+        images: gt.images.len(),
+        ground_truth_boxes: gt.annotations.len(),
+        detections: dets.len(),
+    })
+}
