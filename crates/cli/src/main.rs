@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod annotate;
 mod classifier;
 mod sim;
 
@@ -36,6 +37,8 @@ enum Command {
     Classifier(classifier::ClassifierCmd),
     /// Write simulated RGB-D teaching sessions (the paper's scenarios) with exact ground truth.
     Sim(sim::SimArgs),
+    /// Automatic ground truth for a session's frames, written as COCO results JSON.
+    Annotate(annotate::AnnotateArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {
         /// Ground truth, COCO JSON.
@@ -92,6 +95,7 @@ fn main() -> ExitCode {
         Command::Inspect { path } => inspect(path),
         Command::Classifier(cmd) => classifier::run(cmd),
         Command::Sim(a) => sim::run(a),
+        Command::Annotate(a) => annotate::run(a),
         Command::Eval { gt, dt } => eval(gt, dt),
     };
     match result {
