@@ -221,8 +221,7 @@ impl DispBlobber {
     /// marked with `mark`; returns the number of pixels.
     fn flood(
         fill: &mut [u32],
-        stack: &mut Vec<u32>,
-        region: &mut Vec<u32>,
+        (stack, region): (&mut Vec<u32>, &mut Vec<u32>),
         img: &[u8],
         (w, h): (usize, usize),
         seed: usize,
@@ -317,8 +316,7 @@ impl DispBlobber {
             let range = (max - max / p.ratio_low, max + max / p.ratio_high);
             let size = Self::flood(
                 &mut self.fill,
-                &mut self.stack,
-                &mut self.region,
+                (&mut self.stack, &mut self.region),
                 &aux,
                 (w, h),
                 i,
@@ -341,8 +339,7 @@ impl DispBlobber {
         self.gen = self.gen.wrapping_add(1).max(1);
         let area = Self::flood(
             &mut self.fill,
-            &mut self.stack,
-            &mut self.region,
+            (&mut self.stack, &mut self.region),
             &disp,
             (w, h),
             seed,
