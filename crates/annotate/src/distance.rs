@@ -111,6 +111,7 @@ fn reflect101(i: i64, n: i64) -> usize {
 /// Separable 5x5 Gaussian blur of `src` into `dst` (via `tmp`).
 fn blur(src: &[u8], tmp: &mut [u8], dst: &mut [u8], w: usize, h: usize, sigma: f64) {
     let k = gauss5(sigma);
+    let k16 = k.map(|v| v as u16);
     let tap = |get: &dyn Fn(usize) -> u8, c: usize, n: usize| -> u8 {
         let mut acc = 128u32;
         if c >= 2 && c + 2 < n {
@@ -128,12 +129,13 @@ fn blur(src: &[u8], tmp: &mut [u8], dst: &mut [u8], w: usize, h: usize, sigma: f
         let row = &src[y * w..(y + 1) * w];
         let out = &mut tmp[y * w..(y + 1) * w];
         for x in 2..w.saturating_sub(2) {
-            let v = 128
-                + k[0] * u32::from(row[x - 2])
-                + k[1] * u32::from(row[x - 1])
-                + k[2] * u32::from(row[x])
-                + k[3] * u32::from(row[x + 1])
-                + k[4] * u32::from(row[x + 2]);
+            // Weights sum to 256: the 8-bit products sum to <= 65 408, so 16-bit lanes suffice.
+            let v = 128u16
+                + k16[0] * u16::from(row[x - 2])
+                + k16[1] * u16::from(row[x - 1])
+                + k16[2] * u16::from(row[x])
+                + k16[3] * u16::from(row[x + 1])
+                + k16[4] * u16::from(row[x + 2]);
             out[x] = (v >> 8) as u8;
         }
         for x in (0..w.min(2)).chain(w.saturating_sub(2).max(2)..w) {
@@ -145,12 +147,12 @@ fn blur(src: &[u8], tmp: &mut [u8], dst: &mut [u8], w: usize, h: usize, sigma: f
             let rows: [&[u8]; 5] = std::array::from_fn(|t| &tmp[(y + t - 2) * w..(y + t - 1) * w]);
             let out = &mut dst[y * w..(y + 1) * w];
             for x in 0..w {
-                let v = 128
-                    + k[0] * u32::from(rows[0][x])
-                    + k[1] * u32::from(rows[1][x])
-                    + k[2] * u32::from(rows[2][x])
-                    + k[3] * u32::from(rows[3][x])
-                    + k[4] * u32::from(rows[4][x]);
+                let v = 128u16
+                    + k16[0] * u16::from(rows[0][x])
+                    + k16[1] * u16::from(rows[1][x])
+                    + k16[2] * u16::from(rows[2][x])
+                    + k16[3] * u16::from(rows[3][x])
+                    + k16[4] * u16::from(rows[4][x]);
                 out[x] = (v >> 8) as u8;
             }
         } else {
