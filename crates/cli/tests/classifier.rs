@@ -3,19 +3,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
 
 use std::path::Path;
-use std::process::Command;
 
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_socialteach"))
-        .args(args)
-        .output()
-        .expect("run socialteach");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::run;
 
 /// Two noisy rings: label 1 inside radius 1, written with a header and -1/1 labels.
 fn rings_csv(dir: &Path, n: usize) -> String {

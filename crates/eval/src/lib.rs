@@ -67,16 +67,13 @@ pub struct EvalReport {
 /// Reads and validates a detections file against the ground truth.
 pub fn read_detections(path: &Path, gt: &CocoGroundTruth) -> Result<Vec<CocoDetection>> {
     let text = std::fs::read_to_string(path).map_err(|e| FormatError::io(path, &e))?;
-    let mut de = serde_json::Deserializer::from_str(&text);
-    let dets: Vec<CocoDetection> = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let field = match e.path().to_string().as_str() {
-            "." => "(root)".to_string(),
-            p => p.to_string(),
-        };
-        let msg = e.into_inner().to_string();
-        let msg = msg.find(" at line ").map_or(msg.as_str(), |i| &msg[..i]).to_string();
-        FormatError::new(path, field, format!("{msg} (a detections file is a JSON array of {{image_id, category_id, bbox, score}})"))
-    })?;
+    let dets: Vec<CocoDetection> =
+        socialteach_formats::coco::parse_json(&text, path).map_err(|mut e| {
+            e.problem.push_str(
+                " (a detections file is a JSON array of {image_id, category_id, bbox, score})",
+            );
+            e
+        })?;
     let images: HashSet<u64> = gt.images.iter().map(|i| i.id).collect();
     let cats: HashSet<u64> = gt.categories.iter().map(|c| c.id).collect();
     for (i, d) in dets.iter().enumerate() {
@@ -97,24 +94,8 @@ pub fn read_detections(path: &Path, gt: &CocoGroundTruth) -> Result<Vec<CocoDete
             )
             .into());
         }
-        let [x, y, w, h] = d.bbox;
-        if !(x.is_finite()
-            && y.is_finite()
-            && w.is_finite()
-            && h.is_finite()
-            && w >= 0.0
-            && h >= 0.0)
-        {
-            return Err(FormatError::new(
-                path,
-                here("bbox"),
-                format!(
-                    "{:?} is not a box: finite values, width and height >= 0",
-                    d.bbox
-                ),
-            )
-            .into());
-        }
+        socialteach_formats::coco::check_xywh(&d.bbox)
+            .map_err(|why| FormatError::new(path, here("bbox"), why))?;
         if !d.score.is_finite() {
             return Err(FormatError::new(
                 path,

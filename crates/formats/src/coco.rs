@@ -104,23 +104,7 @@ impl CocoGroundTruth {
                     format!("no category has id {}", a.category_id),
                 ));
             }
-            let [x, y, w, h] = a.bbox;
-            if !(x.is_finite()
-                && y.is_finite()
-                && w.is_finite()
-                && h.is_finite()
-                && w >= 0.0
-                && h >= 0.0)
-            {
-                return Err(FormatError::new(
-                    file,
-                    here("bbox"),
-                    format!(
-                        "{:?} is not a box: values must be finite, width and height >= 0",
-                        a.bbox
-                    ),
-                ));
-            }
+            check_xywh(&a.bbox).map_err(|why| FormatError::new(file, here("bbox"), why))?;
             if let Some(area) = a.area {
                 if !(area.is_finite() && area >= 0.0) {
                     return Err(FormatError::new(
@@ -157,8 +141,20 @@ impl CocoGroundTruth {
     }
 }
 
+/// A COCO `[x, y, width, height]` box: finite values, width and height `>= 0`.
+pub fn check_xywh(b: &[f64; 4]) -> std::result::Result<(), String> {
+    let [x, y, w, h] = *b;
+    if x.is_finite() && y.is_finite() && w.is_finite() && h.is_finite() && w >= 0.0 && h >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "{b:?} is not a box: values must be finite, width and height >= 0"
+        ))
+    }
+}
+
 /// Deserialises JSON, naming the failing field path (`frames[3].timestamp_s`).
-pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, file: &Path) -> Result<T> {
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, file: &Path) -> Result<T> {
     let mut de = serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
