@@ -14,7 +14,7 @@ import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.path.join(ROOT, "target", "release", "socialteach")
-METHODS = ["distance"]
+METHODS = ["hand", "distance"]
 
 
 def run(*args):

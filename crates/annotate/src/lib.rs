@@ -1,6 +1,8 @@
 //! Automatic ground truth from RGB-D frames.
 //!
 //! [`distance`]: the distance-based baseline of the paper (the closest depth blob).
-//! The hand-seeded extractor of the paper is not written yet.
+//! [`hand`]: the hand-seeded extractor (the paper's method), given the teacher's skeleton and the
+//! selected hand.
 
 pub mod distance;
+pub mod hand;

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use socialteach_annotate::distance::{DispBlobber, DispBlobberParams};
+use socialteach_annotate::hand::Hand;
 use socialteach_formats::session::Session;
 
 use crate::Failure;
@@ -12,13 +13,16 @@ use crate::Failure;
 pub enum Method {
     /// The distance-based baseline (iCub's dispBlobber: the closest depth blob).
     Distance,
+    /// The hand-seeded extractor (the paper's). Until the social-cue modules exist it takes the
+    /// teacher's skeleton and the holding hand from the session's truth files (simulated
+    /// sessions), i.e. it is evaluated with perfect social cues.
+    Hand,
 }
 
 #[derive(Args)]
 pub struct AnnotateArgs {
     #[arg(long)]
     session: PathBuf,
-    /// Only the distance-based baseline exists so far; the hand-seeded extractor is not written.
     #[arg(long, value_enum)]
     method: Method,
     /// COCO results JSON to write (image_id = frame id, score 1).
@@ -48,8 +52,9 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
         Some(k) if k < n => (0..k).map(|i| i * n / k).collect(),
         _ => (0..n).collect(),
     };
-    let Method::Distance = a.method;
     let mut blobber = DispBlobber::new(DispBlobberParams::default());
+    let hand_params = socialteach_annotate::hand::HandParams::default();
+    let mut skips = std::collections::BTreeMap::<String, usize>::new();
     let mut dets = Vec::new();
     let mut images = Vec::new();
     let mut missed = 0usize;
@@ -58,11 +63,60 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
             .read_frame(i)
             .map_err(|e| Failure::bad_input(e.to_string()))?;
         images.push(frame.id);
-        match blobber.run(&frame.depth) {
-            Some(blob) => dets.push(serde_json::json!({
+        let bbox = match a.method {
+            Method::Distance => blobber.run(&frame.depth).map(|b| b.bbox),
+            Method::Hand => {
+                let entry = &session.manifest.frames[i];
+                let rel = entry.truth.as_ref().ok_or_else(|| {
+                    Failure::bad_input(format!(
+                        "{}: frame {}: --method hand needs the teacher and the holding hand; without the social-cue modules they come from per-frame truth files, and this session has none",
+                        a.session.display(),
+                        entry.id
+                    ))
+                })?;
+                let path = session.path(rel);
+                let text = std::fs::read_to_string(&path)
+                    .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
+                let truth: serde_json::Value = serde_json::from_str(&text)
+                    .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
+                let skeletons = session
+                    .read_skeletons(i)
+                    .map_err(|e| Failure::bad_input(e.to_string()))?;
+                let teacher = truth["teacher_skeleton_index"]
+                    .as_u64()
+                    .and_then(|t| skeletons.get(t as usize));
+                let hand = if truth["holding_hand"] == "left" {
+                    Hand::Left
+                } else {
+                    Hand::Right
+                };
+                match teacher {
+                    None => {
+                        *skips.entry("teacher_not_detected".into()).or_default() += 1;
+                        None
+                    }
+                    Some(t) => match socialteach_annotate::hand::extract(
+                        &frame.intrinsics,
+                        &frame.rgb,
+                        &frame.depth,
+                        t,
+                        hand,
+                        &hand_params,
+                    ) {
+                        Ok(e) => Some(e.bbox),
+                        Err(why) => {
+                            *skips.entry(format!("{why:?}")).or_default() += 1;
+                            None
+                        }
+                    },
+                }
+            }
+        };
+        match bbox {
+            Some(b) => dets.push(serde_json::json!({
                 "image_id": frame.id,
                 "category_id": category,
-                "bbox": blob.bbox.to_xywh(),
+                "bbox": b.to_xywh(),
                 "score": 1.0,
             })),
             None => missed += 1,
@@ -87,7 +141,7 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::other(format!("{}: {e}", a.out.display())))?;
     println!(
         "{}",
-        serde_json::json!({"frames": picks.len(), "annotated": dets.len(), "no_blob": missed, "frame_ids": images, "out": a.out.display().to_string()})
+        serde_json::json!({"frames": picks.len(), "annotated": dets.len(), "no_blob": missed, "skipped": skips, "frame_ids": images, "out": a.out.display().to_string()})
     );
     Ok(())
 }

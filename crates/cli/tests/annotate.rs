@@ -47,8 +47,8 @@ fn distance_baseline_on_a_constrained_session() {
     assert_eq!(code, 0, "{err}");
     let ev: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert!(ev["ap50_per_class"]["004_sugar_box"].as_f64().is_some());
-    // The hand-seeded extractor does not exist yet: clap refuses the value.
-    let (code, _, err) = run(&[
+    // The hand-seeded extractor, with the teacher and hand from the truth files.
+    let (code, stdout, err) = run(&[
         "annotate",
         "--session",
         &session,
@@ -56,7 +56,37 @@ fn distance_baseline_on_a_constrained_session() {
         "hand",
         "--out",
         &dt,
+        "--sample",
+        "4",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rep: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(rep["annotated"].as_u64().unwrap() >= 1, "{rep}");
+    let (code, _, err) = run(&[
+        "annotate",
+        "--session",
+        &session,
+        "--method",
+        "nearest",
+        "--out",
+        &dt,
     ]);
     assert_eq!(code, 2);
-    assert!(err.contains("invalid value 'hand'"), "{err}");
+    assert!(err.contains("invalid value 'nearest'"), "{err}");
+    // A recorded session without truth files cannot use --method hand yet.
+    let sample = concat!(env!("CARGO_MANIFEST_DIR"), "/../../samples/session-mini");
+    let (code, _, err) = run(&[
+        "annotate",
+        "--session",
+        sample,
+        "--method",
+        "hand",
+        "--out",
+        &dt,
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("needs the teacher and the holding hand"),
+        "{err}"
+    );
 }

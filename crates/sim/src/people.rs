@@ -320,12 +320,18 @@ pub fn observe(
             return Keypoint::MISSING;
         }
         let i = (v as u32 * k.width + u as u32) as usize;
-        // Hidden behind another surface (the held object is close to the hand, so a margin).
+        // Hidden behind another surface: OpenPose still infers a joint just behind something
+        // close to it (a wrist behind the held object), with less confidence, and loses it
+        // behind something far in front (a person passing by).
         let zb = f64::from(buffers.depth[i]);
-        if zb < p.z - 0.15 && buffers.id[i] != person.surface {
+        let hidden = zb < p.z - 0.05 && buffers.id[i] != person.surface;
+        if hidden && zb < p.z - 0.5 {
             return Keypoint::MISSING;
         }
         let mut c = (0.92 - 0.09 * (p.z - 0.8).max(0.0)).clamp(0.15, 0.95);
+        if hidden {
+            c *= 0.45;
+        }
         if let Some(n) = facing {
             let view = (-p).normalized();
             let cos = n.dot(view);
