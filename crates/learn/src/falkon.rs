@@ -81,17 +81,7 @@ pub struct ValidFalkonParams(FalkonParams);
 
 impl FalkonParams {
     pub fn check(&self) -> Result<ValidFalkonParams> {
-        let pos = |name, value: f64| {
-            if value.is_finite() && value > 0.0 {
-                Ok(())
-            } else {
-                Err(LearnError::Param {
-                    name,
-                    value,
-                    reason: "must be finite and > 0",
-                })
-            }
-        };
+        let pos = crate::check_positive;
         pos("sigma", self.sigma)?;
         pos("lambda", self.lambda)?;
         pos("tol", self.tol)?;

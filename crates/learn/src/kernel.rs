@@ -11,7 +11,7 @@ use faer::reborrow::ReborrowMut;
 use faer::{Accum, Mat, MatRef, Par};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{LearnError, Result};
+use crate::error::Result;
 use crate::Scalar;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -26,25 +26,13 @@ pub enum Kernel {
 impl Kernel {
     /// RBF kernel in scikit-learn's parametrisation.
     pub fn rbf_gamma(gamma: f64) -> Result<Self> {
-        if !(gamma.is_finite() && gamma > 0.0) {
-            return Err(LearnError::Param {
-                name: "gamma",
-                value: gamma,
-                reason: "must be finite and > 0",
-            });
-        }
+        crate::check_positive("gamma", gamma)?;
         Ok(Kernel::Rbf { gamma })
     }
 
     /// Gaussian kernel in FALKON's parametrisation (`gamma = 1 / (2 sigma^2)`).
     pub fn gaussian_sigma(sigma: f64) -> Result<Self> {
-        if !(sigma.is_finite() && sigma > 0.0) {
-            return Err(LearnError::Param {
-                name: "sigma",
-                value: sigma,
-                reason: "must be finite and > 0",
-            });
-        }
+        crate::check_positive("sigma", sigma)?;
         Self::rbf_gamma(1.0 / (2.0 * sigma * sigma))
     }
 

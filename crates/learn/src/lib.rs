@@ -75,6 +75,19 @@ pub trait Predict {
     }
 }
 
+/// A hyperparameter that must be finite and `> 0`.
+pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(LearnError::Param {
+            name,
+            value,
+            reason: "must be finite and > 0",
+        })
+    }
+}
+
 /// Checks a training set: sizes agree, values finite, both classes present.
 pub(crate) fn check_training_set(x: MatRef<'_, f64>, y: &[bool]) -> Result<()> {
     if x.nrows() != y.len() {

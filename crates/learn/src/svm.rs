@@ -91,17 +91,7 @@ pub struct ValidSvmParams(SvmParams);
 
 impl SvmParams {
     pub fn check(&self) -> Result<ValidSvmParams> {
-        let positive = |name, value: f64| {
-            if value.is_finite() && value > 0.0 {
-                Ok(())
-            } else {
-                Err(LearnError::Param {
-                    name,
-                    value,
-                    reason: "must be finite and > 0",
-                })
-            }
-        };
+        let positive = crate::check_positive;
         positive("C", self.c)?;
         positive("tol", self.tol)?;
         positive("cache_mb", self.cache_mb)?;
