@@ -18,11 +18,7 @@ use socialteach_types::skeleton::body;
 use socialteach_types::{BBox, DepthImage, Intrinsics, Mask, Point3, Rgb8Image, Skeleton};
 
 /// Which hand holds the object.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Hand {
-    Left,
-    Right,
-}
+pub use socialteach_types::Hand;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HandParams {

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod annotate;
 mod classifier;
 mod sim;
+mod social;
 
 /// Exit code for input that is malformed or inconsistent.
 const EXIT_BAD_INPUT: u8 = 2;
@@ -39,6 +40,12 @@ enum Command {
     Sim(sim::SimArgs),
     /// Automatic ground truth for a session's frames, written as COCO results JSON.
     Annotate(annotate::AnnotateArgs),
+    /// Train the mutual-gaze or hand-selection classifier (grid search, Platt calibration)
+    /// from sessions with truth or a labelled CSV; prints the cross-validation report.
+    TrainSocial(social::TrainSocialArgs),
+    /// Run all social cues (teacher recognition and tracking, mutual gaze, hand selection)
+    /// over a session; prints what they found and, with truth, how well.
+    Social(social::SocialArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {
         /// Ground truth, COCO JSON.
@@ -97,6 +104,8 @@ fn main() -> ExitCode {
         Command::Sim(a) => sim::run(a),
         Command::Annotate(a) => annotate::run(a),
         Command::Eval { gt, dt } => eval(gt, dt),
+        Command::TrainSocial(a) => social::train(a),
+        Command::Social(a) => social::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

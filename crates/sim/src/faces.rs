@@ -50,6 +50,24 @@ pub fn observe(mu: &[f64], z_m: f64, angle: f64, rng: &mut impl rand::Rng) -> Ve
     e.into_iter().map(|x| x as f32).collect()
 }
 
+/// A bank of other people's faces, the stand-in for LFW as the negatives of teacher
+/// recognition: `identities` synthetic people (none of them a simulated teacher or distractor),
+/// `per_identity` observations each at 0.8-3 m and up to 0.8 rad from frontal.
+pub fn negative_bank(identities: usize, per_identity: usize, seed: u64) -> Vec<Vec<f32>> {
+    use rand::Rng as _;
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(identities * per_identity);
+    for i in 0..identities {
+        let mu = identity_mean(&format!("bank-{i}"));
+        for _ in 0..per_identity {
+            let z = rng.random_range(0.8..3.0);
+            let angle = rng.random_range(0.0..0.8);
+            out.push(observe(&mu, z, angle, &mut rng));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -174,7 +174,7 @@ impl Person {
         // Pupils follow the gaze, within the eye opening.
         let g = head_rot.apply_inv(pose.gaze_dir.normalized());
         let shift = v3(
-            (g.x * 0.1).clamp(-0.08, 0.08),
+            (g.x * 0.15).clamp(-0.08, 0.08),
             (g.y * 0.06).clamp(-0.04, 0.04),
             0.0,
         );

@@ -346,7 +346,7 @@ pub fn simulate(
         let chest = v3(feet.x, CAMERA_HEIGHT - 1.25, feet.z);
         let wrist_target = chest
             + facing * (reach + 0.05 * (0.9 * t).sin())
-            + right_vec * (side * (0.14 + 0.05 * (0.6 * t).cos()))
+            + right_vec * (side * (0.22 + 0.04 * (0.6 * t).cos()))
             + v3(0.0, 0.06 * (0.7 * t).sin(), 0.0);
         let mut pose = Pose {
             feet,
@@ -375,7 +375,8 @@ pub fn simulate(
             Gaze::Away => v3(away_side * 1.8, CAMERA_HEIGHT - 1.5, feet.z * 0.5),
         };
         let gaze_dir = dir(eyes, target);
-        let head_goal = (facing * 0.25 + gaze_dir * 0.75).normalized();
+        // People turn the head most of the way to what they look at, the eyes do the rest.
+        let head_goal = (facing * 0.15 + gaze_dir * 0.85).normalized();
         head[0] = smooth(head[0], head_goal, 1.0 - (-1.0 / (FPS * 0.25)).exp());
         pose.head_dir = head[0];
         pose.gaze_dir = gaze_dir;

@@ -98,6 +98,43 @@ impl Keypoint {
     }
 }
 
+/// One of a person's hands (the person's own left / right).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hand {
+    Left,
+    Right,
+}
+
+impl Hand {
+    /// `left` / `right`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Hand::Left => "left",
+            Hand::Right => "right",
+        }
+    }
+
+    /// The BODY_25 wrist keypoint of this hand.
+    pub fn wrist(self) -> usize {
+        match self {
+            Hand::Left => body::L_WRIST,
+            Hand::Right => body::R_WRIST,
+        }
+    }
+}
+
+impl std::str::FromStr for Hand {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "left" => Ok(Hand::Left),
+            "right" => Ok(Hand::Right),
+            other => Err(format!("hand is {other:?}; expected left or right")),
+        }
+    }
+}
+
 /// One person's keypoints.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skeleton {

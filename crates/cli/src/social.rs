@@ -1,0 +1,380 @@
+//! `socialteach train-social` (mutual gaze / hand selection models) and `socialteach social`
+//! (all social cues over a recorded session, scored against its truth when it has one).
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use clap::{Args, ValueEnum};
+use faer::Mat;
+use serde_json::json;
+use socialteach_formats::session::Session;
+use socialteach_learn::cv::{leave_groups_out, BinaryMetrics, MetricsSummary};
+use socialteach_learn::Predict;
+use socialteach_social::cue_model::CueReport;
+use socialteach_social::features::N_FEATURES;
+use socialteach_social::session::{cue_samples, read_truth};
+use socialteach_social::teacher::Found;
+use socialteach_social::{
+    CueKind, CueModel, CueTraining, EyeContactParams, HandSelector, MutualGaze, RecognizerParams,
+    SocialCues, TeacherRecognizer, TeacherTracker, TrackerParams,
+};
+
+use crate::Failure;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Cue {
+    /// Does the teacher look at the robot?
+    MutualGaze,
+    /// Which hand does the teacher look at?
+    HandSelection,
+}
+
+#[derive(Args)]
+pub struct TrainSocialArgs {
+    #[arg(value_enum)]
+    cue: Cue,
+    /// Session folders with per-frame truth (simulated sessions); labels come from the truth.
+    #[arg(long, num_args = 1.., required_unless_present = "data")]
+    sessions: Vec<PathBuf>,
+    /// Or a labelled CSV: 38 feature columns (the face feature) and a 0/1 label.
+    #[arg(long, conflicts_with = "sessions")]
+    data: Option<PathBuf>,
+    /// Model file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Grid points per axis over C in [3, 10] and gamma in [1, 10] (40: the public code's).
+    #[arg(long, default_value_t = 40)]
+    grid: usize,
+    #[arg(long, default_value_t = 5)]
+    folds: usize,
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Hand selection: also evaluate by the paper's protocol, each session one participant,
+    /// this many held out per trial (needs more sessions than that).
+    #[arg(long, default_value_t = 5)]
+    protocol_test: usize,
+    #[arg(long, default_value_t = 5)]
+    protocol_trials: usize,
+}
+
+fn kind(c: Cue) -> CueKind {
+    match c {
+        Cue::MutualGaze => CueKind::MutualGaze,
+        Cue::HandSelection => CueKind::HandSelection,
+    }
+}
+
+fn bad(e: impl std::fmt::Display) -> Failure {
+    Failure::bad_input(e.to_string())
+}
+
+pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
+    let kind = kind(a.cue);
+    if a.grid < 1 || a.folds < 2 {
+        return Err(bad("--grid must be at least 1 and --folds at least 2"));
+    }
+    let mut x: Vec<[f64; N_FEATURES]> = Vec::new();
+    let mut y = Vec::new();
+    let mut groups = Vec::new();
+    let mut skipped = 0;
+    if let Some(path) = &a.data {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        let t = socialteach_learn::dataset::parse_csv(&text, Some(N_FEATURES))
+            .map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        let Some(labels) = t.y else {
+            return Err(bad(format!("{}: no label column", path.display())));
+        };
+        for i in 0..t.x.nrows() {
+            x.push(std::array::from_fn(|j| t.x[(i, j)]));
+        }
+        groups = vec![0; labels.len()];
+        y = labels;
+    }
+    for (g, dir) in a.sessions.iter().enumerate() {
+        let s = Session::open(dir).map_err(bad)?;
+        let samples = cue_samples(&s, kind).map_err(bad)?;
+        skipped += samples.skipped;
+        groups.extend(std::iter::repeat_n(g as u32, samples.y.len()));
+        x.extend(samples.x);
+        y.extend(samples.y);
+    }
+    let training = CueTraining {
+        folds: a.folds,
+        threads: a.threads.max(1),
+        ..CueTraining::coarse(a.grid)
+    };
+    let start = std::time::Instant::now();
+    let (model, _) = CueModel::train(kind, &x, &y, &training).map_err(bad)?;
+    let fit_s = start.elapsed().as_secs_f64();
+    model
+        .save(&a.out)
+        .map_err(|e| Failure::other(e.to_string()))?;
+    let mut report = json!({
+        "cue": kind.name(),
+        "model": a.out.display().to_string(),
+        "frames_skipped_without_face": skipped,
+        "cross_validation": model.report,
+        "support_vectors": model.svm.support.len(),
+        "train_s": fit_s,
+    });
+    let n_groups = a.sessions.len();
+    if kind == CueKind::HandSelection && n_groups > a.protocol_test && a.protocol_test > 0 {
+        report["protocol"] = protocol(&x, &y, &groups, &a, &training)?;
+    }
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&report).map_err(|e| Failure::other(e.to_string()))?
+    );
+    Ok(())
+}
+
+/// Leave-participants-out trials: grid search and fit on the training sessions, test on the
+/// held-out ones.
+fn protocol(
+    x: &[[f64; N_FEATURES]],
+    y: &[bool],
+    groups: &[u32],
+    a: &TrainSocialArgs,
+    training: &CueTraining,
+) -> Result<serde_json::Value, Failure> {
+    let splits = leave_groups_out(groups, a.protocol_test, a.protocol_trials, 0).map_err(bad)?;
+    let mut metrics = Vec::new();
+    let mut chosen: Vec<CueReport> = Vec::new();
+    for (trial, (train, test)) in splits.iter().enumerate() {
+        let xt: Vec<_> = train.iter().map(|&i| x[i]).collect();
+        let yt: Vec<_> = train.iter().map(|&i| y[i]).collect();
+        let (m, _) = CueModel::train(CueKind::HandSelection, &xt, &yt, training).map_err(|e| {
+            bad(format!(
+                "protocol trial {trial} ({} sessions held out): {e}; use more sessions or a smaller --protocol-test",
+                a.protocol_test
+            ))
+        })?;
+        let xs = Mat::from_fn(test.len(), N_FEATURES, |i, j| x[test[i]][j]);
+        let pred = m.svm.predict(xs.as_ref()).map_err(bad)?;
+        let truth: Vec<bool> = test.iter().map(|&i| y[i]).collect();
+        metrics.push(BinaryMetrics::new(&truth, &pred));
+        chosen.push(m.report);
+    }
+    Ok(json!({
+        "participants": groups.iter().collect::<std::collections::BTreeSet<_>>().len(),
+        "held_out_per_trial": a.protocol_test,
+        "trials": a.protocol_trials,
+        "summary": MetricsSummary::of(&metrics),
+        "per_trial": metrics,
+    }))
+}
+
+#[derive(Args)]
+pub struct SocialArgs {
+    /// The session to run the cues on.
+    #[arg(long)]
+    session: PathBuf,
+    /// A session of the teacher alone in front of the robot: their visible faces enrol them.
+    #[arg(long)]
+    enrol: PathBuf,
+    /// Mutual-gaze model (`socialteach train-social mutual-gaze`).
+    #[arg(long, default_value = "models/mutual-gaze.json")]
+    mutual_gaze: PathBuf,
+    /// Hand-selection model.
+    #[arg(long, default_value = "models/hand-selection.json")]
+    hand_selection: PathBuf,
+    /// Write one JSON line of cues per frame here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Withhold every face embedding while the teacher looks at the object (as when the robot
+    /// turns to the object and loses the faces): exercises teacher tracking. Needs truth.
+    #[arg(long)]
+    hide_faces_at_object: bool,
+}
+
+/// Embeddings of the frame's skeletons from its truth file; the face embedder of real
+/// recordings is not part of this build, so sessions without truth cannot be run.
+fn faces_of(session: &Session, i: usize, n: usize) -> Result<Vec<Option<Vec<f32>>>, Failure> {
+    match read_truth(session, i).map_err(bad)? {
+        Some(t) => Ok(t.faces(n)),
+        None => Err(bad(format!(
+            "{}: frame {i} has no truth file with face embeddings; computing embeddings from images needs the face model, which this build does not have",
+            session.root().display()
+        ))),
+    }
+}
+
+/// Enrols `name` from every visible face of a session with one person in it.
+pub fn enrol(
+    recognizer: &mut TeacherRecognizer,
+    name: &str,
+    session: &Session,
+) -> Result<Vec<socialteach_social::teacher::RoundReport>, Failure> {
+    let mut rounds = Vec::new();
+    for i in 0..session.len() {
+        let sk = session.read_skeletons(i).map_err(bad)?;
+        if sk.len() > 1 {
+            return Err(bad(format!(
+                "{}: frame {i} has {} people; enrolment needs the teacher alone",
+                session.root().display(),
+                sk.len()
+            )));
+        }
+        for f in faces_of(session, i, sk.len())?.into_iter().flatten() {
+            if let Some(r) = recognizer.add_sample(name, &f).map_err(bad)? {
+                rounds.push(r);
+            }
+        }
+        if recognizer.is_enrolled(name) {
+            break;
+        }
+    }
+    if rounds.is_empty() {
+        return Err(bad(format!(
+            "{}: fewer than {} visible faces: not enough to enrol the teacher",
+            session.root().display(),
+            recognizer.params().batch
+        )));
+    }
+    Ok(rounds)
+}
+
+pub fn load_cues(
+    name: &str,
+    enrol_session: &Path,
+    mutual_gaze: &Path,
+    hand_selection: &Path,
+) -> Result<(SocialCues, serde_json::Value), Failure> {
+    let gaze_model = CueModel::load(mutual_gaze, CueKind::MutualGaze).map_err(bad)?;
+    let hand_model = CueModel::load(hand_selection, CueKind::HandSelection).map_err(bad)?;
+    let bank = socialteach_sim::faces::negative_bank(100, 10, 7);
+    let mut recognizer = TeacherRecognizer::new(RecognizerParams::default(), &bank).map_err(bad)?;
+    let es = Session::open(enrol_session).map_err(bad)?;
+    let rounds = enrol(&mut recognizer, name, &es)?;
+    let cues = SocialCues {
+        teacher_name: name.into(),
+        recognizer,
+        tracker: TeacherTracker::new(TrackerParams::default()),
+        gaze: MutualGaze::new(gaze_model, EyeContactParams::default()).map_err(bad)?,
+        hands: HandSelector::new(hand_model).map_err(bad)?,
+    };
+    Ok((cues, json!(rounds)))
+}
+
+#[derive(Default)]
+struct Tally {
+    frames: usize,
+    face_visible: usize,
+    face_recognised: usize,
+    hidden: usize,
+    hidden_tracked: usize,
+    wrong_person: usize,
+    gaze_frames: usize,
+    gaze_correct: usize,
+    hand_frames: usize,
+    hand_correct: usize,
+}
+
+pub fn run(a: SocialArgs) -> Result<(), Failure> {
+    let (mut cues, enrolment) = load_cues("teacher", &a.enrol, &a.mutual_gaze, &a.hand_selection)?;
+    let session = Session::open(&a.session).map_err(bad)?;
+    let mut out = match &a.out {
+        Some(p) => Some(std::io::BufWriter::new(
+            std::fs::File::create(p)
+                .map_err(|e| Failure::other(format!("{}: {e}", p.display())))?,
+        )),
+        None => None,
+    };
+    let mut tally = Tally::default();
+    let mut events = Vec::new();
+    let mut contact_starts = Vec::new();
+    let mut prev_contact = false;
+    let timer = std::time::Instant::now();
+    for i in 0..session.len() {
+        let sk = session.read_skeletons(i).map_err(bad)?;
+        let truth = read_truth(&session, i).map_err(bad)?;
+        let mut faces = faces_of(&session, i, sk.len())?;
+        if a.hide_faces_at_object
+            && truth
+                .as_ref()
+                .is_some_and(|t| t.gaze_target.as_deref() == Some("object"))
+        {
+            faces.iter_mut().for_each(|f| *f = None);
+        }
+        let refs: Vec<Option<&[f32]>> = faces.iter().map(|f| f.as_deref()).collect();
+        let t = session.manifest.frames[i].timestamp_s;
+        let c = cues.step(t, &sk, &refs).map_err(bad)?;
+        if let Some(w) = out.as_mut() {
+            let line = serde_json::to_string(&c).map_err(|e| Failure::other(e.to_string()))?;
+            writeln!(w, "{line}").map_err(|e| Failure::other(e.to_string()))?;
+        }
+        if c.gaze.event {
+            events.push(t);
+        }
+        let Some(truth) = truth else { continue };
+        tally.frames += 1;
+        if truth.eye_contact && !prev_contact {
+            contact_starts.push(t);
+        }
+        prev_contact = truth.eye_contact;
+        let teacher_idx = truth.teacher_skeleton_index;
+        let teacher_face = teacher_idx.is_some_and(|ti| faces.get(ti).is_some_and(|f| f.is_some()));
+        let got = c.teacher.map(|o| o.skeleton);
+        if let Some(g) = got {
+            if Some(g) != teacher_idx {
+                tally.wrong_person += 1;
+            }
+        }
+        if teacher_face {
+            tally.face_visible += 1;
+            tally.face_recognised += usize::from(
+                got == teacher_idx && c.teacher.is_some_and(|o| o.found == Found::Face),
+            );
+        } else if teacher_idx.is_some() {
+            tally.hidden += 1;
+            tally.hidden_tracked += usize::from(got == teacher_idx);
+        }
+        if teacher_idx.is_some() {
+            tally.gaze_frames += 1;
+            tally.gaze_correct += usize::from(c.gaze.eye_contact == truth.eye_contact);
+        }
+        if let (Some(h), Some(choice)) = (truth.looked_at_hand, c.hand) {
+            if got == teacher_idx {
+                tally.hand_frames += 1;
+                tally.hand_correct += usize::from(choice.hand == h);
+            }
+        }
+    }
+    let elapsed = timer.elapsed().as_secs_f64();
+    if let Some(mut w) = out {
+        w.flush().map_err(|e| Failure::other(e.to_string()))?;
+    }
+    let ratio = |a: usize, b: usize| (b > 0).then(|| a as f64 / b as f64);
+    // Each event against the eye-contact episode it belongs to (the last start before it).
+    let latencies: Vec<serde_json::Value> = events
+        .iter()
+        .map(|&e| {
+            let start = contact_starts.iter().rev().find(|&&s| s <= e);
+            json!({"event_s": e, "latency_s": start.map(|s| e - s)})
+        })
+        .collect();
+    let report = json!({
+        "session": a.session.display().to_string(),
+        "frames": session.len(),
+        "enrolment": enrolment,
+        "eye_contact_events": latencies,
+        "truth": (tally.frames > 0).then(|| json!({
+            "teacher_recognised_when_face_visible": ratio(tally.face_recognised, tally.face_visible),
+            "face_visible_frames": tally.face_visible,
+            "teacher_kept_when_face_hidden": ratio(tally.hidden_tracked, tally.hidden),
+            "face_hidden_frames": tally.hidden,
+            "frames_with_wrong_person_as_teacher": tally.wrong_person,
+            "mutual_gaze_accuracy": ratio(tally.gaze_correct, tally.gaze_frames),
+            "hand_selection_accuracy": ratio(tally.hand_correct, tally.hand_frames),
+            "hand_frames": tally.hand_frames,
+            "eye_contact_episodes": contact_starts.len(),
+        })),
+        "seconds": elapsed,
+    });
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&report).map_err(|e| Failure::other(e.to_string()))?
+    );
+    Ok(())
+}

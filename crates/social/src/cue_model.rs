@@ -1,0 +1,251 @@
+//! The classifier behind mutual gaze and hand selection: an RBF C-SVC on the 38-D face
+//! feature, hyperparameters by k-fold grid search, then Platt (sigmoid) calibration, as
+//! `GridSearchCV(SVC(kernel="rbf"))` followed by `CalibratedClassifierCV(method="sigmoid")` in
+//! the public mutual-gaze code. Saved as a versioned JSON file.
+
+use std::path::Path;
+
+use faer::{Mat, MatRef};
+use serde::{Deserialize, Serialize};
+use socialteach_learn::cv::{linspace, stratified_kfold, GridReport, GridSearch};
+use socialteach_learn::svm::{ClassWeight, SvmModel, SvmParams};
+use socialteach_learn::{Fit, Kernel, Predict};
+
+use crate::features::N_FEATURES;
+use crate::{Result, SocialError};
+
+pub const FORMAT_NAME: &str = "socialteach-social-model";
+pub const FORMAT_VERSION: u32 = 1;
+
+/// What a cue model decides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CueKind {
+    /// Positive: the person looks at the robot.
+    MutualGaze,
+    /// Positive: the person looks towards their right hand.
+    HandSelection,
+}
+
+impl CueKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            CueKind::MutualGaze => "mutual-gaze",
+            CueKind::HandSelection => "hand-selection",
+        }
+    }
+}
+
+/// The hyperparameter grid and folds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CueTraining {
+    pub cs: Vec<f64>,
+    pub gammas: Vec<f64>,
+    pub folds: usize,
+    pub threads: usize,
+}
+
+impl Default for CueTraining {
+    /// The public code's grid: C 40 values in [3, 10], gamma 40 values in [1, 10], 5 folds.
+    fn default() -> Self {
+        Self {
+            cs: linspace(3.0, 10.0, 40),
+            gammas: linspace(1.0, 10.0, 40),
+            folds: 5,
+            threads: 1,
+        }
+    }
+}
+
+impl CueTraining {
+    /// A coarser grid over the same ranges (for quick runs and tests).
+    pub fn coarse(n: usize) -> Self {
+        Self {
+            cs: linspace(3.0, 10.0, n),
+            gammas: linspace(1.0, 10.0, n),
+            ..Self::default()
+        }
+    }
+}
+
+/// Cross-validation summary stored with the model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CueReport {
+    pub samples: usize,
+    pub positives: usize,
+    pub c: f64,
+    pub gamma: f64,
+    pub cv_accuracy_mean: f64,
+    pub cv_accuracy_std: f64,
+    pub grid_points: usize,
+    pub folds: usize,
+}
+
+/// A trained, calibrated cue classifier.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CueModel {
+    pub kind: CueKind,
+    pub svm: SvmModel,
+    pub report: CueReport,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Envelope {
+    format: String,
+    version: u32,
+    #[serde(flatten)]
+    model: CueModel,
+}
+
+fn to_mat(x: &[[f64; N_FEATURES]]) -> Mat<f64> {
+    Mat::from_fn(x.len(), N_FEATURES, |i, j| x[i][j])
+}
+
+impl CueModel {
+    /// Grid search, refit on all samples with the best point, Platt calibration on 5-fold
+    /// out-of-fold decisions. Also returns the full grid report.
+    pub fn train(
+        kind: CueKind,
+        x: &[[f64; N_FEATURES]],
+        y: &[bool],
+        training: &CueTraining,
+    ) -> Result<(CueModel, GridReport)> {
+        if x.len() != y.len() {
+            return Err(SocialError::Data(format!(
+                "{} features for {} labels",
+                x.len(),
+                y.len()
+            )));
+        }
+        let positives = y.iter().filter(|&&b| b).count();
+        let negatives = y.len() - positives;
+        if positives < training.folds || negatives < training.folds {
+            return Err(SocialError::Data(format!(
+                "{} training samples with {positives} positive and {negatives} negative: {}-fold cross-validation needs at least {} of each class",
+                y.len(),
+                training.folds,
+                training.folds
+            )));
+        }
+        let xm = to_mat(x);
+        let search = GridSearch {
+            cs: training.cs.clone(),
+            gammas: training.gammas.clone(),
+            test_fold: stratified_kfold(y, training.folds, None)?,
+            tol: 1e-3,
+            class_weight: ClassWeight::Uniform,
+            threads: training.threads.max(1),
+        };
+        let grid = search.run(xm.as_ref(), y)?;
+        let best = grid.best();
+        let params = SvmParams {
+            c: best.c,
+            kernel: Kernel::rbf_gamma(best.gamma)?,
+            probability_folds: Some(5),
+            ..SvmParams::default()
+        }
+        .check()?;
+        let svm = params.fit(xm.as_ref(), y)?;
+        let report = CueReport {
+            samples: y.len(),
+            positives,
+            c: best.c,
+            gamma: best.gamma,
+            cv_accuracy_mean: best.mean_accuracy,
+            cv_accuracy_std: best.std_accuracy,
+            grid_points: grid.points.len(),
+            folds: training.folds,
+        };
+        Ok((CueModel { kind, svm, report }, grid))
+    }
+
+    /// Calibrated probability of the positive class for each feature row.
+    pub fn probability(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
+        match self.svm.probability(x)? {
+            Some(p) => Ok(p),
+            None => Ok(self
+                .svm
+                .decision_function(x)?
+                .into_iter()
+                .map(|d| 1.0 / (1.0 + (-d).exp()))
+                .collect()),
+        }
+    }
+
+    /// Probability of the positive class for one feature.
+    pub fn probability_one(&self, x: &[f64; N_FEATURES]) -> Result<f64> {
+        let m = faer::MatRef::from_row_major_slice(x.as_slice(), 1, N_FEATURES);
+        Ok(self.probability(m)?[0])
+    }
+
+    pub fn to_json(&self) -> Result<String> {
+        serde_json::to_string(&Envelope {
+            format: FORMAT_NAME.into(),
+            version: FORMAT_VERSION,
+            model: self.clone(),
+        })
+        .map_err(|e| SocialError::ModelFile(e.to_string()))
+    }
+
+    pub fn from_json(text: &str) -> Result<CueModel> {
+        #[derive(Deserialize)]
+        struct Header {
+            format: Option<String>,
+            version: Option<u32>,
+        }
+        let h: Header = serde_json::from_str(text)
+            .map_err(|e| SocialError::ModelFile(format!("not a social-cue model: {e}")))?;
+        if h.format.as_deref() != Some(FORMAT_NAME) {
+            return Err(SocialError::ModelFile(format!(
+                "format is {:?}; expected {FORMAT_NAME:?}",
+                h.format
+            )));
+        }
+        if h.version != Some(FORMAT_VERSION) {
+            return Err(SocialError::ModelFile(format!(
+                "version {:?}; this build reads version {FORMAT_VERSION}",
+                h.version
+            )));
+        }
+        let env: Envelope =
+            serde_json::from_str(text).map_err(|e| SocialError::ModelFile(e.to_string()))?;
+        if env.model.svm.n_features() != N_FEATURES {
+            return Err(SocialError::ModelFile(format!(
+                "the model takes {} features; the face feature has {N_FEATURES}",
+                env.model.svm.n_features()
+            )));
+        }
+        Ok(env.model)
+    }
+
+    /// Reads a model file, checking that it is of `kind`.
+    pub fn load(path: &Path, kind: CueKind) -> Result<CueModel> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SocialError::ModelFile(format!("{}: {e}", path.display())))?;
+        let m = Self::from_json(&text)
+            .map_err(|e| SocialError::ModelFile(format!("{}: {e}", path.display())))?;
+        if m.kind != kind {
+            return Err(SocialError::ModelFile(format!(
+                "{} is a {} model; expected {}",
+                path.display(),
+                m.kind.name(),
+                kind.name()
+            )));
+        }
+        Ok(m)
+    }
+
+    /// Writes the model atomically (temporary file, fsync, rename).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        use std::io::Write as _;
+        let text = self.to_json()?;
+        let tmp = path.with_extension("tmp");
+        let io = |e: std::io::Error| SocialError::ModelFile(format!("{}: {e}", path.display()));
+        {
+            let mut f = std::fs::File::create(&tmp).map_err(io)?;
+            f.write_all(text.as_bytes()).map_err(io)?;
+            f.sync_all().map_err(io)?;
+        }
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+}

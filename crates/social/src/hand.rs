@@ -1,0 +1,53 @@
+//! Hand selection (paper Sec. III D): which of the teacher's hands they look at, from the same
+//! 38-D face feature as mutual gaze, by a calibrated RBF-SVM whose positive class is "looks
+//! towards the right hand".
+
+use serde::{Deserialize, Serialize};
+use socialteach_types::{Hand, Skeleton};
+
+use crate::cue_model::{CueKind, CueModel};
+use crate::features::face_feature;
+use crate::{Result, SocialError};
+
+/// The selected hand and the confidence in it, in [0.5, 1].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HandChoice {
+    pub hand: Hand,
+    pub confidence: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct HandSelector {
+    model: CueModel,
+}
+
+impl HandSelector {
+    pub fn new(model: CueModel) -> Result<Self> {
+        if model.kind != CueKind::HandSelection {
+            return Err(SocialError::ModelFile(format!(
+                "a {} model cannot select hands",
+                model.kind.name()
+            )));
+        }
+        Ok(Self { model })
+    }
+
+    /// The hand the person looks towards; `None` without a usable face.
+    pub fn select(&self, sk: &Skeleton) -> Result<Option<HandChoice>> {
+        let Some(f) = face_feature(sk) else {
+            return Ok(None);
+        };
+        let p_right = self.model.probability_one(&f)?;
+        Ok(Some(if p_right >= 0.5 {
+            HandChoice {
+                hand: Hand::Right,
+                confidence: p_right,
+            }
+        } else {
+            HandChoice {
+                hand: Hand::Left,
+                confidence: 1.0 - p_right,
+            }
+        }))
+    }
+}

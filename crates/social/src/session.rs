@@ -1,0 +1,123 @@
+//! Cue datasets and observations from recorded sessions.
+//!
+//! Simulated sessions carry per-frame truth JSON (see `docs/session-format.md`): which skeleton
+//! is the teacher, whether they look at the camera, which hand they look at, and the face
+//! embedding of every person whose face is visible. Real recordings carry none of these; their
+//! labels come from a labelled CSV or the calibration routine.
+
+use serde::Deserialize;
+use socialteach_formats::session::Session;
+use socialteach_formats::FormatError;
+use socialteach_types::Hand;
+
+use crate::cue_model::CueKind;
+use crate::features::{face_feature, N_FEATURES};
+use crate::{Result, SocialError};
+
+/// One person in a frame's truth.
+#[derive(Clone, Debug, Deserialize)]
+pub struct TruthPerson {
+    pub name: String,
+    pub skeleton_index: Option<usize>,
+    #[serde(default)]
+    pub face_embedding: Option<Vec<f32>>,
+}
+
+/// The fields of a frame's truth JSON that the social cues use.
+#[derive(Clone, Debug, Deserialize)]
+pub struct FrameTruth {
+    pub timestamp_s: f64,
+    pub teacher_skeleton_index: Option<usize>,
+    pub eye_contact: bool,
+    pub holding_hand: Hand,
+    pub looked_at_hand: Option<Hand>,
+    /// `camera`, `object` or `away`.
+    #[serde(default)]
+    pub gaze_target: Option<String>,
+    #[serde(default)]
+    pub people: Vec<TruthPerson>,
+}
+
+impl FrameTruth {
+    /// The face embedding of each of `n` skeletons (`None` where the face is not visible).
+    pub fn faces(&self, n: usize) -> Vec<Option<Vec<f32>>> {
+        let mut out = vec![None; n];
+        for p in &self.people {
+            if let (Some(i), Some(e)) = (p.skeleton_index, &p.face_embedding) {
+                if let Some(o) = out.get_mut(i) {
+                    *o = Some(e.clone());
+                }
+            }
+        }
+        out
+    }
+
+    /// The name of the person behind skeleton `i`.
+    pub fn person_of(&self, i: usize) -> Option<&str> {
+        self.people
+            .iter()
+            .find(|p| p.skeleton_index == Some(i))
+            .map(|p| p.name.as_str())
+    }
+}
+
+/// Reads frame `index`'s truth; `None` when the session has no truth for it.
+pub fn read_truth(session: &Session, index: usize) -> Result<Option<FrameTruth>> {
+    let Some(entry) = session.manifest.frames.get(index) else {
+        return Err(SocialError::Data(format!(
+            "{}: no frame {index}",
+            session.root().display()
+        )));
+    };
+    let Some(rel) = &entry.truth else {
+        return Ok(None);
+    };
+    let path = session.path(rel);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| FormatError::new(&path, "", format!("cannot read: {e}")))?;
+    let truth: FrameTruth = serde_json::from_str(&text)
+        .map_err(|e| FormatError::new(&path, "", format!("not a frame truth file: {e}")))?;
+    Ok(Some(truth))
+}
+
+/// Labelled face features of one session's teacher for a cue.
+#[derive(Clone, Debug, Default)]
+pub struct CueSamples {
+    pub x: Vec<[f64; N_FEATURES]>,
+    pub y: Vec<bool>,
+    /// Frames skipped: no teacher skeleton, or too few face keypoints.
+    pub skipped: usize,
+}
+
+/// Mutual gaze: every frame with the teacher's face, labelled by eye contact. Hand selection:
+/// the frames where the teacher looks at one of their hands, positive for the right hand.
+pub fn cue_samples(session: &Session, kind: CueKind) -> Result<CueSamples> {
+    let mut out = CueSamples::default();
+    for i in 0..session.len() {
+        let Some(truth) = read_truth(session, i)? else {
+            return Err(SocialError::Data(format!(
+                "{}: frame {i} has no truth file; label real recordings with a CSV (--data) instead",
+                session.root().display()
+            )));
+        };
+        let label = match kind {
+            CueKind::MutualGaze => truth.eye_contact,
+            CueKind::HandSelection => match truth.looked_at_hand {
+                Some(h) => h == Hand::Right,
+                None => continue,
+            },
+        };
+        let skeletons = session.read_skeletons(i)?;
+        let Some(f) = truth
+            .teacher_skeleton_index
+            .and_then(|t| skeletons.get(t))
+            .and_then(face_feature)
+        else {
+            out.skipped += 1;
+            continue;
+        };
+        out.x.push(f);
+        out.y.push(label);
+    }
+    Ok(out)
+}
