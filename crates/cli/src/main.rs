@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod annotate;
 mod classifier;
+mod detect;
 mod sim;
 mod social;
 
@@ -46,6 +47,13 @@ enum Command {
     /// Run all social cues (teacher recognition and tracking, mutual gaze, hand selection)
     /// over a session; prints what they found and, with truth, how well.
     Social(social::SocialArgs),
+    /// Train the on-line detector (one FALKON per class, minibootstrap, box refinement) from
+    /// COCO annotations of sessions or image folders.
+    Train(detect::TrainArgs),
+    /// Run a detector model over a session or image folder; writes COCO results JSON.
+    Detect(detect::DetectArgs),
+    /// Remove a class from a detector model (the others are untouched).
+    Forget(detect::ForgetArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {
         /// Ground truth, COCO JSON.
@@ -105,6 +113,9 @@ fn main() -> ExitCode {
         Command::Annotate(a) => annotate::run(a),
         Command::Eval { gt, dt } => eval(gt, dt),
         Command::TrainSocial(a) => social::train(a),
+        Command::Train(a) => detect::train(a),
+        Command::Detect(a) => detect::detect(a),
+        Command::Forget(a) => detect::forget(a),
         Command::Social(a) => social::run(a),
     };
     match result {

@@ -295,6 +295,10 @@ pub fn simulate(
     let teacher_z = rng.random_range(dmin..dmax);
     let teacher_x = rng.random_range(-0.12..0.12);
     let right_hand = rng.random::<bool>();
+    // People showing an object to someone stand a little to the side of the holding hand, so
+    // the object comes in front of the onlooker (here about 0.13 m: the held object ends up
+    // near the middle of the view while the body is off-centre).
+    let teacher_x = 0.5 * teacher_x + if right_hand { 0.13 } else { -0.13 };
     let gaze = gaze_timeline(config.frames, &mut rng);
     let model = DetectorModel::default();
     let mut writer = SessionWriter::create(

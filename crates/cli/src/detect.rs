@@ -1,0 +1,421 @@
+//! `socialteach train`, `socialteach detect`, `socialteach forget`: the on-line detector on
+//! COCO annotations and image folders or sessions.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use socialteach_detect::detector::{ClassData, Runtime};
+use socialteach_detect::features::ClassicalFeatures;
+use socialteach_detect::proposals::{DepthProposalParams, DepthProposals, GridWindows};
+use socialteach_detect::{DetectorParams, OnlineDetector, ProposalSource, TrainImage, View};
+use socialteach_formats::coco::{CocoGroundTruth, CocoImage};
+use socialteach_formats::session::Session;
+use socialteach_types::{BBox, DepthImage, Intrinsics, Label, Rgb8Image};
+
+use crate::Failure;
+
+fn bad(e: impl std::fmt::Display) -> Failure {
+    Failure::bad_input(e.to_string())
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Features {
+    /// HOG + hue-saturation histogram + physical size (no model file needed).
+    Classical,
+    /// RoIAlign on the CNN feature map: needs the perception models, not in this build.
+    Cnn,
+}
+
+#[derive(Args)]
+pub struct TrainArgs {
+    /// COCO annotations: ground truth (images, annotations, categories) or results (as written
+    /// by `socialteach annotate`; category names then come from the session's ground truth).
+    /// Repeat together with --images.
+    #[arg(long, required = true)]
+    annotations: Vec<PathBuf>,
+    /// The session folder (RGB + depth) or image folder each annotations file refers to.
+    #[arg(long, required = true)]
+    images: Vec<PathBuf>,
+    #[arg(long, value_enum, default_value = "classical")]
+    features: Features,
+    /// Add the classes to this model instead of starting a new one.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    #[arg(long)]
+    out: PathBuf,
+    /// Train on all negatives at once instead of minibootstrap.
+    #[arg(long)]
+    no_bootstrap: bool,
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+}
+
+#[derive(Args)]
+pub struct DetectArgs {
+    #[arg(long)]
+    model: PathBuf,
+    /// A session folder (uses depth) or an image folder with a COCO file naming the images.
+    #[arg(long)]
+    images: PathBuf,
+    /// For an image folder: a COCO ground truth whose `images` list the files and ids.
+    #[arg(long)]
+    coco: Option<PathBuf>,
+    /// COCO results JSON to write.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+pub struct ForgetArgs {
+    #[arg(long)]
+    model: PathBuf,
+    #[arg(long)]
+    label: String,
+}
+
+/// Images of one annotations file: a session (with depth) or a folder.
+enum Source {
+    Session(Session),
+    Folder(PathBuf, BTreeMap<u64, CocoImage>),
+}
+
+impl Source {
+    fn open(dir: &Path, gt_images: &[CocoImage]) -> Result<Self, Failure> {
+        if dir.join(socialteach_formats::session::MANIFEST).is_file() {
+            Ok(Source::Session(Session::open(dir).map_err(bad)?))
+        } else if dir.is_dir() {
+            Ok(Source::Folder(
+                dir.to_path_buf(),
+                gt_images.iter().map(|i| (i.id, i.clone())).collect(),
+            ))
+        } else {
+            Err(bad(format!("{}: not a folder", dir.display())))
+        }
+    }
+
+    /// RGB, depth (sessions only) and intrinsics of image `id`.
+    fn load(&self, id: u64) -> Result<(Rgb8Image, Option<DepthImage>, Intrinsics), Failure> {
+        match self {
+            Source::Session(s) => {
+                let idx = s
+                    .manifest
+                    .frames
+                    .iter()
+                    .position(|f| f.id == id)
+                    .ok_or_else(|| bad(format!("{}: no frame with id {id}", s.root().display())))?;
+                let f = s.read_frame(idx).map_err(bad)?;
+                Ok((f.rgb, Some(f.depth), f.intrinsics))
+            }
+            Source::Folder(dir, images) => {
+                let im = images.get(&id).ok_or_else(|| {
+                    bad(format!(
+                        "annotation image_id {id} is not in the COCO images list"
+                    ))
+                })?;
+                let rgb = socialteach_formats::images::read_rgb(
+                    &dir.join(&im.file_name),
+                    Some((im.width, im.height)),
+                )
+                .map_err(bad)?;
+                let k = Intrinsics {
+                    width: im.width,
+                    height: im.height,
+                    cx: f64::from(im.width) / 2.0,
+                    cy: f64::from(im.height) / 2.0,
+                    ..Intrinsics::default()
+                };
+                Ok((rgb, None, k))
+            }
+        }
+    }
+
+    fn ids(&self) -> Vec<u64> {
+        match self {
+            Source::Session(s) => s.manifest.frames.iter().map(|f| f.id).collect(),
+            Source::Folder(_, images) => images.keys().copied().collect(),
+        }
+    }
+}
+
+/// Boxes per (label, image id) of one annotations file.
+type Boxes = BTreeMap<String, BTreeMap<u64, Vec<BBox>>>;
+
+fn read_annotations(path: &Path, dir: &Path) -> Result<(Boxes, Source), Failure> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
+    let is_results = text.trim_start().starts_with('[');
+    let (gt, results) = if is_results {
+        let session_gt = dir.join("ground_truth.json");
+        if !session_gt.is_file() {
+            return Err(bad(format!(
+                "{}: a results file has no category names; {} has no ground_truth.json to take them from",
+                path.display(),
+                dir.display()
+            )));
+        }
+        let gt = CocoGroundTruth::read(&session_gt).map_err(bad)?;
+        let dets = socialteach_eval::read_detections(path, &gt).map_err(bad)?;
+        (gt, Some(dets))
+    } else {
+        (CocoGroundTruth::parse(&text, path).map_err(bad)?, None)
+    };
+    let names: BTreeMap<u64, String> = gt
+        .categories
+        .iter()
+        .map(|c| (c.id, c.name.clone()))
+        .collect();
+    let mut boxes: Boxes = BTreeMap::new();
+    let mut add = |cat: u64, image: u64, b: [f64; 4], i: usize| -> Result<(), Failure> {
+        let name = names.get(&cat).ok_or_else(|| {
+            bad(format!(
+                "{}: annotation {i}: unknown category {cat}",
+                path.display()
+            ))
+        })?;
+        let bb = BBox::from_xywh(b[0], b[1], b[2], b[3])
+            .map_err(|e| bad(format!("{}: annotation {i}: {e}", path.display())))?;
+        boxes
+            .entry(name.clone())
+            .or_default()
+            .entry(image)
+            .or_default()
+            .push(bb);
+        Ok(())
+    };
+    match &results {
+        Some(dets) => {
+            for (i, d) in dets.iter().enumerate() {
+                add(d.category_id, d.image_id, d.bbox, i)?;
+            }
+        }
+        None => {
+            for (i, a) in gt.annotations.iter().enumerate() {
+                if a.iscrowd == 0 {
+                    add(a.category_id, a.image_id, a.bbox, i)?;
+                }
+            }
+        }
+    }
+    let source = Source::open(dir, &gt.images)?;
+    Ok((boxes, source))
+}
+
+fn bar(n: usize, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(n as u64);
+    if let Ok(style) =
+        ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} {elapsed}/{eta}")
+    {
+        pb.set_style(style.progress_chars("=> "));
+    }
+    pb.set_message(what.to_string());
+    pb
+}
+
+/// Proposals for a view: depth-contrast windows with depth, plain windows without.
+pub struct Proposer {
+    depth: DepthProposals,
+    grid: GridWindows,
+}
+
+impl Proposer {
+    pub fn new() -> Result<Self, Failure> {
+        Ok(Self {
+            depth: DepthProposals::new(DepthProposalParams::default()).map_err(bad)?,
+            grid: GridWindows::default(),
+        })
+    }
+}
+
+impl ProposalSource for Proposer {
+    fn name(&self) -> &'static str {
+        "depth-contrast or grid windows"
+    }
+    fn propose(
+        &mut self,
+        view: &View<'_>,
+    ) -> socialteach_detect::Result<Vec<socialteach_detect::proposals::Proposal>> {
+        if view.depth.is_some() {
+            self.depth.propose(view)
+        } else {
+            self.grid.propose(view)
+        }
+    }
+}
+
+pub fn train(a: TrainArgs) -> Result<(), Failure> {
+    if let Features::Cnn = a.features {
+        return Err(bad(
+            "--features cnn needs the CNN feature model of the perception issue, which this build does not include; use --features classical",
+        ));
+    }
+    if a.annotations.len() != a.images.len() {
+        return Err(bad(format!(
+            "{} --annotations but {} --images: give one images folder per annotations file",
+            a.annotations.len(),
+            a.images.len()
+        )));
+    }
+    let mut fe = ClassicalFeatures::new();
+    let mut detector = match &a.model {
+        Some(p) => OnlineDetector::load(p).map_err(bad)?,
+        None => {
+            let params = DetectorParams {
+                bootstrap: if a.no_bootstrap {
+                    None
+                } else {
+                    DetectorParams::default().bootstrap
+                },
+                threads: a.threads.max(1),
+                ..DetectorParams::default()
+            };
+            OnlineDetector::new(params, &fe).map_err(bad)?
+        }
+    };
+    let mut proposer = Proposer::new()?;
+    let mut per_class: BTreeMap<String, ClassData> = BTreeMap::new();
+    let timer = std::time::Instant::now();
+    for (ann, dir) in a.annotations.iter().zip(&a.images) {
+        let (boxes, source) = read_annotations(ann, dir)?;
+        let n: usize = boxes.values().map(|m| m.len()).sum();
+        let pb = bar(n, "features");
+        for (label, images) in &boxes {
+            for (&id, bs) in images {
+                let (rgb, depth, k) = source.load(id)?;
+                let view = View {
+                    rgb: &rgb,
+                    depth: depth.as_ref(),
+                    intrinsics: &k,
+                };
+                let mut rt = Runtime {
+                    proposals: &mut proposer,
+                    features: &mut fe,
+                };
+                let d = rt
+                    .prepare(
+                        &[TrainImage {
+                            view,
+                            boxes: bs.clone(),
+                        }],
+                        &detector.params,
+                    )
+                    .map_err(|e| bad(format!("{} image {id}: {e}", ann.display())))?;
+                per_class.entry(label.clone()).or_default().append(d);
+                pb.inc(1);
+            }
+        }
+        pb.finish_and_clear();
+    }
+    if per_class.is_empty() {
+        return Err(bad("the annotations hold no boxes: nothing to train"));
+    }
+    let features_s = timer.elapsed().as_secs_f64();
+    let mut reports = Vec::new();
+    for (label, data) in &per_class {
+        let l = Label::new(label).map_err(bad)?;
+        reports.push(detector.add_class(&l, data).map_err(bad)?);
+    }
+    detector
+        .save(&a.out)
+        .map_err(|e| Failure::other(e.to_string()))?;
+    let report = json!({
+        "model": a.out.display().to_string(),
+        "classes": detector.labels(),
+        "trained": reports,
+        "features_s": features_s,
+        "train_s": reports.iter().map(|r| r.train_s).sum::<f64>(),
+    });
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&report).map_err(|e| Failure::other(e.to_string()))?
+    );
+    Ok(())
+}
+
+pub fn detect(a: DetectArgs) -> Result<(), Failure> {
+    let model = OnlineDetector::load(&a.model).map_err(bad)?;
+    let gt_images: Vec<CocoImage> = match &a.coco {
+        Some(p) => CocoGroundTruth::read(p).map_err(bad)?.images,
+        None => Vec::new(),
+    };
+    let source = Source::open(&a.images, &gt_images)?;
+    if let (Source::Folder(..), None) = (&source, &a.coco) {
+        return Err(bad(format!(
+            "{} is not a session: pass --coco with the images list",
+            a.images.display()
+        )));
+    }
+    // Category ids: as in the ground truth (the session's, or --coco) where it names the
+    // class; classes it does not name get ids after its largest, so ids never collide.
+    let mut gt_cats: Vec<(String, u64)> = Vec::new();
+    let gt_path = a.images.join("ground_truth.json");
+    let cat_source = a.coco.clone().or(gt_path.is_file().then_some(gt_path));
+    if let Some(p) = cat_source {
+        let gt = CocoGroundTruth::read(&p).map_err(bad)?;
+        gt_cats = gt.categories.into_iter().map(|c| (c.name, c.id)).collect();
+    }
+    let mut next = gt_cats.iter().map(|c| c.1).max().unwrap_or(0) + 1;
+    let mut cat_ids: BTreeMap<String, u64> = BTreeMap::new();
+    for l in model.labels() {
+        let id = match gt_cats.iter().find(|c| c.0 == l) {
+            Some(c) => c.1,
+            None => {
+                next += 1;
+                next - 1
+            }
+        };
+        cat_ids.insert(l.to_string(), id);
+    }
+    let mut proposer = Proposer::new()?;
+    let mut fe = ClassicalFeatures::new();
+    let ids = source.ids();
+    let pb = bar(ids.len(), "detect");
+    let mut out = Vec::new();
+    let timer = std::time::Instant::now();
+    for id in ids {
+        let (rgb, depth, k) = source.load(id)?;
+        let view = View {
+            rgb: &rgb,
+            depth: depth.as_ref(),
+            intrinsics: &k,
+        };
+        let mut rt = Runtime {
+            proposals: &mut proposer,
+            features: &mut fe,
+        };
+        for d in rt.detect(&model, &view).map_err(bad)? {
+            let b = d.bbox.to_xywh();
+            out.push(json!({
+                "image_id": id,
+                "category_id": cat_ids.get(d.label.as_str()).copied().unwrap_or(next),
+                "bbox": b,
+                "score": d.score,
+            }));
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let text = serde_json::to_string(&out).map_err(|e| Failure::other(e.to_string()))?;
+    std::fs::write(&a.out, text)
+        .map_err(|e| Failure::other(format!("{}: {e}", a.out.display())))?;
+    println!(
+        "{}",
+        json!({"detections": out.len(), "category_ids": cat_ids, "seconds": timer.elapsed().as_secs_f64(), "out": a.out.display().to_string()})
+    );
+    Ok(())
+}
+
+pub fn forget(a: ForgetArgs) -> Result<(), Failure> {
+    let mut model = OnlineDetector::load(&a.model).map_err(bad)?;
+    model.forget(&a.label).map_err(bad)?;
+    model
+        .save(&a.model)
+        .map_err(|e| Failure::other(e.to_string()))?;
+    println!(
+        "{}",
+        json!({"model": a.model.display().to_string(), "classes": model.labels()})
+    );
+    Ok(())
+}

@@ -1,0 +1,721 @@
+//! The on-line detector: one-vs-background FALKON per class with minibootstrap, RLS box
+//! refinement per class, inference with per-class NMS (hsp-iit/online-detection; facts in
+//! DESIGN.md).
+//!
+//! Training a class needs only that class's images: positives are its boxes (and jittered
+//! copies and proposals overlapping them by >= `pos_min_iou`), negatives are proposals with
+//! IoU < `neg_max_iou` to every box of the class. Features are normalised as
+//! `(f - mean) * 20 / mean_norm` with the statistics of the first class trained, kept for
+//! every later class, so that adding or forgetting a class never retrains the others.
+
+use std::path::Path;
+
+use faer::Mat;
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+use socialteach_learn::falkon::{centres_half_positive, Centres, FalkonModel, FalkonParams};
+use socialteach_learn::rls::BoxRegressor;
+use socialteach_types::{BBox, Detection, Label};
+
+use crate::features::FeatureExtractor;
+use crate::proposals::{Proposal, ProposalSource};
+use crate::{DetectError, Result, View};
+
+pub const FORMAT_NAME: &str = "socialteach-detector";
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Minibootstrap (hard-negative mining over negative batches).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bootstrap {
+    pub batch: usize,
+    pub iterations: usize,
+    /// Negatives scoring above this are added to the cache.
+    pub hard: f64,
+    /// Cached negatives scoring below this are dropped.
+    pub easy: f64,
+}
+
+impl Default for Bootstrap {
+    fn default() -> Self {
+        Self {
+            batch: 2000,
+            iterations: 10,
+            hard: -0.7,
+            easy: -0.9,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectorParams {
+    /// FALKON Gaussian kernel width, regulariser, centres, CG iterations.
+    pub sigma: f64,
+    pub lambda: f64,
+    pub centres: usize,
+    pub maxiter: usize,
+    /// `None`: all negatives in one fit (for comparison).
+    pub bootstrap: Option<Bootstrap>,
+    pub neg_max_iou: f64,
+    pub pos_min_iou: f64,
+    /// Jittered copies of each box added as positives.
+    pub pos_jitter: usize,
+    /// Negatives sampled per image (from its proposals).
+    pub negatives_per_image: usize,
+    pub reg_min_iou: f64,
+    pub reg_lambda: f64,
+    pub nms_iou: f64,
+    pub max_detections: usize,
+    /// Detections scoring below this are dropped before NMS.
+    pub min_score: f64,
+    pub threads: usize,
+    pub seed: u64,
+}
+
+impl Default for DetectorParams {
+    /// The online-detection demo's FALKON settings scaled to the classical features (M 500
+    /// instead of 1500), its minibootstrap, box refinement and evaluation settings.
+    fn default() -> Self {
+        Self {
+            sigma: 15.0,
+            lambda: 1e-3,
+            centres: 500,
+            maxiter: 20,
+            bootstrap: Some(Bootstrap::default()),
+            neg_max_iou: 0.3,
+            pos_min_iou: 0.7,
+            pos_jitter: 4,
+            negatives_per_image: 100,
+            reg_min_iou: 0.6,
+            reg_lambda: 1000.0,
+            nms_iou: 0.3,
+            max_detections: 100,
+            min_score: -0.5,
+            threads: 1,
+            seed: 0,
+        }
+    }
+}
+
+impl DetectorParams {
+    pub fn check(&self) -> Result<()> {
+        let bad = |m: String| Err(DetectError::Param(m));
+        for (n, v) in [
+            ("sigma", self.sigma),
+            ("lambda", self.lambda),
+            ("reg_lambda", self.reg_lambda),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("{n} = {v}: must be positive"));
+            }
+        }
+        if self.centres == 0 || self.maxiter == 0 || self.max_detections == 0 {
+            return bad("centres, maxiter and max_detections must be at least 1".into());
+        }
+        if let Some(b) = self.bootstrap {
+            if b.batch == 0
+                || b.iterations == 0
+                || b.easy.is_nan()
+                || b.hard.is_nan()
+                || b.easy >= b.hard
+            {
+                return bad(format!(
+                    "bootstrap {b:?}: needs batch, iterations >= 1 and easy < hard"
+                ));
+            }
+        }
+        for (n, v) in [
+            ("neg_max_iou", self.neg_max_iou),
+            ("pos_min_iou", self.pos_min_iou),
+            ("reg_min_iou", self.reg_min_iou),
+            ("nms_iou", self.nms_iou),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(format!("{n} = {v}: needs [0, 1]"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One training image of a class: the view and the class's boxes in it.
+#[derive(Clone, Debug)]
+pub struct TrainImage<'a> {
+    pub view: View<'a>,
+    pub boxes: Vec<BBox>,
+}
+
+/// The features of one class's training set (the expensive, cacheable part).
+#[derive(Clone, Debug, Default)]
+pub struct ClassData {
+    pub dim: usize,
+    pub positives: Vec<f64>,
+    pub negatives: Vec<f64>,
+    pub reg_features: Vec<f64>,
+    pub reg_targets: Vec<[f64; 4]>,
+    pub images: usize,
+}
+
+impl ClassData {
+    /// Appends another image set's samples of the same class.
+    pub fn append(&mut self, other: ClassData) {
+        if self.dim == 0 {
+            self.dim = other.dim;
+        }
+        self.positives.extend(other.positives);
+        self.negatives.extend(other.negatives);
+        self.reg_features.extend(other.reg_features);
+        self.reg_targets.extend(other.reg_targets);
+        self.images += other.images;
+    }
+
+    pub fn n_positives(&self) -> usize {
+        self.positives.len() / self.dim.max(1)
+    }
+    pub fn n_negatives(&self) -> usize {
+        self.negatives.len() / self.dim.max(1)
+    }
+}
+
+/// R-CNN box deltas of `g` relative to `p`.
+fn deltas(p: &BBox, g: &BBox) -> [f64; 4] {
+    let (pw, ph) = (p.width(), p.height());
+    let (pcx, pcy) = p.centre();
+    let (gcx, gcy) = g.centre();
+    [
+        (gcx - pcx) / pw,
+        (gcy - pcy) / ph,
+        (g.width() / pw).ln(),
+        (g.height() / ph).ln(),
+    ]
+}
+
+fn apply_deltas(p: &BBox, d: &[f64]) -> Option<BBox> {
+    let (pw, ph) = (p.width(), p.height());
+    let (pcx, pcy) = p.centre();
+    let clamp = |v: f64| v.clamp(-1.0, 1.0);
+    let (cx, cy) = (pcx + clamp(d[0]) * pw, pcy + clamp(d[1]) * ph);
+    let (w, h) = (pw * clamp(d[2]).exp(), ph * clamp(d[3]).exp());
+    BBox::new(cx - w / 2.0, cy - h / 2.0, cx + w / 2.0, cy + h / 2.0).ok()
+}
+
+fn jitter(b: &BBox, rng: &mut impl Rng, min_iou: f64, w: u32, h: u32) -> Option<BBox> {
+    for _ in 0..20 {
+        let (bw, bh) = (b.width(), b.height());
+        let s = 0.12;
+        let dx = rng.random_range(-s..s) * bw;
+        let dy = rng.random_range(-s..s) * bh;
+        let sw = rng.random_range(-s..s).exp();
+        let sh = rng.random_range(-s..s).exp();
+        let (cx, cy) = b.centre();
+        let (nw, nh) = (bw * sw, bh * sh);
+        let cand = BBox::new(
+            cx + dx - nw / 2.0,
+            cy + dy - nh / 2.0,
+            cx + dx + nw / 2.0,
+            cy + dy + nh / 2.0,
+        )
+        .ok()?
+        .clip(w, h)?;
+        if cand.iou(b) >= min_iou {
+            return Some(cand);
+        }
+    }
+    None
+}
+
+/// Proposals and features for training and detection.
+pub struct Runtime<'s> {
+    pub proposals: &'s mut dyn ProposalSource,
+    pub features: &'s mut dyn FeatureExtractor,
+}
+
+impl std::fmt::Debug for Runtime<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Runtime")
+            .field("proposals", &self.proposals.name())
+            .field("features", &self.features.name())
+            .finish()
+    }
+}
+
+impl Runtime<'_> {
+    /// Proposals and positives / negatives / regression samples of one class's images.
+    pub fn prepare(
+        &mut self,
+        images: &[TrainImage<'_>],
+        params: &DetectorParams,
+    ) -> Result<ClassData> {
+        params.check()?;
+        let dim = self.features.dim();
+        let mut data = ClassData {
+            dim,
+            ..ClassData::default()
+        };
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(params.seed ^ 0x7072_6f70);
+        for (i, im) in images.iter().enumerate() {
+            let (w, h) = (im.view.rgb.width(), im.view.rgb.height());
+            for b in &im.boxes {
+                if b.clip(w, h).is_none_or(|c| c.area() < 4.0) {
+                    return Err(DetectError::Data(format!(
+                        "training image {i}: box {:?} is outside the {w}x{h} image",
+                        b.to_xywh()
+                    )));
+                }
+            }
+            let boxes: Vec<BBox> = im.boxes.iter().filter_map(|b| b.clip(w, h)).collect();
+            let props: Vec<Proposal> = self.proposals.propose(&im.view)?;
+            let best_iou = |p: &BBox| boxes.iter().map(|b| b.iou(p)).fold(0.0, f64::max);
+            let mut pos: Vec<BBox> = boxes.clone();
+            let mut reg: Vec<(BBox, BBox)> = Vec::new();
+            let mut neg: Vec<BBox> = Vec::new();
+            for p in &props {
+                let iou = best_iou(&p.bbox);
+                if iou < params.neg_max_iou {
+                    neg.push(p.bbox);
+                    continue;
+                }
+                if iou >= params.pos_min_iou {
+                    pos.push(p.bbox);
+                }
+                if iou >= params.reg_min_iou {
+                    if let Some(g) = boxes
+                        .iter()
+                        .max_by(|a, b| a.iou(&p.bbox).total_cmp(&b.iou(&p.bbox)))
+                    {
+                        reg.push((p.bbox, *g));
+                    }
+                }
+            }
+            for b in &boxes {
+                for _ in 0..params.pos_jitter {
+                    if let Some(j) = jitter(b, &mut rng, params.pos_min_iou, w, h) {
+                        pos.push(j);
+                    }
+                    if let Some(j) = jitter(b, &mut rng, params.reg_min_iou, w, h) {
+                        reg.push((j, *b));
+                    }
+                }
+            }
+            neg.shuffle(&mut rng);
+            neg.truncate(params.negatives_per_image);
+            self.features.extract(&im.view, &pos, &mut data.positives)?;
+            self.features.extract(&im.view, &neg, &mut data.negatives)?;
+            let rb: Vec<BBox> = reg.iter().map(|r| r.0).collect();
+            self.features
+                .extract(&im.view, &rb, &mut data.reg_features)?;
+            data.reg_targets
+                .extend(reg.iter().map(|(p, g)| deltas(p, g)));
+        }
+        data.images = images.len();
+        Ok(data)
+    }
+
+    /// Detections of every class in one image.
+    pub fn detect(&mut self, model: &OnlineDetector, view: &View<'_>) -> Result<Vec<Detection>> {
+        if model.classes.is_empty() {
+            return Ok(Vec::new());
+        }
+        if self.features.name() != model.features || self.features.dim() != model.dim {
+            return Err(DetectError::ModelFile(format!(
+                "the model was trained on {} features ({} values); this extractor gives {} ({})",
+                model.features,
+                model.dim,
+                self.features.name(),
+                self.features.dim()
+            )));
+        }
+        let props = self.proposals.propose(view)?;
+        let boxes: Vec<BBox> = props.iter().map(|p| p.bbox).collect();
+        let mut feats = Vec::new();
+        self.features.extract(view, &boxes, &mut feats)?;
+        model.detect_features(&boxes, &feats, view.rgb.width(), view.rgb.height())
+    }
+}
+
+/// Feature normalisation `(f - mean) * 20 / mean_norm`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Normaliser {
+    pub mean: Vec<f64>,
+    pub scale: f64,
+}
+
+impl Normaliser {
+    fn fit(rows: &[f64], dim: usize) -> Self {
+        let n = rows.len() / dim;
+        let mut mean = vec![0.0; dim];
+        for r in rows.chunks_exact(dim) {
+            for (m, v) in mean.iter_mut().zip(r) {
+                *m += v;
+            }
+        }
+        mean.iter_mut().for_each(|m| *m /= n.max(1) as f64);
+        let mean_norm = rows
+            .chunks_exact(dim)
+            .map(|r| {
+                r.iter()
+                    .zip(&mean)
+                    .map(|(v, m)| (v - m).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .sum::<f64>()
+            / n.max(1) as f64;
+        Self {
+            mean,
+            scale: if mean_norm > 0.0 {
+                20.0 / mean_norm
+            } else {
+                1.0
+            },
+        }
+    }
+
+    fn apply(&self, rows: &[f64]) -> Mat<f64> {
+        let dim = self.mean.len();
+        let n = rows.len() / dim;
+        Mat::from_fn(n, dim, |i, j| {
+            (rows[i * dim + j] - self.mean[j]) * self.scale
+        })
+    }
+}
+
+/// How a class was trained.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    pub label: String,
+    pub images: usize,
+    pub positives: usize,
+    pub negatives_available: usize,
+    pub negatives_used: usize,
+    pub fits: usize,
+    pub regression_samples: usize,
+    pub train_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClassModel {
+    pub label: Label,
+    pub classifier: FalkonModel,
+    pub regressor: Option<BoxRegressor>,
+    pub report: TrainReport,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OnlineDetector {
+    pub params: DetectorParams,
+    /// Name and length of the features the classes were trained on.
+    pub features: String,
+    pub dim: usize,
+    pub normaliser: Option<Normaliser>,
+    pub classes: Vec<ClassModel>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Envelope {
+    format: String,
+    version: u32,
+    #[serde(flatten)]
+    model: OnlineDetector,
+}
+
+impl OnlineDetector {
+    pub fn new(params: DetectorParams, features: &dyn FeatureExtractor) -> Result<Self> {
+        params.check()?;
+        Ok(Self {
+            params,
+            features: features.name().into(),
+            dim: features.dim(),
+            normaliser: None,
+            classes: Vec::new(),
+        })
+    }
+
+    pub fn labels(&self) -> Vec<&str> {
+        self.classes.iter().map(|c| c.label.as_str()).collect()
+    }
+
+    /// Trains (or retrains) class `label` from its data; the other classes are untouched.
+    pub fn add_class(&mut self, label: &Label, data: &ClassData) -> Result<TrainReport> {
+        let start = std::time::Instant::now();
+        if data.dim != self.dim {
+            return Err(DetectError::Data(format!(
+                "class data has {} features per sample; the detector uses {}",
+                data.dim, self.dim
+            )));
+        }
+        let (np, nn) = (data.n_positives(), data.n_negatives());
+        if np == 0 {
+            return Err(DetectError::Data(format!(
+                "class {label}: no positive samples (no boxes in its {} images)",
+                data.images
+            )));
+        }
+        if nn == 0 {
+            return Err(DetectError::Data(format!(
+                "class {label}: no negative proposals in its {} images",
+                data.images
+            )));
+        }
+        if self.normaliser.is_none() {
+            let mut all = data.positives.clone();
+            all.extend_from_slice(&data.negatives);
+            self.normaliser = Some(Normaliser::fit(&all, self.dim));
+        }
+        let Some(norm) = self.normaliser.clone() else {
+            return Err(DetectError::Data("no feature normaliser".into()));
+        };
+        let pos = norm.apply(&data.positives);
+        let neg_all = norm.apply(&data.negatives);
+        let mut order: Vec<usize> = (0..nn).collect();
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(self.params.seed);
+        order.shuffle(&mut rng);
+        let p = &self.params;
+        let mut fits = 0;
+        let (classifier, used) = match p.bootstrap {
+            Some(b) => {
+                let batches: Vec<&[usize]> = order.chunks(b.batch).take(b.iterations).collect();
+                let mut cache: Vec<usize> = batches[0].to_vec();
+                let mut model = self.fit_falkon(&pos, &neg_all, &cache)?;
+                fits += 1;
+                for batch in &batches[1..] {
+                    let xb = rows_of(&neg_all, batch);
+                    let sb = model.decision_function(xb.as_ref())?;
+                    let xc = rows_of(&neg_all, &cache);
+                    let sc = model.decision_function(xc.as_ref())?;
+                    let mut next: Vec<usize> = cache
+                        .iter()
+                        .zip(&sc)
+                        .filter(|(_, s)| **s >= b.easy)
+                        .map(|(i, _)| *i)
+                        .collect();
+                    next.extend(
+                        batch
+                            .iter()
+                            .zip(&sb)
+                            .filter(|(_, s)| **s > b.hard)
+                            .map(|(i, _)| *i),
+                    );
+                    if next.is_empty() {
+                        next = batch.to_vec();
+                    }
+                    cache = next;
+                    model = self.fit_falkon(&pos, &neg_all, &cache)?;
+                    fits += 1;
+                }
+                let used = cache.len();
+                (model, used)
+            }
+            None => {
+                fits += 1;
+                (self.fit_falkon(&pos, &neg_all, &order)?, nn)
+            }
+        };
+        let n_reg = data.reg_targets.len();
+        let regressor = if n_reg >= 10 {
+            let x = norm.apply(&data.reg_features);
+            let t = Mat::from_fn(n_reg, 4, |i, j| data.reg_targets[i][j]);
+            Some(BoxRegressor::fit(x.as_ref(), t.as_ref(), p.reg_lambda)?)
+        } else {
+            None
+        };
+        let report = TrainReport {
+            label: label.as_str().into(),
+            images: data.images,
+            positives: np,
+            negatives_available: nn,
+            negatives_used: used,
+            fits,
+            regression_samples: n_reg,
+            train_s: start.elapsed().as_secs_f64(),
+        };
+        let model = ClassModel {
+            label: label.clone(),
+            classifier,
+            regressor,
+            report: report.clone(),
+        };
+        match self.classes.iter_mut().find(|c| c.label == *label) {
+            Some(c) => *c = model,
+            None => self.classes.push(model),
+        }
+        Ok(report)
+    }
+
+    fn fit_falkon(&self, pos: &Mat<f64>, neg: &Mat<f64>, neg_idx: &[usize]) -> Result<FalkonModel> {
+        let (np, d) = (pos.nrows(), pos.ncols());
+        let n = np + neg_idx.len();
+        let x = Mat::from_fn(n, d, |i, j| {
+            if i < np {
+                pos[(i, j)]
+            } else {
+                neg[(neg_idx[i - np], j)]
+            }
+        });
+        let y: Vec<bool> = (0..n).map(|i| i < np).collect();
+        let t = Mat::from_fn(n, 1, |i, _| if y[i] { 1.0 } else { -1.0 });
+        let params = FalkonParams {
+            sigma: self.params.sigma,
+            lambda: self.params.lambda,
+            centres: Centres::Given {
+                indices: centres_half_positive(&y, self.params.centres, self.params.seed),
+            },
+            maxiter: self.params.maxiter,
+            threads: self.params.threads.max(1),
+            ..FalkonParams::default()
+        };
+        Ok(params.check()?.fit(x.as_ref(), t.as_ref())?)
+    }
+
+    /// Removes class `label`.
+    pub fn forget(&mut self, label: &str) -> Result<()> {
+        let before = self.classes.len();
+        self.classes.retain(|c| c.label.as_str() != label);
+        if self.classes.len() == before {
+            return Err(DetectError::Data(format!(
+                "no class {label:?}; the model knows {:?}",
+                self.labels()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Detections from proposals and their (raw) features in a `w` x `h` image.
+    pub fn detect_features(
+        &self,
+        boxes: &[BBox],
+        feats: &[f64],
+        w: u32,
+        h: u32,
+    ) -> Result<Vec<Detection>> {
+        if boxes.is_empty() || self.classes.is_empty() {
+            return Ok(Vec::new());
+        }
+        if feats.len() != boxes.len() * self.dim {
+            return Err(DetectError::Data(format!(
+                "{} feature values for {} boxes of {}",
+                feats.len(),
+                boxes.len(),
+                self.dim
+            )));
+        }
+        let Some(norm) = &self.normaliser else {
+            return Ok(Vec::new());
+        };
+        let x = norm.apply(feats);
+        let mut out = Vec::new();
+        for c in &self.classes {
+            let scores = c.classifier.decision_function(x.as_ref())?;
+            let keep: Vec<usize> = (0..boxes.len())
+                .filter(|&i| scores[i] >= self.params.min_score)
+                .collect();
+            if keep.is_empty() {
+                continue;
+            }
+            let refined: Vec<BBox> = match &c.regressor {
+                Some(r) => {
+                    let xk = rows_of(&x, &keep);
+                    let d = r.predict(xk.as_ref())?;
+                    keep.iter()
+                        .enumerate()
+                        .map(|(k, &i)| {
+                            let dd = [d[(k, 0)], d[(k, 1)], d[(k, 2)], d[(k, 3)]];
+                            apply_deltas(&boxes[i], &dd)
+                                .and_then(|b| b.clip(w, h))
+                                .unwrap_or(boxes[i])
+                        })
+                        .collect()
+                }
+                None => keep.iter().map(|&i| boxes[i]).collect(),
+            };
+            let mut cands: Vec<Proposal> = keep
+                .iter()
+                .zip(&refined)
+                .map(|(&i, b)| Proposal {
+                    bbox: *b,
+                    score: scores[i],
+                })
+                .collect();
+            cands.sort_by(|a, b| b.score.total_cmp(&a.score));
+            let mut kept: Vec<Proposal> = Vec::new();
+            for cand in cands {
+                if kept.len() >= self.params.max_detections {
+                    break;
+                }
+                if kept
+                    .iter()
+                    .all(|k| k.bbox.iou(&cand.bbox) <= self.params.nms_iou)
+                {
+                    kept.push(cand);
+                }
+            }
+            out.extend(kept.into_iter().map(|p| Detection {
+                bbox: p.bbox,
+                label: c.label.clone(),
+                score: p.score,
+            }));
+        }
+        out.sort_by(|a, b| b.score.total_cmp(&a.score));
+        out.truncate(self.params.max_detections);
+        Ok(out)
+    }
+
+    pub fn to_json(&self) -> Result<String> {
+        serde_json::to_string(&Envelope {
+            format: FORMAT_NAME.into(),
+            version: FORMAT_VERSION,
+            model: self.clone(),
+        })
+        .map_err(|e| DetectError::ModelFile(e.to_string()))
+    }
+
+    pub fn from_json(text: &str) -> Result<Self> {
+        #[derive(Deserialize)]
+        struct Header {
+            format: Option<String>,
+            version: Option<u32>,
+        }
+        let h: Header = serde_json::from_str(text)
+            .map_err(|e| DetectError::ModelFile(format!("not a detector model: {e}")))?;
+        if h.format.as_deref() != Some(FORMAT_NAME) {
+            return Err(DetectError::ModelFile(format!(
+                "format is {:?}; expected {FORMAT_NAME:?}",
+                h.format
+            )));
+        }
+        if h.version != Some(FORMAT_VERSION) {
+            return Err(DetectError::ModelFile(format!(
+                "version {:?}; this build reads version {FORMAT_VERSION}",
+                h.version
+            )));
+        }
+        let env: Envelope =
+            serde_json::from_str(text).map_err(|e| DetectError::ModelFile(e.to_string()))?;
+        Ok(env.model)
+    }
+
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| DetectError::ModelFile(format!("{}: {e}", path.display())))?;
+        Self::from_json(&text)
+            .map_err(|e| DetectError::ModelFile(format!("{}: {e}", path.display())))
+    }
+
+    /// Writes the model atomically (temporary file, fsync, rename).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        use std::io::Write as _;
+        let text = self.to_json()?;
+        let io = |e: std::io::Error| DetectError::ModelFile(format!("{}: {e}", path.display()));
+        let tmp = path.with_extension("tmp");
+        {
+            let mut f = std::fs::File::create(&tmp).map_err(io)?;
+            f.write_all(text.as_bytes()).map_err(io)?;
+            f.sync_all().map_err(io)?;
+        }
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+}
+
+fn rows_of(x: &Mat<f64>, idx: &[usize]) -> Mat<f64> {
+    Mat::from_fn(idx.len(), x.ncols(), |i, j| x[(idx[i], j)])
+}

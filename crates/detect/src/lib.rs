@@ -1,0 +1,45 @@
+//! The on-line object detector (paper Sec. III E; Maiettini et al. 2019): region proposals,
+//! a feature per proposal, one-vs-background FALKON per class trained with minibootstrap, and
+//! RLS box refinement per class.
+//!
+//! - [`proposals`]: the [`proposals::ProposalSource`] trait, depth-contrast windows, depth
+//!   segments, plain multi-scale windows, and their merge.
+//! - [`features`]: the [`features::FeatureExtractor`] trait and the classical extractor (HOG +
+//!   hue-saturation histogram + physical size from depth), which needs no model file.
+//! - [`detector`]: training (minibootstrap, box refinement), inference (scores, refined boxes,
+//!   per-class NMS), adding and forgetting classes, the model file.
+
+pub mod detector;
+pub mod features;
+pub mod proposals;
+
+pub use detector::{ClassData, DetectorParams, OnlineDetector, Runtime, TrainImage, TrainReport};
+pub use features::{ClassicalFeatures, FeatureExtractor};
+pub use proposals::{DepthProposals, ProposalSource};
+
+use socialteach_types::{DepthImage, Intrinsics, Rgb8Image};
+
+/// What the detector looks at: a colour image and, when there is one, the aligned depth.
+#[derive(Clone, Copy, Debug)]
+pub struct View<'a> {
+    pub rgb: &'a Rgb8Image,
+    pub depth: Option<&'a DepthImage>,
+    pub intrinsics: &'a Intrinsics,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DetectError {
+    #[error(transparent)]
+    Learn(#[from] socialteach_learn::LearnError),
+    /// Training data that cannot be used.
+    #[error("{0}")]
+    Data(String),
+    /// Bad parameters.
+    #[error("{0}")]
+    Param(String),
+    /// A model file that cannot be used.
+    #[error("detector model: {0}")]
+    ModelFile(String),
+}
+
+pub type Result<T> = std::result::Result<T, DetectError>;

@@ -1,0 +1,344 @@
+//! Region proposals.
+//!
+//! Without a CNN objectness model, the RGB-D proposals are *depth-contrast windows*: windows
+//! over the image at scales whose physical size (window pixels x depth / focal length) is that
+//! of a hand-held object, ranked by how much nearer their inside is than a ring around them.
+//! A held object in front of the body or a wall scores high; a patch of flat wall scores zero.
+//! Means come from integral images of the valid depth, so each window costs O(1). The top
+//! scoring windows after non-maximum suppression are the proposals. Without depth,
+//! [`GridWindows`] gives plain multi-scale windows.
+
+use serde::{Deserialize, Serialize};
+use socialteach_types::BBox;
+
+use crate::{DetectError, Result, View};
+
+/// A candidate box with an objectness score (higher first).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Proposal {
+    pub bbox: BBox,
+    pub score: f64,
+}
+
+/// Anything that proposes boxes for an image.
+pub trait ProposalSource {
+    fn name(&self) -> &'static str;
+    fn propose(&mut self, view: &View<'_>) -> Result<Vec<Proposal>>;
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DepthProposalParams {
+    /// Window sizes (geometric mean of width and height), pixels.
+    pub scales_px: Vec<f64>,
+    /// Width / height ratios.
+    pub aspects: Vec<f64>,
+    /// Window step as a share of its size.
+    pub stride: f64,
+    /// Physical size range of the objects, metres.
+    pub object_size_m: (f64, f64),
+    /// Depth range considered, metres.
+    pub depth_m: (f64, f64),
+    /// Minimum relative depth contrast `(ring - inside) / inside`.
+    pub min_contrast: f64,
+    /// The ring is the window grown by this share of its size on each side.
+    pub ring: f64,
+    /// Non-maximum suppression IoU among proposals.
+    pub nms_iou: f64,
+    /// Proposals kept per image.
+    pub top_k: usize,
+}
+
+impl Default for DepthProposalParams {
+    fn default() -> Self {
+        Self {
+            scales_px: (0..15).map(|i| 16.0 * 2f64.powf(i as f64 / 3.0)).collect(),
+            aspects: vec![0.33, 0.5, 0.75, 1.0, 1.33, 2.0, 3.0],
+            stride: 0.15,
+            object_size_m: (0.04, 0.4),
+            depth_m: (0.2, 4.0),
+            min_contrast: 0.03,
+            ring: 0.5,
+            nms_iou: 0.8,
+            top_k: 500,
+        }
+    }
+}
+
+impl DepthProposalParams {
+    pub fn check(&self) -> Result<()> {
+        let bad = |m: String| Err(DetectError::Param(m));
+        if self.scales_px.is_empty() || self.aspects.is_empty() {
+            return bad("depth proposals need at least one scale and one aspect".into());
+        }
+        if self
+            .scales_px
+            .iter()
+            .chain(&self.aspects)
+            .any(|v| !(v.is_finite() && *v > 0.0))
+        {
+            return bad("scales and aspects must be positive".into());
+        }
+        if !(self.stride > 0.0 && self.stride <= 1.0) {
+            return bad(format!("stride = {}: needs (0, 1]", self.stride));
+        }
+        if !(self.nms_iou > 0.0 && self.nms_iou <= 1.0) || self.top_k == 0 {
+            return bad("nms_iou needs (0, 1] and top_k at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// Depth-contrast windows (see the module docs).
+#[derive(Clone, Debug)]
+pub struct DepthProposals {
+    pub params: DepthProposalParams,
+    sum: Vec<f64>,
+    count: Vec<u32>,
+}
+
+impl DepthProposals {
+    pub fn new(params: DepthProposalParams) -> Result<Self> {
+        params.check()?;
+        Ok(Self {
+            params,
+            sum: Vec::new(),
+            count: Vec::new(),
+        })
+    }
+}
+
+/// Sum and count of valid depth over `[x0, x1) x [y0, y1)` from integral images of stride `w1`.
+fn rect(
+    sum: &[f64],
+    count: &[u32],
+    w1: usize,
+    x0: usize,
+    y0: usize,
+    x1: usize,
+    y1: usize,
+) -> (f64, u32) {
+    let s = sum[y1 * w1 + x1] - sum[y0 * w1 + x1] - sum[y1 * w1 + x0] + sum[y0 * w1 + x0];
+    let c = count[y1 * w1 + x1] + count[y0 * w1 + x0] - count[y0 * w1 + x1] - count[y1 * w1 + x0];
+    (s, c)
+}
+
+impl ProposalSource for DepthProposals {
+    fn name(&self) -> &'static str {
+        "depth-contrast"
+    }
+
+    fn propose(&mut self, view: &View<'_>) -> Result<Vec<Proposal>> {
+        let Some(depth) = view.depth else {
+            return Err(DetectError::Data(
+                "depth-contrast proposals need a depth image".into(),
+            ));
+        };
+        let (w, h) = (depth.width() as usize, depth.height() as usize);
+        if (view.rgb.width() as usize, view.rgb.height() as usize) != (w, h) {
+            return Err(DetectError::Data(format!(
+                "rgb is {}x{} but depth is {w}x{h}",
+                view.rgb.width(),
+                view.rgb.height()
+            )));
+        }
+        let p = &self.params;
+        let w1 = w + 1;
+        self.sum.clear();
+        self.sum.resize(w1 * (h + 1), 0.0);
+        self.count.clear();
+        self.count.resize(w1 * (h + 1), 0);
+        let d = depth.as_metres();
+        for y in 0..h {
+            let mut rs = 0.0;
+            let mut rc = 0u32;
+            for x in 0..w {
+                let z = d[y * w + x];
+                if z > 0.0 && f64::from(z) >= p.depth_m.0 && f64::from(z) <= p.depth_m.1 {
+                    rs += f64::from(z);
+                    rc += 1;
+                }
+                self.sum[(y + 1) * w1 + x + 1] = self.sum[y * w1 + x + 1] + rs;
+                self.count[(y + 1) * w1 + x + 1] = self.count[y * w1 + x + 1] + rc;
+            }
+        }
+        let fx = view.intrinsics.fx;
+        let mut cands: Vec<Proposal> = Vec::new();
+        for &s in &p.scales_px {
+            for &a in &p.aspects {
+                let bw = (s * a.sqrt()).round().max(4.0) as usize;
+                let bh = (s / a.sqrt()).round().max(4.0) as usize;
+                if bw >= w || bh >= h {
+                    continue;
+                }
+                let step = ((s * p.stride).round() as usize).max(2);
+                let gx = ((p.ring * bw as f64).round() as usize).max(2);
+                let gy = ((p.ring * bh as f64).round() as usize).max(2);
+                // Windows may stick out of the image by up to half their size (objects cut
+                // by the border); they are clipped.
+                let (hx, hy) = (bw as i64 / 2, bh as i64 / 2);
+                let mut y = -hy;
+                while y + bh as i64 - hy <= h as i64 {
+                    let mut x = -hx;
+                    while x + bw as i64 - hx <= w as i64 {
+                        let x0 = x.max(0) as usize;
+                        let y0 = y.max(0) as usize;
+                        let x1 = ((x + bw as i64) as usize).min(w);
+                        let y1 = ((y + bh as i64) as usize).min(h);
+                        x += step as i64;
+                        if x1 <= x0 + 2 || y1 <= y0 + 2 {
+                            continue;
+                        }
+                        let (cw, ch) = (x1 - x0, y1 - y0);
+                        let (si, ci) = rect(&self.sum, &self.count, w1, x0, y0, x1, y1);
+                        if 2 * ci as usize >= cw * ch {
+                            let z_in = si / f64::from(ci);
+                            let size_m = s * z_in / fx;
+                            if size_m >= p.object_size_m.0 && size_m <= p.object_size_m.1 {
+                                let (ox0, oy0) = (x0.saturating_sub(gx), y0.saturating_sub(gy));
+                                let (ox1, oy1) = ((x1 + gx).min(w), (y1 + gy).min(h));
+                                let (so, co) = rect(&self.sum, &self.count, w1, ox0, oy0, ox1, oy1);
+                                let (sr, cr) = (so - si, co - ci);
+                                // Invalid ring pixels (beyond range, holes) count as far.
+                                let ring_px = ((ox1 - ox0) * (oy1 - oy0) - cw * ch) as f64;
+                                let far = (ring_px - f64::from(cr)) * p.depth_m.1;
+                                let z_ring = (sr + far) / ring_px.max(1.0);
+                                let contrast = (z_ring - z_in) / z_in;
+                                if contrast >= p.min_contrast {
+                                    if let Ok(b) =
+                                        BBox::new(x0 as f64, y0 as f64, x1 as f64, y1 as f64)
+                                    {
+                                        cands.push(Proposal {
+                                            bbox: b,
+                                            score: contrast,
+                                        });
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    y += step as i64;
+                }
+            }
+        }
+        Ok(nms_top_k(cands, p.nms_iou, p.top_k))
+    }
+}
+
+/// Plain multi-scale windows (for images without depth), all with score 0.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GridWindows {
+    pub scales_px: Vec<f64>,
+    pub aspects: Vec<f64>,
+    pub stride: f64,
+}
+
+impl Default for GridWindows {
+    fn default() -> Self {
+        Self {
+            scales_px: (0..6).map(|i| 24.0 * 2f64.powf(i as f64 / 2.0)).collect(),
+            aspects: vec![0.5, 1.0, 2.0],
+            stride: 0.5,
+        }
+    }
+}
+
+impl ProposalSource for GridWindows {
+    fn name(&self) -> &'static str {
+        "grid-windows"
+    }
+
+    fn propose(&mut self, view: &View<'_>) -> Result<Vec<Proposal>> {
+        let (w, h) = (f64::from(view.rgb.width()), f64::from(view.rgb.height()));
+        let mut out = Vec::new();
+        for &s in &self.scales_px {
+            for &a in &self.aspects {
+                let (bw, bh) = (s * a.sqrt(), s / a.sqrt());
+                let step = (s * self.stride).max(2.0);
+                let mut y = 0.0;
+                while y + bh <= h {
+                    let mut x = 0.0;
+                    while x + bw <= w {
+                        if let Ok(b) = BBox::new(x, y, x + bw, y + bh) {
+                            out.push(Proposal {
+                                bbox: b,
+                                score: 0.0,
+                            });
+                        }
+                        x += step;
+                    }
+                    y += step;
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Greedy non-maximum suppression by score, stopping at `top_k` boxes. Only the best
+/// `10 * top_k` candidates are considered.
+pub fn nms_top_k(mut cands: Vec<Proposal>, iou: f64, top_k: usize) -> Vec<Proposal> {
+    cands.sort_by(|a, b| b.score.total_cmp(&a.score));
+    cands.truncate(top_k.saturating_mul(10));
+    let mut kept: Vec<Proposal> = Vec::with_capacity(top_k);
+    for c in cands {
+        if kept.len() >= top_k {
+            break;
+        }
+        if kept.iter().all(|k| k.bbox.iou(&c.bbox) <= iou) {
+            kept.push(c);
+        }
+    }
+    kept
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use socialteach_types::{DepthImage, Intrinsics, Rgb8Image};
+
+    #[test]
+    fn a_near_square_in_front_of_a_wall_is_the_top_proposal() {
+        let k = Intrinsics::default();
+        let (w, h) = (k.width, k.height);
+        let mut d = vec![2.0f32; (w * h) as usize];
+        // A 60 x 40 px box at 0.6 m: 5.8 x 3.9 cm... make it 100 x 80 px (~10 x 8 cm).
+        for y in 200..280 {
+            for x in 300..400 {
+                d[(y * w + x) as usize] = 0.6;
+            }
+        }
+        let depth = DepthImage::from_metres(w, h, d).unwrap();
+        let rgb = Rgb8Image::new(w, h);
+        let view = View {
+            rgb: &rgb,
+            depth: Some(&depth),
+            intrinsics: &k,
+        };
+        let mut p = DepthProposals::new(DepthProposalParams::default()).unwrap();
+        let props = p.propose(&view).unwrap();
+        assert!(!props.is_empty());
+        let truth = BBox::new(300.0, 200.0, 400.0, 280.0).unwrap();
+        let best = props.iter().map(|p| p.bbox.iou(&truth)).fold(0.0, f64::max);
+        assert!(best > 0.7, "best IoU {best}");
+        assert!(props[0].bbox.iou(&truth) > 0.5, "{:?}", props[0]);
+        // Flat wall only: nothing.
+        let flat = DepthImage::from_metres(w, h, vec![2.0; (w * h) as usize]).unwrap();
+        let view = View {
+            depth: Some(&flat),
+            ..view
+        };
+        assert!(p.propose(&view).unwrap().is_empty());
+    }
+
+    #[test]
+    fn nms_keeps_the_best_of_overlapping_boxes() {
+        let b = |x: f64, s: f64| Proposal {
+            bbox: BBox::new(x, 0.0, x + 10.0, 10.0).unwrap(),
+            score: s,
+        };
+        let kept = nms_top_k(vec![b(0.0, 0.5), b(1.0, 0.9), b(50.0, 0.1)], 0.5, 10);
+        assert_eq!(kept.len(), 2);
+        assert_eq!(kept[0].score, 0.9);
+        assert_eq!(nms_top_k(vec![b(0.0, 0.5), b(50.0, 0.1)], 0.5, 1).len(), 1);
+    }
+}
