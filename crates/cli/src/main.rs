@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod annotate;
 mod classifier;
+mod demo;
 mod detect;
 mod sim;
 mod social;
@@ -27,6 +28,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The paper's experiment on the built-in simulator: every scenario through the whole
+    /// loop with ours and the distance-based baseline, annotation and detection tables side by
+    /// side with the paper's, and a report (Markdown, HTML, plots, example frames).
+    Demo(demo::DemoArgs),
     /// Validate an input and print a JSON summary: an OpenPose JSON file or folder of
     /// `*_keypoints.json`, a text file of yarpOpenPose `target:o` bottles (one per line), or a
     /// session folder. Bad input exits with code 2 and one line naming file, field and problem.
@@ -108,6 +113,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect { path } => inspect(path),
+        Command::Demo(a) => demo::run(a),
         Command::Classifier(cmd) => classifier::run(cmd),
         Command::Sim(a) => sim::run(a),
         Command::Annotate(a) => annotate::run(a),

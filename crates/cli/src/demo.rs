@@ -1,0 +1,171 @@
+//! `socialteach demo`: the paper's experiment on the simulator, with its report.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use socialteach_pipeline::demo::{self, DemoConfig, Progress, METHODS, TRAIN_SCENARIOS};
+use socialteach_pipeline::machine::Transition;
+
+use crate::Failure;
+
+#[derive(Args)]
+pub struct DemoArgs {
+    /// A reduced run (3 objects, shorter sequences) for a quick check; under a minute.
+    #[arg(long)]
+    quick: bool,
+    /// Output folder (sessions, report, datasets, models).
+    #[arg(long, default_value = "demo-out")]
+    out: PathBuf,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    #[arg(long, default_value = "models/mutual-gaze.json")]
+    mutual_gaze: PathBuf,
+    #[arg(long, default_value = "models/hand-selection.json")]
+    hand_selection: PathBuf,
+}
+
+struct Bars(Mutex<Option<ProgressBar>>);
+
+impl Progress for Bars {
+    fn stage(&self, name: &str, len: usize) {
+        let pb = ProgressBar::new(len as u64);
+        if let Ok(s) = ProgressStyle::with_template("{msg:>16} [{bar:30}] {pos}/{len} {elapsed}") {
+            pb.set_style(s.progress_chars("=> "));
+        }
+        pb.set_message(name.to_string());
+        if let Ok(mut b) = self.0.lock() {
+            *b = Some(pb);
+        }
+    }
+    fn tick(&self) {
+        if let Ok(b) = self.0.lock() {
+            if let Some(b) = b.as_ref() {
+                b.inc(1);
+            }
+        }
+    }
+    fn done(&self) {
+        if let Ok(mut b) = self.0.lock() {
+            if let Some(b) = b.take() {
+                b.finish();
+            }
+        }
+    }
+}
+
+fn trace_text(t: &[Transition]) -> String {
+    t.iter()
+        .map(|x| {
+            format!(
+                "{:7.2} s  {:>14} -> {:<14} {}\n",
+                x.t_s, x.from, x.to, x.why
+            )
+        })
+        .collect()
+}
+
+pub fn run(a: DemoArgs) -> Result<(), Failure> {
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    for m in [&a.mutual_gaze, &a.hand_selection] {
+        if !m.is_file() {
+            return Err(Failure::bad_input(format!(
+                "{} not found: run the demo from the repository root, or pass --mutual-gaze / --hand-selection (scripts/train_social_models.sh makes them)",
+                m.display()
+            )));
+        }
+    }
+    let config = DemoConfig {
+        out: a.out.clone(),
+        quick: a.quick,
+        seed: a.seed,
+        threads,
+        mutual_gaze_model: a.mutual_gaze,
+        hand_selection_model: a.hand_selection,
+    };
+    let timer = std::time::Instant::now();
+    let bars = Bars(Mutex::new(None));
+    let r = demo::run(&config, &bars).map_err(|e| Failure::other(e.to_string()))?;
+    // Example strips and traces: the first object of each scenario.
+    let mut strips = Vec::new();
+    let mut traces = Vec::new();
+    let first = r
+        .sequences
+        .first()
+        .map(|s| s.object.clone())
+        .unwrap_or_default();
+    for s in TRAIN_SCENARIOS {
+        for m in METHODS {
+            let dir = a
+                .out
+                .join("sequences")
+                .join(s.name())
+                .join(&first)
+                .join(m.name());
+            let ann = a
+                .out
+                .join("datasets")
+                .join(s.name())
+                .join(format!("{}.json", m.name()));
+            let text = std::fs::read_to_string(&ann).map_err(|e| Failure::other(e.to_string()))?;
+            let coco: serde_json::Value =
+                serde_json::from_str(&text).map_err(|e| Failure::other(e.to_string()))?;
+            let session_dir = a.out.join("sessions").join(s.name()).join(&first);
+            let session = socialteach_formats::session::Session::open(&session_dir)
+                .map_err(|e| Failure::other(e.to_string()))?;
+            // Annotations of this object's sequence (image ids k * 100000 + frame id).
+            let mut boxes = Vec::new();
+            for an in coco["annotations"].as_array().into_iter().flatten() {
+                let id = an["image_id"].as_u64().unwrap_or(0);
+                let name = coco["images"]
+                    .as_array()
+                    .and_then(|ims| ims.iter().find(|im| im["id"].as_u64() == Some(id)))
+                    .and_then(|im| im["file_name"].as_str())
+                    .unwrap_or("");
+                if !name.contains(&format!("/{}/{first}/", s.name())) {
+                    continue;
+                }
+                let fid = id % 100_000;
+                let Some(idx) = session.manifest.frames.iter().position(|f| f.id == fid) else {
+                    continue;
+                };
+                let b = &an["bbox"];
+                let v = |i: usize| b[i].as_f64().unwrap_or(0.0);
+                if let Ok(bb) = socialteach_types::BBox::from_xywh(v(0), v(1), v(2), v(3)) {
+                    boxes.push((idx, bb));
+                }
+            }
+            let rel = format!("strips/{}-{}.png", s.name(), m.name());
+            socialteach_pipeline::report::strip(&a.out.join(&rel), &session_dir, &boxes, 5)
+                .map_err(|e| Failure::other(e.to_string()))?;
+            strips.push((s.name().to_string(), m.name().to_string(), rel));
+            if m == socialteach_pipeline::teach::Method::Ours {
+                let t = std::fs::read_to_string(dir.join("trace.json"))
+                    .map_err(|e| Failure::other(e.to_string()))?;
+                let tr: Vec<Transition> =
+                    serde_json::from_str(&t).map_err(|e| Failure::other(e.to_string()))?;
+                traces.push((format!("{} / {first}", s.name()), trace_text(&tr)));
+            }
+        }
+    }
+    let plots = socialteach_pipeline::report::plots(&a.out, &r)
+        .map_err(|e| Failure::other(e.to_string()))?;
+    socialteach_pipeline::report::write(&a.out, &r, &strips, &plots, &traces)
+        .map_err(|e| Failure::other(e.to_string()))?;
+    for t in socialteach_pipeline::report::tables(&r) {
+        println!("{}\n", t.markdown_text());
+    }
+    println!(
+        "report: {} and {} ({:.0} s)",
+        a.out.join("report.md").display(),
+        a.out.join("report.html").display(),
+        timer.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

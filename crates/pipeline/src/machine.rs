@@ -1,0 +1,485 @@
+//! The state machine (paper Fig. 2): the only orchestrator. It reads each frame's social cues
+//! and what was said, and answers with actions; every transition goes to a trace.
+//!
+//! Idle -> (teacher recognised + eye-contact event) -> Engaged -> ("this is the X") ->
+//! SelectingHand (a confident hand choice; else ask again) -> Acquiring (one annotated frame
+//! per accepted frame, up to a target) -> Training -> Idle. "What is this?", "forget the X",
+//! "forget all objects" and "where is the X" are answered from Engaged. Losing the teacher
+//! pauses the current step; losing them for longer aborts it. Timeouts everywhere.
+
+use serde::{Deserialize, Serialize};
+use socialteach_social::FrameCues;
+use socialteach_types::Hand;
+
+/// A command, from speech or typed.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "command", content = "label", rename_all = "snake_case")]
+pub enum Command {
+    /// "this is the X" / "have a look at this X".
+    ThisIs(String),
+    /// "what is this?"
+    WhatIsThis,
+    /// "forget the X".
+    Forget(String),
+    /// "forget all objects".
+    ForgetAll,
+    /// "where is the X".
+    WhereIs(String),
+}
+
+impl Command {
+    /// Parses the iCub demos' phrases (case and surrounding punctuation ignored; labels may
+    /// be spoken with spaces for underscores).
+    pub fn parse(text: &str) -> Option<Command> {
+        let t = text.trim().trim_end_matches(['?', '.', '!']).to_lowercase();
+        let label = |s: &str| s.trim().replace(' ', "_");
+        for p in ["this is the ", "this is a ", "have a look at this "] {
+            if let Some(rest) = t.strip_prefix(p) {
+                return (!rest.trim().is_empty()).then(|| Command::ThisIs(label(rest)));
+            }
+        }
+        if t == "what is this" {
+            return Some(Command::WhatIsThis);
+        }
+        if t == "forget all objects" {
+            return Some(Command::ForgetAll);
+        }
+        if let Some(rest) = t.strip_prefix("forget the ") {
+            return Some(Command::Forget(label(rest)));
+        }
+        if let Some(rest) = t.strip_prefix("where is the ") {
+            return Some(Command::WhereIs(label(rest)));
+        }
+        None
+    }
+}
+
+/// Who spoke.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Speaker {
+    Teacher,
+    Other,
+    /// No localisation: accepted only while engaged with the teacher.
+    Unknown,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Utterance {
+    pub command: Command,
+    pub speaker: Speaker,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MachineParams {
+    /// Hand-selection confidence needed.
+    pub hand_confidence: f64,
+    /// Consecutive confident, agreeing hand choices needed.
+    pub hand_frames: usize,
+    /// Ask again after this long without a confident hand, seconds; give up after `asks`.
+    pub hand_timeout_s: f64,
+    pub asks: usize,
+    /// Accepted frames to collect per object.
+    pub target_frames: usize,
+    /// Give up acquiring after this long, seconds.
+    pub acquire_timeout_s: f64,
+    /// Back to Idle when no command comes for this long, seconds.
+    pub engaged_timeout_s: f64,
+    /// Pause after the teacher is lost this long; abort after `abort_s`.
+    pub pause_s: f64,
+    pub abort_s: f64,
+    /// Skip hand selection (the distance-based baseline segments the closest blob).
+    pub select_hand: bool,
+}
+
+impl Default for MachineParams {
+    fn default() -> Self {
+        Self {
+            hand_confidence: 0.8,
+            hand_frames: 3,
+            hand_timeout_s: 4.0,
+            asks: 2,
+            target_frames: 60,
+            acquire_timeout_s: 30.0,
+            engaged_timeout_s: 15.0,
+            pause_s: 1.0,
+            abort_s: 5.0,
+            select_hand: true,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "state", rename_all = "snake_case")]
+pub enum State {
+    Idle,
+    Engaged {
+        since_s: f64,
+    },
+    SelectingHand {
+        label: String,
+        since_s: f64,
+        asked: usize,
+        streak: usize,
+        last: Option<Hand>,
+    },
+    Acquiring {
+        label: String,
+        hand: Option<Hand>,
+        since_s: f64,
+        collected: usize,
+    },
+    Training {
+        label: String,
+    },
+}
+
+impl State {
+    pub fn name(&self) -> &'static str {
+        match self {
+            State::Idle => "idle",
+            State::Engaged { .. } => "engaged",
+            State::SelectingHand { .. } => "selecting_hand",
+            State::Acquiring { .. } => "acquiring",
+            State::Training { .. } => "training",
+        }
+    }
+}
+
+/// What the robot does.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "action", rename_all = "snake_case")]
+pub enum Action {
+    Say {
+        text: String,
+    },
+    /// Look at the teacher's face.
+    LookAtTeacher,
+    /// Annotate this frame: the object in `hand` (or the closest blob when `None`).
+    Collect {
+        label: String,
+        hand: Option<Hand>,
+    },
+    Train {
+        label: String,
+    },
+    Detect,
+    Locate {
+        label: String,
+    },
+    Forget {
+        label: String,
+    },
+    ForgetAll,
+}
+
+/// One line of the trace.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Transition {
+    pub t_s: f64,
+    pub from: String,
+    pub to: String,
+    pub why: String,
+}
+
+#[derive(Clone, Debug)]
+pub struct Machine {
+    pub params: MachineParams,
+    state: State,
+    lost_since: Option<f64>,
+    paused: bool,
+    trace: Vec<Transition>,
+}
+
+impl Machine {
+    pub fn new(params: MachineParams) -> Self {
+        Self {
+            params,
+            state: State::Idle,
+            lost_since: None,
+            paused: false,
+            trace: Vec::new(),
+        }
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    pub fn trace(&self) -> &[Transition] {
+        &self.trace
+    }
+
+    pub fn is_paused(&self) -> bool {
+        self.paused
+    }
+
+    fn go(&mut self, t_s: f64, to: State, why: impl Into<String>) {
+        self.trace.push(Transition {
+            t_s,
+            from: self.state.name().into(),
+            to: to.name().into(),
+            why: why.into(),
+        });
+        self.state = to;
+    }
+
+    fn note(&mut self, t_s: f64, why: impl Into<String>) {
+        let n = self.state.name().to_string();
+        self.trace.push(Transition {
+            t_s,
+            from: n.clone(),
+            to: n,
+            why: why.into(),
+        });
+    }
+
+    /// The collector reports whether the frame asked for by `Collect` gave an annotation that
+    /// passed the quality filter.
+    pub fn collected(&mut self, t_s: f64, accepted: bool) -> Vec<Action> {
+        let target = self.params.target_frames;
+        if let State::Acquiring {
+            label, collected, ..
+        } = &mut self.state
+        {
+            if accepted {
+                *collected += 1;
+            }
+            if *collected >= target {
+                let label = label.clone();
+                self.go(
+                    t_s,
+                    State::Training {
+                        label: label.clone(),
+                    },
+                    format!("{target} frames collected"),
+                );
+                return vec![
+                    Action::Say {
+                        text: format!("I have seen the {label}; let me learn it."),
+                    },
+                    Action::Train { label },
+                ];
+            }
+        }
+        Vec::new()
+    }
+
+    /// The detector finished training.
+    pub fn trained(&mut self, t_s: f64) -> Vec<Action> {
+        if let State::Training { label } = &self.state {
+            let label = label.clone();
+            self.go(t_s, State::Idle, format!("learnt {label}"));
+            return vec![Action::Say {
+                text: format!("Now I know the {label}."),
+            }];
+        }
+        Vec::new()
+    }
+
+    /// One frame: the social cues and, possibly, an utterance.
+    pub fn step(&mut self, cues: &FrameCues, said: Option<&Utterance>) -> Vec<Action> {
+        let t = cues.t_s;
+        let p = self.params;
+        let mut out = Vec::new();
+        // Teacher loss: pause, then abort whatever is under way.
+        let teacher_seen = cues.teacher.is_some();
+        if teacher_seen {
+            if self.paused {
+                self.paused = false;
+                self.note(t, "teacher found again: resume");
+            }
+            self.lost_since = None;
+        } else if !matches!(self.state, State::Idle | State::Training { .. }) {
+            let since = *self.lost_since.get_or_insert(t);
+            if t - since >= p.abort_s {
+                self.paused = false;
+                self.lost_since = None;
+                self.go(
+                    t,
+                    State::Idle,
+                    format!("teacher lost for {:.1} s: abort", t - since),
+                );
+                out.push(Action::Say {
+                    text: "I lost you; let us start again.".into(),
+                });
+                return out;
+            }
+            if t - since >= p.pause_s && !self.paused {
+                self.paused = true;
+                self.note(t, "teacher lost: pause");
+            }
+        }
+        if self.paused {
+            return out;
+        }
+        // Speech counts only from the teacher (or unlocalised while engaged with them).
+        let command = said.and_then(|u| match u.speaker {
+            Speaker::Teacher => Some(u.command.clone()),
+            Speaker::Unknown if teacher_seen && !matches!(self.state, State::Idle) => {
+                Some(u.command.clone())
+            }
+            _ => None,
+        });
+        if said.is_some() && command.is_none() {
+            self.note(t, "speech not from the teacher: ignored");
+        }
+        match self.state.clone() {
+            State::Idle => {
+                if cues.gaze.event && teacher_seen {
+                    self.go(
+                        t,
+                        State::Engaged { since_s: t },
+                        "eye contact with the teacher",
+                    );
+                    out.push(Action::LookAtTeacher);
+                    out.push(Action::Say {
+                        text: "Hello! I am listening.".into(),
+                    });
+                }
+            }
+            State::Engaged { since_s } => match command {
+                Some(Command::ThisIs(label)) => {
+                    if p.select_hand {
+                        self.go(
+                            t,
+                            State::SelectingHand {
+                                label: label.clone(),
+                                since_s: t,
+                                asked: 0,
+                                streak: 0,
+                                last: None,
+                            },
+                            format!("told: this is the {label}"),
+                        );
+                    } else {
+                        self.go(
+                            t,
+                            State::Acquiring {
+                                label: label.clone(),
+                                hand: None,
+                                since_s: t,
+                                collected: 0,
+                            },
+                            format!("told: this is the {label} (closest blob)"),
+                        );
+                        out.push(Action::Collect { label, hand: None });
+                    }
+                }
+                Some(Command::WhatIsThis) => out.push(Action::Detect),
+                Some(Command::WhereIs(label)) => out.push(Action::Locate { label }),
+                Some(Command::Forget(label)) => out.push(Action::Forget { label }),
+                Some(Command::ForgetAll) => out.push(Action::ForgetAll),
+                None => {
+                    if t - since_s >= p.engaged_timeout_s {
+                        self.go(t, State::Idle, "no command: timeout");
+                    }
+                }
+            },
+            State::SelectingHand {
+                label,
+                since_s,
+                asked,
+                streak,
+                last,
+            } => {
+                let choice = cues
+                    .hand
+                    .filter(|h| h.confidence >= p.hand_confidence)
+                    .map(|h| h.hand);
+                let streak = match (choice, last) {
+                    (Some(c), Some(l)) if c == l => streak + 1,
+                    (Some(_), _) => 1,
+                    (None, _) => 0,
+                };
+                if let (Some(hand), true) = (choice, streak >= p.hand_frames) {
+                    self.go(
+                        t,
+                        State::Acquiring {
+                            label: label.clone(),
+                            hand: Some(hand),
+                            since_s: t,
+                            collected: 0,
+                        },
+                        format!("the teacher looks at their {} hand", hand.name()),
+                    );
+                    out.push(Action::Collect {
+                        label,
+                        hand: Some(hand),
+                    });
+                } else if t - since_s >= p.hand_timeout_s {
+                    if asked >= p.asks {
+                        self.go(t, State::Idle, "no confident hand: give up");
+                        out.push(Action::Say {
+                            text: "I cannot tell which object you mean.".into(),
+                        });
+                    } else {
+                        self.go(
+                            t,
+                            State::SelectingHand {
+                                label: label.clone(),
+                                since_s: t,
+                                asked: asked + 1,
+                                streak: 0,
+                                last: None,
+                            },
+                            "no confident hand: ask again",
+                        );
+                        out.push(Action::Say {
+                            text: format!("Please look at the {label} you are holding."),
+                        });
+                    }
+                } else {
+                    self.state = State::SelectingHand {
+                        label,
+                        since_s,
+                        asked,
+                        streak,
+                        last: choice,
+                    };
+                }
+            }
+            State::Acquiring {
+                label,
+                hand,
+                since_s,
+                ..
+            } => {
+                if t - since_s >= p.acquire_timeout_s {
+                    self.go(t, State::Idle, "acquisition timeout");
+                    out.push(Action::Say {
+                        text: format!("I could not see the {label} well enough."),
+                    });
+                } else {
+                    out.push(Action::Collect { label, hand });
+                }
+            }
+            State::Training { .. } => {}
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_the_demo_phrases() {
+        assert_eq!(
+            Command::parse("This is the mustard bottle."),
+            Some(Command::ThisIs("mustard_bottle".into()))
+        );
+        assert_eq!(Command::parse("what is this?"), Some(Command::WhatIsThis));
+        assert_eq!(
+            Command::parse("Forget all objects"),
+            Some(Command::ForgetAll)
+        );
+        assert_eq!(
+            Command::parse("where is the 025_mug"),
+            Some(Command::WhereIs("025_mug".into()))
+        );
+        assert_eq!(Command::parse("this is the "), None);
+        assert_eq!(Command::parse("hello robot"), None);
+    }
+}

@@ -1,0 +1,368 @@
+//! One teaching sequence through the whole loop: frames -> social cues -> state machine ->
+//! annotation (hand-seeded or distance-based) -> quality filter; the collected annotations go
+//! to the detector afterwards. Every cue and action is logged with a millisecond timestamp.
+
+use serde::{Deserialize, Serialize};
+use socialteach_annotate::distance::{DispBlobber, DispBlobberParams};
+use socialteach_annotate::hand::{extract, HandParams};
+use socialteach_social::session::read_truth;
+use socialteach_social::SocialCues;
+use socialteach_types::skeleton::body;
+use socialteach_types::{BBox, Frame, Skeleton};
+
+use crate::gaze_ctrl::{GazeController, GazeParams};
+use crate::machine::{Action, Command, Machine, MachineParams, Speaker, Transition, Utterance};
+use crate::{PipelineError, Result};
+
+/// How the robot segments the shown object.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The paper's: the object in the hand the teacher looks at.
+    Ours,
+    /// The baseline: the closest depth blob (dispBlobber).
+    Distance,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ours => "ours",
+            Method::Distance => "distance-based",
+        }
+    }
+}
+
+/// The annotation quality filter: size bounds, and temporal consistency with the last accepted
+/// box (an annotation jumping far from where the object just was is a segmentation failure).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QualityParams {
+    pub min_area_px: f64,
+    pub max_area_frac: f64,
+    /// Largest centre jump from the last accepted box, in its diagonals, within `recent_s`.
+    pub max_jump: f64,
+    pub recent_s: f64,
+}
+
+impl Default for QualityParams {
+    fn default() -> Self {
+        Self {
+            min_area_px: 80.0,
+            max_area_frac: 0.25,
+            max_jump: 1.0,
+            recent_s: 1.0,
+        }
+    }
+}
+
+/// Why a frame's annotation was not kept.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rejected {
+    NoTeacher,
+    NoSegment,
+    TooSmall,
+    TooBig,
+    Jump,
+}
+
+fn quality(
+    q: &QualityParams,
+    b: &BBox,
+    w: u32,
+    h: u32,
+    last: Option<(f64, BBox)>,
+    t: f64,
+) -> std::result::Result<(), Rejected> {
+    if b.area() < q.min_area_px {
+        return Err(Rejected::TooSmall);
+    }
+    if b.area() > q.max_area_frac * f64::from(w) * f64::from(h) {
+        return Err(Rejected::TooBig);
+    }
+    if let Some((tl, lb)) = last {
+        if t - tl <= q.recent_s {
+            let (cx, cy) = b.centre();
+            let (lx, ly) = lb.centre();
+            let diag = lb.width().hypot(lb.height());
+            if (cx - lx).hypot(cy - ly) > q.max_jump * diag {
+                return Err(Rejected::Jump);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// One line of the event log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LogEvent {
+    pub t_ms: i64,
+    pub frame: u64,
+    pub kind: String,
+    pub detail: serde_json::Value,
+}
+
+/// A collected annotation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Annotation {
+    pub frame_index: usize,
+    pub frame_id: u64,
+    pub label: String,
+    pub bbox: BBox,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TeachResult {
+    pub method: Method,
+    pub label: String,
+    pub frames: usize,
+    pub engaged_at_s: Option<f64>,
+    pub command_at_s: Option<f64>,
+    pub acquiring_from_s: Option<f64>,
+    pub annotations: Vec<Annotation>,
+    pub rejected: std::collections::BTreeMap<String, usize>,
+    pub trace: Vec<Transition>,
+    pub events: Vec<LogEvent>,
+    /// Seconds spent in cues, machine and annotation (not reading frames).
+    pub compute_s: f64,
+}
+
+/// A scripted teacher for recorded sessions: says "this is the X" `delay_s` after the robot
+/// engages.
+#[derive(Clone, Debug)]
+pub struct ScriptedTeacher {
+    pub label: String,
+    pub delay_s: f64,
+    due: Option<f64>,
+}
+
+impl ScriptedTeacher {
+    pub fn new(label: &str, delay_s: f64) -> Self {
+        Self {
+            label: label.into(),
+            delay_s,
+            due: None,
+        }
+    }
+
+    fn hear(&mut self, t: f64, actions: &[Action]) {
+        if actions.iter().any(|a| matches!(a, Action::LookAtTeacher)) {
+            self.due = Some(t + self.delay_s);
+        }
+    }
+
+    fn speak(&mut self, t: f64) -> Option<Utterance> {
+        match self.due {
+            Some(d) if t >= d => {
+                self.due = None;
+                Some(Utterance {
+                    command: Command::ThisIs(self.label.clone()),
+                    speaker: Speaker::Teacher,
+                })
+            }
+            _ => None,
+        }
+    }
+}
+
+/// A frame, its skeletons and the face embedding of each skeleton (`None`: face not seen).
+pub type FrameData = (Frame, Vec<Skeleton>, Vec<Option<Vec<f32>>>);
+
+/// The frames of a sequence with their skeletons and face embeddings.
+pub trait FrameSource {
+    fn len(&self) -> usize;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    fn frame(&self, i: usize) -> Result<FrameData>;
+}
+
+impl FrameSource for socialteach_formats::session::Session {
+    fn len(&self) -> usize {
+        socialteach_formats::session::Session::len(self)
+    }
+
+    fn frame(&self, i: usize) -> Result<FrameData> {
+        let f = self.read_frame(i)?;
+        let sk = self.read_skeletons(i)?;
+        let faces = match read_truth(self, i)? {
+            Some(t) => t.faces(sk.len()),
+            None => {
+                return Err(PipelineError::Input(format!(
+                    "{}: frame {i} has no face embeddings (truth file); the face embedder for real images is not part of this build",
+                    self.root().display()
+                )))
+            }
+        };
+        Ok((f, sk, faces))
+    }
+}
+
+/// Runs one sequence.
+pub fn teach(
+    source: &dyn FrameSource,
+    cues: &mut SocialCues,
+    method: Method,
+    machine_params: MachineParams,
+    teacher: &mut ScriptedTeacher,
+) -> Result<TeachResult> {
+    let mut machine = Machine::new(MachineParams {
+        select_hand: method == Method::Ours,
+        ..machine_params
+    });
+    cues.reset();
+    let mut blobber = DispBlobber::new(DispBlobberParams::default());
+    let hand_params = HandParams::default();
+    let qp = QualityParams::default();
+    let mut gaze = GazeController::new(GazeParams::default());
+    let mut res = TeachResult {
+        method,
+        label: teacher.label.clone(),
+        frames: source.len(),
+        engaged_at_s: None,
+        command_at_s: None,
+        acquiring_from_s: None,
+        annotations: Vec::new(),
+        rejected: Default::default(),
+        trace: Vec::new(),
+        events: Vec::new(),
+        compute_s: 0.0,
+    };
+    let mut last_ok: Option<(f64, BBox)> = None;
+    let mut last_t: Option<f64> = None;
+    for i in 0..source.len() {
+        let (frame, skeletons, faces) = source.frame(i)?;
+        let clock = std::time::Instant::now();
+        let t = frame.timestamp_s;
+        let ms = (t * 1000.0).round() as i64;
+        let mut log = |kind: &str, detail: serde_json::Value| {
+            res.events.push(LogEvent {
+                t_ms: ms,
+                frame: frame.id,
+                kind: kind.into(),
+                detail,
+            })
+        };
+        if let Some(l) = last_t {
+            gaze.advance(t - l);
+        }
+        last_t = Some(t);
+        let refs: Vec<Option<&[f32]>> = faces.iter().map(|f| f.as_deref()).collect();
+        let c = cues.step(t, &skeletons, &refs)?;
+        log(
+            "cues",
+            serde_json::json!({
+                "teacher": c.teacher,
+                "eye_contact": c.gaze.eye_contact,
+                "eye_contact_event": c.gaze.event,
+                "hand": c.hand,
+            }),
+        );
+        let said = teacher.speak(t);
+        if let Some(u) = &said {
+            log("speech", serde_json::to_value(u).unwrap_or_default());
+            res.command_at_s.get_or_insert(t);
+        }
+        let mut actions = machine.step(&c, said.as_ref());
+        teacher.hear(t, &actions);
+        let teacher_sk = c.teacher.and_then(|o| skeletons.get(o.skeleton));
+        let mut k = 0;
+        while k < actions.len() {
+            let a = actions[k].clone();
+            k += 1;
+            log("action", serde_json::to_value(&a).unwrap_or_default());
+            match a {
+                Action::LookAtTeacher => {
+                    res.engaged_at_s.get_or_insert(t);
+                    if let Some(nose) = teacher_sk.map(|s| s.body_kp(body::NOSE)) {
+                        let z = frame
+                            .depth
+                            .get_m(nose.x as u32, nose.y as u32)
+                            .unwrap_or(0.0);
+                        if z > 0.0 {
+                            if let Some(b) = gaze.look_at(
+                                &frame.intrinsics,
+                                f64::from(nose.x),
+                                f64::from(nose.y),
+                                f64::from(z),
+                            ) {
+                                log(
+                                    "gaze",
+                                    serde_json::json!({"angles:i": socialteach_yarp::to_text(&[b])}),
+                                );
+                            }
+                        }
+                    }
+                }
+                Action::Collect { label, hand } => {
+                    res.acquiring_from_s.get_or_insert(t);
+                    let seg = match (hand, teacher_sk) {
+                        (Some(h), Some(sk)) => extract(
+                            &frame.intrinsics,
+                            &frame.rgb,
+                            &frame.depth,
+                            sk,
+                            h,
+                            &hand_params,
+                        )
+                        .ok()
+                        .map(|e| e.bbox)
+                        .ok_or(Rejected::NoSegment),
+                        (Some(_), None) => Err(Rejected::NoTeacher),
+                        (None, _) => blobber
+                            .run(&frame.depth)
+                            .map(|b| b.bbox)
+                            .ok_or(Rejected::NoSegment),
+                    };
+                    let (w, h) = (frame.intrinsics.width, frame.intrinsics.height);
+                    let verdict = seg.and_then(|b| quality(&qp, &b, w, h, last_ok, t).map(|_| b));
+                    match verdict {
+                        Ok(b) => {
+                            last_ok = Some((t, b));
+                            let (cx, cy) = b.centre();
+                            let z = frame.depth.get_m(cx as u32, cy as u32).unwrap_or(0.0);
+                            if z > 0.0 {
+                                if let Some(bt) =
+                                    gaze.look_at(&frame.intrinsics, cx, cy, f64::from(z))
+                                {
+                                    log(
+                                        "gaze",
+                                        serde_json::json!({"angles:i": socialteach_yarp::to_text(&[bt])}),
+                                    );
+                                }
+                            }
+                            log("annotation", serde_json::json!({"bbox_xywh": b.to_xywh()}));
+                            res.annotations.push(Annotation {
+                                frame_index: i,
+                                frame_id: frame.id,
+                                label,
+                                bbox: b,
+                            });
+                            actions.extend(machine.collected(t, true));
+                        }
+                        Err(why) => {
+                            *res.rejected
+                                .entry(
+                                    serde_json::to_value(why)
+                                        .ok()
+                                        .and_then(|v| v.as_str().map(String::from))
+                                        .unwrap_or_default(),
+                                )
+                                .or_default() += 1;
+                            actions.extend(machine.collected(t, false));
+                        }
+                    }
+                }
+                Action::Train { .. } => {
+                    // The detector is trained by the caller from the annotations; the loop
+                    // goes on as soon as it is done.
+                    actions.extend(machine.trained(t));
+                }
+                _ => {}
+            }
+        }
+        res.compute_s += clock.elapsed().as_secs_f64();
+    }
+    res.trace = machine.trace().to_vec();
+    Ok(res)
+}
