@@ -83,6 +83,9 @@ pub struct MachineParams {
     pub target_frames: usize,
     /// Give up acquiring after this long, seconds.
     pub acquire_timeout_s: f64,
+    /// After this many frames in a row without an annotation, ask again which object
+    /// (back to hand selection): the hand was probably the wrong one.
+    pub max_misses: usize,
     /// Back to Idle when no command comes for this long, seconds.
     pub engaged_timeout_s: f64,
     /// Pause after the teacher is lost this long; abort after `abort_s`.
@@ -96,11 +99,12 @@ impl Default for MachineParams {
     fn default() -> Self {
         Self {
             hand_confidence: 0.8,
-            hand_frames: 3,
+            hand_frames: 4,
             hand_timeout_s: 4.0,
             asks: 2,
             target_frames: 60,
             acquire_timeout_s: 30.0,
+            max_misses: 8,
             engaged_timeout_s: 15.0,
             pause_s: 1.0,
             abort_s: 5.0,
@@ -128,6 +132,7 @@ pub enum State {
         hand: Option<Hand>,
         since_s: f64,
         collected: usize,
+        misses: usize,
     },
     Training {
         label: String,
@@ -238,12 +243,37 @@ impl Machine {
     /// passed the quality filter.
     pub fn collected(&mut self, t_s: f64, accepted: bool) -> Vec<Action> {
         let target = self.params.target_frames;
+        let max_misses = self.params.max_misses;
         if let State::Acquiring {
-            label, collected, ..
+            label,
+            collected,
+            misses,
+            hand,
+            ..
         } = &mut self.state
         {
             if accepted {
                 *collected += 1;
+                *misses = 0;
+            } else {
+                *misses += 1;
+            }
+            if *misses >= max_misses && hand.is_some() && *collected == 0 {
+                let label = label.clone();
+                self.go(
+                    t_s,
+                    State::SelectingHand {
+                        label: label.clone(),
+                        since_s: t_s,
+                        asked: 0,
+                        streak: 0,
+                        last: None,
+                    },
+                    format!("nothing in that hand for {max_misses} frames: select again"),
+                );
+                return vec![Action::Say {
+                    text: format!("I cannot see the {label}; please look at it."),
+                }];
             }
             if *collected >= target {
                 let label = label.clone();
@@ -360,6 +390,7 @@ impl Machine {
                                 hand: None,
                                 since_s: t,
                                 collected: 0,
+                                misses: 0,
                             },
                             format!("told: this is the {label} (closest blob)"),
                         );
@@ -400,6 +431,7 @@ impl Machine {
                             hand: Some(hand),
                             since_s: t,
                             collected: 0,
+                            misses: 0,
                         },
                         format!("the teacher looks at their {} hand", hand.name()),
                     );

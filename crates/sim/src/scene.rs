@@ -119,7 +119,9 @@ fn gaze_timeline(frames: usize, rng: &mut impl Rng) -> Vec<Gaze> {
     // Approach looking around, then the eye contact that engages the robot.
     let first_away = secs(rng, 0.8, 1.5);
     out.extend(std::iter::repeat_n(Gaze::Away, first_away));
-    out.extend(std::iter::repeat_n(Gaze::Camera, secs(rng, 1.6, 3.0)));
+    // A teacher who wants the robot's attention holds eye contact until it reacts (the robot
+    // engages after ~1.5 s): 2.2-3.2 s.
+    out.extend(std::iter::repeat_n(Gaze::Camera, secs(rng, 2.2, 3.2)));
     let mut last = Gaze::Camera;
     while out.len() < frames {
         let r: f64 = rng.random();
