@@ -356,6 +356,9 @@ impl Machine {
         }
         match self.state.clone() {
             State::Idle => {
+                if cues.gaze.event && !teacher_seen {
+                    self.note(t, "eye contact without a recognised teacher: ignored");
+                }
                 if cues.gaze.event && teacher_seen {
                     self.go(
                         t,

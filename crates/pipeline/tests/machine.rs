@@ -1,0 +1,243 @@
+//! Scripted sessions through the state machine; the traces are snapshots.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
+
+use socialteach_pipeline::machine::{Action, Command, Machine, MachineParams, Speaker, Utterance};
+use socialteach_social::gaze::GazeStep;
+use socialteach_social::hand::HandChoice;
+use socialteach_social::teacher::{Found, TeacherObs};
+use socialteach_social::FrameCues;
+use socialteach_types::Hand;
+
+const DT: f64 = 1.0 / 7.0;
+
+/// One scripted frame.
+#[derive(Clone, Copy, Default)]
+struct F {
+    teacher: bool,
+    event: bool,
+    hand: Option<(Hand, f64)>,
+}
+
+fn cues(i: usize, f: F) -> FrameCues {
+    FrameCues {
+        t_s: i as f64 * DT,
+        scores: vec![Some(0.9)],
+        teacher: f.teacher.then_some(TeacherObs {
+            skeleton: 0,
+            found: Found::Face,
+            score: 0.9,
+        }),
+        gaze: GazeStep {
+            probability: Some(if f.event { 0.9 } else { 0.1 }),
+            eye_contact: f.event,
+            episode_s: None,
+            event: f.event,
+        },
+        hand: f
+            .hand
+            .map(|(hand, confidence)| HandChoice { hand, confidence }),
+    }
+}
+
+struct Script {
+    m: Machine,
+    i: usize,
+    said: Vec<String>,
+}
+
+impl Script {
+    fn new(params: MachineParams) -> Self {
+        Self {
+            m: Machine::new(params),
+            i: 0,
+            said: Vec::new(),
+        }
+    }
+
+    fn frames(&mut self, n: usize, f: F, utter: Option<(Command, Speaker)>) -> Vec<Action> {
+        let mut all = Vec::new();
+        for k in 0..n {
+            let u = if k == 0 {
+                utter
+                    .clone()
+                    .map(|(command, speaker)| Utterance { command, speaker })
+            } else {
+                None
+            };
+            let a = self.m.step(&cues(self.i, f), u.as_ref());
+            self.i += 1;
+            all.extend(a);
+        }
+        for a in &all {
+            if let Action::Say { text } = a {
+                self.said.push(text.clone());
+            }
+        }
+        all
+    }
+
+    fn t(&self) -> f64 {
+        self.i as f64 * DT
+    }
+}
+
+fn seen() -> F {
+    F {
+        teacher: true,
+        ..F::default()
+    }
+}
+
+#[test]
+fn engages_on_the_teacher_learns_and_goes_back_to_idle() {
+    let mut s = Script::new(MachineParams {
+        target_frames: 3,
+        ..MachineParams::default()
+    });
+    s.frames(5, seen(), None);
+    let a = s.frames(
+        1,
+        F {
+            teacher: true,
+            event: true,
+            hand: None,
+        },
+        None,
+    );
+    assert!(a.contains(&Action::LookAtTeacher));
+    // A bystander speaks: ignored. Then the teacher.
+    s.frames(
+        2,
+        seen(),
+        Some((Command::ThisIs("025_mug".into()), Speaker::Other)),
+    );
+    s.frames(
+        2,
+        seen(),
+        Some((Command::ThisIs("025_mug".into()), Speaker::Teacher)),
+    );
+    // Unsure, then four confident frames on the right hand.
+    s.frames(
+        2,
+        F {
+            teacher: true,
+            hand: Some((Hand::Right, 0.6)),
+            ..F::default()
+        },
+        None,
+    );
+    let a = s.frames(
+        4,
+        F {
+            teacher: true,
+            hand: Some((Hand::Right, 0.95)),
+            ..F::default()
+        },
+        None,
+    );
+    assert!(a.contains(&Action::Collect {
+        label: "025_mug".into(),
+        hand: Some(Hand::Right)
+    }));
+    let t = s.t();
+    assert!(s.m.collected(t, true).is_empty());
+    assert!(s.m.collected(t, false).is_empty());
+    assert!(s.m.collected(t, true).is_empty());
+    let a = s.m.collected(t, true);
+    assert!(a.contains(&Action::Train {
+        label: "025_mug".into()
+    }));
+    s.m.trained(t);
+    assert_eq!(s.m.state().name(), "idle");
+    insta::assert_json_snapshot!("teach_trace", s.m.trace());
+}
+
+#[test]
+fn a_distractor_gaze_or_speech_does_not_engage() {
+    let mut s = Script::new(MachineParams::default());
+    // An eye-contact event while the teacher is not found (someone else's gaze).
+    s.frames(
+        3,
+        F {
+            teacher: false,
+            event: true,
+            hand: None,
+        },
+        Some((Command::ThisIs("011_banana".into()), Speaker::Other)),
+    );
+    // Unlocalised speech while idle does not count either.
+    s.frames(3, seen(), Some((Command::WhatIsThis, Speaker::Unknown)));
+    assert_eq!(s.m.state().name(), "idle");
+    insta::assert_json_snapshot!("distractor_trace", s.m.trace());
+}
+
+#[test]
+fn teacher_loss_pauses_resumes_and_aborts() {
+    let mut s = Script::new(MachineParams::default());
+    s.frames(
+        1,
+        F {
+            teacher: true,
+            event: true,
+            hand: None,
+        },
+        None,
+    );
+    s.frames(
+        1,
+        seen(),
+        Some((Command::ThisIs("004_sugar_box".into()), Speaker::Teacher)),
+    );
+    // Lost for 1.3 s: paused; found again: resumes.
+    s.frames(9, F::default(), None);
+    assert!(s.m.is_paused());
+    s.frames(1, seen(), None);
+    assert!(!s.m.is_paused());
+    assert_eq!(s.m.state().name(), "selecting_hand");
+    // Lost for 5 s: abort.
+    s.frames(40, F::default(), None);
+    assert_eq!(s.m.state().name(), "idle");
+    assert!(s.said.iter().any(|t| t.contains("lost you")));
+    insta::assert_json_snapshot!("loss_trace", s.m.trace());
+}
+
+#[test]
+fn nothing_in_the_chosen_hand_sends_back_to_hand_selection() {
+    let mut s = Script::new(MachineParams::default());
+    s.frames(
+        1,
+        F {
+            teacher: true,
+            event: true,
+            hand: None,
+        },
+        None,
+    );
+    s.frames(
+        1,
+        seen(),
+        Some((Command::ThisIs("037_scissors".into()), Speaker::Teacher)),
+    );
+    s.frames(
+        4,
+        F {
+            teacher: true,
+            hand: Some((Hand::Left, 0.9)),
+            ..F::default()
+        },
+        None,
+    );
+    assert_eq!(s.m.state().name(), "acquiring");
+    let t = s.t();
+    for _ in 0..7 {
+        assert!(s.m.collected(t, false).is_empty());
+    }
+    let a = s.m.collected(t, false);
+    assert!(matches!(&a[0], Action::Say { .. }));
+    assert_eq!(s.m.state().name(), "selecting_hand");
+    // No confident hand for 4 s: it asks again, twice, then gives up.
+    s.frames(90, seen(), None);
+    assert_eq!(s.m.state().name(), "idle");
+    insta::assert_json_snapshot!("reselect_trace", s.m.trace());
+}
