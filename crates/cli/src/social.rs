@@ -34,10 +34,20 @@ pub struct TrainSocialArgs {
     #[arg(value_enum)]
     cue: Cue,
     /// Session folders with per-frame truth (simulated sessions); labels come from the truth.
-    #[arg(long, num_args = 1.., required_unless_present = "data")]
+    #[arg(long, num_args = 1.., required_unless_present_any = ["data", "calibration"])]
     sessions: Vec<PathBuf>,
+    /// Mutual gaze: calibration recordings of the current teacher and camera ("look at the
+    /// robot for --look-s seconds, now look around"), labelled by time; no truth needed.
+    #[arg(long, num_args = 1..)]
+    calibration: Vec<PathBuf>,
+    /// Seconds of looking at the robot at the start of each calibration recording.
+    #[arg(long, default_value_t = 20.0)]
+    look_s: f64,
+    /// Frames this close to the switch (seconds) are left out.
+    #[arg(long, default_value_t = 1.0)]
+    margin_s: f64,
     /// Or a labelled CSV: 38 feature columns (the face feature) and a 0/1 label.
-    #[arg(long, conflicts_with = "sessions")]
+    #[arg(long)]
     data: Option<PathBuf>,
     /// Model file to write.
     #[arg(long)]
@@ -88,7 +98,7 @@ pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
         for i in 0..t.x.nrows() {
             x.push(std::array::from_fn(|j| t.x[(i, j)]));
         }
-        groups = vec![0; labels.len()];
+        groups = vec![u32::MAX - 1; labels.len()];
         y = labels;
     }
     for (g, dir) in a.sessions.iter().enumerate() {
@@ -96,6 +106,18 @@ pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
         let samples = cue_samples(&s, kind).map_err(bad)?;
         skipped += samples.skipped;
         groups.extend(std::iter::repeat_n(g as u32, samples.y.len()));
+        x.extend(samples.x);
+        y.extend(samples.y);
+    }
+    if !a.calibration.is_empty() && kind != CueKind::MutualGaze {
+        return Err(bad("--calibration recordings label mutual gaze only"));
+    }
+    for dir in &a.calibration {
+        let s = Session::open(dir).map_err(bad)?;
+        let samples = socialteach_social::session::calibration_samples(&s, a.look_s, a.margin_s)
+            .map_err(bad)?;
+        skipped += samples.skipped;
+        groups.extend(std::iter::repeat_n(u32::MAX, samples.y.len()));
         x.extend(samples.x);
         y.extend(samples.y);
     }

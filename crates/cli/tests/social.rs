@@ -133,6 +133,40 @@ fn train_social_from_sessions_and_bad_inputs() {
     );
     assert!(std::path::Path::new(&p("mg.json")).is_file());
 
+    // The calibration routine: the first 3 s labelled eye contact, after 5 s looking around
+    // (1 s margin); no truth needed. A recording with several people is refused.
+    let (code, out, err) = run(&[
+        "train-social",
+        "mutual-gaze",
+        "--calibration",
+        &s1,
+        "--look-s",
+        "3",
+        "--out",
+        &p("cal.json"),
+        "--grid",
+        "2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let n = r["cross_validation"]["samples"].as_u64().unwrap();
+    let pos = r["cross_validation"]["positives"].as_u64().unwrap();
+    // 60 frames at 7 fps: t < 2 s is 14 frames, t > 4 s is 32 frames (minus faceless ones).
+    assert!(pos <= 14 && n - pos <= 32 && n >= 40, "{r:#}");
+    let wd = sim("with-distractors", "025_mug", "40", "7", &p("c"));
+    let (code, _, err) = run(&[
+        "train-social",
+        "mutual-gaze",
+        "--calibration",
+        &wd,
+        "--look-s",
+        "3",
+        "--out",
+        &p("x.json"),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("calibration needs the teacher alone"), "{err}");
+
     // A CSV with the wrong number of columns.
     std::fs::write(p("bad.csv"), "0.1,0.2,1\n0.3,0.4,0\n").unwrap();
     let (code, _, err) = run(&[

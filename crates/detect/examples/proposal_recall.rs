@@ -9,7 +9,14 @@ use socialteach_formats::session::Session;
 use socialteach_types::BBox;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut p = DepthProposals::new(DepthProposalParams::default())?;
+    let top_k = std::env::var("TOPK")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(DepthProposalParams::default().top_k);
+    let mut p = DepthProposals::new(DepthProposalParams {
+        top_k,
+        ..DepthProposalParams::default()
+    })?;
     for dir in std::env::args().skip(1) {
         let s = Session::open(std::path::Path::new(&dir))?;
         let gt = s

@@ -14,7 +14,9 @@ use faer::Mat;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
-use socialteach_learn::falkon::{centres_half_positive, Centres, FalkonModel, FalkonParams};
+use socialteach_learn::falkon::{
+    centres_half_positive, Centres, FalkonModel, FalkonParams, Precision,
+};
 use socialteach_learn::rls::BoxRegressor;
 use socialteach_types::{BBox, Detection, Label};
 
@@ -54,6 +56,8 @@ pub struct DetectorParams {
     pub lambda: f64,
     pub centres: usize,
     pub maxiter: usize,
+    /// FALKON working precision (f32 halves kernel time; decisions within ~1e-5).
+    pub precision: Precision,
     /// `None`: all negatives in one fit (for comparison).
     pub bootstrap: Option<Bootstrap>,
     pub neg_max_iou: f64,
@@ -81,6 +85,7 @@ impl Default for DetectorParams {
             lambda: 1e-3,
             centres: 500,
             maxiter: 20,
+            precision: Precision::F32,
             bootstrap: Some(Bootstrap::default()),
             neg_max_iou: 0.3,
             pos_min_iou: 0.7,
@@ -561,6 +566,7 @@ impl OnlineDetector {
                 indices: centres_half_positive(&y, self.params.centres, self.params.seed),
             },
             maxiter: self.params.maxiter,
+            precision: self.params.precision,
             threads: self.params.threads.max(1),
             ..FalkonParams::default()
         };
@@ -603,61 +609,110 @@ impl OnlineDetector {
             return Ok(Vec::new());
         };
         let x = norm.apply(feats);
+        // Classes are independent: score them on up to `threads` workers.
+        let per_class = |c: &ClassModel| -> Result<Vec<Detection>> {
+            let mut out = Vec::new();
+            self.class_detections(c, &x, boxes, w, h, &mut out)?;
+            Ok(out)
+        };
+        let threads = self.params.threads.max(1).min(self.classes.len());
         let mut out = Vec::new();
-        for c in &self.classes {
-            let scores = c.classifier.decision_function(x.as_ref())?;
-            let keep: Vec<usize> = (0..boxes.len())
-                .filter(|&i| scores[i] >= self.params.min_score)
-                .collect();
-            if keep.is_empty() {
-                continue;
+        if threads <= 1 {
+            for c in &self.classes {
+                out.extend(per_class(c)?);
             }
-            let refined: Vec<BBox> = match &c.regressor {
-                Some(r) => {
-                    let xk = rows_of(&x, &keep);
-                    let d = r.predict(xk.as_ref())?;
-                    keep.iter()
-                        .enumerate()
-                        .map(|(k, &i)| {
-                            let dd = [d[(k, 0)], d[(k, 1)], d[(k, 2)], d[(k, 3)]];
-                            apply_deltas(&boxes[i], &dd)
-                                .and_then(|b| b.clip(w, h))
-                                .unwrap_or(boxes[i])
+        } else {
+            let chunk = self.classes.len().div_ceil(threads);
+            let parts: Vec<Result<Vec<Detection>>> = std::thread::scope(|s| {
+                let hs: Vec<_> = self
+                    .classes
+                    .chunks(chunk)
+                    .map(|cs| {
+                        s.spawn(move || -> Result<Vec<Detection>> {
+                            let mut v = Vec::new();
+                            for c in cs {
+                                v.extend(per_class(c)?);
+                            }
+                            Ok(v)
                         })
-                        .collect()
-                }
-                None => keep.iter().map(|&i| boxes[i]).collect(),
-            };
-            let mut cands: Vec<Proposal> = keep
-                .iter()
-                .zip(&refined)
-                .map(|(&i, b)| Proposal {
-                    bbox: *b,
-                    score: scores[i],
-                })
-                .collect();
-            cands.sort_by(|a, b| b.score.total_cmp(&a.score));
-            let mut kept: Vec<Proposal> = Vec::new();
-            for cand in cands {
-                if kept.len() >= self.params.max_detections {
-                    break;
-                }
-                if kept
-                    .iter()
-                    .all(|k| k.bbox.iou(&cand.bbox) <= self.params.nms_iou)
-                {
-                    kept.push(cand);
-                }
+                    })
+                    .collect();
+                hs.into_iter()
+                    .map(|h| {
+                        h.join().unwrap_or_else(|_| {
+                            Err(DetectError::Data("a scoring thread panicked".into()))
+                        })
+                    })
+                    .collect()
+            });
+            for p in parts {
+                out.extend(p?);
             }
-            out.extend(kept.into_iter().map(|p| Detection {
-                bbox: p.bbox,
-                label: c.label.clone(),
-                score: p.score,
-            }));
         }
         out.sort_by(|a, b| b.score.total_cmp(&a.score));
         out.truncate(self.params.max_detections);
         Ok(out)
+    }
+
+    fn class_detections(
+        &self,
+        c: &ClassModel,
+        x: &Mat<f64>,
+        boxes: &[BBox],
+        w: u32,
+        h: u32,
+        out: &mut Vec<Detection>,
+    ) -> Result<()> {
+        let scores = c.classifier.decision_function(x.as_ref())?;
+        let keep: Vec<usize> = (0..boxes.len())
+            .filter(|&i| scores[i] >= self.params.min_score)
+            .collect();
+        if keep.is_empty() {
+            return Ok(());
+        }
+        let refined: Vec<BBox> = match &c.regressor {
+            Some(r) => {
+                let xk = rows_of(x, &keep);
+                let d = r.predict(xk.as_ref())?;
+                keep.iter()
+                    .enumerate()
+                    .map(|(k, &i)| {
+                        let dd = [d[(k, 0)], d[(k, 1)], d[(k, 2)], d[(k, 3)]];
+                        apply_deltas(&boxes[i], &dd)
+                            .and_then(|b| b.clip(w, h))
+                            .unwrap_or(boxes[i])
+                    })
+                    .collect()
+            }
+            None => keep.iter().map(|&i| boxes[i]).collect(),
+        };
+        let mut cands: Vec<Proposal> = keep
+            .iter()
+            .zip(&refined)
+            .map(|(&i, b)| Proposal {
+                bbox: *b,
+                score: scores[i],
+            })
+            .collect();
+        cands.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let mut kept: Vec<Proposal> = Vec::new();
+        for cand in cands {
+            if kept.len() >= self.params.max_detections {
+                break;
+            }
+            if kept
+                .iter()
+                .all(|k| k.bbox.iou(&cand.bbox) <= self.params.nms_iou)
+            {
+                kept.push(cand);
+            }
+        }
+        out.extend(kept.into_iter().map(|p| Detection {
+            bbox: p.bbox,
+            label: c.label.clone(),
+            score: p.score,
+        }));
+        Ok(())
     }
 
     pub fn to_json(&self) -> Result<String> {

@@ -1,8 +1,8 @@
 //! Features of boxes.
 //!
-//! The classical extractor needs no model file: each box is resampled to 32 x 32 and described
+//! The classical extractor needs no model file: each box is resampled to 24 x 24 and described
 //! by
-//! - HOG: 4 x 4 cells of 8 x 8 px, 9 unsigned orientation bins, magnitude-weighted with linear
+//! - HOG: 4 x 4 cells of 6 x 6 px, 9 unsigned orientation bins, magnitude-weighted with linear
 //!   interpolation between bins, L2-Hys normalised (clip 0.2) over the 144 values;
 //! - colour: a hue x saturation histogram (12 x 3) of the saturated pixels and a 4-bin value
 //!   histogram of the unsaturated ones (hue and saturation change little with lighting),
@@ -24,8 +24,8 @@ pub trait FeatureExtractor {
     fn extract(&mut self, view: &View<'_>, boxes: &[BBox], out: &mut Vec<f64>) -> Result<()>;
 }
 
-const PATCH: usize = 32;
-const CELL: usize = 8;
+const PATCH: usize = 24;
+const CELL: usize = 6;
 const CELLS: usize = PATCH / CELL;
 const BINS: usize = 9;
 const HOG_DIM: usize = CELLS * CELLS * BINS;
@@ -144,11 +144,11 @@ impl ClassicalFeatures {
             for x in 0..PATCH {
                 let dx = g((x + 1).min(PATCH - 1), y) - g(x.saturating_sub(1), y);
                 let dy = g(x, (y + 1).min(PATCH - 1)) - g(x, y.saturating_sub(1));
-                let mag = f64::from(dx.hypot(dy));
+                let mag = f64::from((dx * dx + dy * dy).sqrt());
                 if mag <= 0.0 {
                     continue;
                 }
-                let angle = f64::from(dy.atan2(dx)).rem_euclid(std::f64::consts::PI);
+                let angle = f64::from(fast_atan2(dy, dx)).rem_euclid(std::f64::consts::PI);
                 let pos = angle / std::f64::consts::PI * BINS as f64 - 0.5;
                 let lo = pos.floor();
                 let frac = pos - lo;
@@ -181,6 +181,31 @@ impl ClassicalFeatures {
         if n > 0.0 {
             f.iter_mut().for_each(|v| *v /= n);
         }
+    }
+}
+
+/// atan2 to within 0.0015 rad (a 3rd-order minimax polynomial on [0, 1] and octant
+/// folding): orientation binning at 20 degrees per bin needs no more.
+fn fast_atan2(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let (mn, mx) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if mx == 0.0 {
+        return 0.0;
+    }
+    let a = mn / mx;
+    let s = a * a;
+    let mut r = ((-0.046_496_473 * s + 0.159_314_22) * s - 0.327_622_77) * s * a + a;
+    if ay > ax {
+        r = FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        -r
+    } else {
+        r
     }
 }
 
@@ -225,6 +250,18 @@ fn size(view: &View<'_>, b: &BBox, f: &mut [f64]) {
 mod tests {
     use super::*;
     use socialteach_types::{DepthImage, Intrinsics, Rgb8Image};
+
+    #[test]
+    fn fast_atan2_is_close() {
+        for i in 0..720 {
+            let a = (i as f32 / 720.0 - 0.5) * std::f32::consts::TAU * 0.999;
+            for r in [0.01f32, 1.0, 300.0] {
+                let (y, x) = (r * a.sin(), r * a.cos());
+                assert!((fast_atan2(y, x) - y.atan2(x)).abs() < 0.0015, "{a}");
+            }
+        }
+        assert_eq!(fast_atan2(0.0, 0.0), 0.0);
+    }
 
     #[test]
     fn fixed_length_normalised_and_colour_sensitive() {

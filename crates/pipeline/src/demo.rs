@@ -530,10 +530,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     type FrameFeats = (u64, Vec<BBox>, Vec<f64>);
     let test_feats: Vec<Vec<FrameFeats>> = parallel(&test_jobs, threads, progress, |(t, o)| {
         let session = Session::open(&session_dir(out, *t, o.name))?;
-        let mut props = DepthProposals::new(DepthProposalParams {
-            top_k: 300,
-            ..DepthProposalParams::default()
-        })?;
+        let mut props = DepthProposals::new(DepthProposalParams::default())?;
         let mut fe = ClassicalFeatures::new();
         let mut v = Vec::new();
         for i in 0..session.len() {

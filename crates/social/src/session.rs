@@ -121,3 +121,46 @@ pub fn cue_samples(session: &Session, kind: CueKind) -> Result<CueSamples> {
     }
     Ok(out)
 }
+
+/// Mutual-gaze samples from a calibration recording: the teacher alone, told "look at the
+/// robot" for the first `look_s` seconds and "now look around" after. Frames within
+/// `margin_s` of the switch are left out (people take a moment to comply). Needs no truth.
+pub fn calibration_samples(session: &Session, look_s: f64, margin_s: f64) -> Result<CueSamples> {
+    if !(look_s.is_finite() && look_s > 0.0 && margin_s.is_finite() && margin_s >= 0.0) {
+        return Err(SocialError::Param(format!(
+            "calibration look_s = {look_s}, margin_s = {margin_s}: need a positive look time and a non-negative margin"
+        )));
+    }
+    let t0 = session
+        .manifest
+        .frames
+        .first()
+        .map_or(0.0, |f| f.timestamp_s);
+    let mut out = CueSamples::default();
+    for (i, f) in session.manifest.frames.iter().enumerate() {
+        let t = f.timestamp_s - t0;
+        let label = if t < look_s - margin_s {
+            true
+        } else if t > look_s + margin_s {
+            false
+        } else {
+            continue;
+        };
+        let skeletons = session.read_skeletons(i)?;
+        if skeletons.len() > 1 {
+            return Err(SocialError::Data(format!(
+                "{}: frame {i} has {} people; calibration needs the teacher alone",
+                session.root().display(),
+                skeletons.len()
+            )));
+        }
+        match skeletons.first().and_then(face_feature) {
+            Some(x) => {
+                out.x.push(x);
+                out.y.push(label);
+            }
+            None => out.skipped += 1,
+        }
+    }
+    Ok(out)
+}
