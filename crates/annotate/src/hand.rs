@@ -161,6 +161,10 @@ pub fn extract(
         }
         k.deproject(x as f64 + 0.5, y as f64 + 0.5, f64::from(z))
     };
+    // The forearm cut needs a forearm that reaches back from the hand. When the elbow's pixel
+    // is not farther than the hand, the elbow is hidden behind the held object (its keypoint
+    // is a guess and its depth is the object's): the axis would cut the object, so skip it.
+    let arm_visible = f64::from(elbow_z) > f64::from(z_hand) + 0.05;
     let allowed = |x: i64, y: i64, q: &Point3| -> bool {
         if q.distance(&hand_m) > p.max_extent_m {
             return false;
@@ -168,7 +172,7 @@ pub fn extract(
         // Behind the wrist along the forearm and close to its axis: the arm.
         let rel = [q.x - wrist_m.x, q.y - wrist_m.y, q.z - wrist_m.z];
         let t = rel[0] * axis[0] + rel[1] * axis[1] + rel[2] * axis[2];
-        if t < -0.01 {
+        if arm_visible && t < -0.01 {
             let perp = [
                 rel[0] - t * axis[0],
                 rel[1] - t * axis[1],
