@@ -15,9 +15,10 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use socialteach_learn::falkon::{
-    centres_half_positive, Centres, FalkonModel, FalkonParams, Precision,
+    centres_half_positive, Centres, FalkonModel, FalkonParams, FixedCentres, Precision,
 };
 use socialteach_learn::rls::BoxRegressor;
+use socialteach_learn::Scalar;
 use socialteach_types::{BBox, Detection, Label};
 
 use crate::features::FeatureExtractor;
@@ -479,36 +480,11 @@ impl OnlineDetector {
         let mut fits = 0;
         let (classifier, used) = match p.bootstrap {
             Some(b) => {
-                let batches: Vec<&[usize]> = order.chunks(b.batch).take(b.iterations).collect();
-                let mut cache: Vec<usize> = batches[0].to_vec();
-                let mut model = self.fit_falkon(&pos, &neg_all, &cache)?;
-                fits += 1;
-                for batch in &batches[1..] {
-                    let xb = rows_of(&neg_all, batch);
-                    let sb = model.decision_function(xb.as_ref())?;
-                    let xc = rows_of(&neg_all, &cache);
-                    let sc = model.decision_function(xc.as_ref())?;
-                    let mut next: Vec<usize> = cache
-                        .iter()
-                        .zip(&sc)
-                        .filter(|(_, s)| **s >= b.easy)
-                        .map(|(i, _)| *i)
-                        .collect();
-                    next.extend(
-                        batch
-                            .iter()
-                            .zip(&sb)
-                            .filter(|(_, s)| **s > b.hard)
-                            .map(|(i, _)| *i),
-                    );
-                    if next.is_empty() {
-                        next = batch.to_vec();
-                    }
-                    cache = next;
-                    model = self.fit_falkon(&pos, &neg_all, &cache)?;
-                    fits += 1;
-                }
-                let used = cache.len();
+                let (model, used, n_fits) = match p.precision {
+                    Precision::F32 => self.bootstrap::<f32>(&pos, &neg_all, &order, b)?,
+                    Precision::F64 => self.bootstrap::<f64>(&pos, &neg_all, &order, b)?,
+                };
+                fits += n_fits;
                 (model, used)
             }
             None => {
@@ -545,6 +521,104 @@ impl OnlineDetector {
             None => self.classes.push(model),
         }
         Ok(report)
+    }
+
+    /// Minibootstrap with the centres fixed after the first batch (at most half positives, the
+    /// rest from negative batch 0): the preconditioner is factorised once, every sample's
+    /// kernel row is computed once (when its batch is scored) and kept while it is cached, and
+    /// each refit warm-starts CG from the previous solution.
+    fn bootstrap<T: Scalar>(
+        &self,
+        pos: &Mat<f64>,
+        neg: &Mat<f64>,
+        order: &[usize],
+        b: Bootstrap,
+    ) -> Result<(FalkonModel, usize, usize)> {
+        let p = &self.params;
+        let (np, d) = (pos.nrows(), pos.ncols());
+        let batches: Vec<&[usize]> = order.chunks(b.batch).take(b.iterations).collect();
+        let first = batches.first().copied().unwrap_or(&[]);
+        let to_t = |m: &Mat<f64>, rows: &[usize]| {
+            Mat::<T>::from_fn(rows.len(), d, |i, j| T::from_f64(m[(rows[i], j)]))
+        };
+        // Centres: indices into [positives; batch 0].
+        let y0: Vec<bool> = (0..np + first.len()).map(|i| i < np).collect();
+        let cidx = centres_half_positive(&y0, p.centres, p.seed);
+        let centres = Mat::<T>::from_fn(cidx.len(), d, |i, j| {
+            let k = cidx[i];
+            T::from_f64(if k < np {
+                pos[(k, j)]
+            } else {
+                neg[(first[k - np], j)]
+            })
+        });
+        let params = FalkonParams {
+            sigma: p.sigma,
+            lambda: p.lambda,
+            // Not used by FixedCentres (the centres are passed as rows); any valid value.
+            centres: Centres::Uniform { m: 1, seed: 0 },
+            maxiter: p.maxiter,
+            precision: p.precision,
+            threads: p.threads.max(1),
+            ..FalkonParams::default()
+        }
+        .check()?;
+        let fc = FixedCentres::<T>::new(&params, centres.as_ref())?;
+        let all_pos: Vec<usize> = (0..np).collect();
+        let k_pos = fc.kernel_rows(to_t(pos, &all_pos).as_ref());
+        let m = centres.nrows();
+        let mut cache_idx: Vec<usize> = first.to_vec();
+        let mut cache_rows = fc.kernel_rows(to_t(neg, first).as_ref());
+        let solve = |rows: &Mat<T>, warm: Option<&Mat<T>>| -> Result<(Mat<T>, usize)> {
+            let n = np + rows.nrows();
+            let knm = Mat::<T>::from_fn(n, m, |i, j| {
+                if i < np {
+                    k_pos[(i, j)]
+                } else {
+                    rows[(i - np, j)]
+                }
+            });
+            let y = Mat::<T>::from_fn(n, 1, |i, _| if i < np { T::one() } else { -T::one() });
+            Ok(fc.solve(knm.as_ref(), y.as_ref(), warm, p.maxiter, 1e-7)?)
+        };
+        let (mut beta, mut iterations) = solve(&cache_rows, None)?;
+        let mut fits = 1;
+        for batch in &batches[1..] {
+            let rows_b = fc.kernel_rows(to_t(neg, batch).as_ref());
+            let sb = fc.decision_from_rows(rows_b.as_ref(), &beta);
+            let sc = fc.decision_from_rows(cache_rows.as_ref(), &beta);
+            let keep: Vec<usize> = (0..cache_idx.len()).filter(|&i| sc[i] >= b.easy).collect();
+            let hard: Vec<usize> = (0..batch.len()).filter(|&i| sb[i] > b.hard).collect();
+            let (next_idx, next_rows) = if keep.is_empty() && hard.is_empty() {
+                (batch.to_vec(), rows_b)
+            } else {
+                let n = keep.len() + hard.len();
+                let rows = Mat::<T>::from_fn(n, m, |i, j| {
+                    if i < keep.len() {
+                        cache_rows[(keep[i], j)]
+                    } else {
+                        rows_b[(hard[i - keep.len()], j)]
+                    }
+                });
+                let idx = keep
+                    .iter()
+                    .map(|&i| cache_idx[i])
+                    .chain(hard.iter().map(|&i| batch[i]))
+                    .collect();
+                (idx, rows)
+            };
+            cache_idx = next_idx;
+            cache_rows = next_rows;
+            let (nb, it) = solve(&cache_rows, Some(&beta))?;
+            beta = nb;
+            iterations += it;
+            fits += 1;
+        }
+        Ok((
+            fc.model(&beta, p.precision, iterations),
+            cache_idx.len(),
+            fits,
+        ))
     }
 
     fn fit_falkon(&self, pos: &Mat<f64>, neg: &Mat<f64>, neg_idx: &[usize]) -> Result<FalkonModel> {

@@ -652,3 +652,289 @@ mod tests {
         assert!(p.fit(x.as_ref(), y.as_ref()).is_err());
     }
 }
+
+/// FALKON with fixed centres, for callers that refit many times on growing or changing sample
+/// sets (the detector's minibootstrap): the preconditioner depends only on the centres,
+/// `lambda` and the jitter, so it is factorised once; kernel rows `K(x, C)` are computed by the
+/// caller once per sample and reused; each solve may warm-start from the previous `beta`.
+/// Solving with all rows of a sample set gives the same model as [`ValidFalkonParams::fit`]
+/// with those centres.
+#[derive(Clone, Debug)]
+pub struct FixedCentres<T: Scalar> {
+    pub kernel: Kernel,
+    pub centres: Mat<T>,
+    l: Mat<T>,
+    la: Mat<T>,
+    lambda: T,
+    par: Par,
+}
+
+impl<T: Scalar> FixedCentres<T> {
+    /// Factorises the preconditioner for `centres` with the parameters' sigma, lambda and
+    /// jitter.
+    pub fn new(params: &ValidFalkonParams, centres: MatRef<'_, T>) -> Result<Self> {
+        let p = &params.0;
+        let m = centres.nrows();
+        if m == 0 {
+            return Err(LearnError::Shape("no centres".into()));
+        }
+        check_finite(centres)?;
+        let par = if p.threads > 1 {
+            Par::rayon(p.threads)
+        } else {
+            Par::Seq
+        };
+        let kernel = Kernel::gaussian_sigma(p.sigma)?;
+        let mut kmm = kernel.matrix(centres, centres, par);
+        let default_jitter = if std::mem::size_of::<T>() == 4 {
+            1e-5
+        } else {
+            1e-13
+        };
+        let jitter = T::from_f64(p.jitter.unwrap_or(default_jitter) * m as f64);
+        for i in 0..m {
+            kmm[(i, i)] += jitter;
+        }
+        let l = kmm
+            .llt(Side::Lower)
+            .map_err(|_| LearnError::NotPositiveDefinite {
+                what: "K_MM + jitter",
+                hint: "raise the jitter, use f64, or avoid duplicate centres",
+            })?
+            .L()
+            .to_owned();
+        let mut s = Mat::<T>::zeros(m, m);
+        matmul(
+            s.as_mut(),
+            Accum::Replace,
+            l.transpose(),
+            l.as_ref(),
+            T::one() / T::from_f64(m as f64),
+            par,
+        );
+        let lambda = T::from_f64(p.lambda);
+        for i in 0..m {
+            s[(i, i)] += lambda;
+        }
+        let la = s
+            .llt(Side::Lower)
+            .map_err(|_| LearnError::NotPositiveDefinite {
+                what: "T T'/M + lambda I",
+                hint: "raise lambda",
+            })?
+            .L()
+            .to_owned();
+        Ok(Self {
+            kernel,
+            centres: centres.to_owned(),
+            l,
+            la,
+            lambda,
+            par,
+        })
+    }
+
+    /// `K(x, C)`, `n x M`.
+    pub fn kernel_rows(&self, x: MatRef<'_, T>) -> Mat<T> {
+        self.kernel.matrix(x, self.centres.as_ref(), self.par)
+    }
+
+    /// Solves for targets `y` (`n x k`) from the kernel rows `knm` (`n x M`) of the same
+    /// samples, by preconditioned CG; returns `beta` (to warm-start the next solve) and the
+    /// iterations used.
+    pub fn solve(
+        &self,
+        knm: MatRef<'_, T>,
+        y: MatRef<'_, T>,
+        warm: Option<&Mat<T>>,
+        maxiter: usize,
+        tol: f64,
+    ) -> Result<(Mat<T>, usize)> {
+        let (n, m, k) = (knm.nrows(), self.centres.nrows(), y.ncols());
+        if knm.ncols() != m || y.nrows() != n || n == 0 {
+            return Err(LearnError::Shape(format!(
+                "kernel rows {}x{} and targets {}x{} for {m} centres",
+                knm.nrows(),
+                knm.ncols(),
+                y.nrows(),
+                y.ncols()
+            )));
+        }
+        let par = self.par;
+        let inv_n = T::one() / T::from_f64(n as f64);
+        let (l, la, lam) = (&self.l, &self.la, self.lambda);
+        let mut b = Mat::<T>::zeros(m, k);
+        matmul(b.as_mut(), Accum::Replace, knm.transpose(), y, inv_n, par);
+        l.solve_lower_triangular_in_place(b.as_mut());
+        la.solve_lower_triangular_in_place(b.as_mut());
+        let bhb = |u: MatRef<'_, T>| -> Mat<T> {
+            let mut v = u.to_owned();
+            la.transpose().solve_upper_triangular_in_place(v.as_mut());
+            let mut w = v.clone();
+            l.transpose().solve_upper_triangular_in_place(w.as_mut());
+            let mut kw = Mat::<T>::zeros(n, k);
+            matmul(kw.as_mut(), Accum::Replace, knm, w.as_ref(), T::one(), par);
+            let mut z = Mat::<T>::zeros(m, k);
+            matmul(
+                z.as_mut(),
+                Accum::Replace,
+                knm.transpose(),
+                kw.as_ref(),
+                inv_n,
+                par,
+            );
+            l.solve_lower_triangular_in_place(z.as_mut());
+            for j in 0..k {
+                for i in 0..m {
+                    z[(i, j)] += lam * v[(i, j)];
+                }
+            }
+            la.solve_lower_triangular_in_place(z.as_mut());
+            z
+        };
+        let mut beta = match warm {
+            Some(w) if w.nrows() == m && w.ncols() == k => w.clone(),
+            _ => Mat::<T>::zeros(m, k),
+        };
+        let mut r = b.clone();
+        if warm.is_some() {
+            let hb = bhb(beta.as_ref());
+            for j in 0..k {
+                for i in 0..m {
+                    r[(i, j)] -= hb[(i, j)];
+                }
+            }
+        }
+        let mut pdir = r.clone();
+        let mut rs_old: Vec<T> = (0..k).map(|j| col_dot(r.as_ref(), r.as_ref(), j)).collect();
+        let tol = T::from_f64(tol);
+        let mut done: Vec<bool> = rs_old.iter().map(|&v| v.sqrt() < tol).collect();
+        let mut iterations = 0;
+        for _ in 0..maxiter {
+            if done.iter().all(|&d| d) {
+                break;
+            }
+            iterations += 1;
+            let ap = bhb(pdir.as_ref());
+            for j in 0..k {
+                if done[j] {
+                    continue;
+                }
+                let a = rs_old[j] / col_dot(pdir.as_ref(), ap.as_ref(), j);
+                for i in 0..m {
+                    beta[(i, j)] += a * pdir[(i, j)];
+                    r[(i, j)] -= a * ap[(i, j)];
+                }
+                let rs_new = col_dot(r.as_ref(), r.as_ref(), j);
+                if rs_new.sqrt() < tol {
+                    done[j] = true;
+                }
+                let ratio = rs_new / rs_old[j];
+                for i in 0..m {
+                    pdir[(i, j)] = r[(i, j)] + ratio * pdir[(i, j)];
+                }
+                rs_old[j] = rs_new;
+            }
+        }
+        Ok((beta, iterations))
+    }
+
+    /// Decision values `K(x, C) alpha` of the first output from kernel rows and `beta`.
+    pub fn decision_from_rows(&self, knm: MatRef<'_, T>, beta: &Mat<T>) -> Vec<f64> {
+        let alpha = self.alpha(beta);
+        let mut out = Mat::<T>::zeros(knm.nrows(), alpha.ncols());
+        matmul(
+            out.as_mut(),
+            Accum::Replace,
+            knm,
+            alpha.as_ref(),
+            T::one(),
+            self.par,
+        );
+        (0..out.nrows()).map(|i| out[(i, 0)].to_f64()).collect()
+    }
+
+    fn alpha(&self, beta: &Mat<T>) -> Mat<T> {
+        let mut a = beta.clone();
+        self.la
+            .transpose()
+            .solve_upper_triangular_in_place(a.as_mut());
+        self.l
+            .transpose()
+            .solve_upper_triangular_in_place(a.as_mut());
+        a
+    }
+
+    /// The model for `beta`.
+    pub fn model(&self, beta: &Mat<T>, precision: Precision, iterations: usize) -> FalkonModel {
+        let alpha = self.alpha(beta);
+        FalkonModel {
+            kernel: self.kernel,
+            precision,
+            centres: Mat::from_fn(self.centres.nrows(), self.centres.ncols(), |i, j| {
+                self.centres[(i, j)].to_f64()
+            }),
+            alpha: Mat::from_fn(alpha.nrows(), alpha.ncols(), |i, j| alpha[(i, j)].to_f64()),
+            centre_indices: Vec::new(),
+            iterations,
+        }
+    }
+}
+
+#[cfg(test)]
+mod fixed_centres_tests {
+    use super::*;
+    use rand::Rng;
+
+    #[test]
+    fn solving_all_rows_equals_fit_and_warm_starts_converge() {
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(3);
+        let (n, d) = (300, 4);
+        let x = Mat::<f64>::from_fn(n, d, |_, _| rng.random_range(-1.0..1.0));
+        let y = Mat::<f64>::from_fn(n, 1, |i, _| {
+            if x[(i, 0)] * x[(i, 1)] > 0.0 {
+                1.0
+            } else {
+                -1.0
+            }
+        });
+        let idx: Vec<usize> = (0..n).step_by(6).collect();
+        let params = FalkonParams {
+            sigma: 0.7,
+            lambda: 1e-4,
+            centres: Centres::Given {
+                indices: idx.clone(),
+            },
+            maxiter: 50,
+            tol: 1e-10,
+            ..FalkonParams::default()
+        }
+        .check()
+        .unwrap();
+        let reference = params.fit(x.as_ref(), y.as_ref()).unwrap();
+        let c = Mat::<f64>::from_fn(idx.len(), d, |i, j| x[(idx[i], j)]);
+        let fc = FixedCentres::new(&params, c.as_ref()).unwrap();
+        let rows = fc.kernel_rows(x.as_ref());
+        let (beta, _) = fc
+            .solve(rows.as_ref(), y.as_ref(), None, 50, 1e-10)
+            .unwrap();
+        let got = fc.decision_from_rows(rows.as_ref(), &beta);
+        let want = reference.decision_function(x.as_ref()).unwrap();
+        for (a, b) in got.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-6, "{a} {b}");
+        }
+        let model = fc.model(&beta, Precision::F64, 0);
+        let again = model.decision_function(x.as_ref()).unwrap();
+        for (a, b) in again.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-6);
+        }
+        // A warm start from the solution needs (almost) no iterations.
+        let (_, it) = fc
+            .solve(rows.as_ref(), y.as_ref(), Some(&beta), 50, 1e-8)
+            .unwrap();
+        assert!(it <= 1, "{it}");
+        assert!(fc
+            .solve(rows.as_ref(), y.as_ref().subrows(0, 10), None, 5, 1e-8)
+            .is_err());
+    }
+}
