@@ -27,6 +27,13 @@ pub struct DemoArgs {
     mutual_gaze: PathBuf,
     #[arg(long, default_value = "models/hand-selection.json")]
     hand_selection: PathBuf,
+    /// Sense-of-agency mode: every robot reaction (speech, looking at or away from the
+    /// teacher) comes this many seconds after its cause; the event logs record when.
+    #[arg(long, default_value_t = 0.0)]
+    reaction_delay: f64,
+    /// Break eye contact for 1 s after this many seconds of it while engaged (3-4 s is usual).
+    #[arg(long)]
+    gaze_aversion: Option<f64>,
 }
 
 struct Bars(Mutex<Option<ProgressBar>>);
@@ -88,7 +95,18 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         threads,
         mutual_gaze_model: a.mutual_gaze,
         hand_selection_model: a.hand_selection,
+        reaction_delay_s: a.reaction_delay,
+        gaze_aversion_s: a.gaze_aversion,
     };
+    if !(config.reaction_delay_s.is_finite() && config.reaction_delay_s >= 0.0)
+        || config
+            .gaze_aversion_s
+            .is_some_and(|g| !(g.is_finite() && g > 0.0))
+    {
+        return Err(Failure::bad_input(
+            "--reaction-delay must be >= 0 and --gaze-aversion > 0 seconds".into(),
+        ));
+    }
     let timer = std::time::Instant::now();
     let bars = Bars(Mutex::new(None));
     let r = demo::run(&config, &bars).map_err(|e| Failure::other(e.to_string()))?;

@@ -132,8 +132,11 @@ fn main() -> Res<()> {
         work.display()
     );
 
+    // Every proposal with IoU < 0.3 is a negative here (up to 500 per image), so that "all
+    // negatives at once" means all of them; minibootstrap sees 10 batches of 2000.
     let params = DetectorParams {
         threads: 2,
+        negatives_per_image: 500,
         ..DetectorParams::default()
     };
     let mut props = DepthProposals::new(DepthProposalParams::default())?;

@@ -569,19 +569,23 @@ impl OnlineDetector {
         let m = centres.nrows();
         let mut cache_idx: Vec<usize> = first.to_vec();
         let mut cache_rows = fc.kernel_rows(to_t(neg, first).as_ref());
-        let solve = |rows: &Mat<T>, warm: Option<&Mat<T>>| -> Result<(Mat<T>, usize)> {
-            let n = np + rows.nrows();
-            let knm = Mat::<T>::from_fn(n, m, |i, j| {
-                if i < np {
-                    k_pos[(i, j)]
-                } else {
-                    rows[(i - np, j)]
-                }
-            });
-            let y = Mat::<T>::from_fn(n, 1, |i, _| if i < np { T::one() } else { -T::one() });
-            Ok(fc.solve(knm.as_ref(), y.as_ref(), warm, p.maxiter, 1e-7)?)
-        };
-        let (mut beta, mut iterations) = solve(&cache_rows, None)?;
+        // Intermediate refits only steer which negatives are hard: warm-started, a quarter of
+        // the CG iterations; the final cache gets the full count.
+        let solve =
+            |rows: &Mat<T>, warm: Option<&Mat<T>>, maxiter: usize| -> Result<(Mat<T>, usize)> {
+                let n = np + rows.nrows();
+                let knm = Mat::<T>::from_fn(n, m, |i, j| {
+                    if i < np {
+                        k_pos[(i, j)]
+                    } else {
+                        rows[(i - np, j)]
+                    }
+                });
+                let y = Mat::<T>::from_fn(n, 1, |i, _| if i < np { T::one() } else { -T::one() });
+                Ok(fc.solve(knm.as_ref(), y.as_ref(), warm, maxiter, 1e-7)?)
+            };
+        let quick = (p.maxiter / 4).max(3);
+        let (mut beta, mut iterations) = solve(&cache_rows, None, quick)?;
         let mut fits = 1;
         for batch in &batches[1..] {
             let rows_b = fc.kernel_rows(to_t(neg, batch).as_ref());
@@ -609,7 +613,7 @@ impl OnlineDetector {
             };
             cache_idx = next_idx;
             cache_rows = next_rows;
-            let (nb, it) = solve(&cache_rows, Some(&beta))?;
+            let (nb, it) = solve(&cache_rows, Some(&beta), quick)?;
             beta = nb;
             iterations += it;
             fits += 1;

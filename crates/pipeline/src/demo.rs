@@ -57,6 +57,12 @@ pub struct DemoConfig {
     pub threads: usize,
     pub mutual_gaze_model: PathBuf,
     pub hand_selection_model: PathBuf,
+    /// Sense-of-agency mode: delay of every robot reaction, seconds.
+    #[serde(default)]
+    pub reaction_delay_s: f64,
+    /// Gaze aversion after this long of eye contact while engaged, seconds.
+    #[serde(default)]
+    pub gaze_aversion_s: Option<f64>,
 }
 
 impl DemoConfig {
@@ -318,6 +324,8 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         .collect();
     let machine = MachineParams {
         target_frames: config.target_frames(),
+        reaction_delay_s: config.reaction_delay_s,
+        aversion_after_s: config.gaze_aversion_s,
         ..MachineParams::default()
     };
     progress.stage("teach", seqs.len());

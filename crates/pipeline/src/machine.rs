@@ -93,6 +93,13 @@ pub struct MachineParams {
     pub abort_s: f64,
     /// Skip hand selection (the distance-based baseline segments the closest blob).
     pub select_hand: bool,
+    /// Sense-of-agency experiments: every robot reaction (speech, looking at the teacher,
+    /// looking away) is emitted this long after its cause, seconds.
+    pub reaction_delay_s: f64,
+    /// Gaze aversion: while engaged, look away for `aversion_s` after this long of looking
+    /// at the teacher (people break eye contact after 3-4 s), seconds; `None`: never.
+    pub aversion_after_s: Option<f64>,
+    pub aversion_s: f64,
 }
 
 impl Default for MachineParams {
@@ -109,6 +116,9 @@ impl Default for MachineParams {
             pause_s: 1.0,
             abort_s: 5.0,
             select_hand: true,
+            reaction_delay_s: 0.0,
+            aversion_after_s: None,
+            aversion_s: 1.0,
         }
     }
 }
@@ -160,6 +170,8 @@ pub enum Action {
     },
     /// Look at the teacher's face.
     LookAtTeacher,
+    /// Break eye contact (gaze aversion).
+    LookAway,
     /// Annotate this frame: the object in `hand` (or the closest blob when `None`).
     Collect {
         label: String,
@@ -194,6 +206,11 @@ pub struct Machine {
     lost_since: Option<f64>,
     paused: bool,
     trace: Vec<Transition>,
+    /// Reactions waiting for their delay: (due time, action).
+    pending: Vec<(f64, Action)>,
+    /// Since when the robot looks at the teacher, and until when it looks away.
+    looking_since: Option<f64>,
+    averted_until: Option<f64>,
 }
 
 impl Machine {
@@ -204,6 +221,9 @@ impl Machine {
             lost_since: None,
             paused: false,
             trace: Vec::new(),
+            pending: Vec::new(),
+            looking_since: None,
+            averted_until: None,
         }
     }
 
@@ -307,8 +327,69 @@ impl Machine {
         Vec::new()
     }
 
-    /// One frame: the social cues and, possibly, an utterance.
+    /// One frame: the social cues and, possibly, an utterance. Robot reactions come out after
+    /// `reaction_delay_s`; collection and training requests at once.
     pub fn step(&mut self, cues: &FrameCues, said: Option<&Utterance>) -> Vec<Action> {
+        let t = cues.t_s;
+        let mut out = self.decide(cues, said);
+        self.aversion(t, &mut out);
+        let delay = self.params.reaction_delay_s;
+        let (react, now): (Vec<Action>, Vec<Action>) = out.into_iter().partition(|a| {
+            matches!(
+                a,
+                Action::Say { .. } | Action::LookAtTeacher | Action::LookAway
+            )
+        });
+        self.pending
+            .extend(react.into_iter().map(|a| (t + delay, a)));
+        let mut released = Vec::new();
+        self.pending.retain(|(due, a)| {
+            if *due <= t + 1e-9 {
+                released.push(a.clone());
+                false
+            } else {
+                true
+            }
+        });
+        released.extend(now);
+        released
+    }
+
+    /// Gaze aversion while engaged: look away after `aversion_after_s` of looking at the
+    /// teacher, back after `aversion_s`.
+    fn aversion(&mut self, t: f64, out: &mut Vec<Action>) {
+        if out.contains(&Action::LookAtTeacher) {
+            self.looking_since = Some(t);
+            self.averted_until = None;
+        }
+        if !matches!(self.state, State::Engaged { .. }) {
+            self.looking_since = None;
+            self.averted_until = None;
+            return;
+        }
+        let Some(after) = self.params.aversion_after_s else {
+            return;
+        };
+        if let Some(until) = self.averted_until {
+            if t >= until {
+                self.averted_until = None;
+                self.looking_since = Some(t);
+                self.note(t, "gaze aversion over: look at the teacher again");
+                out.push(Action::LookAtTeacher);
+            }
+        } else if let Some(since) = self.looking_since {
+            if t - since >= after {
+                self.averted_until = Some(t + self.params.aversion_s);
+                self.note(
+                    t,
+                    format!("gaze aversion after {:.1} s of eye contact", t - since),
+                );
+                out.push(Action::LookAway);
+            }
+        }
+    }
+
+    fn decide(&mut self, cues: &FrameCues, said: Option<&Utterance>) -> Vec<Action> {
         let t = cues.t_s;
         let p = self.params;
         let mut out = Vec::new();

@@ -241,3 +241,35 @@ fn nothing_in_the_chosen_hand_sends_back_to_hand_selection() {
     assert_eq!(s.m.state().name(), "idle");
     insta::assert_json_snapshot!("reselect_trace", s.m.trace());
 }
+
+#[test]
+fn reactions_wait_for_the_delay_and_gaze_is_averted() {
+    let mut s = Script::new(MachineParams {
+        reaction_delay_s: 0.5,
+        aversion_after_s: Some(3.5),
+        aversion_s: 1.0,
+        ..MachineParams::default()
+    });
+    let mut when = Vec::new();
+    let ev = F {
+        teacher: true,
+        event: true,
+        hand: None,
+    };
+    for k in 0..60 {
+        let f = if k == 0 { ev } else { seen() };
+        let t = s.t();
+        for a in s.frames(1, f, None) {
+            when.push((format!("{t:.2}"), a));
+        }
+    }
+    // Looked at the teacher 0.5 s after the event (first frame at or after 0.5 s), away 3.5 s
+    // after that (plus the delay), back 1 s later (plus the delay).
+    let looks: Vec<&(String, Action)> = when
+        .iter()
+        .filter(|(_, a)| matches!(a, Action::LookAtTeacher | Action::LookAway))
+        .collect();
+    assert_eq!(looks[0].0, "0.57", "{when:?}");
+    assert!(matches!(looks[1].1, Action::LookAway), "{when:?}");
+    insta::assert_json_snapshot!("agency_actions", when);
+}
