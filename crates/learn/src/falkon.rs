@@ -175,49 +175,8 @@ impl ValidFalkonParams {
         let kernel = Kernel::gaussian_sigma(p.sigma)?;
         let c = Mat::<T>::from_fn(m, x.ncols(), |i, j| x[(idx[i], j)]);
 
-        // T = chol(K_MM + eps M I), kept as its lower factor L = T'.
-        let mut kmm = kernel.matrix(c.as_ref(), c.as_ref(), par);
-        let default_jitter = if std::mem::size_of::<T>() == 4 {
-            1e-5
-        } else {
-            1e-13
-        };
-        let jitter = T::from_f64(p.jitter.unwrap_or(default_jitter) * m as f64);
-        for i in 0..m {
-            kmm[(i, i)] += jitter;
-        }
-        let l = kmm
-            .llt(Side::Lower)
-            .map_err(|_| LearnError::NotPositiveDefinite {
-                what: "K_MM + jitter",
-                hint: "raise the jitter, use f64, or avoid duplicate centres",
-            })?;
-        let l = l.L().to_owned();
-        // A = chol(T T' / M + lambda I) = chol(L' L / M + lambda I), kept as lower factor.
-        // Only the lower triangle is formed and read: L' is upper, L lower triangular.
-        let mut s = Mat::<T>::zeros(m, m);
-        faer::linalg::matmul::triangular::matmul(
-            s.as_mut(),
-            BlockStructure::TriangularLower,
-            Accum::Replace,
-            l.transpose(),
-            BlockStructure::TriangularUpper,
-            l.as_ref(),
-            BlockStructure::TriangularLower,
-            T::one() / T::from_f64(m as f64),
-            par,
-        );
+        let (l, la) = preconditioner(p, kernel, c.as_ref(), par)?;
         let lam = T::from_f64(p.lambda);
-        for i in 0..m {
-            s[(i, i)] += lam;
-        }
-        let la = s
-            .llt(Side::Lower)
-            .map_err(|_| LearnError::NotPositiveDefinite {
-                what: "T T'/M + lambda I",
-                hint: "raise lambda",
-            })?;
-        let la = la.L().to_owned();
 
         let knm = KnM::new(x, c.as_ref(), kernel, p.knm_cache_mb, par, p.threads.max(1));
         let inv_n = T::one() / T::from_f64(n as f64);
@@ -248,40 +207,7 @@ impl ValidFalkonParams {
             z
         };
 
-        // Conjugate gradient, one set of scalars per column.
-        let mut beta = Mat::<T>::zeros(m, k);
-        let mut r = b.clone();
-        let mut pdir = r.clone();
-        let mut rs_old: Vec<T> = (0..k).map(|j| col_dot(r.as_ref(), r.as_ref(), j)).collect();
-        let tol = T::from_f64(p.tol);
-        let mut done: Vec<bool> = rs_old.iter().map(|&v| v.sqrt() < tol).collect();
-        let mut iterations = 0;
-        for _ in 0..p.maxiter {
-            if done.iter().all(|&d| d) {
-                break;
-            }
-            iterations += 1;
-            let ap = bhb(pdir.as_ref());
-            for j in 0..k {
-                if done[j] {
-                    continue;
-                }
-                let a = rs_old[j] / col_dot(pdir.as_ref(), ap.as_ref(), j);
-                for i in 0..m {
-                    beta[(i, j)] += a * pdir[(i, j)];
-                    r[(i, j)] -= a * ap[(i, j)];
-                }
-                let rs_new = col_dot(r.as_ref(), r.as_ref(), j);
-                if rs_new.sqrt() < tol {
-                    done[j] = true;
-                }
-                let ratio = rs_new / rs_old[j];
-                for i in 0..m {
-                    pdir[(i, j)] = r[(i, j)] + ratio * pdir[(i, j)];
-                }
-                rs_old[j] = rs_new;
-            }
-        }
+        let (mut beta, iterations) = conjugate_gradient(&bhb, b, None, p.maxiter, p.tol);
         // alpha = T^-1 A^-1 beta.
         la.transpose()
             .solve_upper_triangular_in_place(beta.as_mut());
@@ -653,6 +579,118 @@ mod tests {
     }
 }
 
+/// The FALKON preconditioner for centres `c`: the lower factors of
+/// `T = chol(K_MM + jitter M I)` (as `L = T'`) and `A = chol(T T' / M + lambda I)`.
+fn preconditioner<T: Scalar>(
+    p: &FalkonParams,
+    kernel: Kernel,
+    c: MatRef<'_, T>,
+    par: Par,
+) -> Result<(Mat<T>, Mat<T>)> {
+    let m = c.nrows();
+    let mut kmm = kernel.matrix(c, c, par);
+    let default_jitter = if std::mem::size_of::<T>() == 4 {
+        1e-5
+    } else {
+        1e-13
+    };
+    let jitter = T::from_f64(p.jitter.unwrap_or(default_jitter) * m as f64);
+    for i in 0..m {
+        kmm[(i, i)] += jitter;
+    }
+    let l = kmm
+        .llt(Side::Lower)
+        .map_err(|_| LearnError::NotPositiveDefinite {
+            what: "K_MM + jitter",
+            hint: "raise the jitter, use f64, or avoid duplicate centres",
+        })?
+        .L()
+        .to_owned();
+    // Only the lower triangle of T T' / M = L' L / M is formed and read.
+    let mut s = Mat::<T>::zeros(m, m);
+    faer::linalg::matmul::triangular::matmul(
+        s.as_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Replace,
+        l.transpose(),
+        BlockStructure::TriangularUpper,
+        l.as_ref(),
+        BlockStructure::TriangularLower,
+        T::one() / T::from_f64(m as f64),
+        par,
+    );
+    let lam = T::from_f64(p.lambda);
+    for i in 0..m {
+        s[(i, i)] += lam;
+    }
+    let la = s
+        .llt(Side::Lower)
+        .map_err(|_| LearnError::NotPositiveDefinite {
+            what: "T T'/M + lambda I",
+            hint: "raise lambda",
+        })?
+        .L()
+        .to_owned();
+    Ok((l, la))
+}
+
+/// Conjugate gradient on `H beta = b` with `H` applied by `h`, one set of scalars per column,
+/// from `warm` (or zero); stops per column when its residual norm is below `tol`.
+fn conjugate_gradient<T: Scalar>(
+    h: &dyn Fn(MatRef<'_, T>) -> Mat<T>,
+    b: Mat<T>,
+    warm: Option<&Mat<T>>,
+    maxiter: usize,
+    tol: f64,
+) -> (Mat<T>, usize) {
+    let (m, k) = (b.nrows(), b.ncols());
+    let mut r = b;
+    let mut beta = match warm {
+        Some(w) if w.nrows() == m && w.ncols() == k => {
+            let hw = h(w.as_ref());
+            for j in 0..k {
+                for i in 0..m {
+                    r[(i, j)] -= hw[(i, j)];
+                }
+            }
+            w.clone()
+        }
+        _ => Mat::<T>::zeros(m, k),
+    };
+    let mut pdir = r.clone();
+    let mut rs_old: Vec<T> = (0..k).map(|j| col_dot(r.as_ref(), r.as_ref(), j)).collect();
+    let tol = T::from_f64(tol);
+    let mut done: Vec<bool> = rs_old.iter().map(|&v| v.sqrt() < tol).collect();
+    let mut iterations = 0;
+    for _ in 0..maxiter {
+        if done.iter().all(|&d| d) {
+            break;
+        }
+        iterations += 1;
+        let ap = h(pdir.as_ref());
+        for j in 0..k {
+            if done[j] {
+                continue;
+            }
+            let a = rs_old[j] / col_dot(pdir.as_ref(), ap.as_ref(), j);
+            for i in 0..m {
+                beta[(i, j)] += a * pdir[(i, j)];
+                r[(i, j)] -= a * ap[(i, j)];
+            }
+            let rs_new = col_dot(r.as_ref(), r.as_ref(), j);
+            if rs_new.sqrt() < tol {
+                done[j] = true;
+            }
+            let ratio = rs_new / rs_old[j];
+            for i in 0..m {
+                pdir[(i, j)] = r[(i, j)] + ratio * pdir[(i, j)];
+            }
+            rs_old[j] = rs_new;
+        }
+    }
+    (beta, iterations)
+}
+
 /// FALKON with fixed centres, for callers that refit many times on growing or changing sample
 /// sets (the detector's minibootstrap): the preconditioner depends only on the centres,
 /// `lambda` and the jitter, so it is factorised once; kernel rows `K(x, C)` are computed by the
@@ -685,45 +723,8 @@ impl<T: Scalar> FixedCentres<T> {
             Par::Seq
         };
         let kernel = Kernel::gaussian_sigma(p.sigma)?;
-        let mut kmm = kernel.matrix(centres, centres, par);
-        let default_jitter = if std::mem::size_of::<T>() == 4 {
-            1e-5
-        } else {
-            1e-13
-        };
-        let jitter = T::from_f64(p.jitter.unwrap_or(default_jitter) * m as f64);
-        for i in 0..m {
-            kmm[(i, i)] += jitter;
-        }
-        let l = kmm
-            .llt(Side::Lower)
-            .map_err(|_| LearnError::NotPositiveDefinite {
-                what: "K_MM + jitter",
-                hint: "raise the jitter, use f64, or avoid duplicate centres",
-            })?
-            .L()
-            .to_owned();
-        let mut s = Mat::<T>::zeros(m, m);
-        matmul(
-            s.as_mut(),
-            Accum::Replace,
-            l.transpose(),
-            l.as_ref(),
-            T::one() / T::from_f64(m as f64),
-            par,
-        );
+        let (l, la) = preconditioner(p, kernel, centres, par)?;
         let lambda = T::from_f64(p.lambda);
-        for i in 0..m {
-            s[(i, i)] += lambda;
-        }
-        let la = s
-            .llt(Side::Lower)
-            .map_err(|_| LearnError::NotPositiveDefinite {
-                what: "T T'/M + lambda I",
-                hint: "raise lambda",
-            })?
-            .L()
-            .to_owned();
         Ok(Self {
             kernel,
             centres: centres.to_owned(),
@@ -792,50 +793,7 @@ impl<T: Scalar> FixedCentres<T> {
             la.solve_lower_triangular_in_place(z.as_mut());
             z
         };
-        let mut beta = match warm {
-            Some(w) if w.nrows() == m && w.ncols() == k => w.clone(),
-            _ => Mat::<T>::zeros(m, k),
-        };
-        let mut r = b.clone();
-        if warm.is_some() {
-            let hb = bhb(beta.as_ref());
-            for j in 0..k {
-                for i in 0..m {
-                    r[(i, j)] -= hb[(i, j)];
-                }
-            }
-        }
-        let mut pdir = r.clone();
-        let mut rs_old: Vec<T> = (0..k).map(|j| col_dot(r.as_ref(), r.as_ref(), j)).collect();
-        let tol = T::from_f64(tol);
-        let mut done: Vec<bool> = rs_old.iter().map(|&v| v.sqrt() < tol).collect();
-        let mut iterations = 0;
-        for _ in 0..maxiter {
-            if done.iter().all(|&d| d) {
-                break;
-            }
-            iterations += 1;
-            let ap = bhb(pdir.as_ref());
-            for j in 0..k {
-                if done[j] {
-                    continue;
-                }
-                let a = rs_old[j] / col_dot(pdir.as_ref(), ap.as_ref(), j);
-                for i in 0..m {
-                    beta[(i, j)] += a * pdir[(i, j)];
-                    r[(i, j)] -= a * ap[(i, j)];
-                }
-                let rs_new = col_dot(r.as_ref(), r.as_ref(), j);
-                if rs_new.sqrt() < tol {
-                    done[j] = true;
-                }
-                let ratio = rs_new / rs_old[j];
-                for i in 0..m {
-                    pdir[(i, j)] = r[(i, j)] + ratio * pdir[(i, j)];
-                }
-                rs_old[j] = rs_new;
-            }
-        }
+        let (beta, iterations) = conjugate_gradient(&bhb, b, warm, maxiter, tol);
         Ok((beta, iterations))
     }
 
