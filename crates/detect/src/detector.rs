@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use socialteach_learn::falkon::{
     centres_half_positive, Centres, FalkonModel, FalkonParams, FixedCentres, Precision,
 };
+use socialteach_learn::model_file;
 use socialteach_learn::rls::BoxRegressor;
 use socialteach_learn::Scalar;
 use socialteach_types::{BBox, Detection, Label};
@@ -803,25 +804,8 @@ impl OnlineDetector {
     }
 
     pub fn from_json(text: &str) -> Result<Self> {
-        #[derive(Deserialize)]
-        struct Header {
-            format: Option<String>,
-            version: Option<u32>,
-        }
-        let h: Header = serde_json::from_str(text)
-            .map_err(|e| DetectError::ModelFile(format!("not a detector model: {e}")))?;
-        if h.format.as_deref() != Some(FORMAT_NAME) {
-            return Err(DetectError::ModelFile(format!(
-                "format is {:?}; expected {FORMAT_NAME:?}",
-                h.format
-            )));
-        }
-        if h.version != Some(FORMAT_VERSION) {
-            return Err(DetectError::ModelFile(format!(
-                "version {:?}; this build reads version {FORMAT_VERSION}",
-                h.version
-            )));
-        }
+        model_file::check_header(text, "detector model", FORMAT_NAME, FORMAT_VERSION)
+            .map_err(DetectError::ModelFile)?;
         let env: Envelope =
             serde_json::from_str(text).map_err(|e| DetectError::ModelFile(e.to_string()))?;
         Ok(env.model)
@@ -836,16 +820,8 @@ impl OnlineDetector {
 
     /// Writes the model atomically (temporary file, fsync, rename).
     pub fn save(&self, path: &Path) -> Result<()> {
-        use std::io::Write as _;
-        let text = self.to_json()?;
-        let io = |e: std::io::Error| DetectError::ModelFile(format!("{}: {e}", path.display()));
-        let tmp = path.with_extension("tmp");
-        {
-            let mut f = std::fs::File::create(&tmp).map_err(io)?;
-            f.write_all(text.as_bytes()).map_err(io)?;
-            f.sync_all().map_err(io)?;
-        }
-        std::fs::rename(&tmp, path).map_err(io)
+        model_file::write_atomic(path, &self.to_json()?)
+            .map_err(|e| DetectError::ModelFile(format!("{}: {e}", path.display())))
     }
 }
 

@@ -64,36 +64,38 @@ pub fn to_string(file: &ModelFile) -> Result<String> {
     .map_err(|e| LearnError::ModelFile(e.to_string()))
 }
 
-/// Parses model file text, checking format and version first.
-pub fn from_str(text: &str) -> Result<ModelFile> {
+/// Checks the `format` and `version` fields of a versioned JSON file before the rest is read;
+/// `what` names the kind of file in the "not a ..." message. Shared by every model file.
+pub fn check_header(
+    text: &str,
+    what: &str,
+    format: &str,
+    version: u32,
+) -> std::result::Result<(), String> {
     #[derive(Deserialize)]
     struct Header {
         format: Option<String>,
         version: Option<u32>,
     }
-    let header: Header = serde_json::from_str(text)
-        .map_err(|e| LearnError::ModelFile(format!("not a model file: {e}")))?;
-    if header.format.as_deref() != Some(FORMAT_NAME) {
-        return Err(LearnError::ModelFile(format!(
-            "format is {:?}; expected {FORMAT_NAME:?}",
+    let header: Header = serde_json::from_str(text).map_err(|e| format!("not a {what}: {e}"))?;
+    if header.format.as_deref() != Some(format) {
+        return Err(format!(
+            "format is {:?}; expected {format:?}",
             header.format
-        )));
+        ));
     }
-    if header.version != Some(FORMAT_VERSION) {
-        return Err(LearnError::ModelFile(format!(
-            "version {:?}; this build reads version {FORMAT_VERSION}",
+    if header.version != Some(version) {
+        return Err(format!(
+            "version {:?}; this build reads version {version}",
             header.version
-        )));
+        ));
     }
-    let env: Envelope =
-        serde_json::from_str(text).map_err(|e| LearnError::ModelFile(e.to_string()))?;
-    Ok(env.file)
+    Ok(())
 }
 
-/// Writes a model file atomically (temporary file, fsync, rename).
-pub fn save(file: &ModelFile, path: &Path) -> std::io::Result<()> {
+/// Writes `text` to `path` atomically: a temporary file beside it, fsync, rename.
+pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
     use std::io::Write as _;
-    let text = to_string(file).map_err(|e| std::io::Error::other(e.to_string()))?;
     let tmp = path.with_extension("tmp");
     {
         let mut f = std::fs::File::create(&tmp)?;
@@ -101,6 +103,20 @@ pub fn save(file: &ModelFile, path: &Path) -> std::io::Result<()> {
         f.sync_all()?;
     }
     std::fs::rename(&tmp, path)
+}
+
+/// Parses model file text, checking format and version first.
+pub fn from_str(text: &str) -> Result<ModelFile> {
+    check_header(text, "model file", FORMAT_NAME, FORMAT_VERSION).map_err(LearnError::ModelFile)?;
+    let env: Envelope =
+        serde_json::from_str(text).map_err(|e| LearnError::ModelFile(e.to_string()))?;
+    Ok(env.file)
+}
+
+/// Writes a model file atomically (temporary file, fsync, rename).
+pub fn save(file: &ModelFile, path: &Path) -> std::io::Result<()> {
+    let text = to_string(file).map_err(|e| std::io::Error::other(e.to_string()))?;
+    write_atomic(path, &text)
 }
 
 /// Serde for `faer::Mat<T>`: `{"rows": r, "cols": c, "data": [row-major values]}`.

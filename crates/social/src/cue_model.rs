@@ -8,6 +8,7 @@ use std::path::Path;
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
 use socialteach_learn::cv::{linspace, stratified_kfold, GridReport, GridSearch};
+use socialteach_learn::model_file;
 use socialteach_learn::svm::{ClassWeight, SvmModel, SvmParams};
 use socialteach_learn::{Fit, Kernel, Predict};
 
@@ -188,25 +189,8 @@ impl CueModel {
     }
 
     pub fn from_json(text: &str) -> Result<CueModel> {
-        #[derive(Deserialize)]
-        struct Header {
-            format: Option<String>,
-            version: Option<u32>,
-        }
-        let h: Header = serde_json::from_str(text)
-            .map_err(|e| SocialError::ModelFile(format!("not a social-cue model: {e}")))?;
-        if h.format.as_deref() != Some(FORMAT_NAME) {
-            return Err(SocialError::ModelFile(format!(
-                "format is {:?}; expected {FORMAT_NAME:?}",
-                h.format
-            )));
-        }
-        if h.version != Some(FORMAT_VERSION) {
-            return Err(SocialError::ModelFile(format!(
-                "version {:?}; this build reads version {FORMAT_VERSION}",
-                h.version
-            )));
-        }
+        model_file::check_header(text, "social-cue model", FORMAT_NAME, FORMAT_VERSION)
+            .map_err(SocialError::ModelFile)?;
         let env: Envelope =
             serde_json::from_str(text).map_err(|e| SocialError::ModelFile(e.to_string()))?;
         if env.model.svm.n_features() != N_FEATURES {
@@ -237,15 +221,7 @@ impl CueModel {
 
     /// Writes the model atomically (temporary file, fsync, rename).
     pub fn save(&self, path: &Path) -> Result<()> {
-        use std::io::Write as _;
-        let text = self.to_json()?;
-        let tmp = path.with_extension("tmp");
-        let io = |e: std::io::Error| SocialError::ModelFile(format!("{}: {e}", path.display()));
-        {
-            let mut f = std::fs::File::create(&tmp).map_err(io)?;
-            f.write_all(text.as_bytes()).map_err(io)?;
-            f.sync_all().map_err(io)?;
-        }
-        std::fs::rename(&tmp, path).map_err(io)
+        model_file::write_atomic(path, &self.to_json()?)
+            .map_err(|e| SocialError::ModelFile(format!("{}: {e}", path.display())))
     }
 }
