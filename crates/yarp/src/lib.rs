@@ -1,13 +1,29 @@
-//! YARP, the iCub middleware, in pure Rust.
+//! YARP, the iCub middleware, in pure Rust (std::net, threads, no unsafe).
 //!
-//! This crate starts with YARP's universal message, the Bottle, and its text form (what
-//! `yarp read` prints, what `yarp write` and the text carriers accept; YARP 3.5
-//! `BottleImpl::fromString` / `toString`, summarised in `shared/yarp/PROTOCOL.md` §6).
-//! The name-server client and the tcp carrier come with the YARP networking work.
+//! - [`Value`], [`parse_text`], [`to_text`]: the Bottle and its text form (`yarp read` /
+//!   `yarp write`, text carriers).
+//! - [`binary`]: the Bottle binary codec, every YARP 3.5 tag.
+//! - [`image`]: `yarp::sig::Image` messages (rgb, bgr, mono, mono16, float depth, row padding).
+//! - [`NameServer`]: the `yarpserver` client (text `NAME_SERVER` protocol, address from
+//!   `yarp.conf`, no multicast).
+//! - [`Port`]: tcp, text and text_ack carriers; buffered input, fan-out outputs, RPC, admin;
+//!   re-registration and reconnection. [`RpcClient`] for `yarp rpc`-style calls.
+//!
+//! The protocol, with bytes captured from real YARP 3.5.0, is in `shared/yarp/PROTOCOL.md`.
 
+pub mod binary;
 mod bottle;
+mod error;
+pub mod image;
+mod name;
+mod port;
+pub mod wire;
 
 pub use bottle::{parse_text, to_text, BottleError, Value, MAX_DEPTH};
-
-/// Result with [`BottleError`].
-pub type Result<T> = std::result::Result<T, BottleError>;
+pub use error::{Error, Result};
+pub use image::{Image, PixelType};
+pub use name::{check_name, conf_path, parse_registration, Contact, NameServer};
+pub use port::{
+    admin_request, connect_ports, Body, Handler, Port, PortOptions, Received, Request, RpcClient,
+    Stamp, Stats,
+};

@@ -1,0 +1,54 @@
+//! Errors of the YARP networking layer: each says what was being done and what went wrong.
+
+/// A YARP networking error.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A socket call failed while doing `what`.
+    #[error("{what}: {source}")]
+    Io {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The peer sent bytes that break the protocol.
+    #[error("protocol: {0}")]
+    Protocol(String),
+    /// The name server could not be found or refused a command.
+    #[error("name server: {0}")]
+    NameServer(String),
+    /// No port of that name is registered.
+    #[error("no port named {0} is registered with the name server")]
+    NotFound(String),
+    /// Nothing arrived in time.
+    #[error("timed out {0}")]
+    Timeout(String),
+    #[error(transparent)]
+    Decode(#[from] crate::binary::DecodeError),
+    #[error(transparent)]
+    Image(#[from] crate::image::ImageError),
+    #[error("text bottle: {0}")]
+    Text(#[from] crate::bottle::BottleError),
+    /// The port was closed.
+    #[error("port {0} is closed")]
+    Closed(String),
+}
+
+impl PartialEq for Error {
+    fn eq(&self, other: &Self) -> bool {
+        self.to_string() == other.to_string()
+    }
+}
+
+impl Error {
+    /// Wraps an I/O error with what was being done; timeouts become [`Error::Timeout`].
+    pub fn io(what: &str) -> impl FnOnce(std::io::Error) -> Error {
+        let what = what.to_string();
+        move |source| match source.kind() {
+            std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => Error::Timeout(what),
+            _ => Error::Io { what, source },
+        }
+    }
+}
+
+/// Result with [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
