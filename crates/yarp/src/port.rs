@@ -580,7 +580,19 @@ fn track_input(inner: &Inner, from: &str, carrier: &'static str, s: &TcpStream) 
 }
 
 fn untrack_input(inner: &Inner, id: u64) {
-    lock(&inner.inputs).retain(|c| c.id != id);
+    let mut gone = Vec::new();
+    lock(&inner.inputs).retain(|c| {
+        if c.id == id {
+            gone.push(c.from.clone());
+        }
+        c.id != id
+    });
+    // A subscribed source that went away is asked again at the keeper's next look.
+    for (src, asked) in lock(&inner.pulls).iter_mut() {
+        if gone.contains(src) {
+            *asked = None;
+        }
+    }
 }
 
 fn deliver(inner: &Inner, msg: Received) {
@@ -1070,9 +1082,13 @@ fn resubscribe(inner: &Arc<Inner>) {
     {
         let mut pulls = lock(&inner.pulls);
         for (src, asked) in pulls.iter_mut() {
+            if connected.contains(src) {
+                // Connected: when it drops, ask again at once.
+                *asked = None;
+                continue;
+            }
             let recent = asked.is_some_and(|t| t.elapsed() < Duration::from_millis(600));
             if !connected.contains(src) && !recent {
-                *asked = Some(Instant::now());
                 todo.push(src.clone());
             }
         }
@@ -1083,7 +1099,14 @@ fn resubscribe(inner: &Arc<Inner>) {
             Value::Str(format!("tcp:/{}", inner.name)),
         ];
         match admin_request(&inner.ns, &src, &add) {
-            Ok(r) if matches!(r.first(), Some(Value::Int(0))) => {}
+            Ok(r) if matches!(r.first(), Some(Value::Int(0))) => {
+                // Give the new connection time to arrive before asking again.
+                for (s, asked) in lock(&inner.pulls).iter_mut() {
+                    if *s == src {
+                        *asked = Some(Instant::now());
+                    }
+                }
+            }
             Ok(r) => log(
                 inner,
                 &format!("{src} refused to connect to us: {}", bottle::to_text(&r)),
