@@ -9,6 +9,7 @@ mod annotate;
 mod classifier;
 mod demo;
 mod detect;
+mod live;
 mod sim;
 mod social;
 
@@ -59,6 +60,13 @@ enum Command {
     Detect(detect::DetectArgs),
     /// Remove a class from a detector model (the others are untouched).
     Forget(detect::ForgetArgs),
+    /// The teacher-learner loop live over YARP: camera, depth, yarpOpenPose skeletons, face
+    /// embeddings and speech in; detections, annotations, gaze targets (iKinGazeCtrl) and
+    /// speech (iSpeak) out; an rpc port with train / forget / save / load / status / help.
+    Run(live::RunArgs),
+    /// Play a session over YARP as a camera, yarpOpenPose and face embedder, at the recorded
+    /// rate, with a scripted teacher who answers the robot's greeting.
+    Replay(live::ReplayArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {
         /// Ground truth, COCO JSON.
@@ -123,6 +131,8 @@ fn main() -> ExitCode {
         Command::Detect(a) => detect::detect(a),
         Command::Forget(a) => detect::forget(a),
         Command::Social(a) => social::run(a),
+        Command::Run(a) => live::run(a),
+        Command::Replay(a) => live::replay(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

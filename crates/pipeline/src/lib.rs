@@ -4,10 +4,14 @@
 //! - [`gaze_ctrl`]: target pixel + depth -> azimuth / elevation through neck and eye dynamics.
 //! - [`teach`]: one sequence through cues, machine, annotation and the quality filter.
 //! - [`demo`]: the paper's experiment on the simulator, its tables and report.
+//! - [`live`]: the loop live over YARP with iCub's port names; [`replay`] plays a session
+//!   as camera, yarpOpenPose and face embeddings over YARP.
 
 pub mod demo;
 pub mod gaze_ctrl;
+pub mod live;
 pub mod machine;
+pub mod replay;
 pub mod report;
 pub mod teach;
 
@@ -36,6 +40,14 @@ impl PipelineError {
             message: e.to_string(),
         }
     }
+}
+
+/// Writes JSON to a temporary file beside `path`, then renames it over `path`.
+pub fn write_json_atomic(path: &std::path::Path, v: &serde_json::Value) -> Result<()> {
+    let text = serde_json::to_string_pretty(v).map_err(|e| PipelineError::io(path, e))?;
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, text).map_err(|e| PipelineError::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| PipelineError::io(path, e))
 }
 
 pub type Result<T> = std::result::Result<T, PipelineError>;

@@ -11,6 +11,9 @@ use serde::{Deserialize, Serialize};
 use socialteach_social::FrameCues;
 use socialteach_types::Hand;
 
+/// What the robot says when it engages with the teacher (a scripted teacher waits for it).
+pub const GREETING: &str = "Hello! I am listening.";
+
 /// A command, from speech or typed.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "command", content = "label", rename_all = "snake_case")]
@@ -448,7 +451,7 @@ impl Machine {
                     );
                     out.push(Action::LookAtTeacher);
                     out.push(Action::Say {
-                        text: "Hello! I am listening.".into(),
+                        text: GREETING.into(),
                     });
                 }
             }

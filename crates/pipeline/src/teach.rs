@@ -198,6 +198,238 @@ impl FrameSource for socialteach_formats::session::Session {
     }
 }
 
+/// Where the robot looks: a pixel with its depth, and the iKinGazeCtrl `angles:i` bottle the
+/// gaze controller made of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GazeTarget {
+    pub u: f64,
+    pub v: f64,
+    pub z_m: f64,
+    pub angles: socialteach_yarp::Value,
+}
+
+/// What one frame produced.
+#[derive(Clone, Debug, Default)]
+pub struct StepOut {
+    /// Every action the machine took, in order: first the frame's own step, then those that
+    /// followed `Collect` / `Train`.
+    pub actions: Vec<Action>,
+    /// How many of `actions` came from the frame's own step.
+    pub first: usize,
+    pub gaze: Vec<GazeTarget>,
+    pub annotation: Option<Annotation>,
+    pub rejected: Option<Rejected>,
+    pub events: Vec<LogEvent>,
+}
+
+/// What learns from the loop's annotations: features of each accepted frame, then a class
+/// on `Action::Train`.
+pub trait Learner {
+    fn collected(&mut self, frame: &Frame, annotation: &Annotation) -> Result<()>;
+    fn train(&mut self, label: &str) -> Result<()>;
+}
+
+/// Learns nothing (recorded sequences train afterwards, from all annotations at once).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoLearner;
+
+impl Learner for NoLearner {
+    fn collected(&mut self, _: &Frame, _: &Annotation) -> Result<()> {
+        Ok(())
+    }
+    fn train(&mut self, _: &str) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// The per-frame loop of one teaching session: cues -> machine -> annotation -> quality
+/// filter -> gaze. Used by [`teach`] on recorded sequences and by the live YARP loop.
+#[derive(Debug)]
+pub struct Stepper {
+    machine: Machine,
+    blobber: DispBlobber,
+    hand_params: HandParams,
+    qp: QualityParams,
+    gaze: GazeController,
+    last_ok: Option<(f64, BBox)>,
+    last_t: Option<f64>,
+    frames: usize,
+}
+
+impl Stepper {
+    pub fn new(method: Method, machine_params: MachineParams) -> Self {
+        Self {
+            machine: Machine::new(MachineParams {
+                select_hand: method == Method::Ours,
+                ..machine_params
+            }),
+            blobber: DispBlobber::new(DispBlobberParams::default()),
+            hand_params: HandParams::default(),
+            qp: QualityParams::default(),
+            gaze: GazeController::new(GazeParams::default()),
+            last_ok: None,
+            last_t: None,
+            frames: 0,
+        }
+    }
+
+    pub fn machine(&self) -> &Machine {
+        &self.machine
+    }
+
+    /// Frames stepped so far.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// One frame. The learner hears of every accepted annotation and trains on
+    /// `Action::Train`; the machine goes on when it returns.
+    pub fn step(
+        &mut self,
+        cues: &mut SocialCues,
+        frame: &Frame,
+        skeletons: &[Skeleton],
+        faces: &[Option<Vec<f32>>],
+        said: Option<&Utterance>,
+        learner: &mut dyn Learner,
+    ) -> Result<StepOut> {
+        let index = self.frames;
+        self.frames += 1;
+        let mut out = StepOut::default();
+        let t = frame.timestamp_s;
+        let ms = (t * 1000.0).round() as i64;
+        let events = &mut out.events;
+        let mut log = |kind: &str, detail: serde_json::Value| {
+            events.push(LogEvent {
+                t_ms: ms,
+                frame: frame.id,
+                kind: kind.into(),
+                detail,
+            })
+        };
+        if let Some(l) = self.last_t {
+            self.gaze.advance(t - l);
+        }
+        self.last_t = Some(t);
+        let refs: Vec<Option<&[f32]>> = faces.iter().map(|f| f.as_deref()).collect();
+        let c = cues.step(t, skeletons, &refs)?;
+        log(
+            "cues",
+            serde_json::json!({
+                "teacher": c.teacher,
+                "eye_contact": c.gaze.eye_contact,
+                "eye_contact_event": c.gaze.event,
+                "hand": c.hand,
+            }),
+        );
+        if let Some(u) = said {
+            log("speech", serde_json::to_value(u).unwrap_or_default());
+        }
+        let mut actions = self.machine.step(&c, said);
+        out.first = actions.len();
+        let teacher_sk = c.teacher.and_then(|o| skeletons.get(o.skeleton));
+        let mut k = 0;
+        while k < actions.len() {
+            let a = actions[k].clone();
+            k += 1;
+            log("action", serde_json::to_value(&a).unwrap_or_default());
+            match a {
+                Action::LookAtTeacher => {
+                    if let Some(nose) = teacher_sk.map(|s| s.body_kp(body::NOSE)) {
+                        let z = frame
+                            .depth
+                            .get_m(nose.x as u32, nose.y as u32)
+                            .unwrap_or(0.0);
+                        if z > 0.0 {
+                            let (u, v, z) = (f64::from(nose.x), f64::from(nose.y), f64::from(z));
+                            if let Some(b) = self.gaze.look_at(&frame.intrinsics, u, v, z) {
+                                log(
+                                    "gaze",
+                                    serde_json::json!({"angles:i": socialteach_yarp::to_text(std::slice::from_ref(&b))}),
+                                );
+                                out.gaze.push(GazeTarget {
+                                    u,
+                                    v,
+                                    z_m: z,
+                                    angles: b,
+                                });
+                            }
+                        }
+                    }
+                }
+                Action::Collect { label, hand } => {
+                    let seg = match (hand, teacher_sk) {
+                        (Some(h), Some(sk)) => extract(
+                            &frame.intrinsics,
+                            &frame.rgb,
+                            &frame.depth,
+                            sk,
+                            h,
+                            &self.hand_params,
+                        )
+                        .ok()
+                        .map(|e| e.bbox)
+                        .ok_or(Rejected::NoSegment),
+                        (Some(_), None) => Err(Rejected::NoTeacher),
+                        (None, _) => self
+                            .blobber
+                            .run(&frame.depth)
+                            .map(|b| b.bbox)
+                            .ok_or(Rejected::NoSegment),
+                    };
+                    let (w, h) = (frame.intrinsics.width, frame.intrinsics.height);
+                    let verdict =
+                        seg.and_then(|b| quality(&self.qp, &b, w, h, self.last_ok, t).map(|_| b));
+                    match verdict {
+                        Ok(b) => {
+                            self.last_ok = Some((t, b));
+                            let (cx, cy) = b.centre();
+                            let z = frame.depth.get_m(cx as u32, cy as u32).unwrap_or(0.0);
+                            if z > 0.0 {
+                                if let Some(bt) =
+                                    self.gaze.look_at(&frame.intrinsics, cx, cy, f64::from(z))
+                                {
+                                    log(
+                                        "gaze",
+                                        serde_json::json!({"angles:i": socialteach_yarp::to_text(std::slice::from_ref(&bt))}),
+                                    );
+                                    out.gaze.push(GazeTarget {
+                                        u: cx,
+                                        v: cy,
+                                        z_m: f64::from(z),
+                                        angles: bt,
+                                    });
+                                }
+                            }
+                            log("annotation", serde_json::json!({"bbox_xywh": b.to_xywh()}));
+                            let a = Annotation {
+                                frame_index: index,
+                                frame_id: frame.id,
+                                label,
+                                bbox: b,
+                            };
+                            learner.collected(frame, &a)?;
+                            out.annotation = Some(a);
+                            actions.extend(self.machine.collected(t, true));
+                        }
+                        Err(why) => {
+                            out.rejected = Some(why);
+                            actions.extend(self.machine.collected(t, false));
+                        }
+                    }
+                }
+                Action::Train { label } => {
+                    learner.train(&label)?;
+                    actions.extend(self.machine.trained(t));
+                }
+                _ => {}
+            }
+        }
+        out.actions = actions;
+        Ok(out)
+    }
+}
+
 /// Runs one sequence.
 pub fn teach(
     source: &dyn FrameSource,
@@ -206,15 +438,8 @@ pub fn teach(
     machine_params: MachineParams,
     teacher: &mut ScriptedTeacher,
 ) -> Result<TeachResult> {
-    let mut machine = Machine::new(MachineParams {
-        select_hand: method == Method::Ours,
-        ..machine_params
-    });
     cues.reset();
-    let mut blobber = DispBlobber::new(DispBlobberParams::default());
-    let hand_params = HandParams::default();
-    let qp = QualityParams::default();
-    let mut gaze = GazeController::new(GazeParams::default());
+    let mut stepper = Stepper::new(method, machine_params);
     let mut res = TeachResult {
         method,
         label: teacher.label.clone(),
@@ -228,141 +453,52 @@ pub fn teach(
         events: Vec::new(),
         compute_s: 0.0,
     };
-    let mut last_ok: Option<(f64, BBox)> = None;
-    let mut last_t: Option<f64> = None;
     for i in 0..source.len() {
         let (frame, skeletons, faces) = source.frame(i)?;
         let clock = std::time::Instant::now();
         let t = frame.timestamp_s;
-        let ms = (t * 1000.0).round() as i64;
-        let mut log = |kind: &str, detail: serde_json::Value| {
-            res.events.push(LogEvent {
-                t_ms: ms,
-                frame: frame.id,
-                kind: kind.into(),
-                detail,
-            })
-        };
-        if let Some(l) = last_t {
-            gaze.advance(t - l);
-        }
-        last_t = Some(t);
-        let refs: Vec<Option<&[f32]>> = faces.iter().map(|f| f.as_deref()).collect();
-        let c = cues.step(t, &skeletons, &refs)?;
-        log(
-            "cues",
-            serde_json::json!({
-                "teacher": c.teacher,
-                "eye_contact": c.gaze.eye_contact,
-                "eye_contact_event": c.gaze.event,
-                "hand": c.hand,
-            }),
-        );
         let said = teacher.speak(t);
-        if let Some(u) = &said {
-            log("speech", serde_json::to_value(u).unwrap_or_default());
+        if said.is_some() {
             res.command_at_s.get_or_insert(t);
         }
-        let mut actions = machine.step(&c, said.as_ref());
-        teacher.hear(t, &actions);
-        let teacher_sk = c.teacher.and_then(|o| skeletons.get(o.skeleton));
-        let mut k = 0;
-        while k < actions.len() {
-            let a = actions[k].clone();
-            k += 1;
-            log("action", serde_json::to_value(&a).unwrap_or_default());
+        // The detector is trained by the caller from the annotations afterwards; the loop
+        // goes on at once.
+        let out = stepper.step(
+            cues,
+            &frame,
+            &skeletons,
+            &faces,
+            said.as_ref(),
+            &mut NoLearner,
+        )?;
+        teacher.hear(t, &out.actions[..out.first]);
+        for a in &out.actions {
             match a {
                 Action::LookAtTeacher => {
                     res.engaged_at_s.get_or_insert(t);
-                    if let Some(nose) = teacher_sk.map(|s| s.body_kp(body::NOSE)) {
-                        let z = frame
-                            .depth
-                            .get_m(nose.x as u32, nose.y as u32)
-                            .unwrap_or(0.0);
-                        if z > 0.0 {
-                            if let Some(b) = gaze.look_at(
-                                &frame.intrinsics,
-                                f64::from(nose.x),
-                                f64::from(nose.y),
-                                f64::from(z),
-                            ) {
-                                log(
-                                    "gaze",
-                                    serde_json::json!({"angles:i": socialteach_yarp::to_text(&[b])}),
-                                );
-                            }
-                        }
-                    }
                 }
-                Action::Collect { label, hand } => {
+                Action::Collect { .. } => {
                     res.acquiring_from_s.get_or_insert(t);
-                    let seg = match (hand, teacher_sk) {
-                        (Some(h), Some(sk)) => extract(
-                            &frame.intrinsics,
-                            &frame.rgb,
-                            &frame.depth,
-                            sk,
-                            h,
-                            &hand_params,
-                        )
-                        .ok()
-                        .map(|e| e.bbox)
-                        .ok_or(Rejected::NoSegment),
-                        (Some(_), None) => Err(Rejected::NoTeacher),
-                        (None, _) => blobber
-                            .run(&frame.depth)
-                            .map(|b| b.bbox)
-                            .ok_or(Rejected::NoSegment),
-                    };
-                    let (w, h) = (frame.intrinsics.width, frame.intrinsics.height);
-                    let verdict = seg.and_then(|b| quality(&qp, &b, w, h, last_ok, t).map(|_| b));
-                    match verdict {
-                        Ok(b) => {
-                            last_ok = Some((t, b));
-                            let (cx, cy) = b.centre();
-                            let z = frame.depth.get_m(cx as u32, cy as u32).unwrap_or(0.0);
-                            if z > 0.0 {
-                                if let Some(bt) =
-                                    gaze.look_at(&frame.intrinsics, cx, cy, f64::from(z))
-                                {
-                                    log(
-                                        "gaze",
-                                        serde_json::json!({"angles:i": socialteach_yarp::to_text(&[bt])}),
-                                    );
-                                }
-                            }
-                            log("annotation", serde_json::json!({"bbox_xywh": b.to_xywh()}));
-                            res.annotations.push(Annotation {
-                                frame_index: i,
-                                frame_id: frame.id,
-                                label,
-                                bbox: b,
-                            });
-                            actions.extend(machine.collected(t, true));
-                        }
-                        Err(why) => {
-                            *res.rejected
-                                .entry(
-                                    serde_json::to_value(why)
-                                        .ok()
-                                        .and_then(|v| v.as_str().map(String::from))
-                                        .unwrap_or_default(),
-                                )
-                                .or_default() += 1;
-                            actions.extend(machine.collected(t, false));
-                        }
-                    }
-                }
-                Action::Train { .. } => {
-                    // The detector is trained by the caller from the annotations; the loop
-                    // goes on as soon as it is done.
-                    actions.extend(machine.trained(t));
                 }
                 _ => {}
             }
         }
+        if let Some(a) = out.annotation {
+            res.annotations.push(a);
+        }
+        if let Some(why) = out.rejected {
+            *res.rejected
+                .entry(
+                    serde_json::to_value(why)
+                        .ok()
+                        .and_then(|v| v.as_str().map(String::from))
+                        .unwrap_or_default(),
+                )
+                .or_default() += 1;
+        }
+        res.events.extend(out.events);
         res.compute_s += clock.elapsed().as_secs_f64();
     }
-    res.trace = machine.trace().to_vec();
+    res.trace = stepper.machine().trace().to_vec();
     Ok(res)
 }

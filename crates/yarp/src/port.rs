@@ -2,9 +2,9 @@
 //! text_ack carriers, with any of
 //! - a buffered input (latest-frame semantics over a bounded queue: when the reader is slow the
 //!   oldest message is dropped, the writer never waits),
-//! - outputs that fan out to several readers (each output has its own thread and a one-message
-//!   slot, so a slow reader loses frames and never blocks `write`), kept alive across restarts of
-//!   the reader (reconnection polls the name server),
+//! - outputs that fan out to several readers (each output has its own thread and a bounded
+//!   queue, one message by default, so a slow reader loses frames and never blocks `write`),
+//!   kept alive across restarts of the reader (reconnection polls the name server),
 //! - an RPC handler (`d` requests from `yarp rpc` or [`RpcClient`]),
 //! - admin (`[add]`, `[del]`, `[list]`, `[ver]`, `[help]`), so `yarp connect` and
 //!   `yarp disconnect` work on our ports.
@@ -51,6 +51,10 @@ pub struct PortOptions {
     pub host: String,
     /// Messages kept for [`Port::read`]; 0 = no input. 1 gives latest-frame semantics.
     pub queue: usize,
+    /// Messages each output keeps for a reader that is slow or reconnecting: 1 (the default)
+    /// sends the newest only (frames); more keeps a bounded backlog, oldest dropped first
+    /// (speech, annotations: messages that must not be replaced by the next).
+    pub out_queue: usize,
     /// Answers `d` requests.
     pub rpc: Option<Arc<Handler>>,
 }
@@ -60,6 +64,7 @@ impl std::fmt::Debug for PortOptions {
         f.debug_struct("PortOptions")
             .field("host", &self.host)
             .field("queue", &self.queue)
+            .field("out_queue", &self.out_queue)
             .field("rpc", &self.rpc.is_some())
             .finish()
     }
@@ -70,6 +75,7 @@ impl Default for PortOptions {
         PortOptions {
             host: "127.0.0.1".into(),
             queue: 1,
+            out_queue: 1,
             rpc: None,
         }
     }
@@ -80,6 +86,15 @@ impl PortOptions {
     pub fn output() -> PortOptions {
         PortOptions {
             queue: 0,
+            ..PortOptions::default()
+        }
+    }
+
+    /// An output that keeps up to `backlog` messages per reader instead of the newest only.
+    pub fn strict_output(backlog: usize) -> PortOptions {
+        PortOptions {
+            queue: 0,
+            out_queue: backlog.max(1),
             ..PortOptions::default()
         }
     }
@@ -187,7 +202,7 @@ struct Outgoing {
 }
 
 struct Slot {
-    msg: Option<Arc<Outgoing>>,
+    msgs: VecDeque<Arc<Outgoing>>,
     closing: bool,
     connected: bool,
 }
@@ -215,6 +230,7 @@ struct Inner {
     addr: SocketAddr,
     closed: AtomicBool,
     queue: usize,
+    out_queue: usize,
     inbox: Mutex<VecDeque<Received>>,
     arrived: Condvar,
     rpc: Option<Arc<Handler>>,
@@ -267,6 +283,7 @@ impl Port {
             addr,
             closed: AtomicBool::new(false),
             queue: opts.queue,
+            out_queue: opts.out_queue.max(1),
             inbox: Mutex::new(VecDeque::new()),
             arrived: Condvar::new(),
             rpc: opts.rpc,
@@ -337,7 +354,9 @@ impl Port {
         });
         for (out, _) in lock(&self.inner.outputs).iter() {
             let mut slot = lock(&out.slot);
-            if slot.msg.replace(msg.clone()).is_some() {
+            slot.msgs.push_back(msg.clone());
+            while slot.msgs.len() > self.inner.out_queue {
+                slot.msgs.pop_front();
                 self.inner.dropped_out.fetch_add(1, Ordering::Relaxed);
             }
             out.wake.notify_one();
@@ -950,7 +969,7 @@ fn add_output(inner: &Arc<Inner>, target: &str, persistent: bool) -> Result<()> 
     let out = Arc::new(Output {
         target: target.to_string(),
         slot: Mutex::new(Slot {
-            msg: None,
+            msgs: VecDeque::new(),
             closing: false,
             connected: first.is_ok(),
         }),
@@ -1031,7 +1050,7 @@ fn pump(inner: &Inner, out: &Output, s: TcpStream) -> Result<()> {
                 if slot.closing {
                     break None;
                 }
-                if let Some(m) = slot.msg.take() {
+                if let Some(m) = slot.msgs.pop_front() {
                     break Some(m);
                 }
                 slot = out.wake.wait(slot).unwrap_or_else(|p| p.into_inner());
@@ -1060,13 +1079,16 @@ fn keeper_loop(inner: Arc<Inner>) {
         // A restarted name server has forgotten us: register again.
         match inner.ns.query(&inner.name) {
             Ok(Some(c)) if c.port == inner.addr.port() => {}
-            Ok(_) => {
+            Ok(found) => {
                 if inner
                     .ns
                     .register(&inner.name, &inner.host, inner.addr.port())
                     .is_ok()
                 {
-                    log(&inner, "registered again with the name server");
+                    log(
+                        &inner,
+                        &format!("registered again with the name server (it had {found:?})"),
+                    );
                 }
             }
             Err(_) => {}

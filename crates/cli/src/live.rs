@@ -1,0 +1,186 @@
+//! `socialteach run --yarp` (the loop live over YARP) and `socialteach replay --yarp` (a
+//! session played as camera + yarpOpenPose + face embeddings).
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use clap::Args;
+use socialteach_formats::session::Session;
+use socialteach_pipeline::live::{self, LiveConfig};
+use socialteach_pipeline::replay::{self, ReplayConfig};
+use socialteach_pipeline::teach::Method;
+use socialteach_yarp::NameServer;
+
+use crate::social::load_cues;
+use crate::Failure;
+
+fn bad(e: impl std::fmt::Display) -> Failure {
+    Failure::bad_input(e.to_string())
+}
+
+#[derive(Args)]
+pub struct YarpArgs {
+    /// Talk over YARP (the only transport of `run` and `replay`).
+    #[arg(long)]
+    yarp: bool,
+    /// The name server as IP:PORT; default: from yarp.conf ($YARP_CONFIG_HOME, then
+    /// ~/.config/yarp), as every YARP tool finds it.
+    #[arg(long, value_name = "IP:PORT")]
+    name_server: Option<std::net::SocketAddr>,
+}
+
+impl YarpArgs {
+    fn name_server(&self, cmd: &str) -> Result<NameServer, Failure> {
+        if !self.yarp {
+            return Err(bad(format!(
+                "`socialteach {cmd}` talks to the robot over YARP: add --yarp (and start yarpserver)"
+            )));
+        }
+        match self.name_server {
+            Some(a) => Ok(NameServer::at(a)),
+            None => NameServer::from_conf().map_err(bad),
+        }
+    }
+}
+
+fn stop_on_ctrl_c() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    // Without a handler Ctrl-C would kill the process before the trace and model are saved.
+    if let Err(e) = ctrlc::set_handler(move || s.store(true, Ordering::SeqCst)) {
+        eprintln!("note: Ctrl-C will not stop cleanly ({e})");
+    }
+    stop
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    yarp: YarpArgs,
+    /// Port name prefix.
+    #[arg(long, default_value = "/socialteach")]
+    prefix: String,
+    /// A session of the teacher alone in front of the robot: their faces enrol them.
+    #[arg(long)]
+    enrol: PathBuf,
+    /// Mutual-gaze model.
+    #[arg(long, default_value = "models/mutual-gaze.json")]
+    mutual_gaze: PathBuf,
+    /// Hand-selection model.
+    #[arg(long, default_value = "models/hand-selection.json")]
+    hand_selection: PathBuf,
+    /// `ours` (the object in the hand the teacher looks at) or `distance` (closest blob).
+    #[arg(long, default_value = "ours")]
+    method: String,
+    /// Subscribe inputs to these ports: KIND=PORT with KIND in rgb, depth, skeleton, faces,
+    /// speech (e.g. rgb=/depthCamera/rgbImage:o skeleton=/yarpOpenPose/target:o).
+    #[arg(long = "from", value_name = "KIND=PORT")]
+    sources: Vec<String>,
+    /// Send outputs to these ports: KIND=PORT with KIND in detections, annotations,
+    /// gaze/angles, gaze/mono, speech (e.g. gaze/angles=/iKinGazeCtrl/angles:i speech=/iSpeak).
+    #[arg(long = "to", value_name = "KIND=PORT")]
+    sinks: Vec<String>,
+    /// Stop after this many frames.
+    #[arg(long)]
+    max_frames: Option<usize>,
+    /// Stop when no frame came for this many seconds (after the first).
+    #[arg(long)]
+    idle_stop: Option<f64>,
+    /// Folder for events.jsonl (written as it goes), trace.json, annotations.json,
+    /// summary.json and model.json (at the end).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Detector model to start from, and the default of the rpc `save` / `load`.
+    #[arg(long)]
+    model: Option<PathBuf>,
+}
+
+fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
+    v.iter()
+        .map(|s| {
+            s.split_once('=')
+                .map(|(k, p)| (k.to_string(), p.to_string()))
+                .ok_or_else(|| bad(format!("--{what} {s:?} should be KIND=PORT")))
+        })
+        .collect()
+}
+
+pub fn run(a: RunArgs) -> Result<(), Failure> {
+    let ns = a.yarp.name_server("run")?;
+    let method = match a.method.as_str() {
+        "ours" => Method::Ours,
+        "distance" | "distance-based" => Method::Distance,
+        m => return Err(bad(format!("--method {m}: expected ours or distance"))),
+    };
+    let (mut cues, _) = load_cues("teacher", &a.enrol, &a.mutual_gaze, &a.hand_selection)?;
+    let config = LiveConfig {
+        prefix: a.prefix,
+        method,
+        sources: pairs(&a.sources, "from")?,
+        sinks: pairs(&a.sinks, "to")?,
+        max_frames: a.max_frames,
+        idle_stop_s: a.idle_stop,
+        out: a.out,
+        model: a.model,
+        ..LiveConfig::default()
+    };
+    let stop = stop_on_ctrl_c();
+    eprintln!(
+        "socialteach: listening on {}/rgb:i, depth:i, skeleton:i, faces:i, speech:i; rpc {}/rpc (Ctrl-C stops)",
+        config.prefix, config.prefix
+    );
+    let sum = live::run(&ns, &mut cues, &config, &stop).map_err(bad)?;
+    let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
+    println!("{text}");
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct ReplayArgs {
+    #[command(flatten)]
+    yarp: YarpArgs,
+    /// The session to play.
+    #[arg(long)]
+    session: PathBuf,
+    /// Port name prefix.
+    #[arg(long, default_value = "/replay")]
+    prefix: String,
+    /// Playback speed (1 = recorded rate).
+    #[arg(long, default_value_t = 1.0)]
+    rate: f64,
+    /// Connect to a live loop with this prefix (e.g. /socialteach).
+    #[arg(long)]
+    connect: Option<String>,
+    /// What the scripted teacher says after the robot greets them; default "this is the
+    /// LABEL" when the session's ground truth has one category, else silent.
+    #[arg(long)]
+    say: Option<String>,
+    /// Seconds between the greeting and the teacher's words.
+    #[arg(long, default_value_t = 1.0)]
+    say_delay: f64,
+}
+
+pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
+    let ns = a.yarp.name_server("replay")?;
+    let session = Session::open(&a.session).map_err(bad)?;
+    let say = match a.say {
+        Some(s) => Some(s),
+        None => session.read_ground_truth().map_err(bad)?.and_then(|gt| {
+            (gt.categories.len() == 1).then(|| format!("this is the {}", gt.categories[0].name))
+        }),
+    };
+    let config = ReplayConfig {
+        prefix: a.prefix,
+        rate: a.rate,
+        connect: a.connect,
+        say,
+        say_delay_s: a.say_delay,
+        ..ReplayConfig::default()
+    };
+    let stop = stop_on_ctrl_c();
+    let sum = replay::replay(&ns, &session, &config, &stop).map_err(bad)?;
+    let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
+    println!("{text}");
+    Ok(())
+}

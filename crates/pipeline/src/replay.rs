@@ -1,0 +1,209 @@
+//! Plays a recorded session over YARP as a camera, yarpOpenPose and a face embedder would, at
+//! the recorded rate, with a scripted teacher who answers the robot's greeting.
+//!
+//! Ports (prefix `/replay` by default): `rgb:o` (rgb image), `depth:o` (float image in metres),
+//! `skeleton:o` (yarpOpenPose `target:o` bottles), `faces:o` (one embedding per skeleton, from
+//! the session's truth files), `speech:o` (the teacher's words), `hear:i` (the robot's speech).
+//! Every message of frame `i` carries the Stamp `(frame id, capture time)`.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use socialteach_formats::session::Session;
+use socialteach_social::session::read_truth;
+use socialteach_yarp::{Image, NameServer, Port, PortOptions, Stamp, Value};
+
+use crate::live::faces_bottle;
+use crate::machine::GREETING;
+use crate::{PipelineError, Result};
+
+#[derive(Clone, Debug)]
+pub struct ReplayConfig {
+    pub prefix: String,
+    /// Playback speed (1 = the recorded rate).
+    pub rate: f64,
+    /// Connect to the ports of a live loop with this prefix (`/socialteach`).
+    pub connect: Option<String>,
+    /// How long to wait for the connections before the first frame.
+    pub wait_s: f64,
+    /// What the teacher says after the robot's first greeting (`None`: stays silent).
+    pub say: Option<String>,
+    /// Delay between the greeting and the teacher's words.
+    pub say_delay_s: f64,
+}
+
+impl Default for ReplayConfig {
+    fn default() -> Self {
+        Self {
+            prefix: "/replay".into(),
+            rate: 1.0,
+            connect: None,
+            wait_s: 5.0,
+            say: None,
+            say_delay_s: 1.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ReplaySummary {
+    pub frames: usize,
+    /// Seconds of playback.
+    pub wall_s: f64,
+    /// Frames sent later than their due time by more than one frame period.
+    pub late_frames: usize,
+    pub heard: Vec<String>,
+    pub said: Vec<String>,
+}
+
+fn yarp_err(e: socialteach_yarp::Error) -> PipelineError {
+    PipelineError::Input(format!("yarp: {e}"))
+}
+
+/// Plays `session` once (or until `stop`).
+pub fn replay(
+    ns: &NameServer,
+    session: &Session,
+    config: &ReplayConfig,
+    stop: &AtomicBool,
+) -> Result<ReplaySummary> {
+    if !(config.rate.is_finite() && config.rate > 0.0) {
+        return Err(PipelineError::Input(format!(
+            "replay rate {} must be a positive number",
+            config.rate
+        )));
+    }
+    let p = |s: &str| format!("{}/{s}", config.prefix);
+    let open = |name: &str, opts: PortOptions| Port::open(ns, &p(name), opts).map_err(yarp_err);
+    let rgb = open("rgb:o", PortOptions::output())?;
+    let depth = open("depth:o", PortOptions::output())?;
+    let skel = open("skeleton:o", PortOptions::output())?;
+    let faces = open("faces:o", PortOptions::output())?;
+    let speech = open("speech:o", PortOptions::strict_output(64))?;
+    let hear = open("hear:i", PortOptions::input(16))?;
+    if let Some(live) = &config.connect {
+        let pairs = [
+            (&rgb, "rgb:i"),
+            (&depth, "depth:i"),
+            (&skel, "skeleton:i"),
+            (&faces, "faces:i"),
+            (&speech, "speech:i"),
+        ];
+        for (port, input) in pairs {
+            port.connect(&format!("{live}/{input}")).map_err(yarp_err)?;
+        }
+        hear.subscribe(&format!("{live}/speech:o"))
+            .map_err(yarp_err)?;
+        let wait = Duration::from_secs_f64(config.wait_s.max(0.0));
+        for (port, input) in pairs {
+            let target = format!("{live}/{input}");
+            if !port.wait_connected(&target, wait) {
+                return Err(PipelineError::Input(format!(
+                    "{} could not connect to {target} within {:.1} s (is the live loop running?)",
+                    port.name(),
+                    config.wait_s
+                )));
+            }
+        }
+        hear.wait_input(&format!("{live}/speech:o"), wait);
+    }
+    let mut sum = ReplaySummary::default();
+    let start = Instant::now();
+    let t0 = session
+        .manifest
+        .frames
+        .first()
+        .map_or(0.0, |f| f.timestamp_s);
+    let period = if session.len() > 1 {
+        let last = session.manifest.frames[session.len() - 1].timestamp_s;
+        (last - t0) / (session.len() - 1) as f64 / config.rate
+    } else {
+        0.0
+    };
+    let mut due_say: Option<Instant> = None;
+    for i in 0..session.len() {
+        if stop.load(Ordering::SeqCst) {
+            break;
+        }
+        let frame = session.read_frame(i)?;
+        let people = session.read_skeletons(i)?;
+        let face_list = read_truth(session, i)?.map(|t| t.faces(people.len()));
+        let due =
+            start + Duration::from_secs_f64(((frame.timestamp_s - t0) / config.rate).max(0.0));
+        let now = Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
+        } else if (now - due).as_secs_f64() > period {
+            sum.late_frames += 1;
+        }
+        // The robot's speech: the teacher answers the greeting.
+        while let Some(m) = hear.read(Duration::ZERO).map_err(yarp_err)? {
+            let text = m
+                .bottle()
+                .map(|v| {
+                    v.iter()
+                        .filter_map(|x| x.as_str().map(String::from))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+                .unwrap_or_default();
+            // The scripted teacher shows one object: they answer the first greeting only.
+            if text == GREETING && config.say.is_some() && sum.said.is_empty() && due_say.is_none()
+            {
+                due_say = Some(
+                    Instant::now() + Duration::from_secs_f64(config.say_delay_s / config.rate),
+                );
+            }
+            sum.heard.push(text);
+        }
+        if due_say.is_some_and(|d| Instant::now() >= d) {
+            due_say = None;
+            if let Some(words) = &config.say {
+                speech.write(&[Value::Str(words.clone())]);
+                sum.said.push(words.clone());
+            }
+        }
+        let stamp = Stamp {
+            seq: frame.id as i64,
+            time: frame.timestamp_s,
+        };
+        // Depth, skeletons and faces first: the live loop keys each frame on its rgb image.
+        let dimg = Image::from_f32(
+            frame.depth.width() as usize,
+            frame.depth.height() as usize,
+            frame.depth.as_metres(),
+        )?;
+        depth.write_image(&dimg, Some(stamp));
+        let text = socialteach_formats::yarp_openpose::to_bottle_text(&people);
+        let bottle = socialteach_yarp::parse_text(&text)
+            .map_err(|e| PipelineError::Input(format!("skeleton bottle of frame {i}: {e}")))?;
+        skel.write_stamped(&bottle, stamp);
+        if let Some(f) = &face_list {
+            faces.write_stamped(&faces_bottle(f), stamp);
+        }
+        let img = Image::new(
+            frame.rgb.width() as usize,
+            frame.rgb.height() as usize,
+            socialteach_yarp::PixelType::Rgb,
+            frame.rgb.into_raw(),
+        )?;
+        rgb.write_image(&img, Some(stamp));
+        sum.frames += 1;
+    }
+    // Let the last messages leave before the ports close.
+    std::thread::sleep(Duration::from_millis(200));
+    while let Some(m) = hear.read(Duration::ZERO).map_err(yarp_err)? {
+        if let Ok(v) = m.bottle() {
+            sum.heard.push(socialteach_yarp::to_text(&v));
+        }
+    }
+    sum.wall_s = start.elapsed().as_secs_f64();
+    Ok(sum)
+}
+
+impl From<socialteach_yarp::image::ImageError> for PipelineError {
+    fn from(e: socialteach_yarp::image::ImageError) -> Self {
+        PipelineError::Input(format!("yarp image: {e}"))
+    }
+}
