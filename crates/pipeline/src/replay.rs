@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use socialteach_formats::session::Session;
 use socialteach_social::session::read_truth;
-use socialteach_yarp::{Image, NameServer, Port, PortOptions, Stamp, Value};
+use socialteach_yarp::{NameServer, Port, PortOptions, Stamp, Value};
 
 use crate::live::faces_bottle;
 use crate::machine::GREETING;
@@ -169,12 +169,14 @@ pub fn replay(
             time: frame.timestamp_s,
         };
         // Depth, skeletons and faces first: the live loop keys each frame on its rgb image.
-        let dimg = Image::from_f32(
-            frame.depth.width() as usize,
-            frame.depth.height() as usize,
-            frame.depth.as_metres(),
-        )?;
-        depth.write_image(&dimg, Some(stamp));
+        depth
+            .write_depth(
+                frame.depth.width() as usize,
+                frame.depth.height() as usize,
+                frame.depth.as_metres(),
+                Some(stamp),
+            )
+            .map_err(yarp_err)?;
         let text = socialteach_formats::yarp_openpose::to_bottle_text(&people);
         let bottle = socialteach_yarp::parse_text(&text)
             .map_err(|e| PipelineError::Input(format!("skeleton bottle of frame {i}: {e}")))?;
@@ -182,13 +184,14 @@ pub fn replay(
         if let Some(f) = &face_list {
             faces.write_stamped(&faces_bottle(f), stamp);
         }
-        let img = Image::new(
+        rgb.write_pixels(
             frame.rgb.width() as usize,
             frame.rgb.height() as usize,
             socialteach_yarp::PixelType::Rgb,
-            frame.rgb.into_raw(),
-        )?;
-        rgb.write_image(&img, Some(stamp));
+            frame.rgb.as_raw(),
+            Some(stamp),
+        )
+        .map_err(yarp_err)?;
         sum.frames += 1;
     }
     // Let the last messages leave before the ports close.
@@ -200,10 +203,4 @@ pub fn replay(
     }
     sum.wall_s = start.elapsed().as_secs_f64();
     Ok(sum)
-}
-
-impl From<socialteach_yarp::image::ImageError> for PipelineError {
-    fn from(e: socialteach_yarp::image::ImageError) -> Self {
-        PipelineError::Input(format!("yarp image: {e}"))
-    }
 }

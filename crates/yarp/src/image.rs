@@ -103,7 +103,10 @@ impl Image {
 
     /// A float image (depth in metres) from values, row-major.
     pub fn from_f32(width: usize, height: usize, values: &[f32]) -> Result<Image, ImageError> {
-        let data = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let mut data = vec![0u8; values.len() * 4];
+        for (d, v) in data.chunks_exact_mut(4).zip(values) {
+            d.copy_from_slice(&v.to_le_bytes());
+        }
         Image::new(width, height, PixelType::Float, data)
     }
 
@@ -139,30 +142,8 @@ impl Image {
     }
 
     pub fn encode_into(&self, out: &mut Vec<u8>) {
-        let row = self.width * self.pixel.bytes_per_pixel();
-        let stride = row_stride(row, WRITE_QUANTUM);
-        let size = stride * self.height;
-        let i = |out: &mut Vec<u8>, v: i32| out.extend_from_slice(&v.to_le_bytes());
-        i(out, TAG_LIST);
-        i(out, 4);
-        i(out, TAG_VOCAB32);
-        i(out, vocab_code("mat"));
-        i(out, TAG_VOCAB32);
-        i(out, vocab_code(self.pixel.vocab()));
-        i(out, TAG_LIST + TAG_INT32);
-        i(out, 5);
-        i(out, self.pixel.bytes_per_pixel() as i32);
-        i(out, size as i32);
-        out.extend_from_slice(&(WRITE_QUANTUM as i16).to_le_bytes());
-        out.extend_from_slice(&0i16.to_le_bytes()); // topIsLow: 0 = top row first
-        i(out, self.width as i32);
-        i(out, self.height as i32);
-        i(out, TAG_BLOB);
-        i(out, size as i32);
-        for r in 0..self.height {
-            out.extend_from_slice(&self.data[r * row..(r + 1) * row]);
-            out.resize(out.len() + stride - row, 0);
-        }
+        // The length was checked when the image was made.
+        let _ = encode_pixels(self.width, self.height, self.pixel, &self.data, out);
     }
 
     /// Reads an image message (header and pixels), honouring the sender's quantum and row order.
@@ -236,6 +217,14 @@ impl Image {
                 pixels.len()
             )));
         }
+        if stride == row && top_is_low == 0 {
+            return Ok(Image {
+                width,
+                height,
+                pixel,
+                data: pixels.to_vec(),
+            });
+        }
         let mut data = Vec::with_capacity(row * height);
         for r in 0..height {
             // topIsLow is written inverted: 0 means the top row comes first.
@@ -249,6 +238,87 @@ impl Image {
             data,
         })
     }
+}
+
+/// Encodes packed rows (`width * bytes_per_pixel` bytes each) as an image message, straight
+/// from the caller's buffer.
+pub fn encode_pixels(
+    width: usize,
+    height: usize,
+    pixel: PixelType,
+    data: &[u8],
+    out: &mut Vec<u8>,
+) -> Result<(), ImageError> {
+    let row = width * pixel.bytes_per_pixel();
+    if data.len() != row * height {
+        return Err(ImageError(format!(
+            "{width}x{height} {} needs {} bytes, got {}",
+            pixel.vocab(),
+            row * height,
+            data.len()
+        )));
+    }
+    let stride = row_stride(row, WRITE_QUANTUM);
+    write_header(out, width, height, pixel, stride * height);
+    if stride == row {
+        out.extend_from_slice(&data[..row * height]);
+    } else {
+        for r in 0..height {
+            out.extend_from_slice(&data[r * row..(r + 1) * row]);
+            out.resize(out.len() + stride - row, 0);
+        }
+    }
+    Ok(())
+}
+
+/// Encodes depth in metres as a float image, converting straight into the message.
+pub fn encode_f32(
+    width: usize,
+    height: usize,
+    values: &[f32],
+    out: &mut Vec<u8>,
+) -> Result<(), ImageError> {
+    if values.len() != width * height {
+        return Err(ImageError(format!(
+            "{width}x{height} depth needs {} values, got {}",
+            width * height,
+            values.len()
+        )));
+    }
+    // 4-byte pixels: a row is always a multiple of the 8-byte quantum or padded by 4.
+    let row = width * 4;
+    let stride = row_stride(row, WRITE_QUANTUM);
+    write_header(out, width, height, PixelType::Float, stride * height);
+    let start = out.len();
+    out.resize(start + stride * height, 0);
+    for (r, src) in values.chunks_exact(width.max(1)).enumerate().take(height) {
+        let dst = &mut out[start + r * stride..start + r * stride + row];
+        for (d, v) in dst.chunks_exact_mut(4).zip(src) {
+            d.copy_from_slice(&v.to_le_bytes());
+        }
+    }
+    Ok(())
+}
+
+fn write_header(out: &mut Vec<u8>, width: usize, height: usize, pixel: PixelType, size: usize) {
+    out.reserve(HEADER_LEN + size);
+    let i = |out: &mut Vec<u8>, v: i32| out.extend_from_slice(&v.to_le_bytes());
+    i(out, TAG_LIST);
+    i(out, 4);
+    i(out, TAG_VOCAB32);
+    i(out, vocab_code("mat"));
+    i(out, TAG_VOCAB32);
+    i(out, vocab_code(pixel.vocab()));
+    i(out, TAG_LIST + TAG_INT32);
+    i(out, 5);
+    i(out, pixel.bytes_per_pixel() as i32);
+    i(out, size as i32);
+    out.extend_from_slice(&(WRITE_QUANTUM as i16).to_le_bytes());
+    out.extend_from_slice(&0i16.to_le_bytes()); // topIsLow: 0 = top row first
+    i(out, width as i32);
+    i(out, height as i32);
+    i(out, TAG_BLOB);
+    i(out, size as i32);
 }
 
 fn row_stride(row: usize, quantum: usize) -> usize {
@@ -318,6 +388,22 @@ mod tests {
         assert_eq!(back[0], 0.5);
         assert!(back[1].is_nan());
         assert_eq!(&back[2..], &d[2..]);
+    }
+
+    #[test]
+    fn direct_encoders_match_the_image_encoder() {
+        for (w, h) in [(3, 2), (5, 1), (640, 480)] {
+            let d: Vec<f32> = (0..w * h).map(|i| i as f32 * 0.25).collect();
+            let mut out = Vec::new();
+            encode_f32(w, h, &d, &mut out).unwrap();
+            assert_eq!(out, Image::from_f32(w, h, &d).unwrap().encode());
+            let px: Vec<u8> = (0..w * h * 3).map(|i| i as u8).collect();
+            let mut out = Vec::new();
+            encode_pixels(w, h, PixelType::Bgr, &px, &mut out).unwrap();
+            assert_eq!(out, Image::new(w, h, PixelType::Bgr, px).unwrap().encode());
+        }
+        assert!(encode_f32(2, 2, &[1.0], &mut Vec::new()).is_err());
+        assert!(encode_pixels(2, 2, PixelType::Rgb, &[0; 3], &mut Vec::new()).is_err());
     }
 
     #[test]

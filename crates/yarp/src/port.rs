@@ -130,21 +130,26 @@ pub struct Received {
 /// A message's payload: raw bytes from tcp, or a Bottle read from a text carrier.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Body {
-    Binary(Vec<u8>),
+    /// The message as it arrived and where the payload starts in it (after the port command;
+    /// kept this way so that a frame is never copied on arrival).
+    Binary {
+        message: Vec<u8>,
+        start: usize,
+    },
     Text(Vec<Value>),
 }
 
 impl Received {
     pub fn bottle(&self) -> Result<Vec<Value>> {
         match &self.body {
-            Body::Binary(b) => Ok(binary::decode(b)?),
+            Body::Binary { message, start } => Ok(binary::decode(&message[*start..])?),
             Body::Text(v) => Ok(v.clone()),
         }
     }
 
     pub fn image(&self) -> Result<Image> {
         match &self.body {
-            Body::Binary(b) => Ok(Image::decode(b)?),
+            Body::Binary { message, start } => Ok(Image::decode(&message[*start..])?),
             Body::Text(_) => Err(Error::Protocol(format!(
                 "{} sent text where an image was expected",
                 self.from
@@ -339,6 +344,36 @@ impl Port {
     /// Sends an image, with a Stamp envelope when given (as iCub's grabbers do).
     pub fn write_image(&self, image: &Image, stamp: Option<Stamp>) {
         self.write_bytes(stamp.map(|s| s.text()), image.encode());
+    }
+
+    /// Sends packed pixel rows as an image without making an [`Image`] first (one copy, into
+    /// the message).
+    pub fn write_pixels(
+        &self,
+        width: usize,
+        height: usize,
+        pixel: crate::PixelType,
+        data: &[u8],
+        stamp: Option<Stamp>,
+    ) -> Result<()> {
+        let mut out = Vec::new();
+        crate::image::encode_pixels(width, height, pixel, data, &mut out)?;
+        self.write_bytes(stamp.map(|s| s.text()), out);
+        Ok(())
+    }
+
+    /// Sends depth in metres as a float image (`ImageOf<PixelFloat>`), straight from `depth_m`.
+    pub fn write_depth(
+        &self,
+        width: usize,
+        height: usize,
+        depth_m: &[f32],
+        stamp: Option<Stamp>,
+    ) -> Result<()> {
+        let mut out = Vec::new();
+        crate::image::encode_f32(width, height, depth_m, &mut out)?;
+        self.write_bytes(stamp.map(|s| s.text()), out);
+        Ok(())
     }
 
     /// Sends an already encoded payload (a Bottle or an image) with an optional envelope.
@@ -640,7 +675,6 @@ fn serve_tcp(
             return Ok(());
         };
         let (cmd, used) = Command::decode(&body)?;
-        let payload = &body[used..];
         let mut reply: Option<Vec<u8>> = None;
         let mut quit = false;
         match cmd {
@@ -649,7 +683,7 @@ fn serve_tcp(
                 envelope,
             } => {
                 if want {
-                    let values = binary::decode(payload);
+                    let values = binary::decode(&body[used..]);
                     reply = Some(binary::encode(&match (&inner.rpc, values) {
                         (Some(h), Ok(v)) => h(&Request { from, values: &v }),
                         (Some(_), Err(e)) => vec![
@@ -665,13 +699,16 @@ fn serve_tcp(
                         Received {
                             from: from.to_string(),
                             envelope,
-                            body: Body::Binary(payload.to_vec()),
+                            body: Body::Binary {
+                                message: body,
+                                start: used,
+                            },
                         },
                     );
                 }
             }
             Command::Admin => {
-                let v = binary::decode(payload)?;
+                let v = binary::decode(&body[used..])?;
                 reply = Some(binary::encode(&admin(inner, from, &v)));
             }
             Command::Quit => quit = true,

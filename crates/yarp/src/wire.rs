@@ -275,9 +275,17 @@ pub fn read_message<R: Read>(r: &mut R) -> Result<Option<Vec<u8>>> {
             "message of {total} bytes is above the {MAX_MESSAGE}-byte cap"
         )));
     }
-    let mut body = vec![0u8; total];
-    r.read_exact(&mut body)
+    // read_to_end fills spare capacity without zeroing it first (large frames).
+    let mut body = Vec::with_capacity(total);
+    let n = r
+        .take(total as u64)
+        .read_to_end(&mut body)
         .map_err(Error::io("reading a message body"))?;
+    if n != total {
+        return Err(Error::Protocol(format!(
+            "connection closed {n} bytes into a {total}-byte message"
+        )));
+    }
     Ok(Some(body))
 }
 
