@@ -12,6 +12,7 @@ mod detect;
 mod live;
 mod sim;
 mod social;
+mod speech;
 
 /// Exit code for input that is malformed or inconsistent.
 const EXIT_BAD_INPUT: u8 = 2;
@@ -67,6 +68,10 @@ enum Command {
     /// Play a session over YARP as a camera, yarpOpenPose and face embedder, at the recorded
     /// rate, with a scripted teacher who answers the robot's greeting.
     Replay(live::ReplayArgs),
+    /// Recognise a spoken command (16 kHz WAV; build with `--features pocketsphinx`) or parse
+    /// a typed one; prints the command, the n-best readings and whether the robot would ask
+    /// for confirmation, as JSON.
+    Speech(speech::SpeechArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {
         /// Ground truth, COCO JSON.
@@ -132,6 +137,7 @@ fn main() -> ExitCode {
         Command::Forget(a) => detect::forget(a),
         Command::Social(a) => social::run(a),
         Command::Run(a) => live::run(a),
+        Command::Speech(a) => speech::run(a),
         Command::Replay(a) => live::replay(a),
     };
     match result {

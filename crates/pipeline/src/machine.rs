@@ -31,29 +31,25 @@ pub enum Command {
 }
 
 impl Command {
-    /// Parses the iCub demos' phrases (case and surrounding punctuation ignored; labels may
-    /// be spoken with spaces for underscores).
+    /// Parses the iCub demos' phrases with the grammar every channel shares
+    /// (`socialteach_speech::command`; case and punctuation ignored, labels may be spoken
+    /// with spaces for underscores). "I am NAME", "yes" and "no" are not commands of the
+    /// loop: they give `None` here.
     pub fn parse(text: &str) -> Option<Command> {
-        let t = text.trim().trim_end_matches(['?', '.', '!']).to_lowercase();
-        let label = |s: &str| s.trim().replace(' ', "_");
-        for p in ["this is the ", "this is a ", "have a look at this "] {
-            if let Some(rest) = t.strip_prefix(p) {
-                return (!rest.trim().is_empty()).then(|| Command::ThisIs(label(rest)));
-            }
+        socialteach_speech::parse(text).and_then(Command::from_speech)
+    }
+
+    /// The loop's command for a parsed or recognised one.
+    pub fn from_speech(c: socialteach_speech::Command) -> Option<Command> {
+        use socialteach_speech::Command as S;
+        match c {
+            S::ThisIs(l) => Some(Command::ThisIs(l)),
+            S::WhatIsThis => Some(Command::WhatIsThis),
+            S::Forget(l) => Some(Command::Forget(l)),
+            S::ForgetAll => Some(Command::ForgetAll),
+            S::WhereIs(l) => Some(Command::WhereIs(l)),
+            S::IAm(_) | S::Yes | S::No => None,
         }
-        if t == "what is this" {
-            return Some(Command::WhatIsThis);
-        }
-        if t == "forget all objects" {
-            return Some(Command::ForgetAll);
-        }
-        if let Some(rest) = t.strip_prefix("forget the ") {
-            return Some(Command::Forget(label(rest)));
-        }
-        if let Some(rest) = t.strip_prefix("where is the ") {
-            return Some(Command::WhereIs(label(rest)));
-        }
-        None
     }
 }
 

@@ -1,0 +1,201 @@
+//! The confirmation turn: when the recogniser is unsure, the robot asks about its best reading
+//! ("is this the mug?"); "no" moves to the next distinct reading, "yes" accepts it.
+
+use std::collections::VecDeque;
+
+use crate::{Command, Hypothesis, Vocabulary};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConfirmParams {
+    /// Accept without asking when the best reading beats every other meaning by at least
+    /// this margin (pocketsphinx log units; see [`Hypothesis::margin`]).
+    pub min_margin: i32,
+    /// Questions before giving up.
+    pub max_questions: usize,
+}
+
+impl Default for ConfirmParams {
+    fn default() -> Self {
+        Self {
+            min_margin: 1500,
+            max_questions: 3,
+        }
+    }
+}
+
+/// What the robot does next.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Turn {
+    Accept(Command),
+    /// Say `question` and wait for yes / no.
+    Ask {
+        question: String,
+        candidate: Command,
+    },
+    /// Say `say`; the teacher should repeat the command.
+    GiveUp {
+        say: String,
+    },
+}
+
+/// One confirmation exchange.
+#[derive(Clone, Debug)]
+pub struct Confirmation {
+    params: ConfirmParams,
+    candidates: VecDeque<Command>,
+    current: Option<Command>,
+    asked: usize,
+}
+
+fn question(c: &Command, vocab: &Vocabulary) -> String {
+    let spoken = |l: &str| {
+        vocab
+            .spoken(l)
+            .map_or_else(|| l.replace('_', " "), String::from)
+    };
+    match c {
+        Command::ThisIs(l) => format!("Is this the {}?", spoken(l)),
+        Command::Forget(l) => format!("Shall I forget the {}?", spoken(l)),
+        Command::WhereIs(l) => format!("Are you looking for the {}?", spoken(l)),
+        Command::IAm(n) => format!("Are you {n}?"),
+        other => format!("Did you say: {}?", other.phrase()),
+    }
+}
+
+impl Confirmation {
+    /// The first turn after an utterance.
+    pub fn start(h: &Hypothesis, params: ConfirmParams, vocab: &Vocabulary) -> (Self, Turn) {
+        let mut candidates: VecDeque<Command> = VecDeque::new();
+        for c in h
+            .command
+            .iter()
+            .chain(h.alternatives.iter().filter_map(|a| a.command.as_ref()))
+        {
+            // Yes / no are answers, not commands to confirm.
+            if !matches!(c, Command::Yes | Command::No) && !candidates.contains(c) {
+                candidates.push_back(c.clone());
+            }
+        }
+        let mut me = Confirmation {
+            params,
+            candidates,
+            current: None,
+            asked: 0,
+        };
+        let turn = match &h.command {
+            Some(c)
+                if h.margin.is_none_or(|m| m >= params.min_margin)
+                    && !matches!(c, Command::Yes | Command::No) =>
+            {
+                Turn::Accept(c.clone())
+            }
+            _ => me.next(vocab),
+        };
+        (me, turn)
+    }
+
+    fn next(&mut self, vocab: &Vocabulary) -> Turn {
+        match self.candidates.pop_front() {
+            Some(c) if self.asked < self.params.max_questions => {
+                self.asked += 1;
+                self.current = Some(c.clone());
+                Turn::Ask {
+                    question: question(&c, vocab),
+                    candidate: c,
+                }
+            }
+            _ => Turn::GiveUp {
+                say: "Sorry, I did not understand. Please say it again.".into(),
+            },
+        }
+    }
+
+    /// The teacher's answer (what the recogniser made of it).
+    pub fn answer(&mut self, heard: Option<&Command>, vocab: &Vocabulary) -> Turn {
+        match (heard, &self.current) {
+            (Some(Command::Yes), Some(c)) => Turn::Accept(c.clone()),
+            (Some(Command::No), _) => self.next(vocab),
+            // Anything else: ask the same question again, once more at most.
+            (_, Some(c)) if self.asked < self.params.max_questions => {
+                self.asked += 1;
+                Turn::Ask {
+                    question: question(c, vocab),
+                    candidate: c.clone(),
+                }
+            }
+            _ => Turn::GiveUp {
+                say: "Sorry, I did not understand. Please say it again.".into(),
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Alternative;
+
+    fn hyp(best: &str, margin: i32, alts: &[&str]) -> Hypothesis {
+        let v = Vocabulary::default();
+        Hypothesis {
+            text: best.into(),
+            command: v.parse(best),
+            score: 0,
+            confidence: 1.0,
+            margin: Some(margin),
+            alternatives: alts
+                .iter()
+                .map(|a| Alternative {
+                    text: a.to_string(),
+                    command: v.parse(a),
+                    score: 0,
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn confident_readings_are_accepted_unsure_ones_asked_about() {
+        let v = Vocabulary::default();
+        let p = ConfirmParams::default();
+        let (_, t) = Confirmation::start(&hyp("this is the mug", 2000, &[]), p, &v);
+        assert_eq!(t, Turn::Accept(Command::ThisIs("025_mug".into())));
+        let (mut c, t) = Confirmation::start(
+            &hyp(
+                "this is the cup",
+                40,
+                &["this is the cup", "this is the mug"],
+            ),
+            p,
+            &v,
+        );
+        assert_eq!(
+            t,
+            Turn::Ask {
+                question: "Is this the cup?".into(),
+                candidate: Command::ThisIs("cup".into())
+            }
+        );
+        let t = c.answer(Some(&Command::No), &v);
+        assert_eq!(
+            t,
+            Turn::Ask {
+                question: "Is this the mug?".into(),
+                candidate: Command::ThisIs("025_mug".into())
+            }
+        );
+        assert_eq!(
+            c.answer(Some(&Command::Yes), &v),
+            Turn::Accept(Command::ThisIs("025_mug".into()))
+        );
+        // Out of candidates: give up.
+        let (mut c, _) = Confirmation::start(&hyp("this is the cup", 40, &[]), p, &v);
+        assert!(matches!(
+            c.answer(Some(&Command::No), &v),
+            Turn::GiveUp { .. }
+        ));
+        // A lone "yes" is not a command.
+        let (_, t) = Confirmation::start(&hyp("yes", 2000, &[]), p, &v);
+        assert!(matches!(t, Turn::GiveUp { .. }));
+    }
+}

@@ -1,0 +1,259 @@
+//! What the recogniser can hear in the slots: object words (spoken form -> label) and names.
+//! The default holds the YCB objects of the paper's experiment in plain words (labelled with
+//! their YCB ids, as the simulator and the demo name them) and common household objects.
+//! A JSON file can replace it: `{"objects": [{"spoken": "mug", "label": "025_mug"}, ...],
+//! "names": ["giulia", ...]}`.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use crate::{Result, SpeechError};
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObjectWord {
+    /// Lower-case words as spoken ("cracker box").
+    pub spoken: String,
+    /// The detector label it stands for ("003_cracker_box").
+    pub label: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Vocabulary {
+    pub objects: Vec<ObjectWord>,
+    #[serde(default)]
+    pub names: Vec<String>,
+}
+
+const YCB: &[(&str, &str)] = &[
+    ("cracker box", "003_cracker_box"),
+    ("sugar box", "004_sugar_box"),
+    ("mustard bottle", "006_mustard_bottle"),
+    ("banana", "011_banana"),
+    ("bleach cleanser", "021_bleach_cleanser"),
+    ("mug", "025_mug"),
+    ("power drill", "035_power_drill"),
+    ("scissors", "037_scissors"),
+];
+
+const HOUSEHOLD: &[&str] = &[
+    "cup",
+    "bottle",
+    "book",
+    "phone",
+    "remote",
+    "ball",
+    "spoon",
+    "bowl",
+    "apple",
+    "orange",
+    "pen",
+    "glasses",
+    "wallet",
+    "keys",
+    "toy",
+    "plate",
+    "box",
+    "teddy bear",
+    "hammer",
+    "lemon",
+];
+
+const NAMES: &[&str] = &[
+    "alice", "bob", "julia", "marco", "anna", "paul", "maria", "john",
+];
+
+impl Default for Vocabulary {
+    fn default() -> Self {
+        let mut objects: Vec<ObjectWord> = YCB
+            .iter()
+            .map(|(s, l)| ObjectWord {
+                spoken: s.to_string(),
+                label: l.to_string(),
+            })
+            .collect();
+        objects.extend(HOUSEHOLD.iter().map(|s| ObjectWord {
+            spoken: s.to_string(),
+            label: s.replace(' ', "_"),
+        }));
+        Vocabulary {
+            objects,
+            names: NAMES.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+}
+
+impl Vocabulary {
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))?;
+        let v: Vocabulary = serde_json::from_str(&text)
+            .map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))?;
+        v.check()
+            .map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))?;
+        Ok(v)
+    }
+
+    /// Words are lower-case letters (and apostrophes), spoken forms distinct.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        if self.objects.is_empty() {
+            return Err("the vocabulary has no objects".into());
+        }
+        let mut seen = BTreeSet::new();
+        for w in self.objects.iter().map(|o| &o.spoken).chain(&self.names) {
+            if w.split_whitespace().count() == 0
+                || !w
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c == ' ' || c == '\'')
+            {
+                return Err(format!(
+                    "{w:?}: spoken words must be lower-case letters separated by spaces"
+                ));
+            }
+            if !seen.insert(w.as_str()) {
+                return Err(format!("{w:?} appears twice"));
+            }
+        }
+        for o in &self.objects {
+            if o.label.is_empty() || o.label.chars().any(char::is_whitespace) {
+                return Err(format!(
+                    "label {:?} of {:?} must be one word",
+                    o.label, o.spoken
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The label of a spoken object.
+    pub fn label(&self, spoken: &str) -> Option<&str> {
+        self.objects
+            .iter()
+            .find(|o| o.spoken == spoken)
+            .map(|o| o.label.as_str())
+    }
+
+    /// How a label is said (for confirmation questions).
+    pub fn spoken(&self, label: &str) -> Option<&str> {
+        self.objects
+            .iter()
+            .find(|o| o.label == label)
+            .map(|o| o.spoken.as_str())
+    }
+
+    /// Every distinct word of the grammar (templates and slots), for the dictionary check.
+    pub fn words(&self) -> BTreeSet<String> {
+        let mut w: BTreeSet<String> = crate::command::TEMPLATES
+            .iter()
+            .flat_map(|t| t.0.split_whitespace().map(String::from))
+            .collect();
+        for o in &self.objects {
+            w.extend(o.spoken.split_whitespace().map(String::from));
+        }
+        for n in &self.names {
+            w.extend(n.split_whitespace().map(String::from));
+        }
+        w
+    }
+
+    /// The JSGF grammar of every command over this vocabulary.
+    pub fn jsgf(&self) -> String {
+        use crate::command::{Slot, TEMPLATES};
+        let alt = |v: Vec<&str>| v.join(" | ");
+        let mut rules = Vec::new();
+        let mut tops = Vec::new();
+        for (i, (words, slot, _)) in TEMPLATES.iter().enumerate() {
+            let body = match slot {
+                Slot::None => words.to_string(),
+                Slot::Object => format!("{words} <object>"),
+                Slot::Name => {
+                    if self.names.is_empty() {
+                        continue;
+                    }
+                    format!("{words} <name>")
+                }
+            };
+            rules.push(format!("<c{i}> = {body};"));
+            tops.push(format!("<c{i}>"));
+        }
+        let mut g = String::from("#JSGF V1.0;\ngrammar socialteach;\n");
+        g.push_str(&format!("public <command> = {};\n", tops.join(" | ")));
+        g.push_str(&format!(
+            "<object> = {};\n",
+            alt(self.objects.iter().map(|o| o.spoken.as_str()).collect())
+        ));
+        if !self.names.is_empty() {
+            g.push_str(&format!(
+                "<name> = {};\n",
+                alt(self.names.iter().map(String::as_str).collect())
+            ));
+        }
+        for r in rules {
+            g.push_str(&r);
+            g.push('\n');
+        }
+        g
+    }
+
+    /// Parses recognised words: objects through the vocabulary, names as heard.
+    pub fn parse(&self, text: &str) -> Option<crate::Command> {
+        use crate::command::Slot;
+        crate::command::parse_with(text, &|slot, w| match slot {
+            Slot::Object => self.label(w).map(String::from),
+            Slot::Name => self.names.iter().any(|n| n == w).then(|| w.to_string()),
+            Slot::None => None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Command;
+
+    #[test]
+    fn default_vocabulary_is_valid_and_maps_ycb_names() {
+        let v = Vocabulary::default();
+        v.check().unwrap();
+        assert_eq!(v.label("cracker box"), Some("003_cracker_box"));
+        assert_eq!(v.spoken("025_mug"), Some("mug"));
+        assert_eq!(
+            v.parse("this is the mug"),
+            Some(Command::ThisIs("025_mug".into()))
+        );
+        assert_eq!(v.parse("this is the spaceship"), None);
+        assert_eq!(v.parse("i am julia"), Some(Command::IAm("julia".into())));
+        let g = v.jsgf();
+        assert!(g.starts_with("#JSGF V1.0;"));
+        assert!(g.contains("<object> = cracker box | sugar box"));
+        assert!(g.contains("= this is the <object>;"));
+        assert!(v.words().contains("cleanser"));
+    }
+
+    #[test]
+    fn bad_vocabularies_are_named() {
+        let mut v = Vocabulary::default();
+        v.objects.push(ObjectWord {
+            spoken: "Mug!".into(),
+            label: "x".into(),
+        });
+        assert!(v.check().unwrap_err().contains("Mug!"));
+        let mut v = Vocabulary::default();
+        v.names.push("mug".into());
+        assert!(v.check().unwrap_err().contains("twice"));
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("v.json");
+        std::fs::write(&p, r#"{"objects": [], "names": []}"#).unwrap();
+        assert!(Vocabulary::load(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("no objects"));
+        std::fs::write(
+            &p,
+            r#"{"objects": [{"spoken": "red cup", "label": "red_cup"}], "colours": []}"#,
+        )
+        .unwrap();
+        assert!(Vocabulary::load(&p).is_err());
+    }
+}
