@@ -9,6 +9,7 @@ mod annotate;
 mod classifier;
 mod demo;
 mod detect;
+mod export;
 mod live;
 mod sim;
 mod social;
@@ -72,6 +73,9 @@ enum Command {
     /// a typed one; prints the command, the n-best readings and whether the robot would ask
     /// for confirmation, as JSON.
     Speech(speech::SpeechArgs),
+    /// Export a session's images and boxes (ground truth, `annotate` results or a loop's
+    /// annotations.json) as a COCO dataset or a YOLO dataset (images, labels, data.yaml).
+    Export(export::ExportArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {
         /// Ground truth, COCO JSON.
@@ -137,6 +141,7 @@ fn main() -> ExitCode {
         Command::Forget(a) => detect::forget(a),
         Command::Social(a) => social::run(a),
         Command::Run(a) => live::run(a),
+        Command::Export(a) => export::run(a),
         Command::Speech(a) => speech::run(a),
         Command::Replay(a) => live::replay(a),
     };
