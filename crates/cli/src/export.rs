@@ -115,9 +115,8 @@ fn dataset(a: &ExportArgs, s: &Session) -> Result<CocoGroundTruth, Failure> {
                 )));
             }
             let b = &x.bbox;
-            if !(b.x1 > b.x0 && b.y1 > b.y0)
-                || ![b.x0, b.y0, b.x1, b.y1].iter().all(|v| v.is_finite())
-            {
+            let finite = [b.x0, b.y0, b.x1, b.y1].iter().all(|v| v.is_finite());
+            if !(finite && b.x1 > b.x0 && b.y1 > b.y0) {
                 return Err(bad(format!(
                     "{}: annotation {k} has an empty or non-finite box",
                     path.display()
