@@ -11,6 +11,7 @@ mod demo;
 mod detect;
 mod export;
 mod live;
+mod record;
 mod sim;
 mod social;
 mod speech;
@@ -76,6 +77,10 @@ enum Command {
     /// Export a session's images and boxes (ground truth, `annotate` results or a loop's
     /// annotations.json) as a COCO dataset or a YOLO dataset (images, labels, data.yaml).
     Export(export::ExportArgs),
+    /// Acquire a session into the crash-safe store: every frame through the teaching loop,
+    /// committed with its skeletons, annotation and events; after a crash, run it again to
+    /// recover the store and resume after the last committed frame.
+    Record(record::RecordArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {
         /// Ground truth, COCO JSON.
@@ -141,6 +146,7 @@ fn main() -> ExitCode {
         Command::Forget(a) => detect::forget(a),
         Command::Social(a) => social::run(a),
         Command::Run(a) => live::run(a),
+        Command::Record(a) => record::run(a),
         Command::Export(a) => export::run(a),
         Command::Speech(a) => speech::run(a),
         Command::Replay(a) => live::replay(a),

@@ -15,6 +15,7 @@ pub mod images;
 pub mod inspect;
 pub mod openpose;
 pub mod session;
+pub mod store;
 pub mod yarp_openpose;
 
 pub use error::{FormatError, Result};

@@ -11,6 +11,7 @@ pub mod demo;
 pub mod gaze_ctrl;
 pub mod live;
 pub mod machine;
+pub mod record;
 pub mod replay;
 pub mod report;
 pub mod teach;

@@ -145,13 +145,15 @@ impl ScriptedTeacher {
         }
     }
 
-    fn hear(&mut self, t: f64, actions: &[Action]) {
+    /// Hears the robot: a greeting (looking at the teacher) schedules the teacher's words.
+    pub fn hear(&mut self, t: f64, actions: &[Action]) {
         if actions.iter().any(|a| matches!(a, Action::LookAtTeacher)) {
             self.due = Some(t + self.delay_s);
         }
     }
 
-    fn speak(&mut self, t: f64) -> Option<Utterance> {
+    /// What the teacher says at `t`, if anything.
+    pub fn speak(&mut self, t: f64) -> Option<Utterance> {
         match self.due {
             Some(d) if t >= d => {
                 self.due = None;

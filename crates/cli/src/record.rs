@@ -1,0 +1,104 @@
+//! `socialteach record`: acquisition into the crash-safe store, resumable after a crash.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+use socialteach_formats::session::Session;
+use socialteach_formats::store::Store;
+use socialteach_pipeline::machine::MachineParams;
+use socialteach_pipeline::record::{record, RecordConfig};
+use socialteach_pipeline::teach::{Method, ScriptedTeacher};
+
+use crate::social::load_cues;
+use crate::Failure;
+
+#[derive(Args)]
+pub struct RecordArgs {
+    /// The frames to acquire (a recorded or simulated session, played frame by frame).
+    #[arg(long = "from")]
+    source: PathBuf,
+    /// A session of the teacher alone: their faces enrol them.
+    #[arg(long)]
+    enrol: PathBuf,
+    /// The store folder; if it holds an interrupted recording, it is recovered and resumed.
+    #[arg(long)]
+    out: PathBuf,
+    /// `ours` or `distance`.
+    #[arg(long, default_value = "ours")]
+    method: String,
+    /// The object's label the scripted teacher names; default: the source's one category.
+    #[arg(long)]
+    label: Option<String>,
+    /// Seconds between the robot's greeting and the teacher's words.
+    #[arg(long, default_value_t = 1.0)]
+    say_delay: f64,
+    /// Stop after this many source frames.
+    #[arg(long)]
+    max_frames: Option<usize>,
+    #[arg(long, default_value = "models/mutual-gaze.json")]
+    mutual_gaze: PathBuf,
+    #[arg(long, default_value = "models/hand-selection.json")]
+    hand_selection: PathBuf,
+}
+
+fn bad(e: impl std::fmt::Display) -> Failure {
+    Failure::bad_input(e.to_string())
+}
+
+pub fn run(a: RecordArgs) -> Result<(), Failure> {
+    let method = match a.method.as_str() {
+        "ours" => Method::Ours,
+        "distance" | "distance-based" => Method::Distance,
+        m => return Err(bad(format!("--method {m}: expected ours or distance"))),
+    };
+    let source = Session::open(&a.source).map_err(bad)?;
+    let label = match a.label {
+        Some(l) => l,
+        None => match source.read_ground_truth().map_err(bad)? {
+            Some(gt) if gt.categories.len() == 1 => gt.categories[0].name.clone(),
+            _ => {
+                return Err(bad(
+                    "the source has no single ground-truth category: give --label",
+                ))
+            }
+        },
+    };
+    let (mut cues, _) = load_cues("teacher", &a.enrol, &a.mutual_gaze, &a.hand_selection)?;
+    let (mut store, recovery) = Store::open_or_create(
+        &a.out,
+        &source.manifest.name,
+        Some("socialteach record"),
+        source.manifest.intrinsics.clone(),
+    )
+    .map_err(bad)?;
+    eprintln!("{}", serde_json::json!({ "recovered": recovery }));
+    let mut teacher = ScriptedTeacher::new(&label, a.say_delay);
+    let config = RecordConfig {
+        method,
+        machine: MachineParams::default(),
+        max_frames: a.max_frames,
+    };
+    let stdout = std::io::stdout();
+    let sum = record(
+        &source,
+        &mut cues,
+        &mut store,
+        &config,
+        &mut teacher,
+        &mut |r| {
+            // Printed only once the frame is durable: what this line reports survives a crash.
+            let mut o = stdout.lock();
+            let _ = writeln!(
+                o,
+                "{}",
+                serde_json::json!({ "committed": r.frame.id, "annotation": r.annotation.is_some() })
+            );
+            let _ = o.flush();
+        },
+    )
+    .map_err(bad)?;
+    store.close().map_err(bad)?;
+    println!("{}", serde_json::json!({ "summary": sum }));
+    Ok(())
+}

@@ -1,0 +1,404 @@
+//! The crash-safe session store: a session folder (every reader of sessions reads it) written
+//! frame by frame with an append-only journal.
+//!
+//! Why a journal and not a database: the frames are image files that other tools read
+//! directly, so they stay files; what must be atomic is "this frame, its skeletons, its
+//! annotation and events are in". Each commit writes the frame's files to temporary names,
+//! fsyncs them, renames them into place, fsyncs the folders, then appends one JSON line to
+//! `journal.jsonl` and fsyncs it. A frame is committed when its line is on disk. On opening, a
+//! torn last line (a crash mid-append) is cut off, files of uncommitted frames are removed,
+//! and the manifest is rebuilt from the journal (written by atomic rename, also every
+//! [`Store::manifest_every`] frames while recording), so the folder is a valid session at every
+//! instant and acquisition resumes after the last committed frame.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use socialteach_types::{BBox, Frame, Intrinsics, Skeleton};
+
+use crate::error::{write_atomic, FormatError, Result};
+use crate::images::{self, DepthEncoding};
+use crate::openpose;
+use crate::session::{FrameEntry, Manifest, Session, FORMAT_NAME, FORMAT_VERSION, MANIFEST};
+
+pub const JOURNAL: &str = "journal.jsonl";
+/// The automatic annotations, as the loop writes them (`socialteach export` reads this).
+pub const ANNOTATIONS: &str = "annotations.json";
+
+/// An automatically collected box.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StoredAnnotation {
+    pub frame_id: u64,
+    pub label: String,
+    pub bbox: BBox,
+}
+
+/// One committed frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Record {
+    pub frame: FrameEntry,
+    #[serde(default)]
+    pub annotation: Option<StoredAnnotation>,
+    #[serde(default)]
+    pub events: Vec<serde_json::Value>,
+}
+
+/// What opening found.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Recovery {
+    pub committed: usize,
+    /// Bytes of a torn journal line that were cut off.
+    pub torn_bytes: u64,
+    /// Files of frames that never committed, removed.
+    pub orphans_removed: Vec<String>,
+}
+
+#[derive(Debug)]
+pub struct Store {
+    root: PathBuf,
+    manifest: Manifest,
+    journal: File,
+    records: Vec<Record>,
+    since_manifest: usize,
+    /// Rewrite the manifest after this many commits (the journal is the truth in between).
+    pub manifest_every: usize,
+}
+
+const SUBDIRS: [&str; 3] = ["rgb", "depth", "skeletons"];
+
+fn sync_dir(dir: &Path) -> Result<()> {
+    File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(|e| FormatError::io(dir, &e))
+}
+
+/// Moves a finished temporary file into place durably.
+fn publish(tmp: &Path, path: &Path) -> Result<()> {
+    File::open(tmp)
+        .and_then(|f| f.sync_all())
+        .and_then(|_| std::fs::rename(tmp, path))
+        .map_err(|e| FormatError::io(path, &e))
+}
+
+impl Store {
+    /// Opens the store in `dir`, recovering it after a crash, or creates it.
+    pub fn open_or_create(
+        dir: &Path,
+        name: &str,
+        source: Option<&str>,
+        intrinsics: Intrinsics,
+    ) -> Result<(Store, Recovery)> {
+        intrinsics
+            .check()
+            .map_err(|e| FormatError::new(dir, "intrinsics", e.to_string()))?;
+        let jpath = dir.join(JOURNAL);
+        if !jpath.exists() && dir.join(MANIFEST).exists() {
+            return Err(FormatError::new(
+                dir.join(MANIFEST),
+                "(file)",
+                "a session without a journal is here: it was not recorded by the store; refusing to add to it",
+            ));
+        }
+        for sub in SUBDIRS {
+            let p = dir.join(sub);
+            std::fs::create_dir_all(&p).map_err(|e| FormatError::io(&p, &e))?;
+        }
+        let mut rec = Recovery::default();
+        let mut records: Vec<Record> = Vec::new();
+        let mut good_len: u64 = 0;
+        if jpath.exists() {
+            let f = File::open(&jpath).map_err(|e| FormatError::io(&jpath, &e))?;
+            let total = f.metadata().map_err(|e| FormatError::io(&jpath, &e))?.len();
+            let mut r = BufReader::new(f);
+            let mut line = Vec::new();
+            let mut n = 0usize;
+            loop {
+                line.clear();
+                let got = r
+                    .read_until(b'\n', &mut line)
+                    .map_err(|e| FormatError::io(&jpath, &e))?;
+                if got == 0 {
+                    break;
+                }
+                n += 1;
+                // Only whole lines count; a torn one is the last thing a crash left.
+                let parsed = (line.last() == Some(&b'\n'))
+                    .then(|| serde_json::from_slice::<Record>(&line).ok())
+                    .flatten();
+                match parsed {
+                    Some(x) => {
+                        if records.last().is_some_and(|l| l.frame.id >= x.frame.id) {
+                            return Err(FormatError::new(
+                                &jpath,
+                                format!("line {n}"),
+                                "frame ids do not increase: the journal is not one session's",
+                            ));
+                        }
+                        good_len += got as u64;
+                        records.push(x);
+                    }
+                    None => {
+                        // Anything after a bad line is not trusted either.
+                        rec.torn_bytes = total - good_len;
+                        break;
+                    }
+                }
+            }
+        }
+        let journal = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&jpath)
+            .map_err(|e| FormatError::io(&jpath, &e))?;
+        if rec.torn_bytes > 0 {
+            journal
+                .set_len(good_len)
+                .and_then(|_| journal.sync_all())
+                .map_err(|e| FormatError::io(&jpath, &e))?;
+        }
+        let mut j = journal;
+        j.seek(SeekFrom::End(0))
+            .map_err(|e| FormatError::io(&jpath, &e))?;
+        // Remove what uncommitted frames left.
+        let keep: std::collections::HashSet<String> = records
+            .iter()
+            .flat_map(|r| {
+                [
+                    Some(&r.frame.rgb),
+                    Some(&r.frame.depth),
+                    r.frame.skeletons.as_ref(),
+                ]
+                .into_iter()
+                .flatten()
+                .cloned()
+            })
+            .collect();
+        for sub in SUBDIRS {
+            let d = dir.join(sub);
+            let entries = std::fs::read_dir(&d).map_err(|e| FormatError::io(&d, &e))?;
+            for e in entries.flatten() {
+                let rel = format!("{sub}/{}", e.file_name().to_string_lossy());
+                if !keep.contains(&rel) {
+                    std::fs::remove_file(e.path()).map_err(|er| FormatError::io(&e.path(), &er))?;
+                    rec.orphans_removed.push(rel);
+                }
+            }
+        }
+        rec.orphans_removed.sort();
+        rec.committed = records.len();
+        let manifest = Manifest {
+            format: FORMAT_NAME.into(),
+            version: FORMAT_VERSION,
+            name: name.into(),
+            source: source.map(str::to_string),
+            intrinsics,
+            depth_encoding: DepthEncoding::Png16Mm,
+            frames: records.iter().map(|r| r.frame.clone()).collect(),
+            ground_truth: None,
+        };
+        let mut store = Store {
+            root: dir.to_path_buf(),
+            manifest,
+            journal: j,
+            records,
+            since_manifest: 0,
+            manifest_every: 25,
+        };
+        store.write_manifest()?;
+        Ok((store, rec))
+    }
+
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    pub fn records(&self) -> &[Record] {
+        &self.records
+    }
+
+    fn write_manifest(&mut self) -> Result<()> {
+        let path = self.root.join(MANIFEST);
+        let text = serde_json::to_string_pretty(&self.manifest)
+            .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
+        write_atomic(&path, text.as_bytes())?;
+        sync_dir(&self.root)?;
+        self.since_manifest = 0;
+        Ok(())
+    }
+
+    /// Stores a frame with its skeletons, annotation and events; returns when it is durable.
+    pub fn commit(
+        &mut self,
+        frame: &Frame,
+        skeletons: &[Skeleton],
+        annotation: Option<StoredAnnotation>,
+        events: Vec<serde_json::Value>,
+    ) -> Result<()> {
+        let jpath = self.root.join(JOURNAL);
+        if frame.intrinsics != self.manifest.intrinsics {
+            return Err(FormatError::new(
+                &jpath,
+                format!("frame {}", frame.id),
+                "intrinsics differ from the session's",
+            ));
+        }
+        if let Some(last) = self.manifest.frames.last() {
+            if frame.id <= last.id || frame.timestamp_s < last.timestamp_s {
+                return Err(FormatError::new(
+                    &jpath,
+                    format!("frame {}", frame.id),
+                    format!(
+                        "must come after frame {} (t = {} s)",
+                        last.id, last.timestamp_s
+                    ),
+                ));
+            }
+        }
+        if let Some(a) = &annotation {
+            if a.frame_id != frame.id {
+                return Err(FormatError::new(
+                    &jpath,
+                    format!("frame {}", frame.id),
+                    format!("annotation is of frame {}", a.frame_id),
+                ));
+            }
+        }
+        let stem = format!("{:06}", frame.id);
+        let entry = FrameEntry {
+            id: frame.id,
+            timestamp_s: frame.timestamp_s,
+            rgb: format!("rgb/{stem}.png"),
+            depth: format!("depth/{stem}.png"),
+            skeletons: Some(format!("skeletons/{stem}{}", openpose::FILE_SUFFIX)),
+            truth: None,
+            mask: None,
+        };
+        let tmp = |rel: &str| self.root.join(format!("{rel}.tmp"));
+        images::write_rgb_png(&tmp(&entry.rgb), &frame.rgb)?;
+        publish(&tmp(&entry.rgb), &self.root.join(&entry.rgb))?;
+        images::write_depth_png16_mm(&tmp(&entry.depth), &frame.depth)?;
+        publish(&tmp(&entry.depth), &self.root.join(&entry.depth))?;
+        if let Some(s) = &entry.skeletons {
+            openpose::write_file(&self.root.join(s), skeletons)?;
+        }
+        for sub in SUBDIRS {
+            sync_dir(&self.root.join(sub))?;
+        }
+        let record = Record {
+            frame: entry,
+            annotation,
+            events,
+        };
+        let mut line = serde_json::to_vec(&record)
+            .map_err(|e| FormatError::new(&jpath, "(json)", e.to_string()))?;
+        line.push(b'\n');
+        self.journal
+            .write_all(&line)
+            .and_then(|_| self.journal.sync_data())
+            .map_err(|e| FormatError::io(&jpath, &e))?;
+        self.manifest.frames.push(record.frame.clone());
+        self.records.push(record);
+        self.since_manifest += 1;
+        if self.since_manifest >= self.manifest_every {
+            self.write_manifest()?;
+        }
+        Ok(())
+    }
+
+    /// Writes the manifest and `annotations.json`; returns the session.
+    pub fn close(mut self) -> Result<Session> {
+        self.write_manifest()?;
+        let anns: Vec<&StoredAnnotation> = self
+            .records
+            .iter()
+            .filter_map(|r| r.annotation.as_ref())
+            .collect();
+        let path = self.root.join(ANNOTATIONS);
+        let text = serde_json::to_string_pretty(&anns)
+            .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
+        write_atomic(&path, text.as_bytes())?;
+        Session::open(&self.root)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use socialteach_types::{DepthImage, Rgb8Image};
+
+    fn intr() -> Intrinsics {
+        Intrinsics::REALSENSE_D435_640X480.scaled(8, 6)
+    }
+
+    fn frame(id: u64) -> Frame {
+        let mut d = DepthImage::new(8, 6);
+        d.put_m(1, 1, 0.5 + id as f32 * 0.01).unwrap();
+        Frame::new(id, id as f64 * 0.1, Rgb8Image::new(8, 6), d, intr()).unwrap()
+    }
+
+    fn ann(id: u64) -> Option<StoredAnnotation> {
+        (id % 2 == 0).then(|| StoredAnnotation {
+            frame_id: id,
+            label: "mug".into(),
+            bbox: BBox::new(1.0, 1.0, 5.0, 4.0).unwrap(),
+        })
+    }
+
+    #[test]
+    fn commits_recover_from_a_torn_journal_and_orphans() {
+        let d = tempfile::tempdir().unwrap();
+        let (mut s, r) = Store::open_or_create(d.path(), "t", None, intr()).unwrap();
+        assert_eq!(r.committed, 0);
+        for id in 0..5 {
+            s.commit(&frame(id), &[], ann(id), vec![serde_json::json!({"k": id})])
+                .unwrap();
+        }
+        drop(s);
+        // A crash mid-frame 5: its files written, half a journal line.
+        std::fs::write(d.path().join("rgb/000005.png"), b"partial").unwrap();
+        std::fs::write(d.path().join("depth/000005.png.tmp"), b"partial").unwrap();
+        let mut j = OpenOptions::new()
+            .append(true)
+            .open(d.path().join(JOURNAL))
+            .unwrap();
+        j.write_all(br#"{"frame":{"id":5,"timestamp_s":0.5,"rgb":"rgb/0"#)
+            .unwrap();
+        drop(j);
+        // The folder is a valid session at this point (manifest by atomic rename).
+        Session::open(d.path()).unwrap();
+        let (mut s, r) = Store::open_or_create(d.path(), "t", None, intr()).unwrap();
+        assert_eq!(r.committed, 5);
+        assert!(r.torn_bytes > 0);
+        assert_eq!(
+            r.orphans_removed,
+            vec!["depth/000005.png.tmp", "rgb/000005.png"]
+        );
+        assert_eq!(s.records()[4].events, vec![serde_json::json!({"k": 4})]);
+        // Resuming continues the session.
+        s.commit(&frame(5), &[], ann(5), vec![]).unwrap();
+        let sess = s.close().unwrap();
+        assert_eq!(sess.len(), 6);
+        let f = sess.read_frame(5).unwrap();
+        assert!((f.depth.get_m(1, 1).unwrap() - 0.55).abs() < 1e-3);
+        let anns: Vec<StoredAnnotation> =
+            serde_json::from_str(&std::fs::read_to_string(d.path().join(ANNOTATIONS)).unwrap())
+                .unwrap();
+        assert_eq!(anns.len(), 3);
+    }
+
+    #[test]
+    fn refuses_out_of_order_frames_and_foreign_sessions() {
+        let d = tempfile::tempdir().unwrap();
+        let (mut s, _) = Store::open_or_create(d.path(), "t", None, intr()).unwrap();
+        s.commit(&frame(3), &[], None, vec![]).unwrap();
+        assert!(s.commit(&frame(2), &[], None, vec![]).is_err());
+        assert!(s.commit(&frame(4), &[], ann(6), vec![]).is_err());
+        let other = tempfile::tempdir().unwrap();
+        std::fs::write(other.path().join(MANIFEST), "{}").unwrap();
+        let e = Store::open_or_create(other.path(), "t", None, intr()).unwrap_err();
+        assert!(e.to_string().contains("journal"), "{e}");
+    }
+}
