@@ -182,7 +182,7 @@ impl Store {
             for e in entries.flatten() {
                 let rel = format!("{sub}/{}", e.file_name().to_string_lossy());
                 if !keep.contains(&rel) {
-                    std::fs::remove_file(e.path()).map_err(|er| FormatError::io(&e.path(), &er))?;
+                    std::fs::remove_file(e.path()).map_err(|er| FormatError::io(e.path(), &er))?;
                     rec.orphans_removed.push(rel);
                 }
             }
@@ -340,7 +340,7 @@ mod tests {
     }
 
     fn ann(id: u64) -> Option<StoredAnnotation> {
-        (id % 2 == 0).then(|| StoredAnnotation {
+        id.is_multiple_of(2).then(|| StoredAnnotation {
             frame_id: id,
             label: "mug".into(),
             bbox: BBox::new(1.0, 1.0, 5.0, 4.0).unwrap(),
