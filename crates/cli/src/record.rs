@@ -69,7 +69,7 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
         &a.out,
         &source.manifest.name,
         Some("socialteach record"),
-        source.manifest.intrinsics.clone(),
+        source.manifest.intrinsics,
     )
     .map_err(bad)?;
     eprintln!("{}", serde_json::json!({ "recovered": recovery }));

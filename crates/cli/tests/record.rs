@@ -137,7 +137,7 @@ fn sigkill_at_100_random_points_loses_nothing_committed() {
                 .unwrap_or_else(|e| panic!("kill {k}: the session does not open: {e}"));
         }
         // The store recovers: every reported frame is there, with the reference's annotation.
-        let (store, rec) = Store::open_or_create(&out, "x", None, intr.clone())
+        let (store, rec) = Store::open_or_create(&out, "x", None, intr)
             .unwrap_or_else(|e| panic!("kill {k}: the store does not open: {e}"));
         let have = store.records().to_vec();
         drop(store);
