@@ -315,15 +315,16 @@ impl Stepper {
         self.last_t = Some(t);
         let refs: Vec<Option<&[f32]>> = faces.iter().map(|f| f.as_deref()).collect();
         let c = cues.step(t, skeletons, &refs)?;
-        log(
-            "cues",
-            serde_json::json!({
-                "teacher": c.teacher,
-                "eye_contact": c.gaze.eye_contact,
-                "eye_contact_event": c.gaze.event,
-                "hand": c.hand,
-            }),
-        );
+        let mut detail = serde_json::json!({
+            "teacher": c.teacher,
+            "eye_contact": c.gaze.eye_contact,
+            "eye_contact_event": c.gaze.event,
+            "hand": c.hand,
+        });
+        if c.ambiguous {
+            detail["ambiguous_faces"] = serde_json::Value::Bool(true);
+        }
+        log("cues", detail);
         if let Some(u) = said {
             log("speech", serde_json::to_value(u).unwrap_or_default());
         }

@@ -37,6 +37,7 @@ fn cues(i: usize, f: F) -> FrameCues {
         hand: f
             .hand
             .map(|(hand, confidence)| HandChoice { hand, confidence }),
+        ambiguous: false,
     }
 }
 

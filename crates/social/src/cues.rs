@@ -12,6 +12,8 @@ use crate::Result;
 
 /// Scores below this mark a visible face as someone else (never taken by tracking).
 pub const REJECT_BELOW: f64 = 0.1;
+/// Two faces above the threshold closer than this in score are ambiguous.
+pub const AMBIGUOUS_MARGIN: f64 = 0.05;
 
 /// What the social cues say about one frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -23,6 +25,9 @@ pub struct FrameCues {
     pub gaze: GazeStep,
     /// The hand the teacher looks towards (only with the teacher's face seen).
     pub hand: Option<HandChoice>,
+    /// Several faces scored as the teacher within [`AMBIGUOUS_MARGIN`]: none was recognised.
+    #[serde(default)]
+    pub ambiguous: bool,
 }
 
 #[derive(Debug)]
@@ -45,13 +50,20 @@ impl SocialCues {
     ) -> Result<FrameCues> {
         let scores = self.recognizer.scores(&self.teacher_name, faces)?;
         let threshold = self.recognizer.params().threshold;
-        let recognised = scores
+        let mut above: Vec<(usize, f64)> = scores
             .iter()
             .enumerate()
             .filter_map(|(i, s)| s.map(|s| (i, s)))
             .filter(|&(_, s)| s > threshold)
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(skeleton, score)| Recognition {
+            .collect();
+        above.sort_by(|a, b| b.1.total_cmp(&a.1));
+        // Two faces that both look like the teacher (a twin, a photo of them): recognition
+        // says nothing this frame; tracking keeps whom it already follows.
+        let ambiguous = above.len() >= 2 && above[0].1 - above[1].1 < AMBIGUOUS_MARGIN;
+        let recognised = above
+            .first()
+            .filter(|_| !ambiguous)
+            .map(|&(skeleton, score)| Recognition {
                 skeleton,
                 teacher: self.teacher_name.clone(),
                 score,
@@ -75,6 +87,7 @@ impl SocialCues {
             teacher,
             gaze,
             hand,
+            ambiguous,
         })
     }
 

@@ -65,7 +65,8 @@ pub fn face_feature(sk: &Skeleton) -> Option<[f64; N_FEATURES]> {
     let mut out = [0.0; N_FEATURES];
     for (i, k) in joints.iter().enumerate() {
         if valid(k) {
-            let c = f64::from(k.c);
+            // Some pose models report confidences above 1: weigh them as 1.
+            let c = f64::from(k.c).min(1.0);
             out[2 * i] = (f64::from(k.x) - cx) / scale * c;
             out[2 * i + 1] = (f64::from(k.y) - cy) / scale * c;
         }
@@ -84,6 +85,17 @@ mod tests {
         sk.body[body::L_EYE] = Keypoint::new(110.0, 90.0, 0.9);
         sk.body[body::R_EAR] = Keypoint::new(80.0, 95.0, 0.05);
         sk
+    }
+
+    #[test]
+    fn confidences_above_one_weigh_as_one() {
+        let a = face(0.0);
+        let mut b = face(0.0);
+        b.body[body::NOSE].c = 1.0;
+        let mut c = face(0.0);
+        c.body[body::NOSE].c = 1.7;
+        assert_eq!(face_feature(&b), face_feature(&c));
+        assert_ne!(face_feature(&a), face_feature(&c));
     }
 
     #[test]
