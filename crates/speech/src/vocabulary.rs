@@ -88,10 +88,14 @@ impl Vocabulary {
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))?;
-        let v: Vocabulary = serde_json::from_str(&text)
-            .map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))?;
-        v.check()
-            .map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))?;
+        Self::from_json(&text).map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))
+    }
+
+    /// A vocabulary from its JSON text, checked.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let v: Vocabulary =
+            serde_json::from_str(text).map_err(|e| SpeechError::Input(e.to_string()))?;
+        v.check().map_err(SpeechError::Input)?;
         Ok(v)
     }
 
