@@ -75,6 +75,9 @@ fn recognise(w: &std::path::Path, vocab: &Vocabulary) -> Result<serde_json::Valu
         socialteach_speech::dialogue::Turn::Ask { question, .. } => {
             serde_json::json!({ "ask": question })
         }
+        socialteach_speech::dialogue::Turn::AskObject { question } => {
+            serde_json::json!({ "ask": question })
+        }
         socialteach_speech::dialogue::Turn::GiveUp { say } => serde_json::json!({ "say": say }),
     };
     Ok(serde_json::json!({

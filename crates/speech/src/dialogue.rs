@@ -32,6 +32,11 @@ pub enum Turn {
         question: String,
         candidate: Command,
     },
+    /// Ask which object it is and listen for an object name alone
+    /// ([`Confirmation::object`] takes the answer).
+    AskObject {
+        question: String,
+    },
     /// Say `say`; the teacher should repeat the command.
     GiveUp {
         say: String,
@@ -45,6 +50,9 @@ pub struct Confirmation {
     candidates: VecDeque<Command>,
     current: Option<Command>,
     asked: usize,
+    /// The best reading's command (its template is kept when asking for the object).
+    first: Option<Command>,
+    asked_object: bool,
 }
 
 fn question(c: &Command, vocab: &Vocabulary) -> String {
@@ -81,6 +89,8 @@ impl Confirmation {
             candidates,
             current: None,
             asked: 0,
+            first: h.command.clone(),
+            asked_object: false,
         };
         let turn = match &h.command {
             Some(c)
@@ -97,6 +107,42 @@ impl Confirmation {
     fn next(&mut self, vocab: &Vocabulary) -> Turn {
         match self.candidates.pop_front() {
             Some(c) if self.asked < self.params.max_questions => {
+                self.asked += 1;
+                self.current = Some(c.clone());
+                Turn::Ask {
+                    question: question(&c, vocab),
+                    candidate: c,
+                }
+            }
+            // Every reading of a command about an object was wrong: ask for the object alone,
+            // once (the command itself is heard right far more often: keep it).
+            _ if !self.asked_object && self.template().is_some() => {
+                self.asked_object = true;
+                Turn::AskObject {
+                    question: "Sorry, which object is it?".into(),
+                }
+            }
+            _ => Turn::GiveUp {
+                say: "Sorry, I did not understand. Please say it again.".into(),
+            },
+        }
+    }
+
+    /// The best reading's command when it names an object.
+    fn template(&self) -> Option<&Command> {
+        self.first.as_ref().filter(|c| {
+            matches!(
+                c,
+                Command::ThisIs(_) | Command::Forget(_) | Command::WhereIs(_)
+            )
+        })
+    }
+
+    /// The answer to [`Turn::AskObject`]: the label heard alone (`None`: nothing matched).
+    pub fn object(&mut self, label: Option<&str>, vocab: &Vocabulary) -> Turn {
+        match (label, self.template().cloned()) {
+            (Some(l), Some(t)) => {
+                let c = t.with_argument(l);
                 self.asked += 1;
                 self.current = Some(c.clone());
                 Turn::Ask {
@@ -188,8 +234,24 @@ mod tests {
             c.answer(Some(&Command::Yes), &v),
             Turn::Accept(Command::ThisIs("025_mug".into()))
         );
-        // Out of candidates: give up.
+        // Out of candidates: ask for the object alone, then about what was heard.
         let (mut c, _) = Confirmation::start(&hyp("this is the cup", 40, &[]), p, &v);
+        assert!(matches!(
+            c.answer(Some(&Command::No), &v),
+            Turn::AskObject { .. }
+        ));
+        assert_eq!(
+            c.object(Some("025_mug"), &v),
+            Turn::Ask {
+                question: "Is this the mug?".into(),
+                candidate: Command::ThisIs("025_mug".into())
+            }
+        );
+        assert!(matches!(
+            c.answer(Some(&Command::No), &v),
+            Turn::GiveUp { .. }
+        ));
+        let (mut c, _) = Confirmation::start(&hyp("what is this", 40, &[]), p, &v);
         assert!(matches!(
             c.answer(Some(&Command::No), &v),
             Turn::GiveUp { .. }

@@ -97,7 +97,15 @@ pub fn missing_words(dict: &Path, vocab: &Vocabulary) -> Result<Vec<String>> {
         .collect())
 }
 
-/// A pocketsphinx decoder with the command grammar of one vocabulary.
+/// Which grammar the decoder listens with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Listen {
+    Commands,
+    Object,
+}
+
+/// A pocketsphinx decoder with the command grammar of one vocabulary (and an object-only
+/// grammar for answers).
 pub struct Recognizer {
     ps: *mut c_void,
     config: *mut c_void,
@@ -184,17 +192,45 @@ impl Recognizer {
             config,
             vocab: vocab.clone(),
         };
-        let name = cstring("commands")?;
-        let grammar = cstring(&vocab.jsgf())?;
-        // SAFETY: ps is live; both strings are NUL-terminated and copied by pocketsphinx.
-        let ok = unsafe { ps_set_jsgf_string(r.ps, name.as_ptr(), grammar.as_ptr()) } == 0
-            && unsafe { ps_set_search(r.ps, name.as_ptr()) } == 0;
-        if !ok {
+        for (name, grammar) in [
+            ("objects", vocab.jsgf_objects()),
+            ("commands", vocab.jsgf()),
+        ] {
+            let name = cstring(name)?;
+            let grammar = cstring(&grammar)?;
+            // SAFETY: ps is live; both strings are NUL-terminated and copied by pocketsphinx.
+            if unsafe { ps_set_jsgf_string(r.ps, name.as_ptr(), grammar.as_ptr()) } != 0 {
+                return Err(SpeechError::Engine(
+                    "pocketsphinx rejected a JSGF grammar".into(),
+                ));
+            }
+        }
+        let mut r = r;
+        r.listen_for(Listen::Commands)?;
+        Ok(r)
+    }
+
+    fn listen_for(&mut self, what: Listen) -> Result<()> {
+        let name = cstring(match what {
+            Listen::Commands => "commands",
+            Listen::Object => "objects",
+        })?;
+        // SAFETY: ps is live; the search was added in `new`.
+        if unsafe { ps_set_search(self.ps, name.as_ptr()) } != 0 {
             return Err(SpeechError::Engine(
-                "pocketsphinx rejected the JSGF grammar".into(),
+                "pocketsphinx could not switch grammars".into(),
             ));
         }
-        Ok(r)
+        Ok(())
+    }
+
+    /// Decodes an object name said alone (the answer to "which object is it?"); the label,
+    /// or `None` when nothing in the vocabulary matched.
+    pub fn recognize_object(&mut self, samples: &[i16]) -> Result<Option<String>> {
+        self.listen_for(Listen::Object)?;
+        let h = self.recognize(samples, 0);
+        self.listen_for(Listen::Commands)?;
+        Ok(self.vocab.parse_object(&h?.text))
     }
 
     pub fn vocabulary(&self) -> &Vocabulary {

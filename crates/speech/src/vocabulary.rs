@@ -200,6 +200,29 @@ impl Vocabulary {
         g
     }
 
+    /// The JSGF grammar of an object name said alone ("the mug", "mug"): what the robot
+    /// listens for after asking which object it is.
+    pub fn jsgf_objects(&self) -> String {
+        format!(
+            "#JSGF V1.0;\ngrammar socialteach_objects;\npublic <answer> = [the | a] <object>;\n<object> = {};\n",
+            self.objects
+                .iter()
+                .map(|o| o.spoken.as_str())
+                .collect::<Vec<_>>()
+                .join(" | ")
+        )
+    }
+
+    /// The label of an object said alone (with or without "the" / "a").
+    pub fn parse_object(&self, text: &str) -> Option<String> {
+        let t = crate::command::normalise(text);
+        let t = t
+            .strip_prefix("the ")
+            .or_else(|| t.strip_prefix("a "))
+            .unwrap_or(&t);
+        self.label(t).map(String::from)
+    }
+
     /// Parses recognised words: objects through the vocabulary, names as heard.
     pub fn parse(&self, text: &str) -> Option<crate::Command> {
         use crate::command::Slot;

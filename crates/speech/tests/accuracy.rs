@@ -183,6 +183,15 @@ fn spoken_commands_are_recognised() {
                             let ha = r.recognize(&a, 0).unwrap();
                             turn = c.answer(ha.command.as_ref(), &v);
                         }
+                        Turn::AskObject { .. } => {
+                            questions += 1;
+                            // The teacher names the object alone.
+                            let spoken = want.argument().and_then(|l| v.spoken(l)).unwrap_or("it");
+                            seed += 1;
+                            let a = speak(dir.path(), voice, &format!("the {spoken}"), noisy, seed);
+                            let label = r.recognize_object(&a).unwrap();
+                            turn = c.object(label.as_deref(), &v);
+                        }
                     }
                 };
                 t.asked += usize::from(questions > 0);
