@@ -85,8 +85,24 @@ fn sigkill_at_100_random_points_loses_nothing_committed() {
     let (src, enrol) = (d.path().join("src/025_mug"), d.path().join("enrol/025_mug"));
     // The uninterrupted run.
     let reference = d.path().join("ref");
-    let o = record_cmd(&src, &enrol, &reference).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Timed, so that the kill points scale with this machine's speed.
+    let start = std::time::Instant::now();
+    let mut child = record_cmd(&src, &enrol, &reference)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut first_commit = None;
+    for line in BufReader::new(child.stdout.take().unwrap()).lines() {
+        if line.unwrap().contains("committed") && first_commit.is_none() {
+            first_commit = Some(start.elapsed());
+        }
+    }
+    assert!(child.wait().unwrap().success());
+    let total = start.elapsed();
+    let t1 = first_commit.expect("the reference committed frames");
+    // Kill between half the start-up and a third of the way through the commits.
+    let (lo, hi) = (t1 / 2, t1 + (total - t1) / 3);
     let want = journal(&reference);
     assert_eq!(want.len(), 60);
     let annotated = want.iter().filter(|r| r.annotation.is_some()).count();
@@ -124,7 +140,8 @@ fn sigkill_at_100_random_points_loses_nothing_committed() {
             }
             ids
         });
-        let delay = Duration::from_millis(next(1500));
+        let span = (hi - lo).as_millis().max(1) as u64;
+        let delay = lo + Duration::from_millis(next(span));
         std::thread::sleep(delay);
         let finished = child.try_wait().unwrap().is_some();
         let _ = child.kill(); // SIGKILL

@@ -139,7 +139,12 @@ fn replay_into_run_learns_the_object_over_yarp() {
         let sum: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
-        assert!(sum["frames"].as_u64().unwrap() >= 140, "{sum}");
+        // Every image crossed YARP; the loop processed what it had time for (when the machine
+        // is loaded it skips to the newest frame, by design).
+        assert_eq!(sum["rgb_received"], 150, "{sum}");
+        let frames = sum["frames"].as_u64().unwrap();
+        assert_eq!(frames + sum["rgb_dropped"].as_u64().unwrap(), 150, "{sum}");
+        assert!(frames >= 50, "{sum}");
         assert_eq!(sum["bad_frames"], 0);
         assert_eq!(sum["labels"][0], "025_mug");
         let n = sum["annotations"].as_u64().unwrap();

@@ -97,6 +97,10 @@ pub struct LiveSummary {
     pub detections_sent: usize,
     pub final_state: String,
     pub train_s: Vec<(String, f64)>,
+    /// Images that arrived on rgb:i, and those replaced by a newer one before the loop took
+    /// them (the loop was busy: latest-frame semantics).
+    pub rgb_received: u64,
+    pub rgb_dropped: u64,
 }
 
 struct Rpc {
@@ -664,6 +668,9 @@ fn run_loop(
             break;
         }
     }
+    let st = inputs.rgb.stats();
+    sum.rgb_received = st.received;
+    sum.rgb_dropped = st.dropped_in;
     sum.annotations = annotations.len();
     sum.labels = learner
         .detector
