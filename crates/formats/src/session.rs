@@ -313,6 +313,30 @@ impl Session {
     }
 }
 
+/// A frame may join a session: same intrinsics, a larger id, no earlier time.
+pub(crate) fn check_append(manifest: &Manifest, frame: &Frame, path: &Path) -> Result<()> {
+    if frame.intrinsics != manifest.intrinsics {
+        return Err(FormatError::new(
+            path,
+            format!("frame {}", frame.id),
+            "intrinsics differ from the session's",
+        ));
+    }
+    if let Some(last) = manifest.frames.last() {
+        if frame.id <= last.id || frame.timestamp_s < last.timestamp_s {
+            return Err(FormatError::new(
+                path,
+                format!("frame {}", frame.id),
+                format!(
+                    "must come after frame {} (t = {} s)",
+                    last.id, last.timestamp_s
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Writes a new session folder frame by frame; the manifest is written by [`finish`](Self::finish).
 #[derive(Debug)]
 pub struct SessionWriter {
@@ -370,26 +394,7 @@ impl SessionWriter {
         truth: Option<&serde_json::Value>,
         mask: Option<&socialteach_types::Mask>,
     ) -> Result<()> {
-        let manifest_path = self.root.join(MANIFEST);
-        if frame.intrinsics != self.manifest.intrinsics {
-            return Err(FormatError::new(
-                &manifest_path,
-                format!("frame {}", frame.id),
-                "intrinsics differ from the session's",
-            ));
-        }
-        if let Some(last) = self.manifest.frames.last() {
-            if frame.id <= last.id || frame.timestamp_s < last.timestamp_s {
-                return Err(FormatError::new(
-                    &manifest_path,
-                    format!("frame {}", frame.id),
-                    format!(
-                        "must come after frame {} (t = {} s)",
-                        last.id, last.timestamp_s
-                    ),
-                ));
-            }
-        }
+        check_append(&self.manifest, frame, &self.root.join(MANIFEST))?;
         let stem = format!("{:06}", frame.id);
         let rgb = format!("rgb/{stem}.png");
         let depth = format!("depth/{stem}.png");

@@ -21,7 +21,9 @@ use socialteach_types::{BBox, Frame, Intrinsics, Skeleton};
 use crate::error::{write_atomic, FormatError, Result};
 use crate::images::{self, DepthEncoding};
 use crate::openpose;
-use crate::session::{FrameEntry, Manifest, Session, FORMAT_NAME, FORMAT_VERSION, MANIFEST};
+use crate::session::{
+    check_append, FrameEntry, Manifest, Session, FORMAT_NAME, FORMAT_VERSION, MANIFEST,
+};
 
 pub const JOURNAL: &str = "journal.jsonl";
 /// The automatic annotations, as the loop writes them (`socialteach export` reads this).
@@ -238,25 +240,7 @@ impl Store {
         events: Vec<serde_json::Value>,
     ) -> Result<()> {
         let jpath = self.root.join(JOURNAL);
-        if frame.intrinsics != self.manifest.intrinsics {
-            return Err(FormatError::new(
-                &jpath,
-                format!("frame {}", frame.id),
-                "intrinsics differ from the session's",
-            ));
-        }
-        if let Some(last) = self.manifest.frames.last() {
-            if frame.id <= last.id || frame.timestamp_s < last.timestamp_s {
-                return Err(FormatError::new(
-                    &jpath,
-                    format!("frame {}", frame.id),
-                    format!(
-                        "must come after frame {} (t = {} s)",
-                        last.id, last.timestamp_s
-                    ),
-                ));
-            }
-        }
+        check_append(&self.manifest, frame, &jpath)?;
         if let Some(a) = &annotation {
             if a.frame_id != frame.id {
                 return Err(FormatError::new(
