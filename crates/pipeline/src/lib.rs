@@ -43,6 +43,11 @@ impl PipelineError {
     }
 }
 
+/// A YARP failure as a pipeline error.
+pub(crate) fn yarp_err(e: socialteach_yarp::Error) -> PipelineError {
+    PipelineError::Input(format!("yarp: {e}"))
+}
+
 /// Writes JSON to a temporary file beside `path`, then renames it over `path`.
 pub fn write_json_atomic(path: &std::path::Path, v: &serde_json::Value) -> Result<()> {
     let text = serde_json::to_string_pretty(v).map_err(|e| PipelineError::io(path, e))?;

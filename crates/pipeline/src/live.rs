@@ -39,7 +39,7 @@ use socialteach_yarp::{Image, NameServer, PixelType, Port, PortOptions, Received
 
 use crate::machine::{Action, Command, MachineParams, Speaker, Utterance};
 use crate::teach::{Annotation, Learner, LogEvent, Method, Stepper};
-use crate::{PipelineError, Result};
+use crate::{yarp_err, PipelineError, Result};
 
 /// How the live loop runs.
 #[derive(Clone, Debug)]
@@ -162,10 +162,6 @@ impl Latest {
             None => self.queue.pop_back().inspect(|_| self.queue.clear()),
         }
     }
-}
-
-fn yarp_err(e: socialteach_yarp::Error) -> PipelineError {
-    PipelineError::Input(format!("yarp: {e}"))
 }
 
 /// Converts a YARP image to RGB.

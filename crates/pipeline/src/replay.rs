@@ -16,7 +16,7 @@ use socialteach_yarp::{NameServer, Port, PortOptions, Stamp, Value};
 
 use crate::live::faces_bottle;
 use crate::machine::GREETING;
-use crate::{PipelineError, Result};
+use crate::{yarp_err, PipelineError, Result};
 
 #[derive(Clone, Debug)]
 pub struct ReplayConfig {
@@ -55,10 +55,6 @@ pub struct ReplaySummary {
     pub late_frames: usize,
     pub heard: Vec<String>,
     pub said: Vec<String>,
-}
-
-fn yarp_err(e: socialteach_yarp::Error) -> PipelineError {
-    PipelineError::Input(format!("yarp: {e}"))
 }
 
 /// Plays `session` once (or until `stop`).
