@@ -25,5 +25,5 @@ pub use image::{Image, PixelType};
 pub use name::{check_name, conf_path, parse_registration, Contact, NameServer};
 pub use port::{
     admin_request, connect_ports, Body, Handler, Port, PortOptions, Received, Request, RpcClient,
-    Stamp, Stats,
+    Stamp, Stats, MAX_CONNECTIONS,
 };

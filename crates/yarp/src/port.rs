@@ -544,22 +544,38 @@ impl Drop for Port {
     }
 }
 
+/// Connections a port serves at once; more are closed at once (a flood cannot exhaust threads).
+pub const MAX_CONNECTIONS: usize = 256;
+
 fn accept_loop(inner: Arc<Inner>, listener: TcpListener) {
+    let live = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     for stream in listener.incoming() {
         if inner.closed.load(Ordering::SeqCst) {
             return;
         }
         let Ok(stream) = stream else { continue };
-        let inner = inner.clone();
-        let _ = std::thread::Builder::new()
+        if live.load(Ordering::SeqCst) >= MAX_CONNECTIONS {
+            log(&inner, "too many connections: refusing one");
+            continue;
+        }
+        live.fetch_add(1, Ordering::SeqCst);
+        let (inner, live) = (inner.clone(), live.clone());
+        let spawned = std::thread::Builder::new()
             .name(format!("yarp in {}", inner.name))
-            .spawn(move || {
-                if let Err(e) = serve(&inner, stream) {
-                    if !inner.closed.load(Ordering::SeqCst) {
-                        log(&inner, &format!("input connection ended: {e}"));
+            .spawn({
+                let live = live.clone();
+                move || {
+                    if let Err(e) = serve(&inner, stream) {
+                        if !inner.closed.load(Ordering::SeqCst) {
+                            log(&inner, &format!("input connection ended: {e}"));
+                        }
                     }
+                    live.fetch_sub(1, Ordering::SeqCst);
                 }
             });
+        if spawned.is_err() {
+            live.fetch_sub(1, Ordering::SeqCst);
+        }
     }
 }
 

@@ -218,6 +218,20 @@ fn hostile_peers_are_cut_off_and_the_port_keeps_serving() {
                 let e = m.bottle().unwrap_err().to_string();
                 assert!(e.contains("claims"), "{e}");
             }
+            // A flood of idle connections: the port holds at most MAX_CONNECTIONS and closes
+            // the rest at once.
+            let idle: Vec<TcpStream> = (0..socialteach_yarp::MAX_CONNECTIONS)
+                .map(|_| TcpStream::connect(addr).unwrap())
+                .collect();
+            std::thread::sleep(Duration::from_millis(300));
+            let mut extra = TcpStream::connect(addr).unwrap();
+            extra.set_read_timeout(Some(5 * SEC)).unwrap();
+            let t = Instant::now();
+            let mut b = [0u8; 1];
+            assert_eq!(extra.read(&mut b).unwrap_or(0), 0);
+            assert!(t.elapsed() < 2 * SEC, "the extra connection was kept");
+            drop(idle);
+            std::thread::sleep(Duration::from_millis(300));
             // Still serving.
             let w = Port::open(&y.ns, "/st/w", PortOptions::output()).unwrap();
             assert!(w.connect("/st/r").unwrap());
