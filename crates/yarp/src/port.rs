@@ -29,6 +29,8 @@ use std::time::{Duration, Instant};
 /// How often the keeper checks the registration and the subscriptions, and how long a broken
 /// output waits before it tries again: reconnection takes well under a second.
 pub const RETRY: Duration = Duration::from_millis(150);
+/// How often a port checks that the name server still knows it.
+pub const REGISTRATION_CHECK: Duration = Duration::from_millis(450);
 /// Connect and handshake limit for outgoing connections.
 pub const CONNECT_TIMEOUT: Duration = Duration::from_secs(1);
 /// A reader that has not acknowledged a message in this time is taken as gone.
@@ -1124,12 +1126,19 @@ fn pump(inner: &Inner, out: &Output, s: TcpStream) -> Result<()> {
 }
 
 fn keeper_loop(inner: Arc<Inner>) {
+    let mut checked = Instant::now();
     while !inner.closed.load(Ordering::SeqCst) {
         std::thread::sleep(RETRY);
         if inner.closed.load(Ordering::SeqCst) {
             return;
         }
-        // A restarted name server has forgotten us: register again.
+        resubscribe(&inner);
+        // A restarted name server has forgotten us: register again. Checked twice a second,
+        // not at every tick, to keep the name server's load low with many ports.
+        if checked.elapsed() < REGISTRATION_CHECK {
+            continue;
+        }
+        checked = Instant::now();
         match inner.ns.query(&inner.name) {
             Ok(Some(c)) if c.port == inner.addr.port() => {}
             Ok(found) => {
@@ -1146,7 +1155,6 @@ fn keeper_loop(inner: Arc<Inner>) {
             }
             Err(_) => {}
         }
-        resubscribe(&inner);
     }
 }
 

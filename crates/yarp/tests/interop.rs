@@ -81,7 +81,9 @@ fn our_writer_reaches_yarp_read() {
         let rd = y.spawn("yarp", &["read", "/r"]);
         assert!(y.wait_name("/r", 10 * SEC));
         let w = Port::open(&y.ns, "/st/w", PortOptions::output()).unwrap();
-        assert!(w.connect("/r").unwrap());
+        w.connect("/r").unwrap();
+        // A C++ port registers a moment before it listens: the output keeps trying.
+        assert!(w.wait_connected("/r", 5 * SEC));
         for line in CORPUS {
             let v = parse_text(line).unwrap();
             w.write(&v);
@@ -94,7 +96,9 @@ fn our_writer_reaches_yarp_read() {
         // An envelope (Stamp) comes through as YARP's `envelope` option prints it.
         let rd2 = y.spawn("yarp", &["read", "/r2", "envelope"]);
         assert!(y.wait_name("/r2", 10 * SEC));
-        assert!(w.connect("/r2").unwrap());
+        w.connect("/r2").unwrap();
+        // A C++ port registers a moment before it listens: the output keeps trying.
+        assert!(w.wait_connected("/r2", 5 * SEC));
         w.write_stamped(
             &parse_text("7 8").unwrap(),
             socialteach_yarp::Stamp {
@@ -217,7 +221,9 @@ fn reconnects_after_name_server_and_peer_restarts() {
         let rd = y.spawn("yarp", &["read", "/r"]);
         assert!(y.wait_name("/r", 10 * SEC));
         let w = Port::open(&y.ns, "/st/w", PortOptions::output()).unwrap();
-        assert!(w.connect("/r").unwrap());
+        w.connect("/r").unwrap();
+        // A C++ port registers a moment before it listens: the output keeps trying.
+        assert!(w.wait_connected("/r", 5 * SEC));
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         // Stream seq numbers at 50 Hz from a thread.
         let w = std::sync::Arc::new(w);

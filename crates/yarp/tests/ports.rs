@@ -21,8 +21,12 @@ fn fans_out_and_slow_readers_only_lose_frames() {
         let w = Port::open(&y.ns, "/st/w", PortOptions::output()).unwrap();
         let fast = Port::open(&y.ns, "/st/fast", PortOptions::input(1000)).unwrap();
         let slow = Port::open(&y.ns, "/st/slow", PortOptions::input(1)).unwrap();
-        assert!(w.connect("/st/fast").unwrap());
-        assert!(w.connect("/st/slow").unwrap());
+        w.connect("/st/fast").unwrap();
+        // A C++ port registers a moment before it listens: the output keeps trying.
+        assert!(w.wait_connected("/st/fast", 5 * SEC));
+        w.connect("/st/slow").unwrap();
+        // A C++ port registers a moment before it listens: the output keeps trying.
+        assert!(w.wait_connected("/st/slow", 5 * SEC));
         let n = 300;
         for i in 0..n {
             w.write(&[Value::Int(i), Value::Blob(vec![0; 10_000])]);
@@ -234,7 +238,9 @@ fn hostile_peers_are_cut_off_and_the_port_keeps_serving() {
             std::thread::sleep(Duration::from_millis(300));
             // Still serving.
             let w = Port::open(&y.ns, "/st/w", PortOptions::output()).unwrap();
-            assert!(w.connect("/st/r").unwrap());
+            w.connect("/st/r").unwrap();
+            // A C++ port registers a moment before it listens: the output keeps trying.
+            assert!(w.wait_connected("/st/r", 5 * SEC));
             w.write(&parse_text("still here").unwrap());
             let m = r.read(5 * SEC).unwrap().unwrap();
             assert_eq!(to_text(&m.bottle().unwrap()), "still here");
