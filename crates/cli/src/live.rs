@@ -12,7 +12,7 @@ use socialteach_pipeline::replay::{self, ReplayConfig};
 use socialteach_pipeline::teach::Method;
 use socialteach_yarp::NameServer;
 
-use crate::social::load_cues;
+use crate::social::CueArgs;
 use crate::Failure;
 
 fn bad(e: impl std::fmt::Display) -> Failure {
@@ -61,15 +61,8 @@ pub struct RunArgs {
     /// Port name prefix.
     #[arg(long, default_value = "/socialteach")]
     prefix: String,
-    /// A session of the teacher alone in front of the robot: their faces enrol them.
-    #[arg(long)]
-    enrol: PathBuf,
-    /// Mutual-gaze model.
-    #[arg(long, default_value = "models/mutual-gaze.json")]
-    mutual_gaze: PathBuf,
-    /// Hand-selection model.
-    #[arg(long, default_value = "models/hand-selection.json")]
-    hand_selection: PathBuf,
+    #[command(flatten)]
+    cues: CueArgs,
     /// `ours` (the object in the hand the teacher looks at) or `distance` (closest blob).
     #[arg(long, default_value = "ours")]
     method: String,
@@ -108,12 +101,8 @@ fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
 
 pub fn run(a: RunArgs) -> Result<(), Failure> {
     let ns = a.yarp.name_server("run")?;
-    let method = match a.method.as_str() {
-        "ours" => Method::Ours,
-        "distance" | "distance-based" => Method::Distance,
-        m => return Err(bad(format!("--method {m}: expected ours or distance"))),
-    };
-    let (mut cues, _) = load_cues("teacher", &a.enrol, &a.mutual_gaze, &a.hand_selection)?;
+    let method: Method = a.method.parse().map_err(bad)?;
+    let (mut cues, _) = a.cues.load()?;
     let config = LiveConfig {
         prefix: a.prefix,
         method,

@@ -10,7 +10,7 @@ use socialteach_pipeline::machine::MachineParams;
 use socialteach_pipeline::record::{record, RecordConfig};
 use socialteach_pipeline::teach::{Method, ScriptedTeacher};
 
-use crate::social::load_cues;
+use crate::social::CueArgs;
 use crate::Failure;
 
 #[derive(Args)]
@@ -18,9 +18,8 @@ pub struct RecordArgs {
     /// The frames to acquire (a recorded or simulated session, played frame by frame).
     #[arg(long = "from")]
     source: PathBuf,
-    /// A session of the teacher alone: their faces enrol them.
-    #[arg(long)]
-    enrol: PathBuf,
+    #[command(flatten)]
+    cues: CueArgs,
     /// The store folder; if it holds an interrupted recording, it is recovered and resumed.
     #[arg(long)]
     out: PathBuf,
@@ -36,10 +35,6 @@ pub struct RecordArgs {
     /// Stop after this many source frames.
     #[arg(long)]
     max_frames: Option<usize>,
-    #[arg(long, default_value = "models/mutual-gaze.json")]
-    mutual_gaze: PathBuf,
-    #[arg(long, default_value = "models/hand-selection.json")]
-    hand_selection: PathBuf,
 }
 
 fn bad(e: impl std::fmt::Display) -> Failure {
@@ -47,11 +42,7 @@ fn bad(e: impl std::fmt::Display) -> Failure {
 }
 
 pub fn run(a: RecordArgs) -> Result<(), Failure> {
-    let method = match a.method.as_str() {
-        "ours" => Method::Ours,
-        "distance" | "distance-based" => Method::Distance,
-        m => return Err(bad(format!("--method {m}: expected ours or distance"))),
-    };
+    let method: Method = a.method.parse().map_err(bad)?;
     let source = Session::open(&a.source).map_err(bad)?;
     let label = match a.label {
         Some(l) => l,
@@ -64,7 +55,7 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
             }
         },
     };
-    let (mut cues, _) = load_cues("teacher", &a.enrol, &a.mutual_gaze, &a.hand_selection)?;
+    let (mut cues, _) = a.cues.load()?;
     let (mut store, recovery) = Store::open_or_create(
         &a.out,
         &source.manifest.name,

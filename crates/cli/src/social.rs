@@ -192,15 +192,8 @@ pub struct SocialArgs {
     /// The session to run the cues on.
     #[arg(long)]
     session: PathBuf,
-    /// A session of the teacher alone in front of the robot: their visible faces enrol them.
-    #[arg(long)]
-    enrol: PathBuf,
-    /// Mutual-gaze model (`socialteach train-social mutual-gaze`).
-    #[arg(long, default_value = "models/mutual-gaze.json")]
-    mutual_gaze: PathBuf,
-    /// Hand-selection model.
-    #[arg(long, default_value = "models/hand-selection.json")]
-    hand_selection: PathBuf,
+    #[command(flatten)]
+    cues: CueArgs,
     /// Write one JSON line of cues per frame here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -257,6 +250,32 @@ pub fn enrol(
     Ok(rounds)
 }
 
+/// The teacher's enrolment and the cue models, as every command running the cues takes them.
+#[derive(Args)]
+pub struct CueArgs {
+    /// A session of the teacher alone in front of the robot: their visible faces enrol them.
+    #[arg(long)]
+    pub enrol: PathBuf,
+    /// Mutual-gaze model (`socialteach train-social mutual-gaze`).
+    #[arg(long, default_value = "models/mutual-gaze.json")]
+    pub mutual_gaze: PathBuf,
+    /// Hand-selection model.
+    #[arg(long, default_value = "models/hand-selection.json")]
+    pub hand_selection: PathBuf,
+}
+
+impl CueArgs {
+    /// The cues with the teacher enrolled, and the enrolment's rounds.
+    pub fn load(&self) -> Result<(SocialCues, serde_json::Value), Failure> {
+        load_cues(
+            "teacher",
+            &self.enrol,
+            &self.mutual_gaze,
+            &self.hand_selection,
+        )
+    }
+}
+
 pub fn load_cues(
     name: &str,
     enrol_session: &Path,
@@ -294,7 +313,7 @@ struct Tally {
 }
 
 pub fn run(a: SocialArgs) -> Result<(), Failure> {
-    let (mut cues, enrolment) = load_cues("teacher", &a.enrol, &a.mutual_gaze, &a.hand_selection)?;
+    let (mut cues, enrolment) = a.cues.load()?;
     let session = Session::open(&a.session).map_err(bad)?;
     let mut out = match &a.out {
         Some(p) => Some(std::io::BufWriter::new(

@@ -9,7 +9,7 @@ use socialteach_formats::store::{Record, Store, StoredAnnotation};
 use socialteach_social::SocialCues;
 
 use crate::machine::MachineParams;
-use crate::teach::{FrameSource, Method, NoLearner, ScriptedTeacher, Stepper};
+use crate::teach::{FrameSource, Method, ScriptedTeacher, Stepper};
 use crate::{PipelineError, Result};
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -58,16 +58,7 @@ pub fn record(
     let end = max_frames.map_or(source.len(), |m| m.min(source.len()));
     for i in 0..end {
         let (frame, skeletons, faces) = source.frame(i)?;
-        let said = teacher.speak(frame.timestamp_s);
-        let out = stepper.step(
-            cues,
-            &frame,
-            &skeletons,
-            &faces,
-            said.as_ref(),
-            &mut NoLearner,
-        )?;
-        teacher.hear(frame.timestamp_s, &out.actions[..out.first]);
+        let (_, out) = stepper.step_scripted(cues, &frame, &skeletons, &faces, teacher)?;
         let annotation = out.annotation.map(|a| StoredAnnotation {
             frame_id: a.frame_id,
             label: a.label,

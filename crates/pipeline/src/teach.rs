@@ -24,6 +24,19 @@ pub enum Method {
     Distance,
 }
 
+impl std::str::FromStr for Method {
+    type Err = String;
+
+    /// `ours`, or `distance` (`distance-based`) for the baseline.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "ours" => Ok(Method::Ours),
+            "distance" | "distance-based" => Ok(Method::Distance),
+            m => Err(format!("--method {m}: expected ours or distance")),
+        }
+    }
+}
+
 impl Method {
     pub fn name(self) -> &'static str {
         match self {
@@ -433,6 +446,24 @@ impl Stepper {
     }
 }
 
+impl Stepper {
+    /// One frame of a recorded sequence with a scripted teacher, who speaks when due and hears
+    /// the frame's actions; nothing is learnt on the way. Returns whether the teacher spoke.
+    pub fn step_scripted(
+        &mut self,
+        cues: &mut SocialCues,
+        frame: &Frame,
+        skeletons: &[Skeleton],
+        faces: &[Option<Vec<f32>>],
+        teacher: &mut ScriptedTeacher,
+    ) -> Result<(bool, StepOut)> {
+        let said = teacher.speak(frame.timestamp_s);
+        let out = self.step(cues, frame, skeletons, faces, said.as_ref(), &mut NoLearner)?;
+        teacher.hear(frame.timestamp_s, &out.actions[..out.first]);
+        Ok((said.is_some(), out))
+    }
+}
+
 /// Runs one sequence.
 pub fn teach(
     source: &dyn FrameSource,
@@ -460,21 +491,12 @@ pub fn teach(
         let (frame, skeletons, faces) = source.frame(i)?;
         let clock = std::time::Instant::now();
         let t = frame.timestamp_s;
-        let said = teacher.speak(t);
-        if said.is_some() {
-            res.command_at_s.get_or_insert(t);
-        }
         // The detector is trained by the caller from the annotations afterwards; the loop
         // goes on at once.
-        let out = stepper.step(
-            cues,
-            &frame,
-            &skeletons,
-            &faces,
-            said.as_ref(),
-            &mut NoLearner,
-        )?;
-        teacher.hear(t, &out.actions[..out.first]);
+        let (said, out) = stepper.step_scripted(cues, &frame, &skeletons, &faces, teacher)?;
+        if said {
+            res.command_at_s.get_or_insert(t);
+        }
         for a in &out.actions {
             match a {
                 Action::LookAtTeacher => {
