@@ -53,6 +53,10 @@ fn main() {
             Precision::F64
         },
         threads: p["threads"].as_u64().unwrap_or(1) as usize,
+        knm_cache_mb: std::env::var("KNM_MB")
+            .ok()
+            .map(|v| v.parse().unwrap())
+            .unwrap_or(FalkonParams::default().knm_cache_mb),
         ..Default::default()
     }
     .check()

@@ -15,12 +15,13 @@
 
 use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::BlockStructure;
-use faer::reborrow::ReborrowMut;
-use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 use rand::seq::index::sample;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
+use crate::buffer::Buffer;
 use crate::error::{LearnError, Result};
 use crate::kernel::{squared_norms, Kernel};
 use crate::{check_finite, Scalar};
@@ -175,48 +176,25 @@ impl ValidFalkonParams {
         let kernel = Kernel::gaussian_sigma(p.sigma)?;
         let c = Mat::<T>::from_fn(m, x.ncols(), |i, j| x[(idx[i], j)]);
 
-        let (l, la) = preconditioner(p, kernel, c.as_ref(), par)?;
-        let lam = T::from_f64(p.lambda);
-
-        let knm = KnM::new(x, c.as_ref(), kernel, p.knm_cache_mb, par, p.threads.max(1));
+        let pre = Preconditioner::new(p, kernel, c.as_ref(), par)?;
+        let (knm, mut b) = KnM::new(x, c.as_ref(), kernel, p.knm_cache_mb, p.threads.max(1), y);
         let inv_n = T::one() / T::from_f64(n as f64);
-        let k = y.ncols();
-
-        // Right-hand side: A'^-1 T'^-1 K_nM' y / n.
-        let mut b = knm.t_mul(y, par);
         scale(b.as_mut(), inv_n);
-        l.solve_lower_triangular_in_place(b.as_mut());
-        la.solve_lower_triangular_in_place(b.as_mut());
-
-        let bhb = |u: MatRef<'_, T>| -> Mat<T> {
-            // v = A^-1 u (A = la' upper), w = T^-1 v (T = l' upper).
-            let mut v = u.to_owned();
-            la.transpose().solve_upper_triangular_in_place(v.as_mut());
-            let mut w = v.clone();
-            l.transpose().solve_upper_triangular_in_place(w.as_mut());
-            let mut z = knm.t_mul_mul(w.as_ref(), par);
-            scale(z.as_mut(), inv_n);
-            l.solve_lower_triangular_in_place(z.as_mut());
-            // + lambda v, then A'^-1.
-            for j in 0..k {
-                for i in 0..m {
-                    z[(i, j)] += lam * v[(i, j)];
-                }
-            }
-            la.solve_lower_triangular_in_place(z.as_mut());
-            z
+        let b = pre.rhs(b);
+        let bhb = |u: MatRef<'_, T>| {
+            pre.apply(u, |w| {
+                let mut z = knm.t_mul_mul(w);
+                scale(z.as_mut(), inv_n);
+                z
+            })
         };
-
-        let (mut beta, iterations) = conjugate_gradient(&bhb, b, None, p.maxiter, p.tol);
-        // alpha = T^-1 A^-1 beta.
-        la.transpose()
-            .solve_upper_triangular_in_place(beta.as_mut());
-        l.transpose().solve_upper_triangular_in_place(beta.as_mut());
+        let (beta, iterations) = conjugate_gradient(&bhb, b, None, p.maxiter, p.tol);
+        let alpha = pre.alpha(&beta);
         Ok(FalkonModel {
             kernel,
             precision: self.0.precision,
             centres: Mat::from_fn(m, x.ncols(), |i, j| c[(i, j)].to_f64()),
-            alpha: Mat::from_fn(m, k, |i, j| beta[(i, j)].to_f64()),
+            alpha: Mat::from_fn(m, alpha.ncols(), |i, j| alpha[(i, j)].to_f64()),
             centre_indices: idx,
             iterations,
         })
@@ -337,43 +315,112 @@ struct KnM<'a, T: Scalar> {
     x_sq: Vec<T>,
     c_sq: Vec<T>,
     kernel: Kernel,
-    full: Option<Mat<T>>,
+    /// In memory: one transposed (`M x len`, column-major) slice of samples per thread,
+    /// `(first sample, len, values)`, each allocated and written by the thread that reads it,
+    /// in a [`Buffer`] (zeroed by the system on first touch, in huge pages where it can).
+    full: Option<Vec<Slice<T>>>,
     /// Rows per block when recomputing.
     block: usize,
     threads: usize,
 }
 
+/// `K_nM'` for samples `start..start + len`, `M x len` column-major.
+struct Slice<T> {
+    start: usize,
+    len: usize,
+    values: Buffer<T>,
+}
+
 impl<'a, T: Scalar> KnM<'a, T> {
+    /// The kernel between samples `x` and centres `c`, and `K_nM' y` computed on the way
+    /// (while each block of the kernel is still in cache).
     fn new(
         x: MatRef<'a, T>,
         c: MatRef<'a, T>,
         kernel: Kernel,
         cache_mb: f64,
-        par: Par,
         threads: usize,
-    ) -> Self {
+        y: MatRef<'_, T>,
+    ) -> (Self, Mat<T>) {
         let bytes = (x.nrows() * c.nrows() * std::mem::size_of::<T>()) as f64;
-        let x_sq = squared_norms(x);
-        let c_sq = squared_norms(c);
-        // Stored transposed (M x n, column-major) so that a block of samples is contiguous.
-        let full = (bytes <= cache_mb * 1024.0 * 1024.0).then(|| {
-            let mut k = Mat::<T>::zeros(c.nrows(), x.nrows());
-            kernel.matrix_into(c, x, &c_sq, &x_sq, k.as_mut(), par);
-            k
-        });
-        // Recomputed blocks of about 16 MiB per thread.
-        let block = ((16.0 * 1024.0 * 1024.0)
-            / (c.nrows().max(1) * std::mem::size_of::<T>()) as f64) as usize;
-        Self {
+        let n = x.nrows();
+        let mut knm = Self {
             x,
             c,
-            x_sq,
-            c_sq,
+            x_sq: squared_norms(x),
+            c_sq: squared_norms(c),
             kernel,
-            full,
-            block: block.max(1),
+            full: None,
+            // Recomputed blocks of about 16 MiB per thread.
+            block: (((16.0 * 1024.0 * 1024.0)
+                / (c.nrows().max(1) * std::mem::size_of::<T>()) as f64)
+                as usize)
+                .max(1),
             threads,
+        };
+        if bytes > cache_mb * 1024.0 * 1024.0 {
+            let kty = knm.t_mul(y);
+            return (knm, kty);
         }
+        let threads = threads.min(n).max(1);
+        let per = n.div_ceil(threads);
+        let rows = knm.cache_rows();
+        let this = &knm;
+        let build = move |start: usize| -> (Slice<T>, Mat<T>) {
+            let len = per.min(n - start);
+            let m = this.c.nrows();
+            // Allocated here so that the first touch of its pages is spread over the threads.
+            let mut values = Buffer::<T>::zeroed(m * len);
+            let mut block = MatMut::from_column_major_slice_mut(values.as_mut_slice(), m, len);
+            let mut kty = Mat::<T>::zeros(m, y.ncols());
+            for s in (0..len).step_by(rows) {
+                let l = rows.min(len - s);
+                let mut kb = block.rb_mut().subcols_mut(s, l);
+                this.kernel.matrix_into(
+                    this.c,
+                    this.x.subrows(start + s, l),
+                    &this.c_sq,
+                    &this.x_sq[start + s..start + s + l],
+                    kb.rb_mut(),
+                    Par::Seq,
+                );
+                matmul(
+                    kty.as_mut(),
+                    Accum::Add,
+                    block.rb().subcols(s, l),
+                    y.subrows(start + s, l),
+                    T::one(),
+                    Par::Seq,
+                );
+            }
+            (Slice { start, len, values }, kty)
+        };
+        let starts: Vec<usize> = (0..n).step_by(per).collect();
+        let parts: Vec<(Slice<T>, Mat<T>)> = if starts.len() == 1 {
+            vec![build(0)]
+        } else {
+            std::thread::scope(|s| {
+                let handles: Vec<_> = starts
+                    .iter()
+                    .map(|&st| s.spawn(move || build(st)))
+                    .collect();
+                handles.into_iter().filter_map(|h| h.join().ok()).collect()
+            })
+        };
+        let mut kty = Mat::<T>::zeros(c.nrows(), y.ncols());
+        let mut full = Vec::with_capacity(parts.len());
+        for (chunk, part) in parts {
+            kty += part;
+            full.push(chunk);
+        }
+        knm.full = Some(full);
+        (knm, kty)
+    }
+
+    /// Samples per block of an in-memory `K_nM`: ~256 KiB, so a block stays in cache
+    /// between its two uses.
+    fn cache_rows(&self) -> usize {
+        ((256 * 1024) / (self.c.nrows().max(1) * std::mem::size_of::<T>())).max(8)
     }
 
     /// Sum over blocks `b` of samples of `f(K_b', first sample of b, acc)`, where `K_b'` is the
@@ -386,27 +433,42 @@ impl<'a, T: Scalar> KnM<'a, T> {
     ) -> Mat<T> {
         let n = self.x.nrows();
         let m = self.c.nrows();
-        // In memory: blocks of ~256 KiB so that K_b stays in cache between its two uses.
-        let rows = if self.full.is_some() {
-            ((256 * 1024) / (m.max(1) * std::mem::size_of::<T>())).max(8)
-        } else {
-            self.block
-        };
-        let starts: Vec<usize> = (0..n).step_by(rows).collect();
-        let threads = self.threads.min(starts.len()).max(1);
-        let per = starts.len().div_ceil(threads);
-        let work = |chunk: &[usize]| {
-            let mut acc = Mat::<T>::zeros(m, k);
-            let mut buf = if self.full.is_none() {
-                Some(Mat::<T>::zeros(m, rows.min(n)))
-            } else {
-                None
-            };
-            for &start in chunk {
-                let len = rows.min(n - start);
-                match (&self.full, buf.as_mut()) {
-                    (Some(full), _) => f(full.as_ref().subcols(start, len), start, acc.as_mut()),
-                    (None, Some(buf)) => {
+        let f = &f;
+        let parts: Vec<Mat<T>> = match &self.full {
+            Some(full) => {
+                let rows = self.cache_rows();
+                let work = move |slice: &Slice<T>| {
+                    let block =
+                        MatRef::from_column_major_slice(slice.values.as_slice(), m, slice.len);
+                    let mut acc = Mat::<T>::zeros(m, k);
+                    for s in (0..block.ncols()).step_by(rows) {
+                        let len = rows.min(block.ncols() - s);
+                        f(block.subcols(s, len), slice.start + s, acc.as_mut());
+                    }
+                    acc
+                };
+                if full.len() == 1 {
+                    full.iter().map(work).collect()
+                } else {
+                    std::thread::scope(|s| {
+                        let handles: Vec<_> = full
+                            .iter()
+                            .map(|chunk| s.spawn(move || work(chunk)))
+                            .collect();
+                        handles.into_iter().filter_map(|h| h.join().ok()).collect()
+                    })
+                }
+            }
+            None => {
+                let rows = self.block;
+                let starts: Vec<usize> = (0..n).step_by(rows).collect();
+                let threads = self.threads.min(starts.len()).max(1);
+                let per = starts.len().div_ceil(threads);
+                let work = move |chunk: &[usize]| {
+                    let mut acc = Mat::<T>::zeros(m, k);
+                    let mut buf = Mat::<T>::zeros(m, rows.min(n));
+                    for &start in chunk {
+                        let len = rows.min(n - start);
                         let mut kb = buf.as_mut().subcols_mut(0, len);
                         self.kernel.matrix_into(
                             self.c,
@@ -418,22 +480,22 @@ impl<'a, T: Scalar> KnM<'a, T> {
                         );
                         f(buf.as_ref().subcols(0, len), start, acc.as_mut());
                     }
-                    (None, None) => {}
+                    acc
+                };
+                if threads == 1 {
+                    vec![work(&starts)]
+                } else {
+                    std::thread::scope(|s| {
+                        let handles: Vec<_> = starts
+                            .chunks(per)
+                            .map(|chunk| s.spawn(move || work(chunk)))
+                            .collect();
+                        handles.into_iter().filter_map(|h| h.join().ok()).collect()
+                    })
                 }
             }
-            acc
         };
-        let mut parts: Vec<Mat<T>> = if threads == 1 {
-            vec![work(&starts)]
-        } else {
-            std::thread::scope(|s| {
-                let handles: Vec<_> = starts
-                    .chunks(per)
-                    .map(|chunk| s.spawn(move || work(chunk)))
-                    .collect();
-                handles.into_iter().filter_map(|h| h.join().ok()).collect()
-            })
-        };
+        let mut parts = parts;
         let mut out = parts.pop().unwrap_or_else(|| Mat::<T>::zeros(m, k));
         for p in parts {
             out += p;
@@ -442,7 +504,7 @@ impl<'a, T: Scalar> KnM<'a, T> {
     }
 
     /// `K_nM' y`.
-    fn t_mul(&self, y: MatRef<'_, T>, _par: Par) -> Mat<T> {
+    fn t_mul(&self, y: MatRef<'_, T>) -> Mat<T> {
         self.reduce_blocks(y.ncols(), |kbt, start, acc| {
             matmul(
                 acc,
@@ -456,7 +518,7 @@ impl<'a, T: Scalar> KnM<'a, T> {
     }
 
     /// `K_nM' K_nM w`, each block used twice while it is in cache.
-    fn t_mul_mul(&self, w: MatRef<'_, T>, _par: Par) -> Mat<T> {
+    fn t_mul_mul(&self, w: MatRef<'_, T>) -> Mat<T> {
         self.reduce_blocks(w.ncols(), |kbt, _, acc| {
             let mut t = Mat::<T>::zeros(kbt.ncols(), w.ncols());
             matmul(
@@ -518,21 +580,74 @@ mod tests {
             sigma: 0.3,
             lambda: 1e-4,
             centres: Centres::Uniform { m: 40, seed: 2 },
+            // Converged far below the default tolerance, so that sums taken in another order
+            // (other block and thread splits) cannot stop CG at another iterate.
+            maxiter: 500,
+            tol: 1e-13,
             ..Default::default()
         };
         let a = base.check().unwrap().fit(x.as_ref(), y.as_ref()).unwrap();
-        let b = FalkonParams {
-            knm_cache_mb: 1e-4,
-            ..base
+        // Blocked and in memory, on 1 to 3 threads (300 samples do not split evenly by 3).
+        let pa = a.predict(x.as_ref()).unwrap();
+        for (cache, threads) in [(1e-4, 1), (1e-4, 2), (2048.0, 2), (2048.0, 3), (1e-4, 3)] {
+            let b = FalkonParams {
+                knm_cache_mb: cache,
+                threads,
+                ..base.clone()
+            }
+            .check()
+            .unwrap()
+            .fit(x.as_ref(), y.as_ref())
+            .unwrap();
+            let pb = b.predict(x.as_ref()).unwrap();
+            for i in 0..x.nrows() {
+                assert!(
+                    (pa[(i, 0)] - pb[(i, 0)]).abs() < 1e-9,
+                    "cache {cache} MB, {threads} threads: {} vs {}",
+                    pa[(i, 0)],
+                    pb[(i, 0)]
+                );
+            }
         }
-        .check()
-        .unwrap()
-        .fit(x.as_ref(), y.as_ref())
-        .unwrap();
-        for i in 0..40 {
-            assert!(
-                (a.alpha[(i, 0)] - b.alpha[(i, 0)]).abs() < 1e-8 * (1.0 + a.alpha[(i, 0)].abs())
-            );
+    }
+
+    #[test]
+    fn column_sweeps_equal_faer_solves() {
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
+        use rand::Rng;
+        let m = 37;
+        // A well-conditioned lower factor; its upper triangle holds junk that must be ignored.
+        let l = Mat::from_fn(m, m, |i, j| {
+            if i == j {
+                2.0 + rng.random::<f64>()
+            } else {
+                rng.random::<f64>() - 0.5
+            }
+        });
+        let mut lower = l.clone();
+        for j in 1..m {
+            for i in 0..j {
+                lower[(i, j)] = 0.0;
+            }
+        }
+        for k in [1, 3, 6] {
+            let b = Mat::from_fn(m, k, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+            let mut ours = b.clone();
+            lower_solve(lower.as_ref(), ours.as_mut());
+            let mut theirs = b.clone();
+            lower.solve_lower_triangular_in_place(theirs.as_mut());
+            let mut ours_t = b.clone();
+            lower_t_solve(lower.as_ref(), ours_t.as_mut());
+            let mut theirs_t = b.clone();
+            lower
+                .transpose()
+                .solve_upper_triangular_in_place(theirs_t.as_mut());
+            for j in 0..k {
+                for i in 0..m {
+                    assert!((ours[(i, j)] - theirs[(i, j)]).abs() < 1e-12, "k {k}");
+                    assert!((ours_t[(i, j)] - theirs_t[(i, j)]).abs() < 1e-12, "k {k}");
+                }
+            }
         }
     }
 
@@ -580,58 +695,241 @@ mod tests {
 }
 
 /// The FALKON preconditioner for centres `c`: the lower factors of
-/// `T = chol(K_MM + jitter M I)` (as `L = T'`) and `A = chol(T T' / M + lambda I)`.
-fn preconditioner<T: Scalar>(
-    p: &FalkonParams,
-    kernel: Kernel,
-    c: MatRef<'_, T>,
-    par: Par,
-) -> Result<(Mat<T>, Mat<T>)> {
-    let m = c.nrows();
-    let mut kmm = kernel.matrix(c, c, par);
-    let default_jitter = if std::mem::size_of::<T>() == 4 {
-        1e-5
-    } else {
-        1e-13
-    };
-    let jitter = T::from_f64(p.jitter.unwrap_or(default_jitter) * m as f64);
-    for i in 0..m {
-        kmm[(i, i)] += jitter;
-    }
-    let l = kmm
-        .llt(Side::Lower)
-        .map_err(|_| LearnError::NotPositiveDefinite {
+/// `T = chol(K_MM + jitter M I)` (as `l = T'`) and `A = chol(T T' / M + lambda I)` (as
+/// `la = A'`), and `lambda`.
+#[derive(Clone, Debug)]
+struct Preconditioner<T: Scalar> {
+    m: usize,
+    l: Buffer<T>,
+    la: Buffer<T>,
+    lambda: T,
+}
+
+impl<T: Scalar> Preconditioner<T> {
+    fn new(p: &FalkonParams, kernel: Kernel, c: MatRef<'_, T>, par: Par) -> Result<Self> {
+        let m = c.nrows();
+        let c_sq = squared_norms(c);
+        let mut kmm = Buffer::<T>::zeroed(m * m);
+        let mut kmm_mat = MatMut::from_column_major_slice_mut(kmm.as_mut_slice(), m, m);
+        kernel.matrix_into(c, c, &c_sq, &c_sq, kmm_mat.rb_mut(), par);
+        let default_jitter = if std::mem::size_of::<T>() == 4 {
+            1e-5
+        } else {
+            1e-13
+        };
+        let jitter = T::from_f64(p.jitter.unwrap_or(default_jitter) * m as f64);
+        for i in 0..m {
+            kmm_mat[(i, i)] += jitter;
+        }
+        cholesky_lower(kmm_mat, par).map_err(|_| LearnError::NotPositiveDefinite {
             what: "K_MM + jitter",
             hint: "raise the jitter, use f64, or avoid duplicate centres",
-        })?
-        .L()
-        .to_owned();
-    // Only the lower triangle of T T' / M = L' L / M is formed and read.
-    let mut s = Mat::<T>::zeros(m, m);
-    faer::linalg::matmul::triangular::matmul(
-        s.as_mut(),
-        BlockStructure::TriangularLower,
-        Accum::Replace,
-        l.transpose(),
-        BlockStructure::TriangularUpper,
-        l.as_ref(),
-        BlockStructure::TriangularLower,
-        T::one() / T::from_f64(m as f64),
-        par,
-    );
-    let lam = T::from_f64(p.lambda);
-    for i in 0..m {
-        s[(i, i)] += lam;
-    }
-    let la = s
-        .llt(Side::Lower)
-        .map_err(|_| LearnError::NotPositiveDefinite {
+        })?;
+        let l = kmm;
+        let l_mat = MatRef::from_column_major_slice(l.as_slice(), m, m);
+        // Only the lower triangle of T T' / M = L' L / M is formed and read.
+        let mut s = Buffer::<T>::zeroed(m * m);
+        let mut s_mat = MatMut::from_column_major_slice_mut(s.as_mut_slice(), m, m);
+        faer::linalg::matmul::triangular::matmul(
+            s_mat.rb_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Replace,
+            l_mat.transpose(),
+            BlockStructure::TriangularUpper,
+            l_mat,
+            BlockStructure::TriangularLower,
+            T::one() / T::from_f64(m as f64),
+            par,
+        );
+        let lam = T::from_f64(p.lambda);
+        for i in 0..m {
+            s_mat[(i, i)] += lam;
+        }
+        cholesky_lower(s_mat, par).map_err(|_| LearnError::NotPositiveDefinite {
             what: "T T'/M + lambda I",
             hint: "raise lambda",
-        })?
-        .L()
-        .to_owned();
-    Ok((l, la))
+        })?;
+        Ok(Self {
+            m,
+            l,
+            la: s,
+            lambda: lam,
+        })
+    }
+
+    /// `T'`, lower triangular.
+    fn l(&self) -> MatRef<'_, T> {
+        MatRef::from_column_major_slice(self.l.as_slice(), self.m, self.m)
+    }
+
+    /// `A'`, lower triangular.
+    fn la(&self) -> MatRef<'_, T> {
+        MatRef::from_column_major_slice(self.la.as_slice(), self.m, self.m)
+    }
+
+    /// The right-hand side `A'^-1 T'^-1 rhs` from `rhs = K_nM' y / n`.
+    fn rhs(&self, mut b: Mat<T>) -> Mat<T> {
+        lower_solve(self.l(), b.as_mut());
+        lower_solve(self.la(), b.as_mut());
+        b
+    }
+
+    /// The preconditioned operator applied to `u`:
+    /// `A'^-1 (T'^-1 kk(T^-1 A^-1 u) + lambda A^-1 u)`, where `kk(w) = K_nM' K_nM w / n`.
+    fn apply(&self, u: MatRef<'_, T>, kk: impl Fn(MatRef<'_, T>) -> Mat<T>) -> Mat<T> {
+        let mut v = u.to_owned();
+        lower_t_solve(self.la(), v.as_mut());
+        let mut w = v.clone();
+        lower_t_solve(self.l(), w.as_mut());
+        let mut z = kk(w.as_ref());
+        lower_solve(self.l(), z.as_mut());
+        for j in 0..z.ncols() {
+            for i in 0..z.nrows() {
+                z[(i, j)] += self.lambda * v[(i, j)];
+            }
+        }
+        lower_solve(self.la(), z.as_mut());
+        z
+    }
+
+    /// The coefficients `alpha = T^-1 A^-1 beta`.
+    fn alpha(&self, beta: &Mat<T>) -> Mat<T> {
+        let mut a = beta.clone();
+        lower_t_solve(self.la(), a.as_mut());
+        lower_t_solve(self.l(), a.as_mut());
+        a
+    }
+}
+
+/// Replaces the lower triangle of the symmetric matrix `a` by its Cholesky factor and zeroes
+/// the upper triangle, in place (faer's `llt` would copy the matrix in and the factor out).
+fn cholesky_lower<T: Scalar>(mut a: MatMut<'_, T>, par: Par) -> std::result::Result<(), ()> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::cholesky::llt::factor;
+    let n = a.nrows();
+    let mut mem = MemBuffer::new(factor::cholesky_in_place_scratch::<T>(
+        n,
+        par,
+        Default::default(),
+    ));
+    factor::cholesky_in_place(
+        a.rb_mut(),
+        Default::default(),
+        par,
+        MemStack::new(&mut mem),
+        Default::default(),
+    )
+    .map_err(|_| ())?;
+    for j in 1..n {
+        for i in 0..j {
+            a[(i, j)] = T::zero();
+        }
+    }
+    Ok(())
+}
+
+/// Solves `l x = b` in place for lower-triangular `l`. A few columns are solved one by one
+/// with contiguous, vectorised column sweeps (faer's blocked solver is several times slower
+/// for one right-hand side, which is what every CG iteration has); more go to faer.
+fn lower_solve<T: Scalar>(l: MatRef<'_, T>, mut b: MatMut<'_, T>) {
+    if b.ncols() > SWEEP_MAX_COLUMNS {
+        l.solve_lower_triangular_in_place(b);
+        return;
+    }
+    for j in 0..b.ncols() {
+        pulp::Arch::new().dispatch(Sweep {
+            l,
+            x: b.rb_mut().col_mut(j),
+            transposed: false,
+        });
+    }
+}
+
+/// Solves `l' x = b` in place for lower-triangular `l` (so `l'` is upper triangular).
+fn lower_t_solve<T: Scalar>(l: MatRef<'_, T>, mut b: MatMut<'_, T>) {
+    if b.ncols() > SWEEP_MAX_COLUMNS {
+        l.transpose().solve_upper_triangular_in_place(b);
+        return;
+    }
+    for j in 0..b.ncols() {
+        pulp::Arch::new().dispatch(Sweep {
+            l,
+            x: b.rb_mut().col_mut(j),
+            transposed: true,
+        });
+    }
+}
+
+/// Right-hand sides up to this many columns are solved by [`Sweep`].
+const SWEEP_MAX_COLUMNS: usize = 4;
+
+/// One triangular solve with one right-hand side, by columns of the column-major `l`:
+/// forward substitution as axpy updates, or back substitution of `l'` as dot products.
+struct Sweep<'a, 'b, T: Scalar> {
+    l: MatRef<'a, T>,
+    x: faer::ColMut<'b, T>,
+    transposed: bool,
+}
+
+impl<T: Scalar> pulp::WithSimd for Sweep<'_, '_, T> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let Sweep {
+            l,
+            mut x,
+            transposed,
+        } = self;
+        let m = l.nrows();
+        // A copy of one column (M values) costs nothing next to the M^2 / 2 of the sweep.
+        let mut xs: Vec<T> = (0..m).map(|i| x[i]).collect();
+        let col = |j: usize| -> Vec<T> { (0..m).map(|i| l[(i, j)]).collect() };
+        for step in 0..m {
+            let j = if transposed { m - 1 - step } else { step };
+            let column = l.col(j);
+            let stored;
+            let cj: &[T] = match column.try_as_col_major() {
+                Some(c) => c.as_slice(),
+                None => {
+                    stored = col(j);
+                    &stored
+                }
+            };
+            let (head, tail) = xs.split_at_mut(j + 1);
+            let below = &cj[j + 1..];
+            if transposed {
+                head[j] = (head[j] - dot(below, tail)) / cj[j];
+            } else {
+                head[j] /= cj[j];
+                let xj = head[j];
+                for (t, &v) in tail.iter_mut().zip(below) {
+                    *t -= xj * v;
+                }
+            }
+        }
+        for (i, v) in xs.iter().enumerate() {
+            x[i] = *v;
+        }
+    }
+}
+
+/// `a . b` with eight partial sums, so that the loop vectorises.
+#[inline(always)]
+fn dot<T: Scalar>(a: &[T], b: &[T]) -> T {
+    let mut acc = [T::zero(); 8];
+    let (a8, ar) = a.split_at(a.len() - a.len() % 8);
+    let (b8, br) = b.split_at(a8.len());
+    for (ca, cb) in a8.chunks_exact(8).zip(b8.chunks_exact(8)) {
+        for k in 0..8 {
+            acc[k] += ca[k] * cb[k];
+        }
+    }
+    let mut sum = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (&va, &vb) in ar.iter().zip(br) {
+        sum += va * vb;
+    }
+    sum
 }
 
 /// Conjugate gradient on `H beta = b` with `H` applied by `h`, one set of scalars per column,
@@ -701,9 +999,7 @@ fn conjugate_gradient<T: Scalar>(
 pub struct FixedCentres<T: Scalar> {
     pub kernel: Kernel,
     pub centres: Mat<T>,
-    l: Mat<T>,
-    la: Mat<T>,
-    lambda: T,
+    pre: Preconditioner<T>,
     par: Par,
 }
 
@@ -723,14 +1019,11 @@ impl<T: Scalar> FixedCentres<T> {
             Par::Seq
         };
         let kernel = Kernel::gaussian_sigma(p.sigma)?;
-        let (l, la) = preconditioner(p, kernel, centres, par)?;
-        let lambda = T::from_f64(p.lambda);
+        let pre = Preconditioner::new(p, kernel, centres, par)?;
         Ok(Self {
             kernel,
             centres: centres.to_owned(),
-            l,
-            la,
-            lambda,
+            pre,
             par,
         })
     }
@@ -763,35 +1056,24 @@ impl<T: Scalar> FixedCentres<T> {
         }
         let par = self.par;
         let inv_n = T::one() / T::from_f64(n as f64);
-        let (l, la, lam) = (&self.l, &self.la, self.lambda);
         let mut b = Mat::<T>::zeros(m, k);
         matmul(b.as_mut(), Accum::Replace, knm.transpose(), y, inv_n, par);
-        l.solve_lower_triangular_in_place(b.as_mut());
-        la.solve_lower_triangular_in_place(b.as_mut());
-        let bhb = |u: MatRef<'_, T>| -> Mat<T> {
-            let mut v = u.to_owned();
-            la.transpose().solve_upper_triangular_in_place(v.as_mut());
-            let mut w = v.clone();
-            l.transpose().solve_upper_triangular_in_place(w.as_mut());
-            let mut kw = Mat::<T>::zeros(n, k);
-            matmul(kw.as_mut(), Accum::Replace, knm, w.as_ref(), T::one(), par);
-            let mut z = Mat::<T>::zeros(m, k);
-            matmul(
-                z.as_mut(),
-                Accum::Replace,
-                knm.transpose(),
-                kw.as_ref(),
-                inv_n,
-                par,
-            );
-            l.solve_lower_triangular_in_place(z.as_mut());
-            for j in 0..k {
-                for i in 0..m {
-                    z[(i, j)] += lam * v[(i, j)];
-                }
-            }
-            la.solve_lower_triangular_in_place(z.as_mut());
-            z
+        let b = self.pre.rhs(b);
+        let bhb = |u: MatRef<'_, T>| {
+            self.pre.apply(u, |w| {
+                let mut kw = Mat::<T>::zeros(n, k);
+                matmul(kw.as_mut(), Accum::Replace, knm, w, T::one(), par);
+                let mut z = Mat::<T>::zeros(m, k);
+                matmul(
+                    z.as_mut(),
+                    Accum::Replace,
+                    knm.transpose(),
+                    kw.as_ref(),
+                    inv_n,
+                    par,
+                );
+                z
+            })
         };
         let (beta, iterations) = conjugate_gradient(&bhb, b, warm, maxiter, tol);
         Ok((beta, iterations))
@@ -813,14 +1095,7 @@ impl<T: Scalar> FixedCentres<T> {
     }
 
     fn alpha(&self, beta: &Mat<T>) -> Mat<T> {
-        let mut a = beta.clone();
-        self.la
-            .transpose()
-            .solve_upper_triangular_in_place(a.as_mut());
-        self.l
-            .transpose()
-            .solve_upper_triangular_in_place(a.as_mut());
-        a
+        self.pre.alpha(beta)
     }
 
     /// The model for `beta`.

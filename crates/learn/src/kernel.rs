@@ -93,70 +93,25 @@ impl Kernel {
             );
         }
         if let Kernel::Rbf { gamma } = self {
-            let g = T::from_f64(*gamma);
-            let rbf = |mut block: faer::MatMut<'_, T>, col0: usize| {
-                let mut arg = vec![0.0f64; block.nrows()];
-                let a_cols: Vec<Vec<f64>> = if direct {
-                    (0..a.ncols())
-                        .map(|k| (0..a.nrows()).map(|i| a[(i, k)].to_f64()).collect())
-                        .collect()
-                } else {
-                    Vec::new()
-                };
-                // One run-time-dispatched region so every loop below is compiled for the CPU.
-                pulp::Arch::new().dispatch(
-                    #[inline(always)]
-                    || {
-                        for j in 0..block.ncols() {
-                            let mut col = block.rb_mut().col_mut(j);
-                            if direct {
-                                arg.fill(0.0);
-                                for (k, ak) in a_cols.iter().enumerate() {
-                                    let bk = b[(col0 + j, k)].to_f64();
-                                    for (acc, &v) in arg.iter_mut().zip(ak) {
-                                        *acc += (v - bk) * (v - bk);
-                                    }
-                                }
-                                let gf = g.to_f64();
-                                for acc in arg.iter_mut() {
-                                    *acc *= -gf;
-                                }
-                            } else {
-                                let bj = b_sq[col0 + j];
-                                match col.rb_mut().try_as_col_major_mut() {
-                                    Some(c) => {
-                                        for ((a, &dot), &asq) in
-                                            arg.iter_mut().zip(c.as_slice_mut().iter()).zip(a_sq)
-                                        {
-                                            *a = -(g * (asq + bj - (dot + dot)).max(T::zero()))
-                                                .to_f64();
-                                        }
-                                    }
-                                    None => {
-                                        for (i, a) in arg.iter_mut().enumerate() {
-                                            let dot = col[i];
-                                            *a = -(g * (a_sq[i] + bj - (dot + dot)).max(T::zero()))
-                                                .to_f64();
-                                        }
-                                    }
-                                }
-                            }
-                            exp_kernel(&mut arg);
-                            match col.rb_mut().try_as_col_major_mut() {
-                                Some(c) => {
-                                    for (o, a) in c.as_slice_mut().iter_mut().zip(&arg) {
-                                        *o = T::from_f64(*a);
-                                    }
-                                }
-                                None => {
-                                    for (i, a) in arg.iter().enumerate() {
-                                        col[i] = T::from_f64(*a);
-                                    }
-                                }
-                            }
-                        }
-                    },
-                );
+            let a_cols: Vec<Vec<f64>> = if direct {
+                (0..a.ncols())
+                    .map(|k| (0..a.nrows()).map(|i| a[(i, k)].to_f64()).collect())
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let rbf = |block: faer::MatMut<'_, T>, col0: usize| {
+                // One run-time-dispatched operation so every loop of the block is compiled
+                // for the CPU (a closure passed to `dispatch` is not reliably inlined there).
+                pulp::Arch::new().dispatch(RbfBlock {
+                    block,
+                    col0,
+                    gamma: *gamma,
+                    a_cols: direct.then_some(a_cols.as_slice()),
+                    a_sq,
+                    b,
+                    b_sq,
+                });
             };
             let threads = par.degree().max(1);
             let cols = out.ncols();
@@ -182,6 +137,86 @@ impl Kernel {
     }
 }
 
+/// The RBF values of one block of columns of a kernel matrix: from the squared distances
+/// computed directly (`a_cols`, the columns of `a`) or from the dot products already in
+/// `block`.
+struct RbfBlock<'a, 'b, T: Scalar> {
+    block: faer::MatMut<'b, T>,
+    col0: usize,
+    gamma: f64,
+    a_cols: Option<&'a [Vec<f64>]>,
+    a_sq: &'a [T],
+    b: MatRef<'a, T>,
+    b_sq: &'a [T],
+}
+
+impl<T: Scalar> pulp::WithSimd for RbfBlock<'_, '_, T> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let RbfBlock {
+            mut block,
+            col0,
+            gamma,
+            a_cols,
+            a_sq,
+            b,
+            b_sq,
+        } = self;
+        let g = T::from_f64(gamma);
+        let mut arg = vec![0.0f64; block.nrows()];
+        for j in 0..block.ncols() {
+            let mut col = block.rb_mut().col_mut(j);
+            match a_cols {
+                Some(a_cols) => {
+                    arg.fill(0.0);
+                    for (k, ak) in a_cols.iter().enumerate() {
+                        let bk = b[(col0 + j, k)].to_f64();
+                        for (acc, &v) in arg.iter_mut().zip(ak) {
+                            *acc += (v - bk) * (v - bk);
+                        }
+                    }
+                    for acc in arg.iter_mut() {
+                        *acc *= -gamma;
+                    }
+                }
+                None => {
+                    let bj = b_sq[col0 + j];
+                    match col.rb_mut().try_as_col_major_mut() {
+                        Some(c) => {
+                            for ((a, &dot), &asq) in
+                                arg.iter_mut().zip(c.as_slice_mut().iter()).zip(a_sq)
+                            {
+                                *a = -(g * (asq + bj - (dot + dot)).max(T::zero())).to_f64();
+                            }
+                        }
+                        None => {
+                            for (i, a) in arg.iter_mut().enumerate() {
+                                let dot = col[i];
+                                *a = -(g * (a_sq[i] + bj - (dot + dot)).max(T::zero())).to_f64();
+                            }
+                        }
+                    }
+                }
+            }
+            exp_kernel(&mut arg);
+            match col.rb_mut().try_as_col_major_mut() {
+                Some(c) => {
+                    for (o, a) in c.as_slice_mut().iter_mut().zip(&arg) {
+                        *o = T::from_f64(*a);
+                    }
+                }
+                None => {
+                    for (i, a) in arg.iter().enumerate() {
+                        col[i] = T::from_f64(*a);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// `exp` of every value, for arguments `<= 0` (kernel values), in a form the compiler
 /// vectorises: Cody-Waite reduction `x = n ln2 + r`, `|r| <= ln2 / 2`, a degree-12 Taylor
 /// polynomial (truncation below 2e-16 relative), and `2^n` built from the exponent bits.
@@ -198,29 +233,70 @@ pub fn exp_in_place(v: &mut [f64]) {
 
 #[inline(always)]
 fn exp_kernel(v: &mut [f64]) {
+    if has_fma() {
+        exp_poly::<true>(v)
+    } else {
+        exp_poly::<false>(v)
+    }
+}
+
+/// Whether the CPU fuses multiply-add (then the polynomial's steps are single instructions).
+#[inline(always)]
+fn has_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(target_arch = "aarch64")]
+    {
+        true
+    }
+    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+    {
+        false
+    }
+}
+
+#[inline(always)]
+fn exp_poly<const FMA: bool>(v: &mut [f64]) {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
     const LN2_HI: f64 = 6.931_471_803_691_238e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     // 1.5 * 2^52: adding it rounds to an integer kept in the low mantissa bits.
     const MAGIC: f64 = 6_755_399_441_055_744.0;
+    // 1/12!, 1/11!, ..., 1/2!, 1, 1: Horner's coefficients from the highest degree.
+    const C: [f64; 13] = [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ];
+    #[inline(always)]
+    fn fmadd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+        if FMA {
+            a.mul_add(b, c)
+        } else {
+            a * b + c
+        }
+    }
     for x in v.iter_mut() {
         let xc = x.clamp(-708.0, 0.0);
         let t = xc * LOG2E + MAGIC;
         let n = t - MAGIC;
         let r = (xc - n * LN2_HI) - n * LN2_LO;
-        let mut p = 1.0 / 479_001_600.0;
-        p = p * r + 1.0 / 39_916_800.0;
-        p = p * r + 1.0 / 3_628_800.0;
-        p = p * r + 1.0 / 362_880.0;
-        p = p * r + 1.0 / 40_320.0;
-        p = p * r + 1.0 / 5_040.0;
-        p = p * r + 1.0 / 720.0;
-        p = p * r + 1.0 / 120.0;
-        p = p * r + 1.0 / 24.0;
-        p = p * r + 1.0 / 6.0;
-        p = p * r + 0.5;
-        p = p * r + 1.0;
-        p = p * r + 1.0;
+        let mut p = C[0];
+        for &c in &C[1..] {
+            p = fmadd::<FMA>(p, r, c);
+        }
         // t = MAGIC + n exactly, so n is the difference of the bit patterns; only u64 add and
         // shift (no 64-bit arithmetic shift, which SSE2 lacks) so the loop vectorises.
         let bits = t.to_bits().wrapping_sub(MAGIC.to_bits()).wrapping_add(1023);

@@ -6,6 +6,7 @@
 //! Conventions: samples are the rows of a [`faer::MatRef`]; binary labels are `bool`
 //! (`true` = positive class); decision values are positive for the positive class.
 
+mod buffer;
 pub mod cv;
 pub mod dataset;
 mod error;
@@ -30,6 +31,7 @@ pub trait Scalar:
     + Sync
     + std::fmt::Debug
     + std::iter::Sum
+    + bytemuck::Pod
     + 'static
 {
     fn from_f64(v: f64) -> Self;
