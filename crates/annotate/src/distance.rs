@@ -75,6 +75,8 @@ pub struct DispBlobber {
     pub params: DispBlobberParams,
     a: Vec<u8>,
     b: Vec<u8>,
+    c: Vec<u8>,
+    aux: Vec<u8>,
     /// Flood-fill visit marks: a pixel belongs to the current fill when its mark is `gen`.
     fill: Vec<u32>,
     gen: u32,
@@ -198,6 +200,45 @@ fn morph(buf: &mut [u8], tmp: &mut [u8], w: usize, h: usize, iterations: usize, 
     }
 }
 
+struct ToGray<'a> {
+    depth: &'a [f32],
+    out: &'a mut [u8],
+    near_m: f32,
+    far_m: f32,
+}
+
+impl pulp::WithSimd for ToGray<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let ToGray {
+            depth,
+            out,
+            near_m,
+            far_m,
+        } = self;
+        for (o, &z) in out.iter_mut().zip(depth) {
+            let r = (255.0 * ((far_m - z) / (far_m - near_m)).clamp(0.0, 1.0)).round();
+            // r is a whole number in [0, 255]: r + 2^23 is exact and holds r in its low mantissa
+            // bits, read without a float-to-int conversion (which Rust saturates lane by lane).
+            let v = ((r + 8_388_608.0).to_bits() & 0xff) as u8;
+            *o = if z <= 0.0 { 0 } else { v };
+        }
+    }
+}
+
+/// The brightest pixel of `img` and its value, the first in raster order among equals (as
+/// OpenCV's `minMaxLoc`).
+fn brightest(img: &[u8]) -> (usize, u8) {
+    let max = img.iter().copied().max().unwrap_or(0);
+    (img.iter().position(|&v| v == max).unwrap_or(0), max)
+}
+
+/// After this many blobs that were too small, the rest are visited in one sorted pass instead
+/// of one scan of the image per blob.
+const SCAN_RETRIES: usize = 16;
+
 impl DispBlobber {
     pub fn new(params: DispBlobberParams) -> Self {
         Self {
@@ -210,13 +251,15 @@ impl DispBlobber {
     pub fn to_gray(&self, depth: &DepthImage, out: &mut Vec<u8>) {
         let DepthToGray::Linear { near_m, far_m } = self.params.to_gray;
         out.clear();
-        out.extend(depth.as_metres().iter().map(|&z| {
-            if z <= 0.0 {
-                0
-            } else {
-                (255.0 * ((far_m - z) / (far_m - near_m)).clamp(0.0, 1.0)).round() as u8
-            }
-        }));
+        out.resize(depth.as_metres().len(), 0);
+        // Compiled for the CPU (SSE4.1 rounds in registers; the baseline build calls `roundf`
+        // per pixel); the same values either way.
+        pulp::Arch::new().dispatch(ToGray {
+            depth: depth.as_metres(),
+            out,
+            near_m,
+            far_m,
+        });
     }
 
     /// Flood fill of `img` from `seed` (4-connected, values in `[lo, hi]`) into `self.fill`
@@ -261,6 +304,91 @@ impl DispBlobber {
         region.len()
     }
 
+    /// Step 7 on the filtered image `disp`: the seed and fill range of the closest blob of at
+    /// least `min_blob_size`, and whether smaller fills were painted black on the way (then
+    /// the blob must be flooded again on `disp`; otherwise it is in `self.region`).
+    #[allow(clippy::type_complexity)]
+    fn search(&mut self, disp: &[u8], w: usize, h: usize) -> (Option<(usize, (f64, f64))>, bool) {
+        let p = self.params;
+        let n = w * h;
+        // Closest blob of at least min_blob_size: from the brightest pixel (first in raster
+        // order among equals, as minMaxLoc), flood; paint a smaller fill black and retry. The
+        // first retries scan the image; after SCAN_RETRIES the remaining pixels are visited
+        // brightest first from one counting sort, so the retries cost one pass in all.
+        let mut aux = std::mem::take(&mut self.aux);
+        aux.clear();
+        aux.extend_from_slice(disp);
+        if self.fill.len() != n {
+            self.fill = vec![0; n];
+            self.gen = 0;
+        }
+        let mut found = None;
+        let mut painted = false;
+        let mut try_seed = |this: &mut Self, aux: &mut [u8], i: usize, m: u8| -> bool {
+            this.gen = this.gen.wrapping_add(1).max(1);
+            let max = f64::from(m);
+            let range = (max - max / p.ratio_low, max + max / p.ratio_high);
+            let size = Self::flood(
+                &mut this.fill,
+                (&mut this.stack, &mut this.region),
+                aux,
+                (w, h),
+                i,
+                range,
+                this.gen,
+            );
+            if size >= p.min_blob_size {
+                found = Some((i, range));
+                return true;
+            }
+            for &q in &this.region {
+                aux[q as usize] = 0;
+            }
+            painted = true;
+            false
+        };
+        let mut done = false;
+        for _ in 0..SCAN_RETRIES {
+            let (i, m) = brightest(&aux);
+            if m == 0 || try_seed(self, &mut aux, i, m) {
+                done = true;
+                break;
+            }
+        }
+        if !done {
+            let mut counts = [0usize; 256];
+            for &v in aux.iter() {
+                counts[usize::from(v)] += 1;
+            }
+            let mut start = [0usize; 256];
+            let mut acc = 0;
+            for v in (0..256).rev() {
+                start[v] = acc;
+                acc += counts[v];
+            }
+            let mut order = vec![0u32; n - counts[0]];
+            for (i, &v) in aux.iter().enumerate() {
+                if v != 0 {
+                    order[start[usize::from(v)]] = i as u32;
+                    start[usize::from(v)] += 1;
+                }
+            }
+            for &i in &order {
+                let i = i as usize;
+                let m = aux[i];
+                // Painted black by an earlier, too small fill: not a candidate any more.
+                if m == 0 {
+                    continue;
+                }
+                if try_seed(self, &mut aux, i, m) {
+                    break;
+                }
+            }
+        }
+        self.aux = aux;
+        (found, painted)
+    }
+
     /// Runs the baseline on one depth frame; `None` when no blob qualifies.
     pub fn run(&mut self, depth: &DepthImage) -> Option<Blob> {
         let (w, h) = (depth.width() as usize, depth.height() as usize);
@@ -272,7 +400,8 @@ impl DispBlobber {
         self.to_gray(depth, &mut gray);
         let n = w * h;
         self.b.resize(n, 0);
-        let mut blurred = vec![0u8; n];
+        let mut blurred = std::mem::take(&mut self.c);
+        blurred.resize(n, 0);
         blur(&gray, &mut self.b, &mut blurred, w, h, 1.5);
         for v in blurred.iter_mut() {
             if *v <= p.background_thresh {
@@ -281,83 +410,47 @@ impl DispBlobber {
         }
         morph(&mut blurred, &mut self.b, w, h, 4, true);
         blur(&blurred, &mut self.b, &mut gray, w, h, 2.0);
+        self.c = blurred;
         morph(&mut gray, &mut self.b, w, h, 2, false);
         let disp = gray;
-        // Closest blob of at least min_blob_size: paint smaller ones black and retry. Pixels
-        // are visited brightest first (counting sort; ties by position, as minMaxLoc), so the
-        // retries cost one pass in all.
-        let mut aux = disp.clone();
-        let mut counts = [0usize; 256];
-        for &v in &aux {
-            counts[usize::from(v)] += 1;
-        }
-        let mut start = [0usize; 256];
-        let mut acc = 0;
-        for v in (0..256).rev() {
-            start[v] = acc;
-            acc += counts[v];
-        }
-        let mut order = vec![0u32; n];
-        for (i, &v) in aux.iter().enumerate() {
-            order[start[usize::from(v)]] = i as u32;
-            start[usize::from(v)] += 1;
-        }
-        if self.fill.len() != n {
-            self.fill = vec![0; n];
-            self.gen = 0;
-        }
-        let mut found = None;
-        for &i in &order {
-            let i = i as usize;
-            let m = aux[i];
-            if m == 0 {
-                break;
-            }
-            self.gen = self.gen.wrapping_add(1).max(1);
-            let max = f64::from(m);
-            let range = (max - max / p.ratio_low, max + max / p.ratio_high);
-            let size = Self::flood(
-                &mut self.fill,
-                (&mut self.stack, &mut self.region),
-                &aux,
-                (w, h),
-                i,
-                range,
-                self.gen,
-            );
-            if size >= p.min_blob_size {
-                found = Some((i, range));
-                break;
-            }
-            for &q in &self.region {
-                aux[q as usize] = 0;
-            }
-        }
+        let (found, painted) = self.search(&disp, w, h);
         let Some((seed, range)) = found else {
             self.a = disp;
             return None;
         };
-        // The blob on the filtered image, from that seed and range.
-        self.gen = self.gen.wrapping_add(1).max(1);
-        let area = Self::flood(
-            &mut self.fill,
-            (&mut self.stack, &mut self.region),
-            &disp,
-            (w, h),
-            seed,
-            range,
-            self.gen,
-        );
-        let mut bits = vec![0u8; n];
-        for &q in &self.region {
-            bits[q as usize] = 1;
-        }
+        // The blob on the filtered image, from that seed and range. When no fill was painted
+        // black, `aux` is still the filtered image and the seed's fill is that blob already.
+        let area = if painted {
+            self.gen = self.gen.wrapping_add(1).max(1);
+            Self::flood(
+                &mut self.fill,
+                (&mut self.stack, &mut self.region),
+                &disp,
+                (w, h),
+                seed,
+                range,
+                self.gen,
+            )
+        } else {
+            self.region.len()
+        };
         self.a = disp;
         if !(p.min_blob_size < area && area < p.max_blob_size) {
             return None;
         }
-        let mask = Mask::from_raw(w as u32, h as u32, &bits).ok()?;
-        let b = mask.bbox()?;
+        let mut mask = Mask::new(w as u32, h as u32);
+        let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+        for &q in &self.region {
+            let (x, y) = (q as usize % w, q as usize / w);
+            mask.set(x as u32, y as u32, true);
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
+        }
+        let b = BBox {
+            x0: x0 as f64,
+            y0: y0 as f64,
+            x1: x1 as f64,
+            y1: y1 as f64,
+        };
         let m = f64::from(p.margin);
         let bbox = BBox {
             x0: b.x0 - m,
@@ -407,6 +500,37 @@ mod tests {
             "{:?}",
             blob.bbox
         );
+    }
+
+    #[test]
+    fn skips_closer_fills_smaller_than_the_minimum() {
+        // On a filtered image: closer plateaus of 49 px (under min_blob_size 100), then the
+        // object's 400 px plateau. Each small one is flooded, found too small and painted
+        // black, and the next brightest pixel still standing is tried. One plateau exercises
+        // the scanning retries, 26 the sorted pass after them.
+        let (w, h) = (160usize, 120usize);
+        for plateaus in [1usize, 26] {
+            let mut img = vec![0u8; w * h];
+            for k in 0..plateaus {
+                let (x0, y0) = (2 + (k % 13) * 12, 2 + (k / 13) * 10);
+                for y in y0..y0 + 7 {
+                    for x in x0..x0 + 7 {
+                        img[y * w + x] = 250 - k as u8;
+                    }
+                }
+            }
+            for y in 60..80 {
+                for x in 70..90 {
+                    img[y * w + x] = 200;
+                }
+            }
+            let mut b = DispBlobber::new(DispBlobberParams::default());
+            b.fill = vec![0; w * h];
+            let (found, painted) = b.search(&img, w, h);
+            let (seed, _) = found.unwrap_or_else(|| panic!("{plateaus} plateaus: no blob"));
+            assert!(painted);
+            assert_eq!((seed % w, seed / w), (70, 60), "{plateaus} plateaus");
+        }
     }
 
     #[test]

@@ -165,8 +165,13 @@ pub fn extract(
     // is not farther than the hand, the elbow is hidden behind the held object (its keypoint
     // is a guess and its depth is the object's): the axis would cut the object, so skip it.
     let arm_visible = f64::from(elbow_z) > f64::from(z_hand) + 0.05;
+    // Squared distances, compared without square roots.
+    let max_extent_sq = p.max_extent_m * p.max_extent_m;
+    let forearm_sq = p.forearm_radius_m * p.forearm_radius_m;
+    let skin_r_sq = skin_r_px * skin_r_px;
     let allowed = |x: i64, y: i64, q: &Point3| -> bool {
-        if q.distance(&hand_m) > p.max_extent_m {
+        let d = [q.x - hand_m.x, q.y - hand_m.y, q.z - hand_m.z];
+        if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > max_extent_sq {
             return false;
         }
         // Behind the wrist along the forearm and close to its axis: the arm.
@@ -178,14 +183,12 @@ pub fn extract(
                 rel[1] - t * axis[1],
                 rel[2] - t * axis[2],
             ];
-            if (perp[0] * perp[0] + perp[1] * perp[1] + perp[2] * perp[2]).sqrt()
-                < p.forearm_radius_m
-            {
+            if perp[0] * perp[0] + perp[1] * perp[1] + perp[2] * perp[2] < forearm_sq {
                 return false;
             }
         }
-        let d_px = ((x as f64 - wx).powi(2) + (y as f64 - wy).powi(2)).sqrt();
-        !(d_px < skin_r_px && rgb.get(x as u32, y as u32).is_some_and(is_skin))
+        let d_px_sq = (x as f64 - wx).powi(2) + (y as f64 - wy).powi(2);
+        !(d_px_sq < skin_r_sq && rgb.get(x as u32, y as u32).is_some_and(is_skin))
     };
     let bw = (x1 - x0 + 1) as usize;
     let bh = (y1 - y0 + 1) as usize;
@@ -206,9 +209,11 @@ pub fn extract(
     }
     let mut mask = Mask::new(depth.width(), depth.height());
     let mut area = 0;
+    let (mut bx0, mut by0, mut bx1, mut by1) = (i64::MAX, i64::MAX, i64::MIN, i64::MIN);
     while let Some((x, y, q)) = stack.pop() {
         mask.set(x as u32, y as u32, true);
         area += 1;
+        (bx0, by0, bx1, by1) = (bx0.min(x), by0.min(y), bx1.max(x + 1), by1.max(y + 1));
         let step = p.step_base_m + p.step_per_m2 * q.z * q.z;
         for (nx, ny) in [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)] {
             if nx < x0 || nx > x1 || ny < y0 || ny > y1 || seen[idx(nx, ny)] {
@@ -225,7 +230,13 @@ pub fn extract(
     if area < p.min_area {
         return Err(Skip::TooSmall);
     }
-    let bbox = mask.bbox().ok_or(Skip::TooSmall)?;
+    // The box of the filled pixels (what `mask.bbox()` would find, without a scan of the image).
+    let bbox = BBox {
+        x0: bx0 as f64,
+        y0: by0 as f64,
+        x1: bx1 as f64,
+        y1: by1 as f64,
+    };
     Ok(Extraction {
         bbox,
         mask,

@@ -3,6 +3,8 @@
 //! [`distance`]: the distance-based baseline of the paper (the closest depth blob).
 //! [`hand`]: the hand-seeded extractor (the paper's method), given the teacher's skeleton and the
 //! selected hand.
+//! [`quality`]: the filter that rejects implausible annotations before they become training data.
 
 pub mod distance;
 pub mod hand;
+pub mod quality;

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 use socialteach_annotate::distance::{DispBlobber, DispBlobberParams};
 use socialteach_annotate::hand::Hand;
+use socialteach_annotate::quality::{QualityFilter, QualityParams};
 use socialteach_formats::session::Session;
+use socialteach_types::BBox;
 
 use crate::Failure;
 
@@ -35,6 +37,16 @@ pub struct AnnotateArgs {
     /// `socialteach eval`).
     #[arg(long)]
     gt_out: Option<PathBuf>,
+    /// Pass the annotations through the quality filter of the teaching loop (size at depth,
+    /// depth spread, jumps; frames in order) and drop the rejected ones; the summary counts
+    /// each reason and the rejection rate.
+    #[arg(long)]
+    filter: bool,
+    /// Draw every annotated frame into DIR as PNG (ground truth green, the annotation and its
+    /// mask red); frames whose annotation misses the truth (IoU < 0.5, or none) are named
+    /// `fail-...` and listed in the summary with their IoU.
+    #[arg(long, value_name = "DIR")]
+    draw: Option<PathBuf>,
 }
 
 pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
@@ -52,6 +64,13 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
         Some(k) if k < n => (0..k).map(|i| i * n / k).collect(),
         _ => (0..n).collect(),
     };
+    if let Some(dir) = &a.draw {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::other(format!("{}: {e}", dir.display())))?;
+    }
+    let mut quality = QualityFilter::new(QualityParams::default());
+    let mut rejected = std::collections::BTreeMap::<&'static str, usize>::new();
+    let mut failures = Vec::new();
     let mut blobber = DispBlobber::new(DispBlobberParams::default());
     let hand_params = socialteach_annotate::hand::HandParams::default();
     let mut skips = std::collections::BTreeMap::<String, usize>::new();
@@ -63,8 +82,8 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
             .read_frame(i)
             .map_err(|e| Failure::bad_input(e.to_string()))?;
         images.push(frame.id);
-        let bbox = match a.method {
-            Method::Distance => blobber.run(&frame.depth).map(|b| b.bbox),
+        let found = match a.method {
+            Method::Distance => blobber.run(&frame.depth).map(|b| (b.bbox, b.mask)),
             Method::Hand => {
                 let entry = &session.manifest.frames[i];
                 let rel = entry.truth.as_ref().ok_or_else(|| {
@@ -103,7 +122,7 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
                         hand,
                         &hand_params,
                     ) {
-                        Ok(e) => Some(e.bbox),
+                        Ok(e) => Some((e.bbox, e.mask)),
                         Err(why) => {
                             *skips.entry(format!("{why:?}")).or_default() += 1;
                             None
@@ -112,7 +131,54 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
                 }
             }
         };
-        match bbox {
+        let found = match found {
+            Some((b, mask)) if a.filter => {
+                match quality.check(
+                    &frame.intrinsics,
+                    &frame.depth,
+                    &b,
+                    &mask,
+                    frame.timestamp_s,
+                ) {
+                    Ok(_) => Some((b, mask)),
+                    Err(why) => {
+                        *rejected.entry(why.name()).or_default() += 1;
+                        None
+                    }
+                }
+            }
+            other => other,
+        };
+        if let Some(dir) = &a.draw {
+            let truth: Vec<BBox> = gt
+                .iter()
+                .flat_map(|gt| gt.annotations.iter())
+                .filter(|x| x.image_id == frame.id)
+                .filter_map(|x| BBox::from_xywh(x.bbox[0], x.bbox[1], x.bbox[2], x.bbox[3]).ok())
+                .collect();
+            let iou = found
+                .as_ref()
+                .map(|(b, _)| truth.iter().map(|t| t.iou(b)).fold(0.0f64, f64::max));
+            let fail = !truth.is_empty() && iou.is_none_or(|v| v < 0.5);
+            let name = format!(
+                "{}frame-{:06}.png",
+                if fail { "fail-" } else { "" },
+                frame.id
+            );
+            if fail {
+                failures.push(serde_json::json!({"frame_id": frame.id, "iou": iou, "png": name}));
+            }
+            let img = socialteach_pipeline::report::annotated_frame(
+                &frame.rgb,
+                &truth,
+                found.as_ref().map(|(b, _)| b),
+                found.as_ref().map(|(_, m)| m),
+            );
+            let path = dir.join(&name);
+            img.save(&path)
+                .map_err(|e| Failure::other(format!("{}: {e}", path.display())))?;
+        }
+        match found.map(|(b, _)| b) {
             Some(b) => dets.push(serde_json::json!({
                 "image_id": frame.id,
                 "category_id": category,
@@ -122,6 +188,8 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
             None => missed += 1,
         }
     }
+    let kept = dets.len();
+    let rejected_total: usize = rejected.values().sum();
     if let Some(path) = &a.gt_out {
         let Some(mut gt) = gt else {
             return Err(Failure::bad_input(format!(
@@ -141,7 +209,19 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::other(format!("{}: {e}", a.out.display())))?;
     println!(
         "{}",
-        serde_json::json!({"frames": picks.len(), "annotated": dets.len(), "no_blob": missed, "skipped": skips, "frame_ids": images, "out": a.out.display().to_string()})
+        serde_json::json!({
+            "frames": picks.len(),
+            "annotated": kept,
+            "no_blob": missed - rejected_total,
+            "skipped": skips,
+            "filter": a.filter.then(|| serde_json::json!({
+                "rejected": rejected,
+                "rejection_rate": if kept + rejected_total > 0 { rejected_total as f64 / (kept + rejected_total) as f64 } else { 0.0 },
+            })),
+            "failures": a.draw.as_ref().map(|_| failures),
+            "frame_ids": images,
+            "out": a.out.display().to_string(),
+        })
     );
     Ok(())
 }

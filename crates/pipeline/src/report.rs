@@ -7,7 +7,7 @@ use std::path::Path;
 
 use image::{imageops, Rgb, RgbImage};
 use socialteach_formats::session::Session;
-use socialteach_types::BBox;
+use socialteach_types::{BBox, Mask, Rgb8Image};
 
 use crate::demo::{DemoResults, METHODS, SIZES, TRAIN_SCENARIOS};
 use crate::teach::Method;
@@ -214,6 +214,38 @@ fn draw_box(img: &mut RgbImage, b: &BBox, c: [u8; 3], thick: u32) {
             }
         }
     }
+}
+
+/// One frame drawn for inspection: the ground-truth boxes green, `mask` tinted red, `bbox` red.
+pub fn annotated_frame(
+    rgb: &Rgb8Image,
+    gt: &[BBox],
+    bbox: Option<&BBox>,
+    mask: Option<&Mask>,
+) -> RgbImage {
+    let (w, h) = (rgb.width(), rgb.height());
+    let mut img = RgbImage::from_fn(w, h, |x, y| Rgb(rgb.get(x, y).unwrap_or([0, 0, 0])));
+    if let Some(m) = mask {
+        for y in 0..h.min(m.height()) {
+            for x in 0..w.min(m.width()) {
+                if m.get(x, y) {
+                    let p = img.get_pixel_mut(x, y);
+                    p.0 = [
+                        ((u16::from(p.0[0]) + 255) / 2) as u8,
+                        p.0[1] / 2,
+                        p.0[2] / 2,
+                    ];
+                }
+            }
+        }
+    }
+    for g in gt {
+        draw_box(&mut img, g, [0, 200, 0], 2);
+    }
+    if let Some(b) = bbox {
+        draw_box(&mut img, b, [230, 0, 0], 2);
+    }
+    img
 }
 
 /// A strip of up to `n` frames of one sequence: ground truth green, the annotation red.

@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 use socialteach_annotate::distance::{DispBlobber, DispBlobberParams};
 use socialteach_annotate::hand::{extract, HandParams};
+use socialteach_annotate::quality::{Implausible, QualityFilter, QualityParams};
 use socialteach_social::session::read_truth;
 use socialteach_social::SocialCues;
 use socialteach_types::skeleton::body;
@@ -46,64 +47,15 @@ impl Method {
     }
 }
 
-/// The annotation quality filter: size bounds, and temporal consistency with the last accepted
-/// box (an annotation jumping far from where the object just was is a segmentation failure).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct QualityParams {
-    pub min_area_px: f64,
-    pub max_area_frac: f64,
-    /// Largest centre jump from the last accepted box, in its diagonals, within `recent_s`.
-    pub max_jump: f64,
-    pub recent_s: f64,
-}
-
-impl Default for QualityParams {
-    fn default() -> Self {
-        Self {
-            min_area_px: 80.0,
-            max_area_frac: 0.25,
-            max_jump: 1.0,
-            recent_s: 1.0,
-        }
-    }
-}
-
 /// Why a frame's annotation was not kept.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Rejected {
     NoTeacher,
     NoSegment,
-    TooSmall,
-    TooBig,
-    Jump,
-}
-
-fn quality(
-    q: &QualityParams,
-    b: &BBox,
-    w: u32,
-    h: u32,
-    last: Option<(f64, BBox)>,
-    t: f64,
-) -> std::result::Result<(), Rejected> {
-    if b.area() < q.min_area_px {
-        return Err(Rejected::TooSmall);
-    }
-    if b.area() > q.max_area_frac * f64::from(w) * f64::from(h) {
-        return Err(Rejected::TooBig);
-    }
-    if let Some((tl, lb)) = last {
-        if t - tl <= q.recent_s {
-            let (cx, cy) = b.centre();
-            let (lx, ly) = lb.centre();
-            let diag = lb.width().hypot(lb.height());
-            if (cx - lx).hypot(cy - ly) > q.max_jump * diag {
-                return Err(Rejected::Jump);
-            }
-        }
-    }
-    Ok(())
+    /// The quality filter found the mask implausible ([`socialteach_annotate::quality`]).
+    #[serde(untagged)]
+    Implausible(Implausible),
 }
 
 /// One line of the event log.
@@ -264,9 +216,8 @@ pub struct Stepper {
     machine: Machine,
     blobber: DispBlobber,
     hand_params: HandParams,
-    qp: QualityParams,
+    quality: QualityFilter,
     gaze: GazeController,
-    last_ok: Option<(f64, BBox)>,
     last_t: Option<f64>,
     frames: usize,
 }
@@ -280,9 +231,8 @@ impl Stepper {
             }),
             blobber: DispBlobber::new(DispBlobberParams::default()),
             hand_params: HandParams::default(),
-            qp: QualityParams::default(),
+            quality: QualityFilter::new(QualityParams::default()),
             gaze: GazeController::new(GazeParams::default()),
-            last_ok: None,
             last_t: None,
             frames: 0,
         }
@@ -384,21 +334,23 @@ impl Stepper {
                             &self.hand_params,
                         )
                         .ok()
-                        .map(|e| e.bbox)
+                        .map(|e| (e.bbox, e.mask))
                         .ok_or(Rejected::NoSegment),
                         (Some(_), None) => Err(Rejected::NoTeacher),
                         (None, _) => self
                             .blobber
                             .run(&frame.depth)
-                            .map(|b| b.bbox)
+                            .map(|b| (b.bbox, b.mask))
                             .ok_or(Rejected::NoSegment),
                     };
-                    let (w, h) = (frame.intrinsics.width, frame.intrinsics.height);
-                    let verdict =
-                        seg.and_then(|b| quality(&self.qp, &b, w, h, self.last_ok, t).map(|_| b));
+                    let verdict = seg.and_then(|(b, mask)| {
+                        self.quality
+                            .check(&frame.intrinsics, &frame.depth, &b, &mask, t)
+                            .map(|_| b)
+                            .map_err(Rejected::Implausible)
+                    });
                     match verdict {
                         Ok(b) => {
-                            self.last_ok = Some((t, b));
                             let (cx, cy) = b.centre();
                             let z = frame.depth.get_m(cx as u32, cy as u32).unwrap_or(0.0);
                             if z > 0.0 {
