@@ -10,7 +10,8 @@
 
 use std::path::Path;
 
-use faer::Mat;
+use faer::reborrow::ReborrowMut;
+use faer::{Mat, MatMut};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -379,11 +380,30 @@ impl Normaliser {
     }
 
     fn apply(&self, rows: &[f64]) -> Mat<f64> {
+        let n = rows.len() / self.mean.len().max(1);
+        let all: Vec<usize> = (0..n).collect();
+        self.apply_rows(rows, &all)
+    }
+
+    /// The normalised rows `pick` of the row-major `rows`, as a matrix in `T`.
+    fn apply_rows<T: Scalar>(&self, rows: &[f64], pick: &[usize]) -> Mat<T> {
+        let mut out = Mat::<T>::zeros(pick.len(), self.mean.len());
+        self.apply_into(rows, pick, out.as_mut());
+        out
+    }
+
+    /// Writes the normalised rows `pick` of `rows` into `out` (`pick.len() x dim`). Rows are
+    /// row-major and `out` column-major: blocks of 256 rows are transposed while in cache.
+    fn apply_into<T: Scalar>(&self, rows: &[f64], pick: &[usize], mut out: MatMut<'_, T>) {
         let dim = self.mean.len();
-        let n = rows.len() / dim;
-        Mat::from_fn(n, dim, |i, j| {
-            (rows[i * dim + j] - self.mean[j]) * self.scale
-        })
+        for (b, block) in pick.chunks(256).enumerate() {
+            for (j, &m) in self.mean.iter().enumerate() {
+                let mut col = out.rb_mut().col_mut(j);
+                for (i, &r) in block.iter().enumerate() {
+                    col[b * 256 + i] = T::from_f64((rows[r * dim + j] - m) * self.scale);
+                }
+            }
+        }
     }
 }
 
@@ -473,7 +493,8 @@ impl OnlineDetector {
             return Err(DetectError::Data("no feature normaliser".into()));
         };
         let pos = norm.apply(&data.positives);
-        let neg_all = norm.apply(&data.negatives);
+        // Negatives stay raw: the minibootstrap normalises only the batches it scores.
+        let neg_all = &data.negatives;
         let mut order: Vec<usize> = (0..nn).collect();
         let mut rng = rand::rngs::SmallRng::seed_from_u64(self.params.seed);
         order.shuffle(&mut rng);
@@ -482,15 +503,15 @@ impl OnlineDetector {
         let (classifier, used) = match p.bootstrap {
             Some(b) => {
                 let (model, used, n_fits) = match p.precision {
-                    Precision::F32 => self.bootstrap::<f32>(&pos, &neg_all, &order, b)?,
-                    Precision::F64 => self.bootstrap::<f64>(&pos, &neg_all, &order, b)?,
+                    Precision::F32 => self.bootstrap::<f32>(&norm, &pos, neg_all, &order, b)?,
+                    Precision::F64 => self.bootstrap::<f64>(&norm, &pos, neg_all, &order, b)?,
                 };
                 fits += n_fits;
                 (model, used)
             }
             None => {
                 fits += 1;
-                (self.fit_falkon(&pos, &neg_all, &order)?, nn)
+                (self.fit_falkon(&norm, &pos, neg_all, &order)?, nn)
             }
         };
         let n_reg = data.reg_targets.len();
@@ -530,8 +551,9 @@ impl OnlineDetector {
     /// each refit warm-starts CG from the previous solution.
     fn bootstrap<T: Scalar>(
         &self,
+        norm: &Normaliser,
         pos: &Mat<f64>,
-        neg: &Mat<f64>,
+        neg: &[f64],
         order: &[usize],
         b: Bootstrap,
     ) -> Result<(FalkonModel, usize, usize)> {
@@ -539,19 +561,19 @@ impl OnlineDetector {
         let (np, d) = (pos.nrows(), pos.ncols());
         let batches: Vec<&[usize]> = order.chunks(b.batch).take(b.iterations).collect();
         let first = batches.first().copied().unwrap_or(&[]);
-        let to_t = |m: &Mat<f64>, rows: &[usize]| {
-            Mat::<T>::from_fn(rows.len(), d, |i, j| T::from_f64(m[(rows[i], j)]))
-        };
+        let pos_t = Mat::<T>::from_fn(np, d, |i, j| T::from_f64(pos[(i, j)]));
+        let neg_t = |rows: &[usize]| norm.apply_rows::<T>(neg, rows);
         // Centres: indices into [positives; batch 0].
         let y0: Vec<bool> = (0..np + first.len()).map(|i| i < np).collect();
         let cidx = centres_half_positive(&y0, p.centres, p.seed);
+        let first_t = neg_t(first);
         let centres = Mat::<T>::from_fn(cidx.len(), d, |i, j| {
             let k = cidx[i];
-            T::from_f64(if k < np {
-                pos[(k, j)]
+            if k < np {
+                pos_t[(k, j)]
             } else {
-                neg[(first[k - np], j)]
-            })
+                first_t[(k - np, j)]
+            }
         });
         let params = FalkonParams {
             sigma: p.sigma,
@@ -565,11 +587,10 @@ impl OnlineDetector {
         }
         .check()?;
         let fc = FixedCentres::<T>::new(&params, centres.as_ref())?;
-        let all_pos: Vec<usize> = (0..np).collect();
-        let k_pos = fc.kernel_rows(to_t(pos, &all_pos).as_ref());
+        let k_pos = fc.kernel_rows(pos_t.as_ref());
         let m = centres.nrows();
         let mut cache_idx: Vec<usize> = first.to_vec();
-        let mut cache_rows = fc.kernel_rows(to_t(neg, first).as_ref());
+        let mut cache_rows = fc.kernel_rows(first_t.as_ref());
         // Intermediate refits only steer which negatives are hard: warm-started, a quarter of
         // the CG iterations; the final cache gets the full count.
         let solve =
@@ -589,7 +610,7 @@ impl OnlineDetector {
         let (mut beta, mut iterations) = solve(&cache_rows, None, quick)?;
         let mut fits = 1;
         for batch in &batches[1..] {
-            let rows_b = fc.kernel_rows(to_t(neg, batch).as_ref());
+            let rows_b = fc.kernel_rows(neg_t(batch).as_ref());
             let sb = fc.decision_from_rows(rows_b.as_ref(), &beta);
             let sc = fc.decision_from_rows(cache_rows.as_ref(), &beta);
             let keep: Vec<usize> = (0..cache_idx.len()).filter(|&i| sc[i] >= b.easy).collect();
@@ -626,16 +647,18 @@ impl OnlineDetector {
         ))
     }
 
-    fn fit_falkon(&self, pos: &Mat<f64>, neg: &Mat<f64>, neg_idx: &[usize]) -> Result<FalkonModel> {
+    fn fit_falkon(
+        &self,
+        norm: &Normaliser,
+        pos: &Mat<f64>,
+        neg: &[f64],
+        neg_idx: &[usize],
+    ) -> Result<FalkonModel> {
         let (np, d) = (pos.nrows(), pos.ncols());
         let n = np + neg_idx.len();
-        let x = Mat::from_fn(n, d, |i, j| {
-            if i < np {
-                pos[(i, j)]
-            } else {
-                neg[(neg_idx[i - np], j)]
-            }
-        });
+        let mut x = Mat::<f64>::zeros(n, d);
+        x.as_mut().subrows_mut(0, np).copy_from(pos);
+        norm.apply_into(neg, neg_idx, x.as_mut().subrows_mut(np, neg_idx.len()));
         let y: Vec<bool> = (0..n).map(|i| i < np).collect();
         let t = Mat::from_fn(n, 1, |i, _| if y[i] { 1.0 } else { -1.0 });
         let params = FalkonParams {
