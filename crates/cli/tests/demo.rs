@@ -56,6 +56,21 @@ fn quick_demo_writes_the_report() {
     assert!(html.contains("<table>") && html.contains("strips/with-distractors-ours.png"));
     let strip = image::open(format!("{out}/strips/with-distractors-ours.png")).unwrap();
     assert_eq!(strip.height(), 160);
+    // The bar charts: embedded in both reports, drawn (not blank), one group per cell.
+    for plot in [
+        "table-1-annotation",
+        "detection-test",
+        "detection-test-shifted",
+    ] {
+        let rel = format!("plots/{plot}.png");
+        assert!(md.contains(&rel) && html.contains(&rel), "{rel}");
+        let img = image::open(format!("{out}/{rel}")).unwrap().to_rgb8();
+        let ours_blue = img.pixels().filter(|p| p.0 == [40, 110, 200]).count();
+        assert!(ours_blue > 1000, "{rel}: {ours_blue} pixels of the 'ours' bars");
+    }
+    let t1 = image::open(format!("{out}/plots/table-1-annotation.png")).unwrap();
+    let det = image::open(format!("{out}/plots/detection-test.png")).unwrap();
+    assert!(det.width() > 2 * t1.width(), "9 groups against 3");
     let ev = std::fs::read_to_string(format!(
         "{out}/sequences/constrained/025_mug/ours/events.jsonl"
     ))

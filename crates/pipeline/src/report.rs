@@ -374,7 +374,215 @@ pub fn write(
     std::fs::write(&p, html).map_err(|e| PipelineError::io(&p, e))
 }
 
-/// Bar charts of the tables as PNG (plotters); returns their paths relative to `dir`.
-pub fn plots(_dir: &Path, _r: &DemoResults) -> Result<Vec<String>> {
-    Ok(Vec::new())
+/// One grouped bar chart: per group, one bar per series, and the paper's value of that series
+/// (where it has one) as a black tick across the bar.
+struct Bars {
+    title: String,
+    groups: Vec<String>,
+    /// (legend, colour, per group: this run's value and the paper's).
+    series: Vec<(String, [u8; 3], Vec<(Option<f64>, Option<f64>)>)>,
+}
+
+const BASELINE_RGB: [u8; 3] = [150, 150, 160];
+const OURS_RGB: [u8; 3] = [40, 110, 200];
+
+fn series_colour(m: Method) -> [u8; 3] {
+    match m {
+        Method::Distance => BASELINE_RGB,
+        Method::Ours => OURS_RGB,
+    }
+}
+
+/// The fonts the charts use, from the `dejavu` crate (no system fonts needed).
+fn register_fonts() -> Result<()> {
+    static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *ONCE.get_or_init(|| {
+        plotters::style::register_font(
+            "sans-serif",
+            plotters::style::FontStyle::Normal,
+            dejavu::sans::regular(),
+        )
+        .is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(PipelineError::Input(
+            "charts: the embedded DejaVu Sans font did not load".into(),
+        ))
+    }
+}
+
+fn plot_err(path: &Path, e: impl std::fmt::Display) -> PipelineError {
+    PipelineError::io(path, format!("drawing the chart: {e}"))
+}
+
+/// Draws `b` into the PNG `path`.
+fn bar_chart(path: &Path, b: &Bars) -> Result<()> {
+    use plotters::prelude::*;
+    register_fonts()?;
+    let (w, h) = (160 + 110 * b.groups.len() as u32, 480u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        let n = b.groups.len() as f64;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&b.title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(56)
+            .y_label_area_size(48)
+            // Headroom above 100 for the legend.
+            .build_cartesian_2d(0f64..n, 0f64..122f64)
+            .map_err(|e| plot_err(path, e))?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .disable_x_axis()
+            .y_desc("mAP@0.5 (%)")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        let k = b.series.len().max(1) as f64;
+        let width = 0.8 / k;
+        for (si, (legend, rgb, values)) in b.series.iter().enumerate() {
+            let colour = RGBColor(rgb[0], rgb[1], rgb[2]);
+            let bars = values.iter().enumerate().filter_map(|(g, (v, _))| {
+                let x0 = g as f64 + 0.1 + si as f64 * width;
+                v.map(|v| Rectangle::new([(x0, 0.0), (x0 + width * 0.92, v)], colour.filled()))
+            });
+            chart
+                .draw_series(bars)
+                .map_err(|e| plot_err(path, e))?
+                .label(legend.as_str())
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 14, y + 5)], colour.filled())
+                });
+            let ticks = values.iter().enumerate().filter_map(|(g, (_, paper))| {
+                let x0 = g as f64 + 0.1 + si as f64 * width;
+                paper.map(|p| {
+                    PathElement::new(vec![(x0, p), (x0 + width * 0.92, p)], BLACK.stroke_width(3))
+                })
+            });
+            chart.draw_series(ticks).map_err(|e| plot_err(path, e))?;
+        }
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(0.0, -10.0), (0.0, -10.0)],
+                BLACK.stroke_width(3),
+            )))
+            .map_err(|e| plot_err(path, e))?
+            .label("the paper")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], BLACK.stroke_width(3)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        // Group names under the axis, centred on their groups.
+        for (g, name) in b.groups.iter().enumerate() {
+            let (px, py) = chart.backend_coord(&(g as f64 + 0.5, 0.0));
+            for (line, text) in name.split('\n').enumerate() {
+                root.draw(&Text::new(
+                    text.to_string(),
+                    (
+                        px - 4 * text.chars().count() as i32 + 4,
+                        py + 8 + 16 * line as i32,
+                    ),
+                    ("sans-serif", 13),
+                ))
+                .map_err(|e| plot_err(path, e))?;
+            }
+        }
+        root.present().map_err(|e| plot_err(path, e))?;
+    }
+    let img = RgbImage::from_raw(w, h, buf)
+        .ok_or_else(|| PipelineError::io(path, "chart buffer size"))?;
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| PipelineError::io(d, e))?;
+    }
+    img.save(path).map_err(|e| PipelineError::io(path, e))
+}
+
+/// Bar charts of the tables as PNG (plotters, DejaVu Sans from the `dejavu` crate): Table I,
+/// and detection on `test` and on `test-shifted` by training scenario and object size. The
+/// bars are this run; black ticks are the paper's numbers. Returns paths relative to `dir`.
+pub fn plots(dir: &Path, r: &DemoResults) -> Result<Vec<String>> {
+    let mut out = Vec::new();
+    let table1 =
+        Bars {
+            title: "Table I: annotation mAP@0.5 per training scenario".into(),
+            groups: TRAIN_SCENARIOS
+                .iter()
+                .map(|s| s.name().to_string())
+                .collect(),
+            series: METHODS
+                .iter()
+                .enumerate()
+                .map(|(mi, m)| {
+                    let values =
+                        TRAIN_SCENARIOS
+                            .iter()
+                            .map(|s| {
+                                let ours = r
+                                    .annotation_map
+                                    .get(s.name())
+                                    .and_then(|x| x.get(m.name()))
+                                    .copied();
+                                let paper = PAPER_TABLE_I
+                                    .iter()
+                                    .find(|p| p.0 == s.name())
+                                    .map(|p| if mi == 0 { p.1 } else { p.2 });
+                                (ours, paper)
+                            })
+                            .collect();
+                    (m.name().to_string(), series_colour(*m), values)
+                })
+                .collect(),
+        };
+    let rel = "plots/table-1-annotation.png".to_string();
+    bar_chart(&dir.join(&rel), &table1)?;
+    out.push(rel);
+    for (test, title) in [
+        ("test", "Tables II-III: detection mAP@0.5 on test"),
+        (
+            "test-shifted",
+            "Table IV: detection mAP@0.5 on test-shifted",
+        ),
+    ] {
+        let mut groups = Vec::new();
+        let mut cells: Vec<Vec<(Option<f64>, Option<f64>)>> = vec![Vec::new(); METHODS.len()];
+        for s in TRAIN_SCENARIOS {
+            for (zi, z) in SIZES.iter().enumerate() {
+                groups.push(format!("{}\n{}", s.name(), crate::demo::size_name(*z)));
+                for (mi, m) in METHODS.iter().enumerate() {
+                    let ours = r
+                        .detection_map
+                        .get(test)
+                        .and_then(|x| x.get(s.name()))
+                        .and_then(|x| x.get(m.name()))
+                        .and_then(|x| x.get(crate::demo::size_name(*z)))
+                        .copied();
+                    let paper = paper_detection(test, s.name(), *m).map(|p| p[zi]);
+                    cells[mi].push((ours, paper));
+                }
+            }
+        }
+        let bars = Bars {
+            title: title.into(),
+            groups,
+            series: METHODS
+                .iter()
+                .zip(cells)
+                .map(|(m, v)| (m.name().to_string(), series_colour(*m), v))
+                .collect(),
+        };
+        let rel = format!("plots/detection-{test}.png");
+        bar_chart(&dir.join(&rel), &bars)?;
+        out.push(rel);
+    }
+    Ok(out)
 }
