@@ -380,8 +380,11 @@ struct Bars {
     title: String,
     groups: Vec<String>,
     /// (legend, colour, per group: this run's value and the paper's).
-    series: Vec<(String, [u8; 3], Vec<(Option<f64>, Option<f64>)>)>,
+    series: Vec<(String, [u8; 3], Vec<Cell>)>,
 }
+
+/// One bar: this run's value and the paper's.
+type Cell = (Option<f64>, Option<f64>);
 
 const BASELINE_RGB: [u8; 3] = [150, 150, 160];
 const OURS_RGB: [u8; 3] = [40, 110, 200];
@@ -554,7 +557,7 @@ pub fn plots(dir: &Path, r: &DemoResults) -> Result<Vec<String>> {
         ),
     ] {
         let mut groups = Vec::new();
-        let mut cells: Vec<Vec<(Option<f64>, Option<f64>)>> = vec![Vec::new(); METHODS.len()];
+        let mut cells: Vec<Vec<Cell>> = vec![Vec::new(); METHODS.len()];
         for s in TRAIN_SCENARIOS {
             for (zi, z) in SIZES.iter().enumerate() {
                 groups.push(format!("{}\n{}", s.name(), crate::demo::size_name(*z)));
