@@ -66,7 +66,10 @@ fn quick_demo_writes_the_report() {
         assert!(md.contains(&rel) && html.contains(&rel), "{rel}");
         let img = image::open(format!("{out}/{rel}")).unwrap().to_rgb8();
         let ours_blue = img.pixels().filter(|p| p.0 == [40, 110, 200]).count();
-        assert!(ours_blue > 1000, "{rel}: {ours_blue} pixels of the 'ours' bars");
+        assert!(
+            ours_blue > 1000,
+            "{rel}: {ours_blue} pixels of the 'ours' bars"
+        );
     }
     let t1 = image::open(format!("{out}/plots/table-1-annotation.png")).unwrap();
     let det = image::open(format!("{out}/plots/detection-test.png")).unwrap();

@@ -338,7 +338,9 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             gaze: MutualGaze::new(gaze_model.clone(), EyeContactParams::default())?,
             hands: HandSelector::new(hand_model.clone())?,
         };
-        let mut teacher = ScriptedTeacher::new(o.name, 0.5);
+        // The teacher knows which hand holds the object, to answer "is it in your left hand?".
+        let holding = socialteach_social::session::read_truth(&session, 0)?.map(|t| t.holding_hand);
+        let mut teacher = ScriptedTeacher::new(o.name, 0.5).holding(holding);
         teach(&session, &mut cues, *m, machine, &mut teacher)
     })?;
     progress.done();

@@ -266,6 +266,20 @@ pub fn faces_bottle(faces: &[Option<Vec<f32>>]) -> Vec<Value> {
     )]
 }
 
+/// A recogniser's confidence on `speech:i` below this makes the robot confirm what it heard.
+pub const SURE_SPEECH: f64 = 0.5;
+
+/// What `speech:i` carries: the words, and optionally a last number in [0, 1], the
+/// recogniser's confidence (`"this is the mug" 0.42`).
+fn speech_of(values: &[Value]) -> (String, Option<f64>) {
+    match values.split_last() {
+        Some((Value::Float(c), words)) if !words.is_empty() && (0.0..=1.0).contains(c) => {
+            (text_of(words), Some(*c))
+        }
+        _ => (text_of(values), None),
+    }
+}
+
 fn text_of(values: &[Value]) -> String {
     values
         .iter()
@@ -554,12 +568,13 @@ fn run_loop(
         let (frame, skeletons, face_list) = frame;
         // Speech heard on speech:i (no speaker localisation: accepted while engaged).
         while let Some(m) = inputs.speech.read(Duration::ZERO).map_err(yarp_err)? {
-            let text = m.bottle().map(|v| text_of(&v)).unwrap_or_default();
+            let (text, confidence) = m.bottle().map(|v| speech_of(&v)).unwrap_or_default();
             sum.heard.push(text.clone());
             match Command::parse(&text) {
                 Some(command) => pending.push_back(Utterance {
                     command,
                     speaker: Speaker::Unknown,
+                    confident: confidence.is_none_or(|c| c >= SURE_SPEECH),
                 }),
                 None => log.write(&[LogEvent {
                     t_ms: (t * 1000.0).round() as i64,
@@ -825,10 +840,10 @@ fn rpc_command(
         ]),
         Some("train") => match arg {
             Some(l) if Label::new(&l).is_ok() => {
-                pending.push_back(Utterance {
-                    command: Command::ThisIs(l.clone()),
-                    speaker: Speaker::Teacher,
-                });
+                pending.push_back(Utterance::sure(
+                    Command::ThisIs(l.clone()),
+                    Speaker::Teacher,
+                ));
                 ok(vec![Value::Str(l)])
             }
             Some(l) => fail(&format!("{l:?} is not a valid label")),
@@ -836,18 +851,15 @@ fn rpc_command(
         },
         Some("forget") => match arg.as_deref() {
             Some("all") => {
-                pending.push_back(Utterance {
-                    command: Command::ForgetAll,
-                    speaker: Speaker::Teacher,
-                });
+                pending.push_back(Utterance::sure(Command::ForgetAll, Speaker::Teacher));
                 ok(vec![])
             }
             Some(l) => {
                 if learner.detector.labels().contains(&l) {
-                    pending.push_back(Utterance {
-                        command: Command::Forget(l.to_string()),
-                        speaker: Speaker::Teacher,
-                    });
+                    pending.push_back(Utterance::sure(
+                        Command::Forget(l.to_string()),
+                        Speaker::Teacher,
+                    ));
                     ok(vec![Value::Str(l.into())])
                 } else {
                     fail(&format!("{l} is not a known object"))

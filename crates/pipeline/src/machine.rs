@@ -6,6 +6,12 @@
 //! per accepted frame, up to a target) -> Training -> Idle. "What is this?", "forget the X",
 //! "forget all objects" and "where is the X" are answered from Engaged. Losing the teacher
 //! pauses the current step; losing them for longer aborts it. Timeouts everywhere.
+//!
+//! Confirmation turns (Confirming): an unsure recognition of "this is the X" makes the robot
+//! ask "Did you say the X?" before it starts; a hand choice that stays below the needed
+//! confidence but above `confirm_hand_min` makes it ask "Is the X in your left hand?" instead
+//! of asking the teacher to look again ("no" means the other hand). An unanswered question
+//! times out back to where it was asked.
 
 use serde::{Deserialize, Serialize};
 use socialteach_social::FrameCues;
@@ -28,13 +34,17 @@ pub enum Command {
     ForgetAll,
     /// "where is the X".
     WhereIs(String),
+    /// "yes": an answer to a confirmation question (ignored otherwise).
+    Yes,
+    /// "no".
+    No,
 }
 
 impl Command {
     /// Parses the iCub demos' phrases with the grammar every channel shares
     /// (`socialteach_speech::command`; case and punctuation ignored, labels may be spoken
-    /// with spaces for underscores). "I am NAME", "yes" and "no" are not commands of the
-    /// loop: they give `None` here.
+    /// with spaces for underscores). "I am NAME" is not a command of the loop: it gives
+    /// `None` here.
     pub fn parse(text: &str) -> Option<Command> {
         socialteach_speech::parse(text).and_then(Command::from_speech)
     }
@@ -48,7 +58,9 @@ impl Command {
             S::Forget(l) => Some(Command::Forget(l)),
             S::ForgetAll => Some(Command::ForgetAll),
             S::WhereIs(l) => Some(Command::WhereIs(l)),
-            S::IAm(_) | S::Yes | S::No => None,
+            S::Yes => Some(Command::Yes),
+            S::No => Some(Command::No),
+            S::IAm(_) => None,
         }
     }
 }
@@ -67,6 +79,25 @@ pub enum Speaker {
 pub struct Utterance {
     pub command: Command,
     pub speaker: Speaker,
+    /// Whether the recogniser was sure of it (typed commands are); an unsure "this is the X"
+    /// is confirmed before the robot acts on it.
+    #[serde(default = "sure")]
+    pub confident: bool,
+}
+
+fn sure() -> bool {
+    true
+}
+
+impl Utterance {
+    /// A command the robot is sure it heard.
+    pub fn sure(command: Command, speaker: Speaker) -> Self {
+        Self {
+            command,
+            speaker,
+            confident: true,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -99,6 +130,11 @@ pub struct MachineParams {
     /// at the teacher (people break eye contact after 3-4 s), seconds; `None`: never.
     pub aversion_after_s: Option<f64>,
     pub aversion_s: f64,
+    /// A hand choice at least this confident (but under `hand_confidence`) at the hand
+    /// timeout is confirmed by asking ("Is the X in your left hand?").
+    pub confirm_hand_min: f64,
+    /// An unanswered confirmation question times out after this long, seconds.
+    pub confirm_timeout_s: f64,
 }
 
 impl Default for MachineParams {
@@ -118,8 +154,24 @@ impl Default for MachineParams {
             reaction_delay_s: 0.0,
             aversion_after_s: None,
             aversion_s: 1.0,
+            confirm_hand_min: 0.55,
+            confirm_timeout_s: 6.0,
         }
     }
+}
+
+/// What a confirmation turn asks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "question", rename_all = "snake_case")]
+pub enum Question {
+    /// "Did you say the X?"
+    Label { label: String },
+    /// "Is the X in your left hand?"; `asked` carries over from hand selection.
+    Hand {
+        label: String,
+        hand: Hand,
+        asked: usize,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -146,6 +198,10 @@ pub enum State {
     Training {
         label: String,
     },
+    Confirming {
+        question: Question,
+        since_s: f64,
+    },
 }
 
 impl State {
@@ -156,6 +212,7 @@ impl State {
             State::SelectingHand { .. } => "selecting_hand",
             State::Acquiring { .. } => "acquiring",
             State::Training { .. } => "training",
+            State::Confirming { .. } => "confirming",
         }
     }
 }
@@ -453,37 +510,32 @@ impl Machine {
             }
             State::Engaged { since_s } => match command {
                 Some(Command::ThisIs(label)) => {
-                    if p.select_hand {
+                    if said.is_some_and(|u| !u.confident) {
                         self.go(
                             t,
-                            State::SelectingHand {
-                                label: label.clone(),
+                            State::Confirming {
+                                question: Question::Label {
+                                    label: label.clone(),
+                                },
                                 since_s: t,
-                                asked: 0,
-                                streak: 0,
-                                last: None,
                             },
-                            format!("told: this is the {label}"),
+                            format!("unsure it heard: this is the {label}"),
                         );
+                        out.push(Action::Say {
+                            text: format!("Did you say the {label}?"),
+                        });
                     } else {
-                        self.go(
-                            t,
-                            State::Acquiring {
-                                label: label.clone(),
-                                hand: None,
-                                since_s: t,
-                                collected: 0,
-                                misses: 0,
-                            },
-                            format!("told: this is the {label} (closest blob)"),
-                        );
-                        out.push(Action::Collect { label, hand: None });
+                        let why = format!("told: this is the {label}");
+                        self.start_teaching(t, label, why, &mut out);
                     }
                 }
                 Some(Command::WhatIsThis) => out.push(Action::Detect),
                 Some(Command::WhereIs(label)) => out.push(Action::Locate { label }),
                 Some(Command::Forget(label)) => out.push(Action::Forget { label }),
                 Some(Command::ForgetAll) => out.push(Action::ForgetAll),
+                Some(Command::Yes | Command::No) => {
+                    self.note(t, "yes / no with no question asked: ignored");
+                }
                 None => {
                     if t - since_s >= p.engaged_timeout_s {
                         self.go(t, State::Idle, "no command: timeout");
@@ -523,7 +575,30 @@ impl Machine {
                         hand: Some(hand),
                     });
                 } else if t - since_s >= p.hand_timeout_s {
-                    if asked >= p.asks {
+                    let unsure = cues.hand.filter(|h| {
+                        h.confidence >= p.confirm_hand_min && h.confidence < p.hand_confidence
+                    });
+                    if let (Some(h), true) = (unsure, asked < p.asks) {
+                        self.go(
+                            t,
+                            State::Confirming {
+                                question: Question::Hand {
+                                    label: label.clone(),
+                                    hand: h.hand,
+                                    asked: asked + 1,
+                                },
+                                since_s: t,
+                            },
+                            format!(
+                                "unsure of the hand ({} at {:.2}): ask",
+                                h.hand.name(),
+                                h.confidence
+                            ),
+                        );
+                        out.push(Action::Say {
+                            text: format!("Is the {label} in your {} hand?", h.hand.name()),
+                        });
+                    } else if asked >= p.asks {
                         self.go(t, State::Idle, "no confident hand: give up");
                         out.push(Action::Say {
                             text: "I cannot tell which object you mean.".into(),
@@ -570,8 +645,164 @@ impl Machine {
                 }
             }
             State::Training { .. } => {}
+            State::Confirming { question, since_s } => {
+                self.confirming(t, question, since_s, command, said, &mut out);
+            }
         }
         out
+    }
+
+    /// From "this is the X" (heard, or confirmed): hand selection, or for the baseline the
+    /// closest blob at once.
+    fn start_teaching(&mut self, t: f64, label: String, why: String, out: &mut Vec<Action>) {
+        if self.params.select_hand {
+            self.go(
+                t,
+                State::SelectingHand {
+                    label,
+                    since_s: t,
+                    asked: 0,
+                    streak: 0,
+                    last: None,
+                },
+                why,
+            );
+        } else {
+            self.go(
+                t,
+                State::Acquiring {
+                    label: label.clone(),
+                    hand: None,
+                    since_s: t,
+                    collected: 0,
+                    misses: 0,
+                },
+                format!("{why} (closest blob)"),
+            );
+            out.push(Action::Collect { label, hand: None });
+        }
+    }
+
+    fn acquire_with(
+        &mut self,
+        t: f64,
+        label: String,
+        hand: Hand,
+        why: String,
+        out: &mut Vec<Action>,
+    ) {
+        self.go(
+            t,
+            State::Acquiring {
+                label: label.clone(),
+                hand: Some(hand),
+                since_s: t,
+                collected: 0,
+                misses: 0,
+            },
+            why,
+        );
+        out.push(Action::Collect {
+            label,
+            hand: Some(hand),
+        });
+    }
+
+    /// The answer (or its absence) to a confirmation question.
+    fn confirming(
+        &mut self,
+        t: f64,
+        question: Question,
+        since_s: f64,
+        command: Option<Command>,
+        said: Option<&Utterance>,
+        out: &mut Vec<Action>,
+    ) {
+        let timeout = self.params.confirm_timeout_s;
+        match (question, command) {
+            (Question::Label { label }, Some(Command::Yes)) => {
+                self.start_teaching(
+                    t,
+                    label.clone(),
+                    format!("confirmed: this is the {label}"),
+                    out,
+                );
+            }
+            (Question::Label { .. }, Some(Command::No)) => {
+                self.go(
+                    t,
+                    State::Engaged { since_s: t },
+                    "not what was said: listen again",
+                );
+                out.push(Action::Say {
+                    text: "Sorry. Please tell me again.".into(),
+                });
+            }
+            (Question::Label { .. }, Some(Command::ThisIs(label))) => {
+                // Said again instead of yes / no: as if heard anew.
+                if said.is_some_and(|u| !u.confident) {
+                    self.go(
+                        t,
+                        State::Confirming {
+                            question: Question::Label {
+                                label: label.clone(),
+                            },
+                            since_s: t,
+                        },
+                        format!("unsure it heard: this is the {label}"),
+                    );
+                    out.push(Action::Say {
+                        text: format!("Did you say the {label}?"),
+                    });
+                } else {
+                    self.start_teaching(
+                        t,
+                        label.clone(),
+                        format!("told: this is the {label}"),
+                        out,
+                    );
+                }
+            }
+            (Question::Hand { label, hand, .. }, Some(Command::Yes)) => {
+                let why = format!("confirmed: the {label} is in the {} hand", hand.name());
+                self.acquire_with(t, label, hand, why, out);
+            }
+            (Question::Hand { label, hand, .. }, Some(Command::No)) => {
+                let other = match hand {
+                    Hand::Left => Hand::Right,
+                    Hand::Right => Hand::Left,
+                };
+                let why = format!("not the {} hand: the {} one", hand.name(), other.name());
+                out.push(Action::Say {
+                    text: format!("The one in your {} hand, then.", other.name()),
+                });
+                self.acquire_with(t, label, other, why, out);
+            }
+            (question, _) if t - since_s >= timeout => match question {
+                Question::Label { .. } => {
+                    self.go(t, State::Engaged { since_s: t }, "no answer: listen again");
+                }
+                Question::Hand { label, asked, .. } => {
+                    self.go(
+                        t,
+                        State::SelectingHand {
+                            label,
+                            since_s: t,
+                            asked,
+                            streak: 0,
+                            last: None,
+                        },
+                        "no answer: select the hand again",
+                    );
+                }
+            },
+            (question, other) => {
+                if other.is_some() {
+                    self.note(t, "not an answer to the question: ignored");
+                }
+                self.state = State::Confirming { question, since_s };
+            }
+        }
     }
 }
 

@@ -9,10 +9,12 @@ use socialteach_annotate::quality::{Implausible, QualityFilter, QualityParams};
 use socialteach_social::session::read_truth;
 use socialteach_social::SocialCues;
 use socialteach_types::skeleton::body;
-use socialteach_types::{BBox, Frame, Skeleton};
+use socialteach_types::{BBox, Frame, Hand, Skeleton};
 
 use crate::gaze_ctrl::{GazeController, GazeParams};
-use crate::machine::{Action, Command, Machine, MachineParams, Speaker, Transition, Utterance};
+use crate::machine::{
+    Action, Command, Machine, MachineParams, Question, Speaker, State, Transition, Utterance,
+};
 use crate::{PipelineError, Result};
 
 /// How the robot segments the shown object.
@@ -93,12 +95,18 @@ pub struct TeachResult {
 }
 
 /// A scripted teacher for recorded sessions: says "this is the X" `delay_s` after the robot
-/// engages.
+/// engages, and answers the robot's confirmation questions `delay_s` after they are asked:
+/// "yes" to "did you say the X?", and to "is the X in your left hand?" "yes" or "no" from
+/// the hand that really holds it (`holding`; no answer when it is not known).
 #[derive(Clone, Debug)]
 pub struct ScriptedTeacher {
     pub label: String,
     pub delay_s: f64,
+    pub holding: Option<Hand>,
     due: Option<f64>,
+    answer: Option<(f64, Command)>,
+    /// When the last question answered was asked (each is answered once).
+    answered: Option<f64>,
 }
 
 impl ScriptedTeacher {
@@ -106,8 +114,17 @@ impl ScriptedTeacher {
         Self {
             label: label.into(),
             delay_s,
+            holding: None,
             due: None,
+            answer: None,
+            answered: None,
         }
+    }
+
+    /// The teacher knows which hand holds the object (to answer the robot's question).
+    pub fn holding(mut self, hand: Option<Hand>) -> Self {
+        self.holding = hand;
+        self
     }
 
     /// Hears the robot: a greeting (looking at the teacher) schedules the teacher's words.
@@ -117,15 +134,46 @@ impl ScriptedTeacher {
         }
     }
 
+    /// Sees the robot's state: a new confirmation question schedules the answer.
+    pub fn see(&mut self, t: f64, state: &State) {
+        let State::Confirming { question, since_s } = state else {
+            return;
+        };
+        if self.answered == Some(*since_s) {
+            return;
+        }
+        let answer = match question {
+            Question::Label { .. } => Some(Command::Yes),
+            Question::Hand { hand, .. } => self.holding.map(|h| {
+                if h == *hand {
+                    Command::Yes
+                } else {
+                    Command::No
+                }
+            }),
+        };
+        if let Some(a) = answer {
+            self.answered = Some(*since_s);
+            self.answer = Some((t + self.delay_s, a));
+        }
+    }
+
     /// What the teacher says at `t`, if anything.
     pub fn speak(&mut self, t: f64) -> Option<Utterance> {
+        if let Some((due, a)) = &self.answer {
+            if t >= *due {
+                let a = a.clone();
+                self.answer = None;
+                return Some(Utterance::sure(a, Speaker::Teacher));
+            }
+        }
         match self.due {
             Some(d) if t >= d => {
                 self.due = None;
-                Some(Utterance {
-                    command: Command::ThisIs(self.label.clone()),
-                    speaker: Speaker::Teacher,
-                })
+                Some(Utterance::sure(
+                    Command::ThisIs(self.label.clone()),
+                    Speaker::Teacher,
+                ))
             }
             _ => None,
         }
@@ -412,6 +460,7 @@ impl Stepper {
         let said = teacher.speak(frame.timestamp_s);
         let out = self.step(cues, frame, skeletons, faces, said.as_ref(), &mut NoLearner)?;
         teacher.hear(frame.timestamp_s, &out.actions[..out.first]);
+        teacher.see(frame.timestamp_s, self.machine.state());
         Ok((said.is_some(), out))
     }
 }

@@ -57,15 +57,14 @@ impl Script {
     }
 
     fn frames(&mut self, n: usize, f: F, utter: Option<(Command, Speaker)>) -> Vec<Action> {
+        self.frames_heard(n, f, utter.map(|(c, s)| Utterance::sure(c, s)))
+    }
+
+    /// Like `frames`, with the utterance as the recogniser gave it (sure or not).
+    fn frames_heard(&mut self, n: usize, f: F, utter: Option<Utterance>) -> Vec<Action> {
         let mut all = Vec::new();
         for k in 0..n {
-            let u = if k == 0 {
-                utter
-                    .clone()
-                    .map(|(command, speaker)| Utterance { command, speaker })
-            } else {
-                None
-            };
+            let u = if k == 0 { utter.clone() } else { None };
             let a = self.m.step(&cues(self.i, f), u.as_ref());
             self.i += 1;
             all.extend(a);
@@ -273,4 +272,121 @@ fn reactions_wait_for_the_delay_and_gaze_is_averted() {
     assert_eq!(looks[0].0, "0.57", "{when:?}");
     assert!(matches!(looks[1].1, Action::LookAway), "{when:?}");
     insta::assert_json_snapshot!("agency_actions", when);
+}
+
+fn engaged() -> Script {
+    let mut s = Script::new(MachineParams::default());
+    s.frames(
+        1,
+        F {
+            teacher: true,
+            event: true,
+            hand: None,
+        },
+        None,
+    );
+    s
+}
+
+fn unsure(command: Command) -> Option<Utterance> {
+    Some(Utterance {
+        command,
+        speaker: Speaker::Teacher,
+        confident: false,
+    })
+}
+
+#[test]
+fn unsure_speech_is_confirmed_before_the_robot_acts() {
+    // "Did you say the mug?" "Yes." -> hand selection.
+    let mut s = engaged();
+    let a = s.frames_heard(1, seen(), unsure(Command::ThisIs("025_mug".into())));
+    assert!(!a.iter().any(|a| matches!(a, Action::Collect { .. })));
+    assert_eq!(s.m.state().name(), "confirming");
+    s.frames(3, seen(), Some((Command::Yes, Speaker::Teacher)));
+    assert_eq!(s.m.state().name(), "selecting_hand");
+    // "No." -> listening again; an unanswered question times out the same way.
+    let mut n = engaged();
+    n.frames_heard(1, seen(), unsure(Command::ThisIs("011_banana".into())));
+    n.frames(1, seen(), Some((Command::No, Speaker::Teacher)));
+    assert_eq!(n.m.state().name(), "engaged");
+    n.frames_heard(1, seen(), unsure(Command::ThisIs("011_banana".into())));
+    n.frames(50, seen(), None);
+    assert_eq!(n.m.state().name(), "engaged");
+    // A bystander's "yes" is not an answer.
+    let mut b = engaged();
+    b.frames_heard(1, seen(), unsure(Command::ThisIs("025_mug".into())));
+    b.frames(1, seen(), Some((Command::Yes, Speaker::Other)));
+    assert_eq!(b.m.state().name(), "confirming");
+    assert!(s.said.contains(&"Did you say the 025_mug?".to_string()));
+    assert!(n.said.contains(&"Sorry. Please tell me again.".to_string()));
+    insta::assert_json_snapshot!("confirm_speech_trace", (s.m.trace(), n.m.trace()));
+}
+
+#[test]
+fn an_unsure_hand_is_confirmed_and_no_means_the_other_hand() {
+    let unsure_left = F {
+        teacher: true,
+        hand: Some((Hand::Left, 0.65)),
+        ..F::default()
+    };
+    let mut s = engaged();
+    s.frames(
+        1,
+        seen(),
+        Some((Command::ThisIs("004_sugar_box".into()), Speaker::Teacher)),
+    );
+    // 4 s of a left-hand guess under the needed confidence: the robot asks.
+    s.frames(30, unsure_left, None);
+    assert_eq!(s.m.state().name(), "confirming");
+    assert!(s
+        .said
+        .contains(&"Is the 004_sugar_box in your left hand?".to_string()));
+    let a = s.frames(1, unsure_left, Some((Command::No, Speaker::Teacher)));
+    assert!(a.contains(&Action::Collect {
+        label: "004_sugar_box".into(),
+        hand: Some(Hand::Right)
+    }));
+    // "Yes" keeps the asked hand.
+    let mut y = engaged();
+    y.frames(
+        1,
+        seen(),
+        Some((Command::ThisIs("004_sugar_box".into()), Speaker::Teacher)),
+    );
+    y.frames(30, unsure_left, None);
+    let a = y.frames(1, unsure_left, Some((Command::Yes, Speaker::Teacher)));
+    assert!(a.contains(&Action::Collect {
+        label: "004_sugar_box".into(),
+        hand: Some(Hand::Left)
+    }));
+    // No answer: back to hand selection; a guess under confirm_hand_min is not asked about.
+    let mut q = engaged();
+    q.frames(
+        1,
+        seen(),
+        Some((Command::ThisIs("004_sugar_box".into()), Speaker::Teacher)),
+    );
+    q.frames(30, unsure_left, None);
+    q.frames(45, seen(), None);
+    assert_eq!(q.m.state().name(), "selecting_hand");
+    let mut w = engaged();
+    w.frames(
+        1,
+        seen(),
+        Some((Command::ThisIs("004_sugar_box".into()), Speaker::Teacher)),
+    );
+    w.frames(
+        30,
+        F {
+            teacher: true,
+            hand: Some((Hand::Left, 0.4)),
+            ..F::default()
+        },
+        None,
+    );
+    assert!(w
+        .said
+        .contains(&"Please look at the 004_sugar_box you are holding.".to_string()));
+    insta::assert_json_snapshot!("confirm_hand_trace", (s.m.trace(), q.m.trace()));
 }
