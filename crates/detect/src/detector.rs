@@ -596,20 +596,19 @@ impl OnlineDetector {
         let solve =
             |rows: &Mat<T>, warm: Option<&Mat<T>>, maxiter: usize| -> Result<(Mat<T>, usize)> {
                 let n = np + rows.nrows();
-                let knm = Mat::<T>::from_fn(n, m, |i, j| {
-                    if i < np {
-                        k_pos[(i, j)]
-                    } else {
-                        rows[(i - np, j)]
-                    }
-                });
+                // Two block copies (column by column), not one closure call per value.
+                let mut knm = Mat::<T>::zeros(n, m);
+                knm.as_mut().subrows_mut(0, np).copy_from(&k_pos);
+                knm.as_mut().subrows_mut(np, rows.nrows()).copy_from(rows);
                 let y = Mat::<T>::from_fn(n, 1, |i, _| if i < np { T::one() } else { -T::one() });
                 Ok(fc.solve(knm.as_ref(), y.as_ref(), warm, maxiter, 1e-7)?)
             };
         let quick = (p.maxiter / 4).max(3);
-        let (mut beta, mut iterations) = solve(&cache_rows, None, quick)?;
+        let last = batches.len().saturating_sub(1);
+        let budget = |k: usize| if k == last { p.maxiter } else { quick };
+        let (mut beta, mut iterations) = solve(&cache_rows, None, budget(0))?;
         let mut fits = 1;
-        for batch in &batches[1..] {
+        for (k, batch) in batches.iter().enumerate().skip(1) {
             let rows_b = fc.kernel_rows(neg_t(batch).as_ref());
             let sb = fc.decision_from_rows(rows_b.as_ref(), &beta);
             let sc = fc.decision_from_rows(cache_rows.as_ref(), &beta);
@@ -619,13 +618,17 @@ impl OnlineDetector {
                 (batch.to_vec(), rows_b)
             } else {
                 let n = keep.len() + hard.len();
-                let rows = Mat::<T>::from_fn(n, m, |i, j| {
-                    if i < keep.len() {
-                        cache_rows[(keep[i], j)]
-                    } else {
-                        rows_b[(hard[i - keep.len()], j)]
+                let mut rows = Mat::<T>::zeros(n, m);
+                for j in 0..m {
+                    let (c, b) = (cache_rows.col(j), rows_b.col(j));
+                    let mut o = rows.as_mut().col_mut(j);
+                    for (i, &r) in keep.iter().enumerate() {
+                        o[i] = c[r];
                     }
-                });
+                    for (i, &r) in hard.iter().enumerate() {
+                        o[keep.len() + i] = b[r];
+                    }
+                }
                 let idx = keep
                     .iter()
                     .map(|&i| cache_idx[i])
@@ -635,7 +638,7 @@ impl OnlineDetector {
             };
             cache_idx = next_idx;
             cache_rows = next_rows;
-            let (nb, it) = solve(&cache_rows, Some(&beta), quick)?;
+            let (nb, it) = solve(&cache_rows, Some(&beta), budget(k))?;
             beta = nb;
             iterations += it;
             fits += 1;
