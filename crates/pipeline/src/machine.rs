@@ -509,26 +509,7 @@ impl Machine {
                 }
             }
             State::Engaged { since_s } => match command {
-                Some(Command::ThisIs(label)) => {
-                    if said.is_some_and(|u| !u.confident) {
-                        self.go(
-                            t,
-                            State::Confirming {
-                                question: Question::Label {
-                                    label: label.clone(),
-                                },
-                                since_s: t,
-                            },
-                            format!("unsure it heard: this is the {label}"),
-                        );
-                        out.push(Action::Say {
-                            text: format!("Did you say the {label}?"),
-                        });
-                    } else {
-                        let why = format!("told: this is the {label}");
-                        self.start_teaching(t, label, why, &mut out);
-                    }
-                }
+                Some(Command::ThisIs(label)) => self.told(t, label, said, &mut out),
                 Some(Command::WhatIsThis) => out.push(Action::Detect),
                 Some(Command::WhereIs(label)) => out.push(Action::Locate { label }),
                 Some(Command::Forget(label)) => out.push(Action::Forget { label }),
@@ -652,6 +633,27 @@ impl Machine {
         out
     }
 
+    /// "This is the X": asked back when the recogniser was unsure, else teaching starts.
+    fn told(&mut self, t: f64, label: String, said: Option<&Utterance>, out: &mut Vec<Action>) {
+        if said.is_some_and(|u| !u.confident) {
+            out.push(Action::Say {
+                text: format!("Did you say the {label}?"),
+            });
+            let why = format!("unsure it heard: this is the {label}");
+            self.go(
+                t,
+                State::Confirming {
+                    question: Question::Label { label },
+                    since_s: t,
+                },
+                why,
+            );
+        } else {
+            let why = format!("told: this is the {label}");
+            self.start_teaching(t, label, why, out);
+        }
+    }
+
     /// From "this is the X" (heard, or confirmed): hand selection, or for the baseline the
     /// closest blob at once.
     fn start_teaching(&mut self, t: f64, label: String, why: String, out: &mut Vec<Action>) {
@@ -738,30 +740,9 @@ impl Machine {
                     text: "Sorry. Please tell me again.".into(),
                 });
             }
+            // Said again instead of yes / no: as if heard anew.
             (Question::Label { .. }, Some(Command::ThisIs(label))) => {
-                // Said again instead of yes / no: as if heard anew.
-                if said.is_some_and(|u| !u.confident) {
-                    self.go(
-                        t,
-                        State::Confirming {
-                            question: Question::Label {
-                                label: label.clone(),
-                            },
-                            since_s: t,
-                        },
-                        format!("unsure it heard: this is the {label}"),
-                    );
-                    out.push(Action::Say {
-                        text: format!("Did you say the {label}?"),
-                    });
-                } else {
-                    self.start_teaching(
-                        t,
-                        label.clone(),
-                        format!("told: this is the {label}"),
-                        out,
-                    );
-                }
+                self.told(t, label, said, out);
             }
             (Question::Hand { label, hand, .. }, Some(Command::Yes)) => {
                 let why = format!("confirmed: the {label} is in the {} hand", hand.name());
