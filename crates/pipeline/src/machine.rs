@@ -540,21 +540,8 @@ impl Machine {
                     (None, _) => 0,
                 };
                 if let (Some(hand), true) = (choice, streak >= p.hand_frames) {
-                    self.go(
-                        t,
-                        State::Acquiring {
-                            label: label.clone(),
-                            hand: Some(hand),
-                            since_s: t,
-                            collected: 0,
-                            misses: 0,
-                        },
-                        format!("the teacher looks at their {} hand", hand.name()),
-                    );
-                    out.push(Action::Collect {
-                        label,
-                        hand: Some(hand),
-                    });
+                    let why = format!("the teacher looks at their {} hand", hand.name());
+                    self.acquire_with(t, label, hand, why, &mut out);
                 } else if t - since_s >= p.hand_timeout_s {
                     let unsure = cues.hand.filter(|h| {
                         h.confidence >= p.confirm_hand_min && h.confidence < p.hand_confidence
