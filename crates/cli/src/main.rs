@@ -11,6 +11,7 @@ mod demo;
 mod detect;
 mod export;
 mod live;
+mod perceive;
 mod record;
 mod sim;
 mod social;
@@ -81,6 +82,9 @@ enum Command {
     /// committed with its skeletons, annotation and events; after a crash, run it again to
     /// recover the store and resume after the last committed frame.
     Record(record::RecordArgs),
+    /// OpenPose-layout (BODY_25) skeletons from real images with MediaPipe's pose model (one
+    /// person per image; build with `--features perception`); writes NAME_keypoints.json.
+    Perceive(perceive::PerceiveArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {
         /// Ground truth, COCO JSON.
@@ -150,6 +154,7 @@ fn main() -> ExitCode {
         Command::Export(a) => export::run(a),
         Command::Speech(a) => speech::run(a),
         Command::Replay(a) => live::replay(a),
+        Command::Perceive(a) => perceive::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,193 @@
+//! `socialteach perceive`: OpenPose-layout skeletons from real images (MediaPipe BlazePose,
+//! converted to ONNX, run by tract). One person per image (no person detector yet).
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::Failure;
+
+#[derive(Args)]
+pub struct PerceiveArgs {
+    /// A folder of PNG / JPEG images.
+    #[arg(long)]
+    images: PathBuf,
+    /// Folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25, one per image).
+    #[arg(long)]
+    out: PathBuf,
+    /// Also draw the keypoints on each image into DIR (PNG).
+    #[arg(long, value_name = "DIR")]
+    draw: Option<PathBuf>,
+    /// Below this probability that a person is in the image, the file lists nobody.
+    #[arg(long, default_value_t = 0.5)]
+    min_presence: f32,
+    /// Folder with the converted models (default: $SOCIALTEACH_MODELS or models/perception).
+    #[arg(long)]
+    models: Option<PathBuf>,
+}
+
+#[cfg(not(feature = "perception"))]
+pub fn run(_a: PerceiveArgs) -> Result<(), Failure> {
+    Err(Failure::other(
+        "this build has no perception runtime: build with `cargo build --release -p socialteach --features perception`".into(),
+    ))
+}
+
+#[cfg(feature = "perception")]
+pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
+    use socialteach_perception::blazepose::to_body25;
+    use socialteach_perception::pose::PoseModel;
+
+    let models = a
+        .models
+        .clone()
+        .unwrap_or_else(socialteach_perception::models_dir);
+    let model = PoseModel::load(&models.join("pose_landmark_full.onnx"))
+        .map_err(|e| Failure::bad_input(e.to_string()))?;
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&a.images)
+        .map_err(|e| Failure::bad_input(format!("{}: {e}", a.images.display())))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|x| x.to_str())
+                .is_some_and(|x| matches!(x.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(Failure::bad_input(format!(
+            "{}: no PNG or JPEG images",
+            a.images.display()
+        )));
+    }
+    for dir in std::iter::once(&a.out).chain(a.draw.as_ref()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::other(format!("{}: {e}", dir.display())))?;
+    }
+    let mut people = 0usize;
+    let mut ms = Vec::new();
+    let mut rows = Vec::new();
+    for path in &files {
+        let rgb = socialteach_formats::images::read_rgb(path, None)
+            .map_err(|e| Failure::bad_input(e.to_string()))?;
+        let t = std::time::Instant::now();
+        let pose = model
+            .run(&rgb)
+            .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let found: Vec<_> = (pose.presence >= a.min_presence)
+            .then(|| to_body25(&pose.landmarks))
+            .into_iter()
+            .collect();
+        people += found.len();
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
+        let json = a.out.join(format!("{stem}_keypoints.json"));
+        socialteach_formats::openpose::write_file(&json, &found)
+            .map_err(|e| Failure::other(e.to_string()))?;
+        if let Some(dir) = &a.draw {
+            let img = draw(&rgb, &found);
+            let png = dir.join(format!("{stem}.png"));
+            img.save(&png)
+                .map_err(|e| Failure::other(format!("{}: {e}", png.display())))?;
+        }
+        rows.push(serde_json::json!({"image": path.display().to_string(), "presence": pose.presence, "people": found.len()}));
+    }
+    ms.sort_by(f64::total_cmp);
+    println!(
+        "{}",
+        serde_json::json!({
+            "images": files.len(),
+            "people": people,
+            "pose_ms_median": ms[ms.len() / 2],
+            "out": a.out.display().to_string(),
+            "per_image": rows,
+        })
+    );
+    Ok(())
+}
+
+/// The BODY_25 limbs drawn by `--draw`.
+#[cfg(feature = "perception")]
+const LIMBS: [(usize, usize); 18] = [
+    (0, 1),
+    (1, 2),
+    (2, 3),
+    (3, 4),
+    (1, 5),
+    (5, 6),
+    (6, 7),
+    (1, 8),
+    (8, 9),
+    (9, 10),
+    (10, 11),
+    (8, 12),
+    (12, 13),
+    (13, 14),
+    (0, 15),
+    (15, 17),
+    (0, 16),
+    (16, 18),
+];
+
+/// Keypoints above confidence 0.3 and the limbs between them: the person's right side red,
+/// left side blue, the middle green.
+#[cfg(feature = "perception")]
+fn draw(
+    rgb: &socialteach_types::Rgb8Image,
+    people: &[socialteach_types::Skeleton],
+) -> image::RgbImage {
+    use socialteach_types::skeleton::BODY_25_NAMES;
+    let (w, h) = (rgb.width(), rgb.height());
+    let mut img =
+        image::RgbImage::from_fn(w, h, |x, y| image::Rgb(rgb.get(x, y).unwrap_or([0, 0, 0])));
+    let colour = |i: usize| -> [u8; 3] {
+        let name = BODY_25_NAMES[i];
+        if name.starts_with('R') {
+            [230, 40, 40]
+        } else if name.starts_with('L') {
+            [40, 90, 230]
+        } else {
+            [40, 200, 60]
+        }
+    };
+    let dot = |img: &mut image::RgbImage, x: f32, y: f32, r: i32, c: [u8; 3]| {
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let (px, py) = (x as i32 + dx, y as i32 + dy);
+                if px >= 0
+                    && py >= 0
+                    && (px as u32) < w
+                    && (py as u32) < h
+                    && dx * dx + dy * dy <= r * r
+                {
+                    img.put_pixel(px as u32, py as u32, image::Rgb(c));
+                }
+            }
+        }
+    };
+    for s in people {
+        for (a, b) in LIMBS {
+            let (ka, kb) = (s.body[a], s.body[b]);
+            if ka.c < 0.3 || kb.c < 0.3 {
+                continue;
+            }
+            let steps = ((kb.x - ka.x).hypot(kb.y - ka.y) as usize).max(1);
+            for k in 0..=steps {
+                let t = k as f32 / steps as f32;
+                dot(
+                    &mut img,
+                    ka.x + t * (kb.x - ka.x),
+                    ka.y + t * (kb.y - ka.y),
+                    1,
+                    colour(b),
+                );
+            }
+        }
+        for (i, k) in s.body.iter().enumerate() {
+            if k.c >= 0.3 {
+                dot(&mut img, k.x, k.y, 4, colour(i));
+            }
+        }
+    }
+    img
+}

@@ -1,0 +1,81 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+//! `socialteach perceive` on a real photo: OpenPose JSON that our own reader accepts, a drawing,
+//! and clear errors on bad input. Without the `perception` feature the command says how to get it.
+
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_socialteach");
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+
+#[cfg(feature = "perception")]
+#[test]
+fn writes_openpose_json_for_a_photo() {
+    let tmp = tempfile::tempdir().unwrap();
+    let images = tmp.path().join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    std::fs::copy(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../perception/tests/data/astronaut.png"
+        ),
+        images.join("astronaut.png"),
+    )
+    .unwrap();
+    // Not an image: skipped by extension; an empty folder is refused.
+    std::fs::write(images.join("notes.txt"), "not an image").unwrap();
+    let out = tmp.path().join("out");
+    let draw = tmp.path().join("draw");
+    let o = run(&[
+        "perceive",
+        "--images",
+        images.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--draw",
+        draw.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["images"], 1);
+    assert_eq!(summary["people"], 1);
+    let people =
+        socialteach_formats::openpose::read_file(&out.join("astronaut_keypoints.json")).unwrap();
+    assert_eq!(people.len(), 1);
+    assert!(people[0].body[0].c > 0.5, "nose {:?}", people[0].body[0]);
+    let png = image::open(draw.join("astronaut.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (512, 512));
+
+    let empty = tmp.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = run(&[
+        "perceive",
+        "--images",
+        empty.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no PNG or JPEG images"));
+    let o = run(&[
+        "perceive",
+        "--images",
+        images.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--models",
+        "/nonexistent",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("pose_landmark_full.onnx"));
+}
+
+#[cfg(not(feature = "perception"))]
+#[test]
+fn says_how_to_build_it() {
+    let o = run(&["perceive", "--images", ".", "--out", "/tmp/unused"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--features perception"));
+}

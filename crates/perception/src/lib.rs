@@ -1,0 +1,39 @@
+//! Perception from real images: people's keypoints in OpenPose's layout, from pretrained
+//! models that ship inside registry packages (converted by `scripts/convert-models`, committed
+//! under `models/perception/`).
+//!
+//! - [`blazepose`]: MediaPipe BlazePose's 33 landmarks and their mapping onto BODY_25
+//!   (always built);
+//! - [`pose`] (feature `onnx`): BlazePose `pose_landmark_full` run by tract-onnx on one
+//!   person's image.
+//!
+//! Not built yet: the person detector for several people, face mesh and iris for the face-70
+//! eye keypoints, the face identity embedder, and CNN proposals.
+
+pub mod blazepose;
+#[cfg(feature = "onnx")]
+pub mod pose;
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum PerceptionError {
+    #[error("{path}: {message}")]
+    Model { path: String, message: String },
+    #[error("{0}")]
+    Input(String),
+}
+
+pub type Result<T> = std::result::Result<T, PerceptionError>;
+
+/// Where the converted models are: `$SOCIALTEACH_MODELS` if set, else the repository's
+/// `models/perception/`.
+pub fn models_dir() -> PathBuf {
+    match std::env::var_os("SOCIALTEACH_MODELS") {
+        Some(dir) => PathBuf::from(dir),
+        None => PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../models/perception"
+        )),
+    }
+}
