@@ -106,29 +106,6 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The BODY_25 limbs drawn by `--draw`.
-#[cfg(feature = "perception")]
-const LIMBS: [(usize, usize); 18] = [
-    (0, 1),
-    (1, 2),
-    (2, 3),
-    (3, 4),
-    (1, 5),
-    (5, 6),
-    (6, 7),
-    (1, 8),
-    (8, 9),
-    (9, 10),
-    (10, 11),
-    (8, 12),
-    (12, 13),
-    (13, 14),
-    (0, 15),
-    (15, 17),
-    (0, 16),
-    (16, 18),
-];
-
 /// Keypoints above confidence 0.3 and the limbs between them: the person's right side red,
 /// left side blue, the middle green.
 #[cfg(feature = "perception")]
@@ -166,7 +143,7 @@ fn draw(
         }
     };
     for s in people {
-        for (a, b) in LIMBS {
+        for (a, b) in socialteach_types::skeleton::BODY_25_LIMBS {
             let (ka, kb) = (s.body[a], s.body[b]);
             if ka.c < 0.3 || kb.c < 0.3 {
                 continue;

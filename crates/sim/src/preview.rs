@@ -6,28 +6,6 @@ use socialteach_types::{Rgb8Image, Skeleton};
 
 use crate::{Result, SimError};
 
-/// BODY_25 limbs drawn on the sheet.
-const LIMBS: [(usize, usize); 18] = [
-    (1, 8),
-    (1, 2),
-    (2, 3),
-    (3, 4),
-    (1, 5),
-    (5, 6),
-    (6, 7),
-    (8, 9),
-    (9, 10),
-    (10, 11),
-    (8, 12),
-    (12, 13),
-    (13, 14),
-    (1, 0),
-    (0, 15),
-    (15, 17),
-    (0, 16),
-    (16, 18),
-];
-
 fn put(img: &mut Rgb8Image, x: i64, y: i64, c: [u8; 3]) {
     if x >= 0 && y >= 0 {
         img.put(x as u32, y as u32, c);
@@ -88,7 +66,7 @@ fn draw_skeleton(img: &mut Rgb8Image, s: &Skeleton, scale: f64, ox: i64, oy: i64
             oy + (f64::from(k.y) * scale) as i64,
         )
     };
-    for (a, b) in LIMBS {
+    for (a, b) in socialteach_types::skeleton::BODY_25_LIMBS {
         let (ka, kb) = (s.body[a], s.body[b]);
         if ka.c > 0.0 && kb.c > 0.0 {
             line(img, at(ka), at(kb), c);

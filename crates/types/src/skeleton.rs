@@ -44,6 +44,28 @@ pub const BODY_25_NAMES: [&str; BODY_25] = [
 ];
 
 /// BODY_25 indices used across the project.
+/// The BODY_25 limbs (keypoint pairs) drawn over images: torso, arms, legs, face.
+pub const BODY_25_LIMBS: [(usize, usize); 18] = [
+    (1, 8),
+    (1, 2),
+    (2, 3),
+    (3, 4),
+    (1, 5),
+    (5, 6),
+    (6, 7),
+    (8, 9),
+    (9, 10),
+    (10, 11),
+    (8, 12),
+    (12, 13),
+    (13, 14),
+    (1, 0),
+    (0, 15),
+    (15, 17),
+    (0, 16),
+    (16, 18),
+];
+
 pub mod body {
     pub const NOSE: usize = 0;
     pub const NECK: usize = 1;
