@@ -140,10 +140,17 @@ fn replay_into_run_learns_the_object_over_yarp() {
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
         // Every image crossed YARP; the loop processed what it had time for (when the machine
-        // is loaded it skips to the newest frame, by design).
+        // is loaded it skips to the newest frame, by design, and an image whose depth partner
+        // is late past the pairing wait is skipped as unpaired, not as bad input).
         assert_eq!(sum["rgb_received"], 150, "{sum}");
         let frames = sum["frames"].as_u64().unwrap();
-        assert_eq!(frames + sum["rgb_dropped"].as_u64().unwrap(), 150, "{sum}");
+        let unpaired = sum["unpaired_frames"].as_u64().unwrap();
+        assert!(unpaired <= 5, "{sum}");
+        assert_eq!(
+            frames + sum["rgb_dropped"].as_u64().unwrap() + unpaired,
+            150,
+            "{sum}"
+        );
         assert!(frames >= 50, "{sum}");
         assert_eq!(sum["bad_frames"], 0);
         assert_eq!(sum["labels"][0], "025_mug");

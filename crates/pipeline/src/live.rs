@@ -90,6 +90,10 @@ pub struct LiveSummary {
     pub frames: usize,
     /// Frames skipped for bad input (each logged with the reason).
     pub bad_frames: usize,
+    /// Images skipped because their depth partner (same Stamp) did not arrive within the
+    /// pairing wait while depth:i was otherwise streaming: a message lost or late in transit,
+    /// not bad input. Each is logged as `unpaired`.
+    pub unpaired_frames: usize,
     pub annotations: usize,
     pub labels: Vec<String>,
     pub heard: Vec<String>,
@@ -123,6 +127,9 @@ struct Outputs {
     mono: Port,
     speech: Port,
 }
+
+/// How long an image waits for the depth, skeletons and faces with its Stamp.
+const PAIRING_WAIT: Duration = Duration::from_millis(500);
 
 /// Messages of one input kept until paired with an rgb frame.
 #[derive(Default)]
@@ -526,7 +533,7 @@ fn run_loop(
         let stamp = msg.stamp();
         let seq = stamp.map(|s| s.seq);
         // Wait (briefly) for the depth, skeletons and faces of this frame.
-        let deadline = Instant::now() + Duration::from_millis(200);
+        let deadline = Instant::now() + PAIRING_WAIT;
         let (d, s, f) = loop {
             depth.pull(&inputs.depth)?;
             skel.pull(&inputs.skeleton)?;
@@ -552,6 +559,20 @@ fn run_loop(
         last_t = t;
         counter += 1;
         let id = seq.map_or(counter, |s| s.max(0) as u64);
+        if d.is_none() && depth.ever {
+            // depth:i streams, but not this frame's image: skip it without calling it bad.
+            sum.unpaired_frames += 1;
+            log.write(&[LogEvent {
+                t_ms: (t * 1000.0).round() as i64,
+                frame: id,
+                kind: "unpaired".into(),
+                detail: serde_json::json!({
+                    "missing": "depth:i",
+                    "waited_ms": PAIRING_WAIT.as_millis() as u64,
+                }),
+            }])?;
+            continue;
+        }
         let frame = match build_frame(config, id, t, &msg, d.as_ref(), s.as_ref(), f.as_ref()) {
             Ok(x) => x,
             Err(e) => {
@@ -735,7 +756,7 @@ fn build_frame(
     )?;
     let Some(depth) = depth else {
         return Err(PipelineError::Input(
-            "no depth image for this frame on depth:i".into(),
+            "no depth image on depth:i (is a depth source connected to it?)".into(),
         ));
     };
     let (depth_img, _) = to_depth(
