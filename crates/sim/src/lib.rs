@@ -16,7 +16,9 @@ pub mod preview;
 pub mod render;
 mod scene;
 
-pub use scene::{simulate, Scenario, SimConfig, SimSummary};
+pub use scene::{
+    simulate, GroundTruthBuilder, Look, Scenario, SimConfig, SimFrame, SimSummary, Teaching,
+};
 
 /// Errors of the simulator.
 #[derive(Debug, thiserror::Error)]

@@ -53,6 +53,24 @@ pub struct Joints {
     pub left_hand: V3,
 }
 
+impl Joints {
+    /// The joints in the frame of a camera at the origin turned by `cam` (camera to world).
+    pub fn to_camera(&self, cam: &Rot) -> Joints {
+        let f = |v: V3| cam.apply_inv(v);
+        Joints {
+            body: self.body.map(f),
+            face: self.face.map(f),
+            face_normal: self.face_normal.map(f),
+            head_centre: f(self.head_centre),
+            head_rot: Rot {
+                cols: self.head_rot.cols.map(f),
+            },
+            right_hand: f(self.right_hand),
+            left_hand: f(self.left_hand),
+        }
+    }
+}
+
 const HEAD_R: f64 = 0.1;
 
 /// Face-70 in the head frame (x = the person's right, y down, z forward), unit head radius.

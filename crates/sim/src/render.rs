@@ -66,6 +66,38 @@ pub struct Primitive {
     pub material: Material,
 }
 
+impl Primitive {
+    /// The primitive in the frame of a camera at the origin turned by `cam` (camera to world):
+    /// what the renderer, which always looks along +z, needs when the camera has moved.
+    pub fn to_camera(&self, cam: &Rot) -> Primitive {
+        let f = |v: V3| cam.apply_inv(v);
+        let shape = match self.shape {
+            Shape::Sphere { c, r } => Shape::Sphere { c: f(c), r },
+            Shape::Capsule { a, b, r } => Shape::Capsule {
+                a: f(a),
+                b: f(b),
+                r,
+            },
+            Shape::Cylinder { a, b, r } => Shape::Cylinder {
+                a: f(a),
+                b: f(b),
+                r,
+            },
+            Shape::Box { c, rot, half } => Shape::Box {
+                c: f(c),
+                rot: Rot {
+                    cols: rot.cols.map(f),
+                },
+                half,
+            },
+        };
+        Primitive {
+            shape,
+            material: self.material,
+        }
+    }
+}
+
 /// Ray hit: distance along the (unit) ray, normal, local coordinates for the pattern.
 struct Hit {
     t: f64,
@@ -303,8 +335,26 @@ pub fn render(k: &Intrinsics, env: &Environment, prims: &[Primitive]) -> Buffers
     render_over(k, env, &background(k, env), prims)
 }
 
+impl Environment {
+    /// The environment for primitives given in the frame of a camera turned by `cam`: the
+    /// light direction in that frame (the wall and floor stay in the world: see
+    /// [`background_from`]).
+    pub fn seen_from(&self, cam: &Rot) -> Environment {
+        Environment {
+            light: cam.apply_inv(self.light),
+            ..*self
+        }
+    }
+}
+
 /// The wall and floor alone (the same for every frame of a session).
 pub fn background(k: &Intrinsics, env: &Environment) -> Buffers {
+    background_from(k, env, &Rot::IDENTITY)
+}
+
+/// The wall and floor seen by a camera at the origin turned by `cam` (camera to world).
+pub fn background_from(k: &Intrinsics, env: &Environment, cam: &Rot) -> Buffers {
+    let turned = *cam != Rot::IDENTITY;
     let (w, h) = (k.width, k.height);
     let n = (w * h) as usize;
     let mut b = Buffers {
@@ -323,13 +373,20 @@ pub fn background(k: &Intrinsics, env: &Environment) -> Buffers {
     // Background: wall and floor planes, analytically per pixel.
     for y in 0..h {
         for x in 0..w {
-            let d = v3(
+            let d_cam = v3(
                 (f64::from(x) + 0.5 - k.cx) / k.fx,
                 (f64::from(y) + 0.5 - k.cy) / k.fy,
                 1.0,
             );
+            // The same ray in the world; its parameter t is also the depth along the camera's
+            // optical axis (d_cam.z = 1).
+            let d = if turned { cam.apply(d_cam) } else { d_cam };
             let i = (y * w + x) as usize;
-            let t_wall = env.wall_z;
+            let t_wall = if d.z > 1e-9 {
+                env.wall_z / d.z
+            } else {
+                f64::INFINITY
+            };
             let t_floor = if d.y > 1e-9 {
                 env.floor_y / d.y
             } else {
@@ -354,6 +411,9 @@ pub fn background(k: &Intrinsics, env: &Environment) -> Buffers {
                     if band { 1.0 } else { 0.93 },
                 )
             };
+            if !z.is_finite() {
+                continue;
+            }
             let c = shade(normal, base);
             b.colour[i] = [c[0] * tex, c[1] * tex, c[2] * tex];
             b.depth[i] = z as f32;

@@ -12,8 +12,10 @@ use socialteach_types::{DepthImage, Frame, Intrinsics, Mask, Rgb8Image, Skeleton
 
 use crate::geom::{v3, Rot, V3};
 use crate::objects::{self, ObjectModel};
-use crate::people::{observe, DetectorModel, Person, Pose};
-use crate::render::{background, render_over, Buffers, Environment, Primitive, SurfaceId};
+use crate::people::{observe, DetectorModel, Joints, Person, Pose};
+use crate::render::{
+    background, background_from, render_over, Buffers, Environment, Primitive, SurfaceId,
+};
 use crate::{faces, Result, SimError};
 
 /// Frames per second of simulated time (the paper's acquisition rate).
@@ -122,7 +124,15 @@ fn gaze_timeline(frames: usize, rng: &mut impl Rng) -> Vec<Gaze> {
     // A teacher who wants the robot's attention holds eye contact until it reacts (the robot
     // engages after ~1.5 s): 2.2-3.2 s.
     out.extend(std::iter::repeat_n(Gaze::Camera, secs(rng, 2.2, 3.2)));
-    let mut last = Gaze::Camera;
+    continue_timeline(&mut out, frames, Gaze::Camera, rng);
+    out
+}
+
+/// Extends `out` to `frames` phases from `last` (a Markov chain over the phases).
+fn continue_timeline(out: &mut Vec<Gaze>, frames: usize, mut last: Gaze, rng: &mut impl Rng) {
+    let secs = |rng: &mut dyn rand::RngCore, lo: f64, hi: f64| {
+        ((rng.random_range(lo..hi) * FPS).round() as usize).max(1)
+    };
     while out.len() < frames {
         let r: f64 = rng.random();
         let next = match last {
@@ -157,7 +167,6 @@ fn gaze_timeline(frames: usize, rng: &mut impl Rng) -> Vec<Gaze> {
         last = next;
     }
     out.truncate(frames);
-    out
 }
 
 fn environment(s: Scenario) -> Environment {
@@ -273,71 +282,199 @@ fn sensor_rgb(b: &Buffers, rng: &mut impl Rng) -> Vec<u8> {
     out
 }
 
-/// Writes one sequence as a session folder in `out`. `progress` is called after each frame.
-pub fn simulate(
-    config: &SimConfig,
-    out: &Path,
-    progress: &mut dyn FnMut(usize),
-) -> Result<SimSummary> {
-    if config.frames == 0 {
-        return Err(SimError::Config("--frames must be at least 1".into()));
+/// Where the simulated camera looks, degrees: azimuth positive to the image left, elevation
+/// positive up (the gaze controller's convention). The camera turns about its optical centre.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Look {
+    pub azimuth_deg: f64,
+    pub elevation_deg: f64,
+}
+
+impl Look {
+    /// Camera-to-world rotation.
+    pub fn rotation(&self) -> Rot {
+        if *self == Look::default() {
+            return Rot::IDENTITY;
+        }
+        Rot::yaw_pitch(
+            -self.azimuth_deg.to_radians(),
+            -self.elevation_deg.to_radians(),
+        )
     }
-    let k = Intrinsics::default();
-    let s = config.scenario;
-    let mut rng = rand::rngs::SmallRng::seed_from_u64(
-        config.seed ^ (s as u64) << 32 ^ fnv(config.object.name),
-    );
-    let env = environment(s);
-    let people = people_for(s);
-    let means: Vec<Vec<f64>> = people
-        .iter()
-        .map(|p| faces::identity_mean(&p.name))
-        .collect();
-    let (dmin, dmax) = s.teacher_distance();
-    let teacher_z = rng.random_range(dmin..dmax);
-    let teacher_x = rng.random_range(-0.12..0.12);
-    let right_hand = rng.random::<bool>();
-    // People showing an object to someone stand a little to the side of the holding hand, so
-    // the object comes in front of the onlooker (here about 0.13 m: the held object ends up
-    // near the middle of the view while the body is off-centre).
-    let teacher_x = 0.5 * teacher_x + if right_hand { 0.13 } else { -0.13 };
-    let gaze = gaze_timeline(config.frames, &mut rng);
-    let model = DetectorModel::default();
-    let mut writer = SessionWriter::create(
-        out,
-        &format!(
-            "{} / {} (simulated, seed {})",
-            s.name(),
-            config.object.name,
-            config.seed
-        ),
-        Some("simulator"),
-        k,
-    )?;
-    let label = config.object.name;
-    let mut images = Vec::new();
-    let mut annotations = Vec::new();
-    let mut summary = SimSummary {
-        scenario: s,
-        object: label.into(),
-        frames: config.frames,
-        frames_with_object: 0,
-        eye_contact_frames: 0,
-        frames_distractor_closer: 0,
-    };
-    let mut head = vec![v3(0.0, 0.0, -1.0); people.len()];
-    let walk_phase = rng.random_range(0.0..std::f64::consts::TAU);
-    let away_side = if rng.random::<bool>() { 1.0 } else { -1.0 };
-    let mut prims: Vec<Primitive> = Vec::new();
-    let backdrop = background(&k, &env);
-    for (f, &phase) in gaze.iter().enumerate() {
+}
+
+/// One simulated frame: what the camera saw, the OpenPose view of it, and the exact truth.
+#[derive(Clone, Debug)]
+pub struct SimFrame {
+    pub frame: Frame,
+    pub skeletons: Vec<Skeleton>,
+    /// The truth file's JSON (gaze phase, holding hand, people, face embeddings, object box).
+    pub truth: serde_json::Value,
+    pub mask: Mask,
+    /// The object's box and pixel area, when at least 30 pixels of it are in view.
+    pub object: Option<(socialteach_types::BBox, usize)>,
+}
+
+/// A teaching sequence run frame by frame, so that a robot can take part: the camera looks
+/// where it is told each frame, and the teacher looks at the object once they have named it.
+/// [`simulate`] runs one with a still camera and writes it.
+pub struct Teaching {
+    scenario: Scenario,
+    label: &'static str,
+    frames: usize,
+    k: Intrinsics,
+    rng: rand::rngs::SmallRng,
+    env: Environment,
+    people: Vec<Person>,
+    means: Vec<Vec<f64>>,
+    teacher_x: f64,
+    teacher_z: f64,
+    right_hand: bool,
+    gaze: Vec<Gaze>,
+    model: DetectorModel,
+    head: Vec<V3>,
+    walk_phase: f64,
+    away_side: f64,
+    prims: Vec<Primitive>,
+    backdrop: Buffers,
+    backdrop_look: Look,
+    next: usize,
+    named_at: Option<usize>,
+    summary: SimSummary,
+}
+
+impl std::fmt::Debug for Teaching {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Teaching")
+            .field("scenario", &self.scenario)
+            .field("object", &self.label)
+            .field("next", &self.next)
+            .field("frames", &self.frames)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Teaching {
+    pub fn new(config: &SimConfig) -> Result<Self> {
+        if config.frames == 0 {
+            return Err(SimError::Config("--frames must be at least 1".into()));
+        }
+        let k = Intrinsics::default();
+        let s = config.scenario;
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(
+            config.seed ^ (s as u64) << 32 ^ fnv(config.object.name),
+        );
+        let env = environment(s);
+        let people = people_for(s);
+        let means: Vec<Vec<f64>> = people
+            .iter()
+            .map(|p| faces::identity_mean(&p.name))
+            .collect();
+        let (dmin, dmax) = s.teacher_distance();
+        let teacher_z = rng.random_range(dmin..dmax);
+        let teacher_x = rng.random_range(-0.12..0.12);
+        let right_hand = rng.random::<bool>();
+        // People showing an object to someone stand a little to the side of the holding hand,
+        // so the object comes in front of the onlooker (here about 0.13 m: the held object ends
+        // up near the middle of the view while the body is off-centre).
+        let teacher_x = 0.5 * teacher_x + if right_hand { 0.13 } else { -0.13 };
+        let gaze = gaze_timeline(config.frames, &mut rng);
+        let head = vec![v3(0.0, 0.0, -1.0); people.len()];
+        let walk_phase = rng.random_range(0.0..std::f64::consts::TAU);
+        let away_side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+        let backdrop = background(&k, &env);
+        Ok(Teaching {
+            scenario: s,
+            label: config.object.name,
+            frames: config.frames,
+            k,
+            rng,
+            env,
+            people,
+            means,
+            teacher_x,
+            teacher_z,
+            right_hand,
+            gaze,
+            model: DetectorModel::default(),
+            head,
+            walk_phase,
+            away_side,
+            prims: Vec::new(),
+            backdrop,
+            backdrop_look: Look::default(),
+            next: 0,
+            named_at: None,
+            summary: SimSummary {
+                scenario: s,
+                object: config.object.name.into(),
+                frames: config.frames,
+                frames_with_object: 0,
+                eye_contact_frames: 0,
+                frames_distractor_closer: 0,
+            },
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.frames
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.frames == 0
+    }
+
+    pub fn intrinsics(&self) -> Intrinsics {
+        self.k
+    }
+
+    /// Which hand holds the object.
+    pub fn holding_hand(&self) -> &'static str {
+        if self.right_hand {
+            "right"
+        } else {
+            "left"
+        }
+    }
+
+    pub fn summary(&self) -> &SimSummary {
+        &self.summary
+    }
+
+    /// The teacher has just said the object's name: from the next frame they look at the
+    /// object they hold for 1.5-3 s (what people do when they show something), then go on
+    /// as before. Only the first call counts.
+    pub fn named(&mut self) {
+        if self.named_at.is_some() || self.next >= self.frames {
+            return;
+        }
+        self.named_at = Some(self.next);
+        self.gaze.truncate(self.next);
+        let n = ((self.rng.random_range(1.5..3.0) * FPS).round() as usize).max(1);
+        self.gaze.extend(std::iter::repeat_n(Gaze::Object, n));
+        continue_timeline(&mut self.gaze, self.frames, Gaze::Object, &mut self.rng);
+    }
+
+    /// The next frame, seen with the camera turned to `look`; `None` after the last.
+    pub fn step(&mut self, look: Look) -> Result<Option<SimFrame>> {
+        let f = self.next;
+        let Some(&phase) = self.gaze.get(f) else {
+            return Ok(None);
+        };
+        self.next += 1;
+        let (s, k, label) = (self.scenario, self.k, self.label);
+        let cam = look.rotation();
+        let hand_name = self.holding_hand();
+        let turned = cam != Rot::IDENTITY;
+        let (people, means, rng) = (&self.people, &self.means, &mut self.rng);
+        let (right_hand, head, prims) = (self.right_hand, &mut self.head, &mut self.prims);
         let t = f as f64 / FPS;
         prims.clear();
         // Teacher.
         let feet = v3(
-            teacher_x + 0.03 * (0.4 * t).sin(),
+            self.teacher_x + 0.03 * (0.4 * t).sin(),
             CAMERA_HEIGHT,
-            teacher_z + 0.03 * (0.3 * t).cos(),
+            self.teacher_z + 0.03 * (0.3 * t).cos(),
         );
         let facing = dir(feet, v3(0.0, CAMERA_HEIGHT, 0.0));
         let teacher = &people[0];
@@ -378,7 +515,7 @@ pub fn simulate(
         let target = match phase {
             Gaze::Camera => v3(0.0, 0.0, 0.0),
             Gaze::Object => obj_c,
-            Gaze::Away => v3(away_side * 1.8, CAMERA_HEIGHT - 1.5, feet.z * 0.5),
+            Gaze::Away => v3(self.away_side * 1.8, CAMERA_HEIGHT - 1.5, feet.z * 0.5),
         };
         let gaze_dir = dir(eyes, target);
         // People turn the head most of the way to what they look at, the eyes do the rest.
@@ -391,9 +528,9 @@ pub fn simulate(
         // Distractors.
         if s == Scenario::WithDistractors {
             // A walker crossing between the camera and the teacher.
-            let walk = (0.25 * t + walk_phase).sin();
+            let walk = (0.25 * t + self.walk_phase).sin();
             let x = 1.7 * walk;
-            let vx = (0.25 * t + walk_phase).cos();
+            let vx = (0.25 * t + self.walk_phase).cos();
             let walker_feet = v3(x, CAMERA_HEIGHT, 1.25);
             let walk_dir = v3(vx.signum(), 0.0, 0.0);
             let look = if (t * 0.4).sin() > 0.7 {
@@ -438,14 +575,34 @@ pub fn simulate(
                 v3(-0.36, 0.22, 1.05),
                 &Rot::yaw_pitch(0.3, 0.0),
                 ID_PROP,
-                &mut prims,
+                prims,
             );
         }
         for (p, j) in people.iter().zip(&joints) {
-            p.primitives(j, &mut prims);
+            p.primitives(j, prims);
         }
-        objects::primitives(label, obj_c, &obj_rot, ID_OBJECT, &mut prims);
-        let buffers = render_over(&k, &env, &backdrop, &prims);
+        objects::primitives(label, obj_c, &obj_rot, ID_OBJECT, prims);
+        // The renderer and the keypoint detector work in the camera's frame.
+        let buffers = if turned {
+            if self.backdrop_look != look {
+                self.backdrop = background_from(&k, &self.env, &cam);
+                self.backdrop_look = look;
+            }
+            let seen: Vec<Primitive> = prims.iter().map(|p| p.to_camera(&cam)).collect();
+            render_over(&k, &self.env.seen_from(&cam), &self.backdrop, &seen)
+        } else {
+            if self.backdrop_look != look {
+                self.backdrop = background(&k, &self.env);
+                self.backdrop_look = look;
+            }
+            render_over(&k, &self.env, &self.backdrop, prims)
+        };
+        let seen_joints: Vec<Joints> = if turned {
+            joints.iter().map(|j| j.to_camera(&cam)).collect()
+        } else {
+            joints.clone()
+        };
+        let obj_z = cam.apply_inv(obj_c).z;
 
         // Ground truth from the render.
         let mut mask = Mask::new(k.width, k.height);
@@ -464,14 +621,14 @@ pub fn simulate(
         let area = mask.area();
         let bbox = if area >= 30 { mask.bbox() } else { None };
         // Against the held object's true distance, so that a distractor hiding it counts.
-        let distractor_closer = f64::from(nearest_other) < obj_c.z - 0.03;
-        summary.frames_distractor_closer += usize::from(distractor_closer);
+        let distractor_closer = f64::from(nearest_other) < obj_z - 0.03;
+        self.summary.frames_distractor_closer += usize::from(distractor_closer);
 
         // Observations: skeletons (in a shuffled order, as OpenPose does not keep identities)
         // and face embeddings.
         let mut observed: Vec<(usize, Skeleton)> = Vec::new();
-        for (pi, (p, j)) in people.iter().zip(&joints).enumerate() {
-            if let Some(sk) = observe(p, j, &k, &buffers, &model, &mut rng) {
+        for (pi, (p, j)) in people.iter().zip(&seen_joints).enumerate() {
+            if let Some(sk) = observe(p, j, &k, &buffers, &self.model, rng) {
                 observed.push((pi, sk));
             }
         }
@@ -490,7 +647,7 @@ pub fn simulate(
                 .acos();
             let face_seen = idx.is_some_and(|i| observed[i].1.face.is_some()) && angle < 1.3;
             let embedding =
-                face_seen.then(|| faces::observe(&means[pi], j.head_centre.z, angle, &mut rng));
+                face_seen.then(|| faces::observe(&means[pi], j.head_centre.z, angle, rng));
             people_json.push(json!({
                 "name": p.name,
                 "skeleton_index": idx,
@@ -501,10 +658,9 @@ pub fn simulate(
         }
         let skeletons: Vec<Skeleton> = observed.into_iter().map(|(_, s)| s).collect();
         let eye_contact = phase == Gaze::Camera;
-        summary.eye_contact_frames += usize::from(eye_contact);
-        summary.frames_with_object += usize::from(bbox.is_some());
-        let hand_name = if right_hand { "right" } else { "left" };
-        let truth = json!({
+        self.summary.eye_contact_frames += usize::from(eye_contact);
+        self.summary.frames_with_object += usize::from(bbox.is_some());
+        let mut truth = json!({
             "frame": f,
             "timestamp_s": t,
             "scenario": s.name(),
@@ -520,42 +676,105 @@ pub fn simulate(
             "distractor_closer_than_object": distractor_closer,
             "people": people_json,
         });
+        if turned || self.named_at.is_some() {
+            truth["camera"] = json!(look);
+        }
+        if let Some(n) = self.named_at {
+            truth["named_at_frame"] = json!(n);
+        }
 
-        let rgb = Rgb8Image::from_raw(k.width, k.height, sensor_rgb(&buffers, &mut rng))
+        let rgb = Rgb8Image::from_raw(k.width, k.height, sensor_rgb(&buffers, rng))
             .map_err(|e| SimError::Config(e.to_string()))?;
-        let depth = DepthImage::from_metres(k.width, k.height, sensor_depth(&buffers, &mut rng))
+        let depth = DepthImage::from_metres(k.width, k.height, sensor_depth(&buffers, rng))
             .map_err(|e| SimError::Config(e.to_string()))?;
         let frame =
             Frame::new(f as u64, t, rgb, depth, k).map_err(|e| SimError::Config(e.to_string()))?;
-        writer.add_frame_with_truth(&frame, Some(&skeletons), Some(&truth), Some(&mask))?;
-        images.push(CocoImage {
-            id: f as u64,
-            file_name: format!("rgb/{f:06}.png"),
+        Ok(Some(SimFrame {
+            frame,
+            skeletons,
+            truth,
+            mask,
+            object: bbox.map(|b| (b, area)),
+        }))
+    }
+}
+
+/// Collects the COCO ground truth of a sequence's frames (category 1, the held object).
+#[derive(Clone, Debug)]
+pub struct GroundTruthBuilder {
+    gt: CocoGroundTruth,
+}
+
+impl GroundTruthBuilder {
+    pub fn new(label: &str) -> Self {
+        Self {
+            gt: CocoGroundTruth {
+                images: Vec::new(),
+                annotations: Vec::new(),
+                categories: vec![CocoCategory {
+                    id: 1,
+                    name: label.into(),
+                }],
+            },
+        }
+    }
+
+    pub fn add(&mut self, f: &SimFrame) {
+        let id = f.frame.id;
+        let k = f.frame.intrinsics;
+        self.gt.images.push(CocoImage {
+            id,
+            file_name: format!("rgb/{id:06}.png"),
             width: k.width,
             height: k.height,
         });
-        if let Some(b) = bbox {
-            annotations.push(CocoAnnotation {
-                id: annotations.len() as u64 + 1,
-                image_id: f as u64,
+        if let Some((b, area)) = f.object {
+            let n = self.gt.annotations.len() as u64 + 1;
+            self.gt.annotations.push(CocoAnnotation {
+                id: n,
+                image_id: id,
                 category_id: 1,
                 bbox: b.to_xywh(),
                 area: Some(area as f64),
                 iscrowd: 0,
             });
         }
-        progress(f + 1);
     }
-    writer.set_ground_truth(&CocoGroundTruth {
-        images,
-        annotations,
-        categories: vec![CocoCategory {
-            id: 1,
-            name: label.into(),
-        }],
-    })?;
+
+    pub fn finish(self) -> CocoGroundTruth {
+        self.gt
+    }
+}
+
+/// Writes one sequence as a session folder in `out`, seen by a still camera. `progress` is
+/// called after each frame.
+pub fn simulate(
+    config: &SimConfig,
+    out: &Path,
+    progress: &mut dyn FnMut(usize),
+) -> Result<SimSummary> {
+    let mut teaching = Teaching::new(config)?;
+    let s = config.scenario;
+    let mut writer = SessionWriter::create(
+        out,
+        &format!(
+            "{} / {} (simulated, seed {})",
+            s.name(),
+            config.object.name,
+            config.seed
+        ),
+        Some("simulator"),
+        teaching.intrinsics(),
+    )?;
+    let mut gt = GroundTruthBuilder::new(config.object.name);
+    while let Some(f) = teaching.step(Look::default())? {
+        writer.add_frame_with_truth(&f.frame, Some(&f.skeletons), Some(&f.truth), Some(&f.mask))?;
+        gt.add(&f);
+        progress(f.frame.id as usize + 1);
+    }
+    writer.set_ground_truth(&gt.finish())?;
     writer.finish()?;
-    Ok(summary)
+    Ok(teaching.summary().clone())
 }
 
 fn fnv(s: &str) -> u64 {
@@ -606,6 +825,80 @@ mod tests {
         let mut grazing = flat(1.0);
         grazing.incidence.fill(0.05);
         assert!(sensor_depth(&grazing, &mut rng).iter().all(|&v| v == 0.0));
+    }
+
+    fn first_frame(look: Look) -> SimFrame {
+        let config = SimConfig {
+            scenario: Scenario::Constrained,
+            object: objects::by_name("004_sugar_box").unwrap(),
+            frames: 3,
+            seed: 5,
+        };
+        Teaching::new(&config).unwrap().step(look).unwrap().unwrap()
+    }
+
+    /// Where a ray from the camera centre lands in a camera turned by `look`.
+    fn pixel_of(look: Look, u: f64, v: f64) -> (f64, f64) {
+        let k = Intrinsics::default();
+        let world = v3((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+        let p = look.rotation().apply_inv(world);
+        (k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy)
+    }
+
+    #[test]
+    fn a_turned_camera_sees_the_scene_turned() {
+        let still = first_frame(Look::default());
+        let look = Look {
+            azimuth_deg: -6.0,
+            elevation_deg: -4.0,
+        };
+        let turned = first_frame(look);
+        // Looking right and down moves everything left and up in the image, by the rotation
+        // (the camera turns about its centre, so the same ray lands where the rotation says).
+        let (b0, _) = still.object.unwrap();
+        let (b1, _) = turned.object.unwrap();
+        let (cx, cy) = b0.centre();
+        let (ex, ey) = pixel_of(look, cx, cy);
+        let (gx, gy) = b1.centre();
+        assert!(cx - ex > 60.0 && cy - ey > 40.0, "{ex} {ey} from {cx} {cy}");
+        assert!(
+            (gx - ex).abs() < 4.0 && (gy - ey).abs() < 4.0,
+            "{gx} {gy} vs {ex} {ey}"
+        );
+        // The same for the teacher's neck, observed with its noise.
+        let n0 = still.skeletons[0].body_kp(1);
+        let n1 = turned.skeletons[0].body_kp(1);
+        assert!(n0.c > 0.0);
+        let (ex, ey) = pixel_of(look, f64::from(n0.x), f64::from(n0.y));
+        assert!(
+            (f64::from(n1.x) - ex).abs() < 6.0 && (f64::from(n1.y) - ey).abs() < 6.0,
+            "{n1:?} vs {ex} {ey}"
+        );
+        assert_eq!(turned.truth["camera"]["azimuth_deg"], -6.0);
+        assert!(still.truth.get("camera").is_none());
+    }
+
+    #[test]
+    fn naming_the_object_turns_the_teachers_gaze_to_it() {
+        let config = SimConfig {
+            scenario: Scenario::Constrained,
+            object: objects::by_name("025_mug").unwrap(),
+            frames: 80,
+            seed: 1,
+        };
+        let mut t = Teaching::new(&config).unwrap();
+        for _ in 0..30 {
+            t.step(Look::default()).unwrap();
+        }
+        t.named();
+        let next: Vec<String> = (0..10)
+            .map(|_| {
+                let f = t.step(Look::default()).unwrap().unwrap();
+                assert_eq!(f.truth["named_at_frame"], 30);
+                f.truth["gaze_target"].as_str().unwrap().to_string()
+            })
+            .collect();
+        assert!(next.iter().all(|g| g == "object"), "{next:?}");
     }
 
     #[test]
