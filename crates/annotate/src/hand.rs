@@ -97,8 +97,8 @@ fn median_depth(depth: &DepthImage, u: f64, v: f64, radius: i64) -> Option<f32> 
     if vals.is_empty() {
         return None;
     }
-    vals.sort_by(f32::total_cmp);
-    Some(vals[vals.len() / 2])
+    let mid = vals.len() / 2;
+    Some(*vals.select_nth_unstable_by(mid, f32::total_cmp).1)
 }
 
 /// Extracts the object held in `hand` of `teacher`.

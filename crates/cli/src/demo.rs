@@ -134,7 +134,13 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             let text = std::fs::read_to_string(&ann).map_err(|e| Failure::other(e.to_string()))?;
             let coco: serde_json::Value =
                 serde_json::from_str(&text).map_err(|e| Failure::other(e.to_string()))?;
-            let session_dir = a.out.join("sessions").join(s.name()).join(&first);
+            // What this robot saw (its camera followed its gaze).
+            let session_dir = a
+                .out
+                .join("sessions")
+                .join(s.name())
+                .join(&first)
+                .join(m.name());
             let session = socialteach_formats::session::Session::open(&session_dir)
                 .map_err(|e| Failure::other(e.to_string()))?;
             // Annotations of this object's sequence (image ids k * 100000 + frame id).

@@ -276,11 +276,21 @@ impl ProposalSource for GridWindows {
 
 /// Greedy non-maximum suppression by score, stopping at `top_k` boxes. Only the best
 /// `10 * top_k` candidates are considered.
-pub fn nms_top_k(mut cands: Vec<Proposal>, iou: f64, top_k: usize) -> Vec<Proposal> {
-    cands.sort_by(|a, b| b.score.total_cmp(&a.score));
-    cands.truncate(top_k.saturating_mul(10));
+pub fn nms_top_k(cands: Vec<Proposal>, iou: f64, top_k: usize) -> Vec<Proposal> {
+    // By score, ties in input order (what a stable sort gives), but only the best
+    // `10 * top_k` of the often ~10^5 windows are sorted.
+    let mut cands: Vec<(usize, Proposal)> = cands.into_iter().enumerate().collect();
+    let order = |a: &(usize, Proposal), b: &(usize, Proposal)| {
+        b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0))
+    };
+    let keep = top_k.saturating_mul(10);
+    if cands.len() > keep {
+        cands.select_nth_unstable_by(keep, order);
+        cands.truncate(keep);
+    }
+    cands.sort_unstable_by(order);
     let mut kept: Vec<Proposal> = Vec::with_capacity(top_k);
-    for c in cands {
+    for (_, c) in cands {
         if kept.len() >= top_k {
             break;
         }
@@ -340,5 +350,35 @@ mod tests {
         assert_eq!(kept.len(), 2);
         assert_eq!(kept[0].score, 0.9);
         assert_eq!(nms_top_k(vec![b(0.0, 0.5), b(50.0, 0.1)], 0.5, 1).len(), 1);
+    }
+
+    #[test]
+    fn nms_orders_like_a_stable_sort_of_every_candidate() {
+        // Many windows with tied scores: the partial selection must keep the same boxes, in
+        // the same order, as sorting them all stably.
+        let cands: Vec<Proposal> = (0..5000)
+            .map(|i| {
+                let x = f64::from((i * 37) % 600);
+                let y = f64::from((i * 11) % 400);
+                Proposal {
+                    bbox: BBox::new(x, y, x + 20.0 + f64::from(i % 7), y + 30.0).unwrap(),
+                    score: f64::from((i * 7919) % 97) / 97.0,
+                }
+            })
+            .collect();
+        let mut all = cands.clone();
+        all.sort_by(|a, b| b.score.total_cmp(&a.score));
+        all.truncate(10 * 40);
+        let mut want: Vec<Proposal> = Vec::new();
+        for c in all {
+            if want.len() < 40 && want.iter().all(|k| k.bbox.iou(&c.bbox) <= 0.5) {
+                want.push(c);
+            }
+        }
+        let got = nms_top_k(cands, 0.5, 40);
+        assert_eq!(got.len(), want.len());
+        for (g, w) in got.iter().zip(&want) {
+            assert_eq!((g.bbox, g.score), (w.bbox, w.score));
+        }
     }
 }

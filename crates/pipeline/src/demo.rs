@@ -27,10 +27,11 @@ use socialteach_social::{
     CueKind, CueModel, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
     TeacherRecognizer, TeacherTracker, TrackerParams,
 };
-use socialteach_types::{BBox, Label};
+use socialteach_types::{BBox, Hand, Label};
 
 use crate::machine::MachineParams;
-use crate::teach::{teach, Method, ScriptedTeacher, TeachResult};
+use crate::sim_scene::SimScene;
+use crate::teach::{teach_in, Method, ScriptedTeacher, TeachResult};
 use crate::{PipelineError, Result};
 
 pub const TRAIN_SCENARIOS: [Scenario; 3] = [
@@ -184,8 +185,14 @@ fn parallel<J: Sync, R: Send>(
     Ok(out)
 }
 
+/// A test sequence (seen by a still camera).
 fn session_dir(out: &Path, s: Scenario, object: &str) -> PathBuf {
     out.join("sessions").join(s.name()).join(object)
+}
+
+/// A training sequence as the robot running `m` saw it (its camera followed its gaze).
+fn seen_dir(out: &Path, s: Scenario, object: &str, m: Method) -> PathBuf {
+    session_dir(out, s, object).join(m.name())
 }
 
 /// Ground truth and annotations of the collected frames of several sequences, with image ids
@@ -244,14 +251,10 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     let mut timings = BTreeMap::new();
     let threads = config.threads.max(1);
 
-    // 1. Simulation.
+    // 1. Simulation of the test sets (a still camera; the training sequences are simulated
+    //    with the loop, in 3).
     let clock = std::time::Instant::now();
     let mut sims: Vec<(Scenario, ObjectModel, usize)> = Vec::new();
-    for s in TRAIN_SCENARIOS {
-        for o in &objects {
-            sims.push((s, *o, config.train_frames()));
-        }
-    }
     for s in [Scenario::Test, Scenario::TestShifted] {
         for o in &objects {
             sims.push((s, *o, config.test_frames()));
@@ -283,7 +286,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     let gaze_model = CueModel::load(&config.mutual_gaze_model, CueKind::MutualGaze)?;
     let hand_model = CueModel::load(&config.hand_selection_model, CueKind::HandSelection)?;
     let bank = socialteach_sim::faces::negative_bank(100, 10, 7);
-    let batch = if config.quick { 100 } else { 300 };
+    let batch = if config.quick { 40 } else { 300 };
     let mut recognizer = TeacherRecognizer::new(
         RecognizerParams {
             batch,
@@ -291,8 +294,11 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         },
         &bank,
     )?;
+    // The robot has met its teacher before the lessons: enrolment from the faces of the
+    // `test` sequences (the teacher alone, close; held out from the training sequences, which
+    // the recogniser then runs on, and unrelated to the detector's test).
     'enrol: for o in &objects {
-        let s = Session::open(&session_dir(out, Scenario::Constrained, o.name))?;
+        let s = Session::open(&session_dir(out, Scenario::Test, o.name))?;
         for i in 0..s.len() {
             let sk = s.read_skeletons(i)?;
             if let Some(t) = socialteach_social::session::read_truth(&s, i)? {
@@ -307,12 +313,13 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     }
     if recognizer.scores("teacher", &[]).is_err() {
         return Err(PipelineError::Input(
-            "the constrained sequences hold too few faces to enrol the teacher".into(),
+            "the test sequences hold too few faces to enrol the teacher".into(),
         ));
     }
     timings.insert("enrol".into(), clock.elapsed().as_secs_f64());
 
-    // 3. The loop on every training sequence, both methods.
+    // 3. The loop on every training sequence, both methods, each in its own simulation: the
+    //    camera follows that robot's gaze, so the two robots see different frames.
     let clock = std::time::Instant::now();
     let seqs: Vec<(Scenario, ObjectModel, Method)> = TRAIN_SCENARIOS
         .iter()
@@ -330,7 +337,26 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     };
     progress.stage("teach", seqs.len());
     let results: Vec<TeachResult> = parallel(&seqs, threads, progress, |(s, o, m)| {
-        let session = Session::open(&session_dir(out, *s, o.name))?;
+        let dir = seen_dir(out, *s, o.name, *m);
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).map_err(|e| PipelineError::io(&dir, e))?;
+        }
+        let mut scene = SimScene::create(
+            &SimConfig {
+                scenario: *s,
+                object: *o,
+                frames: config.train_frames(),
+                seed: config.seed,
+            },
+            &dir,
+            &format!(
+                "{} / {} as seen by {} (simulated, seed {})",
+                s.name(),
+                o.name,
+                m.name(),
+                config.seed
+            ),
+        )?;
         let mut cues = SocialCues {
             teacher_name: "teacher".into(),
             recognizer: recognizer.clone(),
@@ -339,9 +365,11 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             hands: HandSelector::new(hand_model.clone())?,
         };
         // The teacher knows which hand holds the object, to answer "is it in your left hand?".
-        let holding = socialteach_social::session::read_truth(&session, 0)?.map(|t| t.holding_hand);
+        let holding = scene.holding_hand().parse::<Hand>().ok();
         let mut teacher = ScriptedTeacher::new(o.name, 0.5).holding(holding);
-        teach(&session, &mut cues, *m, machine, &mut teacher)
+        let r = teach_in(&mut scene, &mut cues, *m, machine, &mut teacher)?;
+        scene.finish()?;
+        Ok(r)
     })?;
     progress.done();
     timings.insert("teach".into(), clock.elapsed().as_secs_f64());
@@ -400,7 +428,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 if *ss != s || *mm != m {
                     continue;
                 }
-                let dir = session_dir(out, s, o.name);
+                let dir = seen_dir(out, s, o.name, m);
                 let session = Session::open(&dir)?;
                 let Some(gt) = session.read_ground_truth()? else {
                     return Err(PipelineError::Input(format!(
@@ -408,7 +436,8 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                         dir.display()
                     )));
                 };
-                let rel = |f: &str| format!("../../sessions/{}/{}/{f}", s.name(), o.name);
+                let rel =
+                    |f: &str| format!("../../sessions/{}/{}/{}/{f}", s.name(), o.name, m.name());
                 for a in &r.annotations {
                     let id = k as u64 * 100_000 + a.frame_id;
                     let file = rel(&session.manifest.frames[a.frame_index].rgb);
@@ -486,7 +515,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 if ss != s || mm != m || o.size != *z || r.annotations.is_empty() {
                     continue;
                 }
-                let session = Session::open(&session_dir(out, *s, o.name))?;
+                let session = Session::open(&seen_dir(out, *s, o.name, *m))?;
                 let mut data = ClassData::default();
                 for a in &r.annotations {
                     let f = session.read_frame(a.frame_index)?;

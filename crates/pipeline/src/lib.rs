@@ -3,6 +3,8 @@
 //! - [`machine`]: the state machine, the only orchestrator, with its trace.
 //! - [`gaze_ctrl`]: target pixel + depth -> azimuth / elevation through neck and eye dynamics.
 //! - [`teach`]: one sequence through cues, machine, annotation and the quality filter.
+//! - [`sim_scene`]: the simulator as a scene the robot takes part in (the camera follows the
+//!   gaze controller, the teacher reacts to being heard).
 //! - [`demo`]: the paper's experiment on the simulator, its tables and report.
 //! - [`live`]: the loop live over YARP with iCub's port names; [`replay`] plays a session
 //!   as camera, yarpOpenPose and face embeddings over YARP.
@@ -14,6 +16,7 @@ pub mod machine;
 pub mod record;
 pub mod replay;
 pub mod report;
+pub mod sim_scene;
 pub mod teach;
 
 #[derive(Debug, thiserror::Error)]

@@ -213,6 +213,49 @@ impl FrameSource for socialteach_formats::session::Session {
     }
 }
 
+/// A sequence the robot takes part in: each frame is seen with the robot's gaze at that
+/// frame's time, and the scene hears what the teacher said. A recorded sequence ignores both
+/// ([`Recorded`]); the simulator turns its camera and its teacher reacts.
+pub trait Scene {
+    fn len(&self) -> usize;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Frame `i`. `gaze(t)`: where the robot looks at time `t` (azimuth and elevation,
+    /// degrees, the gaze controller's convention). `said`: what the teacher said on the frame
+    /// before.
+    fn frame(
+        &mut self,
+        i: usize,
+        gaze: &dyn Fn(f64) -> (f64, f64),
+        said: Option<&Command>,
+    ) -> Result<FrameData>;
+}
+
+/// A recorded sequence as a [`Scene`]: its frames are what they are.
+pub struct Recorded<'a>(pub &'a dyn FrameSource);
+
+impl std::fmt::Debug for Recorded<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Recorded({} frames)", self.0.len())
+    }
+}
+
+impl Scene for Recorded<'_> {
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    fn frame(
+        &mut self,
+        i: usize,
+        _: &dyn Fn(f64) -> (f64, f64),
+        _: Option<&Command>,
+    ) -> Result<FrameData> {
+        self.0.frame(i)
+    }
+}
+
 /// Where the robot looks: a pixel with its depth, and the iKinGazeCtrl `angles:i` bottle the
 /// gaze controller made of it.
 #[derive(Clone, Debug, PartialEq)]
@@ -290,6 +333,16 @@ impl Stepper {
         &self.machine
     }
 
+    /// Where the gaze will be at time `t` (azimuth, elevation in degrees) if no new target
+    /// comes before: the controller's dynamics run on from the last frame.
+    pub fn gaze_at(&self, t: f64) -> (f64, f64) {
+        let mut g = self.gaze.clone();
+        if let Some(l) = self.last_t {
+            g.advance((t - l).max(0.0));
+        }
+        g.state.gaze()
+    }
+
     /// Frames stepped so far.
     pub fn frames(&self) -> usize {
         self.frames
@@ -349,13 +402,13 @@ impl Stepper {
             log("action", serde_json::to_value(&a).unwrap_or_default());
             match a {
                 Action::LookAtTeacher => {
-                    if let Some(nose) = teacher_sk.map(|s| s.body_kp(body::NOSE)) {
+                    if let Some((nose, (u, v))) = teacher_sk.and_then(upper_body) {
                         let z = frame
                             .depth
                             .get_m(nose.x as u32, nose.y as u32)
                             .unwrap_or(0.0);
                         if z > 0.0 {
-                            let (u, v, z) = (f64::from(nose.x), f64::from(nose.y), f64::from(z));
+                            let z = f64::from(z);
                             if let Some(b) = self.gaze.look_at(&frame.intrinsics, u, v, z) {
                                 log(
                                     "gaze",
@@ -446,9 +499,32 @@ impl Stepper {
     }
 }
 
+/// Where to look to see the teacher: the middle of the face and the hands (the hand selection
+/// needs both in view; a camera centred on the face loses the hands of someone close), or the
+/// nose when no wrist is seen. Returns the nose (for the depth) and the pixel.
+fn upper_body(sk: &Skeleton) -> Option<(socialteach_types::Keypoint, (f64, f64))> {
+    let nose = sk.body_kp(body::NOSE);
+    if nose.c <= 0.0 {
+        return None;
+    }
+    let wrists: Vec<_> = [body::R_WRIST, body::L_WRIST]
+        .iter()
+        .map(|&i| sk.body_kp(i))
+        .filter(|k| k.c > 0.0)
+        .collect();
+    let (u, v) = (f64::from(nose.x), f64::from(nose.y));
+    if wrists.is_empty() {
+        return Some((nose, (u, v)));
+    }
+    let n = wrists.len() as f64;
+    let wu = wrists.iter().map(|k| f64::from(k.x)).sum::<f64>() / n;
+    let wv = wrists.iter().map(|k| f64::from(k.y)).sum::<f64>() / n;
+    Some((nose, (0.5 * (u + wu), 0.5 * (v + wv))))
+}
+
 impl Stepper {
     /// One frame of a recorded sequence with a scripted teacher, who speaks when due and hears
-    /// the frame's actions; nothing is learnt on the way. Returns whether the teacher spoke.
+    /// the frame's actions; nothing is learnt on the way. Returns what the teacher said.
     pub fn step_scripted(
         &mut self,
         cues: &mut SocialCues,
@@ -456,18 +532,29 @@ impl Stepper {
         skeletons: &[Skeleton],
         faces: &[Option<Vec<f32>>],
         teacher: &mut ScriptedTeacher,
-    ) -> Result<(bool, StepOut)> {
+    ) -> Result<(Option<Command>, StepOut)> {
         let said = teacher.speak(frame.timestamp_s);
         let out = self.step(cues, frame, skeletons, faces, said.as_ref(), &mut NoLearner)?;
         teacher.hear(frame.timestamp_s, &out.actions[..out.first]);
         teacher.see(frame.timestamp_s, self.machine.state());
-        Ok((said.is_some(), out))
+        Ok((said.map(|u| u.command), out))
     }
 }
 
-/// Runs one sequence.
+/// Runs one recorded sequence.
 pub fn teach(
     source: &dyn FrameSource,
+    cues: &mut SocialCues,
+    method: Method,
+    machine_params: MachineParams,
+    teacher: &mut ScriptedTeacher,
+) -> Result<TeachResult> {
+    teach_in(&mut Recorded(source), cues, method, machine_params, teacher)
+}
+
+/// Runs one sequence in a scene that sees where the robot looks and hears the teacher.
+pub fn teach_in(
+    source: &mut dyn Scene,
     cues: &mut SocialCues,
     method: Method,
     machine_params: MachineParams,
@@ -488,14 +575,16 @@ pub fn teach(
         events: Vec::new(),
         compute_s: 0.0,
     };
+    let mut said: Option<Command> = None;
     for i in 0..source.len() {
-        let (frame, skeletons, faces) = source.frame(i)?;
+        let (frame, skeletons, faces) = source.frame(i, &|t| stepper.gaze_at(t), said.as_ref())?;
         let clock = std::time::Instant::now();
         let t = frame.timestamp_s;
         // The detector is trained by the caller from the annotations afterwards; the loop
         // goes on at once.
-        let (said, out) = stepper.step_scripted(cues, &frame, &skeletons, &faces, teacher)?;
-        if said {
+        let out;
+        (said, out) = stepper.step_scripted(cues, &frame, &skeletons, &faces, teacher)?;
+        if said.is_some() {
             res.command_at_s.get_or_insert(t);
         }
         for a in &out.actions {

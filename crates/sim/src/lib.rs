@@ -17,7 +17,7 @@ pub mod render;
 mod scene;
 
 pub use scene::{
-    simulate, GroundTruthBuilder, Look, Scenario, SimConfig, SimFrame, SimSummary, Teaching,
+    simulate, GroundTruthBuilder, Look, Scenario, SimConfig, SimFrame, SimSummary, Teaching, FPS,
 };
 
 /// Errors of the simulator.

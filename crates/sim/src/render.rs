@@ -146,7 +146,12 @@ fn hit_cylinder(o: V3, d: V3, a: V3, b: V3, r: f64, capsule: bool) -> Option<Hit
     };
     if qa > 1e-12 {
         let disc = qb * qb - 4.0 * qa * qc;
-        if disc >= 0.0 {
+        // A ray that misses the infinite cylinder misses the end caps and spheres too (they lie
+        // inside it): most rays of the screen rectangle of a slanted limb.
+        if disc < 0.0 {
+            return None;
+        }
+        {
             let t = (-qb - disc.sqrt()) / (2.0 * qa);
             let p = o + d * t;
             let s = (p - a).dot(u);
@@ -303,6 +308,18 @@ impl Primitive {
     }
 }
 
+/// `x.floor() as i64` without the library call (`floor` is one instruction only from SSE4.1
+/// on, which the portable build does not assume): the texture lookups call it per pixel.
+#[inline]
+fn floor_i(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t - 1
+    } else {
+        t
+    }
+}
+
 /// Render targets.
 #[derive(Debug)]
 pub struct Buffers {
@@ -394,7 +411,7 @@ pub fn background_from(k: &Intrinsics, env: &Environment, cam: &Rot) -> Buffers 
             };
             let (z, normal, base, tex) = if t_floor < t_wall {
                 let p = d * t_floor;
-                let chk = ((p.x * 2.0).floor() + (p.z * 2.0).floor()) as i64 % 2 == 0;
+                let chk = (floor_i(p.x * 2.0) + floor_i(p.z * 2.0)) % 2 == 0;
                 (
                     t_floor,
                     v3(0.0, -1.0, 0.0),
@@ -403,7 +420,7 @@ pub fn background_from(k: &Intrinsics, env: &Environment, cam: &Rot) -> Buffers 
                 )
             } else {
                 let p = d * t_wall;
-                let band = ((p.y * 3.0).floor() as i64).rem_euclid(2) == 0;
+                let band = floor_i(p.y * 3.0).rem_euclid(2) == 0;
                 (
                     t_wall,
                     v3(0.0, 0.0, -1.0),
@@ -477,17 +494,17 @@ pub fn render_over(
                     let base = match p.material.pattern {
                         Pattern::Plain => p.material.colour,
                         Pattern::Stripes { other, period } => {
-                            if ((hit.local.x / period).floor() as i64).rem_euclid(2) == 0 {
+                            if floor_i(hit.local.x / period).rem_euclid(2) == 0 {
                                 p.material.colour
                             } else {
                                 other
                             }
                         }
                         Pattern::Checker { other, period } => {
-                            let s = (hit.local.x / period).floor()
-                                + (hit.local.y / period).floor()
-                                + (hit.local.z / period).floor();
-                            if (s as i64).rem_euclid(2) == 0 {
+                            let s = floor_i(hit.local.x / period)
+                                + floor_i(hit.local.y / period)
+                                + floor_i(hit.local.z / period);
+                            if s.rem_euclid(2) == 0 {
                                 p.material.colour
                             } else {
                                 other

@@ -616,8 +616,9 @@ impl Teaching {
                 nearest_other = nearest_other.min(z);
             }
         }
-        obj_depths.sort_by(f32::total_cmp);
-        let obj_depth = obj_depths.get(obj_depths.len() / 2).copied();
+        let mid = obj_depths.len() / 2;
+        let obj_depth = (!obj_depths.is_empty())
+            .then(|| *obj_depths.select_nth_unstable_by(mid, f32::total_cmp).1);
         let area = mask.area();
         let bbox = if area >= 30 { mask.bbox() } else { None };
         // Against the held object's true distance, so that a distractor hiding it counts.

@@ -367,22 +367,63 @@ pub struct TeacherObs {
     pub score: f64,
 }
 
+/// Torso keypoints that stand in for the MidHip when neither it nor the neck is seen (a
+/// robot looking at the held object often has only one side of the body in view).
+const STAND_INS: [usize; 4] = [body::R_SHOULDER, body::L_SHOULDER, body::R_HIP, body::L_HIP];
+
+/// Where each stand-in sits from the MidHip, in torso lengths, as last seen on the teacher.
+type Offsets = [Option<(f64, f64)>; 4];
+
+fn seen(sk: &Skeleton, i: usize) -> Option<(f64, f64)> {
+    let k = sk.body_kp(i);
+    (k.is_detected(0.1) && k.x.is_finite() && k.y.is_finite())
+        .then(|| (f64::from(k.x), f64::from(k.y)))
+}
+
 /// The MidHip point of a skeleton (or its neck shifted down by `torso` when the hip is not
-/// seen, people being upright), and its torso length when both are seen.
-fn anchor(sk: &Skeleton, torso: f64) -> Option<((f64, f64), Option<f64>)> {
-    let ok = |i: usize| {
-        let k = sk.body_kp(i);
-        (k.is_detected(0.1) && k.x.is_finite() && k.y.is_finite())
-            .then(|| (f64::from(k.x), f64::from(k.y)))
-    };
-    match (ok(body::MID_HIP), ok(body::NECK)) {
+/// seen, people being upright, or else the stand-ins shifted by their learnt offsets), and its
+/// torso length when hip and neck are both seen.
+fn anchor(sk: &Skeleton, torso: f64, offsets: &Offsets) -> Option<((f64, f64), Option<f64>)> {
+    match (seen(sk, body::MID_HIP), seen(sk, body::NECK)) {
         (Some(h), Some(n)) => {
             let t = (h.0 - n.0).hypot(h.1 - n.1);
             Some((h, (t > 1.0).then_some(t)))
         }
         (Some(h), None) => Some((h, None)),
         (None, Some(n)) => Some(((n.0, n.1 + torso), None)),
-        (None, None) => None,
+        (None, None) => {
+            let guesses: Vec<(f64, f64)> = STAND_INS
+                .iter()
+                .zip(offsets)
+                .filter_map(|(&i, o)| {
+                    let (x, y) = seen(sk, i)?;
+                    let (dx, dy) = (*o)?;
+                    Some((x - dx * torso, y - dy * torso))
+                })
+                .collect();
+            if guesses.is_empty() || torso <= 0.0 {
+                return None;
+            }
+            let n = guesses.len() as f64;
+            let x = guesses.iter().map(|g| g.0).sum::<f64>() / n;
+            let y = guesses.iter().map(|g| g.1).sum::<f64>() / n;
+            Some(((x, y), None))
+        }
+    }
+}
+
+/// Learns the stand-ins' offsets from a skeleton whose MidHip is seen.
+fn learn_offsets(sk: &Skeleton, torso: f64, offsets: &mut Offsets) {
+    let Some(h) = seen(sk, body::MID_HIP) else {
+        return;
+    };
+    if torso <= 1.0 {
+        return;
+    }
+    for (&i, o) in STAND_INS.iter().zip(offsets.iter_mut()) {
+        if let Some(p) = seen(sk, i) {
+            *o = Some(((p.0 - h.0) / torso, (p.1 - h.1) / torso));
+        }
     }
 }
 
@@ -394,6 +435,7 @@ pub struct TeacherTracker {
     last_face_t: f64,
     last_match_t: f64,
     score: f64,
+    offsets: Offsets,
 }
 
 impl TeacherTracker {
@@ -404,6 +446,7 @@ impl TeacherTracker {
             last_face_t: f64::NEG_INFINITY,
             last_match_t: f64::NEG_INFINITY,
             score: 0.0,
+            offsets: [None; 4],
         }
     }
 
@@ -429,10 +472,13 @@ impl TeacherTracker {
         if let Some(r) = recognised {
             if let Some(sk) = skeletons.get(r.skeleton) {
                 let torso = self.last.map_or(0.0, |l| l.1);
-                match anchor(sk, torso) {
+                match anchor(sk, torso, &self.offsets) {
                     Some((p, Some(t))) => self.last = Some((p, t)),
                     Some((p, None)) if torso > 0.0 => self.last = Some((p, torso)),
                     _ => {}
+                }
+                if let Some((_, t)) = self.last {
+                    learn_offsets(sk, t, &mut self.offsets);
                 }
                 self.last_face_t = t_s;
                 self.last_match_t = t_s;
@@ -455,7 +501,7 @@ impl TeacherTracker {
             .iter()
             .enumerate()
             .filter(|(i, _)| !rejected.get(*i).copied().unwrap_or(false))
-            .filter_map(|(i, sk)| anchor(sk, torso).map(|a| (i, a)))
+            .filter_map(|(i, sk)| anchor(sk, torso, &self.offsets).map(|a| (i, a)))
             .filter(|(_, (_, t))| {
                 t.is_none_or(|t| {
                     let r = t / torso;
@@ -473,6 +519,9 @@ impl TeacherTracker {
             .min_by(|a, b| a.1.total_cmp(&b.1))?;
         self.last = Some(best.2);
         self.last_match_t = t_s;
+        if let Some(sk) = skeletons.get(best.0) {
+            learn_offsets(sk, best.2 .1, &mut self.offsets);
+        }
         Some(TeacherObs {
             skeleton: best.0,
             found: Found::Tracking,
@@ -491,6 +540,33 @@ mod tests {
         sk.body[body::NECK] = Keypoint::new(x, 100.0, 0.9);
         sk.body[body::MID_HIP] = Keypoint::new(x, 100.0 + torso, 0.9);
         sk
+    }
+
+    #[test]
+    fn follows_one_side_of_the_body_when_hip_and_neck_leave_the_view() {
+        let mut tr = TeacherTracker::new(TrackerParams::default());
+        let mut full = person(300.0, 100.0);
+        full.body[body::R_SHOULDER] = Keypoint::new(260.0, 105.0, 0.9);
+        full.body[body::R_HIP] = Keypoint::new(280.0, 200.0, 0.9);
+        let r = Recognition {
+            skeleton: 0,
+            teacher: "t".into(),
+            score: 0.9,
+        };
+        assert!(tr.update(0.0, &[full], Some(&r), &[]).is_some());
+        // Only the right side left in view, moved a little; another person far away.
+        let mut side = Skeleton::default();
+        side.body[body::R_SHOULDER] = Keypoint::new(250.0, 110.0, 0.9);
+        side.body[body::R_HIP] = Keypoint::new(270.0, 205.0, 0.9);
+        let o = tr.update(0.1, &[person(600.0, 100.0), side.clone()], None, &[]);
+        assert_eq!(o.map(|o| (o.skeleton, o.found)), Some((1, Found::Tracking)));
+        // Without learnt offsets (a fresh tracker seeded on a skeleton without the side
+        // points) the same side view is not taken.
+        let mut tr = TeacherTracker::new(TrackerParams::default());
+        assert!(tr
+            .update(0.0, &[person(300.0, 100.0)], Some(&r), &[])
+            .is_some());
+        assert!(tr.update(0.1, &[side], None, &[]).is_none());
     }
 
     #[test]
