@@ -5,14 +5,13 @@
 use socialteach_formats::session::Session;
 use socialteach_pipeline::machine::MachineParams;
 use socialteach_pipeline::teach::{teach, FrameData, FrameSource, Method, ScriptedTeacher};
-use socialteach_social::session::read_truth;
-use socialteach_social::{
-    CueKind, CueModel, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
-    TeacherRecognizer, TeacherTracker, TrackerParams,
-};
+use std::path::Path;
+use socialteach_social::SocialCues;
 use socialteach_types::{BBox, DepthImage, Frame, Keypoint, Rgb8Image, Skeleton};
 use std::collections::BTreeMap;
-use std::path::Path;
+
+mod common;
+use common::{cues, sim};
 
 type Perturb<'a> = dyn Fn(usize, &mut FrameData) + 'a;
 
@@ -30,52 +29,6 @@ impl FrameSource for Perturbed<'_> {
         (self.f)(i, &mut d);
         Ok(d)
     }
-}
-
-fn cues(enrol: &Session) -> SocialCues {
-    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
-    let bank = socialteach_sim::faces::negative_bank(100, 10, 7);
-    let mut r = TeacherRecognizer::new(RecognizerParams::default(), &bank).unwrap();
-    'enrol: for i in 0..enrol.len() {
-        for f in read_truth(enrol, i)
-            .unwrap()
-            .unwrap()
-            .faces(enrol.read_skeletons(i).unwrap().len())
-            .into_iter()
-            .flatten()
-        {
-            r.add_sample("teacher", &f).unwrap();
-            if r.is_enrolled("teacher") {
-                break 'enrol;
-            }
-        }
-    }
-    assert!(r.is_enrolled("teacher"));
-    SocialCues {
-        teacher_name: "teacher".into(),
-        recognizer: r,
-        tracker: TeacherTracker::new(TrackerParams::default()),
-        gaze: MutualGaze::new(
-            CueModel::load(&models.join("mutual-gaze.json"), CueKind::MutualGaze).unwrap(),
-            EyeContactParams::default(),
-        )
-        .unwrap(),
-        hands: HandSelector::new(
-            CueModel::load(&models.join("hand-selection.json"), CueKind::HandSelection).unwrap(),
-        )
-        .unwrap(),
-    }
-}
-
-fn sim(scenario: socialteach_sim::Scenario, frames: usize, seed: u64, dir: &Path) -> Session {
-    let cfg = socialteach_sim::SimConfig {
-        scenario,
-        object: socialteach_sim::objects::by_name("025_mug").unwrap(),
-        frames,
-        seed,
-    };
-    socialteach_sim::simulate(&cfg, dir, &mut |_| {}).unwrap();
-    Session::open(dir).unwrap()
 }
 
 /// Annotations of the perturbed run, each checked against the true box.
