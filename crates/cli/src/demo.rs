@@ -185,6 +185,18 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     for t in socialteach_pipeline::report::tables(&r) {
         println!("{}\n", t.markdown_text());
     }
+    let cells = socialteach_pipeline::report::gap_cells(&r);
+    println!(
+        "gap check: ours ahead in {} of the {} cells where the paper shows it ahead by more than 5 points",
+        cells.iter().filter(|c| c.ours_ahead()).count(),
+        cells.len()
+    );
+    for c in cells.iter().filter(|c| !c.ours_ahead()) {
+        match c.run {
+            Some((d, o)) => println!("  not in {}: baseline {d:.1}, ours {o:.1}", c.cell),
+            None => println!("  not in {}: no result", c.cell),
+        }
+    }
     println!(
         "report: {} and {} ({:.0} s)",
         a.out.join("report.md").display(),

@@ -52,6 +52,11 @@ fn quick_demo_writes_the_report() {
     assert!(d["small"].is_number() && d["big"].is_number(), "{d}");
     let md = std::fs::read_to_string(format!("{out}/report.md")).unwrap();
     assert!(md.contains("(84.4)") && md.contains("State traces"), "{md}");
+    assert!(
+        md.contains("of the 15 cells where the paper shows it ahead"),
+        "{md}"
+    );
+    assert!(stdout.contains("gap check: ours ahead in"), "{stdout}");
     let html = std::fs::read_to_string(format!("{out}/report.html")).unwrap();
     assert!(html.contains("<table>") && html.contains("strips/with-distractors-ours.png"));
     let strip = image::open(format!("{out}/strips/with-distractors-ours.png")).unwrap();

@@ -67,6 +67,110 @@ fn paper_detection(test: &str, scenario: &str, m: Method) -> Option<[f64; 3]> {
         .map(|p| p.3)
 }
 
+/// A cell where the paper shows ours ahead of the baseline by more than 5 points, and this
+/// run's two values.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct GapCell {
+    /// e.g. `Table I, constrained` or `test, from-afar, big`.
+    pub cell: String,
+    pub paper: (f64, f64),
+    /// (distance-based, ours) this run; `None` where the run has no such cell.
+    pub run: Option<(f64, f64)>,
+}
+
+impl GapCell {
+    pub fn ours_ahead(&self) -> bool {
+        self.run.is_some_and(|(d, o)| o > d)
+    }
+}
+
+/// The paper's claims to check: every cell where its gap (ours minus baseline) is over 5.
+pub fn gap_cells(r: &DemoResults) -> Vec<GapCell> {
+    let mut out = Vec::new();
+    for (scenario, d, o) in PAPER_TABLE_I {
+        if o - d > 5.0 {
+            let m = r.annotation_map.get(scenario);
+            let run = m.and_then(|m| {
+                Some((
+                    *m.get(Method::Distance.name())?,
+                    *m.get(Method::Ours.name())?,
+                ))
+            });
+            out.push(GapCell {
+                cell: format!("Table I, {scenario}"),
+                paper: (d, o),
+                run,
+            });
+        }
+    }
+    for (test, scenario, m, _) in PAPER_DETECTION {
+        if m != Method::Ours {
+            continue;
+        }
+        let (Some(pd), Some(po)) = (
+            paper_detection(test, scenario, Method::Distance),
+            paper_detection(test, scenario, Method::Ours),
+        ) else {
+            continue;
+        };
+        for (k, z) in SIZES.iter().enumerate() {
+            if po[k] - pd[k] <= 5.0 {
+                continue;
+            }
+            let size = crate::demo::size_name(*z);
+            let get = |m: Method| {
+                r.detection_map
+                    .get(test)?
+                    .get(scenario)?
+                    .get(m.name())?
+                    .get(size)
+                    .copied()
+            };
+            out.push(GapCell {
+                cell: format!("{test}, {scenario}, {size}"),
+                paper: (pd[k], po[k]),
+                run: get(Method::Distance).zip(get(Method::Ours)),
+            });
+        }
+    }
+    out
+}
+
+/// The gap check as a markdown paragraph and list.
+fn gap_markdown(cells: &[GapCell]) -> String {
+    let ahead = cells.iter().filter(|c| c.ours_ahead()).count();
+    let mut md = format!(
+        "**Gap check.** Ours is ahead of the baseline in {ahead} of the {} cells where the paper shows it ahead by more than 5 points.",
+        cells.len()
+    );
+    let behind: Vec<&GapCell> = cells.iter().filter(|c| !c.ours_ahead()).collect();
+    if behind.is_empty() {
+        md.push_str(
+            "
+
+",
+        );
+    } else {
+        md.push_str(
+            " Not in:
+
+",
+        );
+        for c in behind {
+            let run = c.run.map_or("no result".to_string(), |(d, o)| {
+                format!("baseline {d:.1}, ours {o:.1}")
+            });
+            let _ = writeln!(
+                md,
+                "- {}: {run} (paper {:.1} and {:.1})",
+                c.cell, c.paper.0, c.paper.1
+            );
+        }
+        md.push('\n');
+    }
+    md
+}
+
 fn fmt(v: Option<f64>) -> String {
     v.map_or("–".into(), |v| format!("{v:.1}"))
 }
@@ -303,6 +407,8 @@ pub fn write(
         md.push_str(&t.markdown());
         md.push('\n');
     }
+    let gaps = gap_markdown(&gap_cells(r));
+    md.push_str(&gaps);
     for p in plots {
         let _ = writeln!(md, "![plot]({p})\n");
     }
@@ -345,6 +451,31 @@ pub fn write(
     );
     for t in &tables {
         html.push_str(&t.html());
+    }
+    let cells = gap_cells(r);
+    let _ = writeln!(
+        html,
+        "<p><b>Gap check.</b> Ours is ahead of the baseline in {} of the {} cells where the paper shows it ahead by more than 5 points.</p>",
+        cells.iter().filter(|c| c.ours_ahead()).count(),
+        cells.len()
+    );
+    let behind: Vec<&GapCell> = cells.iter().filter(|c| !c.ours_ahead()).collect();
+    if !behind.is_empty() {
+        html.push_str("<p>Not in:</p><ul>\n");
+        for c in behind {
+            let run = c.run.map_or("no result".to_string(), |(d, o)| {
+                format!("baseline {d:.1}, ours {o:.1}")
+            });
+            let _ = writeln!(
+                html,
+                "<li>{}: {} (paper {:.1} and {:.1})</li>",
+                esc(&c.cell),
+                esc(&run),
+                c.paper.0,
+                c.paper.1
+            );
+        }
+        html.push_str("</ul>\n");
     }
     for p in plots {
         let _ = writeln!(html, "<p><img src=\"{}\" alt=\"plot\"></p>", esc(p));
@@ -588,4 +719,69 @@ pub fn plots(dir: &Path, r: &DemoResults) -> Result<Vec<String>> {
         out.push(rel);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn results(ours_big_constrained: f64) -> DemoResults {
+        let det = |d: f64, o: f64| {
+            serde_json::json!({
+                "distance-based": {"small": d, "medium": d, "big": d},
+                "ours": {"small": o, "medium": o, "big": o},
+            })
+        };
+        let mut test = serde_json::json!({
+            "constrained": det(40.0, 50.0),
+            "from-afar": det(40.0, 50.0),
+            "with-distractors": det(10.0, 50.0),
+        });
+        test["constrained"]["ours"]["big"] = ours_big_constrained.into();
+        serde_json::from_value(serde_json::json!({
+            "config": {
+                "out": "x", "quick": true, "seed": 0, "threads": 1,
+                "mutual_gaze_model": "m", "hand_selection_model": "h",
+            },
+            "annotation_map": {
+                "constrained": {"distance-based": 80.0, "ours": 90.0},
+                "from-afar": {"distance-based": 60.0, "ours": 90.0},
+                "with-distractors": {"distance-based": 0.0, "ours": 90.0},
+            },
+            "detection_map": {
+                "test": test,
+                "test-shifted": {
+                    "from-afar": det(40.0, 50.0),
+                    "with-distractors": det(10.0, 50.0),
+                },
+            },
+            "sequences": [],
+            "timings_s": {},
+        }))
+        .unwrap()
+    }
+
+    #[test]
+    fn the_gap_check_lists_the_papers_claims_and_the_cells_that_miss() {
+        // The paper's cells with a gap over 5: the three of Table I, big objects from the
+        // constrained set, medium and big from afar, all three sizes with distractors, and on
+        // the shifted set all sizes from afar and with distractors.
+        let cells = gap_cells(&results(60.0));
+        assert_eq!(cells.len(), 15, "{cells:?}");
+        assert!(cells.iter().all(GapCell::ours_ahead));
+        assert!(!cells.iter().any(|c| c.cell == "test, from-afar, small"));
+        let cells = gap_cells(&results(39.0));
+        let behind: Vec<&str> = cells
+            .iter()
+            .filter(|c| !c.ours_ahead())
+            .map(|c| c.cell.as_str())
+            .collect();
+        assert_eq!(behind, ["test, constrained, big"]);
+        let md = gap_markdown(&cells);
+        assert!(md.contains("in 14 of the 15 cells"), "{md}");
+        assert!(
+            md.contains("- test, constrained, big: baseline 40.0, ours 39.0 (paper 58.5 and 80.7)"),
+            "{md}"
+        );
+    }
 }

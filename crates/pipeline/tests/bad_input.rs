@@ -5,10 +5,10 @@
 use socialteach_formats::session::Session;
 use socialteach_pipeline::machine::MachineParams;
 use socialteach_pipeline::teach::{teach, FrameData, FrameSource, Method, ScriptedTeacher};
-use std::path::Path;
 use socialteach_social::SocialCues;
 use socialteach_types::{BBox, DepthImage, Frame, Keypoint, Rgb8Image, Skeleton};
 use std::collections::BTreeMap;
+use std::path::Path;
 
 mod common;
 use common::{cues, sim};

@@ -26,7 +26,12 @@ fn off_centre(s: &Session, r: &TeachResult) -> f64 {
             .find(|g| g.image_id == a.frame_id)
             .expect("truth of an annotated frame");
         let g = BBox::from_xywh(g.bbox[0], g.bbox[1], g.bbox[2], g.bbox[3]).unwrap();
-        assert!(a.bbox.iou(&g) > 0.3, "frame {}: {:?} vs {g:?}", a.frame_id, a.bbox);
+        assert!(
+            a.bbox.iou(&g) > 0.3,
+            "frame {}: {:?} vs {g:?}",
+            a.frame_id,
+            a.bbox
+        );
         let (cx, cy) = g.centre();
         d.push((cx - 320.0).hypot(cy - 240.0));
     }
@@ -55,19 +60,41 @@ fn the_camera_follows_the_gaze_and_keeps_the_object_in_the_middle() {
     let still = Session::open(&still_dir).unwrap();
     let hand: Hand = read_truth(&still, 0).unwrap().unwrap().holding_hand;
     let mut teacher = ScriptedTeacher::new("004_sugar_box", 0.5).holding(Some(hand));
-    let r_still = teach(&still, &mut cues(&enrol), Method::Ours, params, &mut teacher).unwrap();
+    let r_still = teach(
+        &still,
+        &mut cues(&enrol),
+        Method::Ours,
+        params,
+        &mut teacher,
+    )
+    .unwrap();
 
     // Closed loop: the same teacher and scene, the camera turned by the gaze controller.
     let seen_dir = dir.path().join("seen");
     let mut scene = SimScene::create(&config, &seen_dir, "closed loop").unwrap();
     assert_eq!(scene.holding_hand().parse::<Hand>().unwrap(), hand);
     let mut teacher = ScriptedTeacher::new("004_sugar_box", 0.5).holding(Some(hand));
-    let r_seen = teach_in(&mut scene, &mut cues(&enrol), Method::Ours, params, &mut teacher).unwrap();
+    let r_seen = teach_in(
+        &mut scene,
+        &mut cues(&enrol),
+        Method::Ours,
+        params,
+        &mut teacher,
+    )
+    .unwrap();
     scene.finish().unwrap();
     let seen = Session::open(&seen_dir).unwrap();
 
-    assert!(r_still.annotations.len() >= 20, "{}", r_still.annotations.len());
-    assert!(r_seen.annotations.len() >= 30, "{}", r_seen.annotations.len());
+    assert!(
+        r_still.annotations.len() >= 20,
+        "{}",
+        r_still.annotations.len()
+    );
+    assert!(
+        r_seen.annotations.len() >= 30,
+        "{}",
+        r_seen.annotations.len()
+    );
     let (a, b) = (off_centre(&still, &r_still), off_centre(&seen, &r_seen));
     println!("object off the image centre while collecting: still {a:.0} px, following {b:.0} px");
     assert!(b < 0.6 * a, "following {b:.0} px vs still {a:.0} px");
