@@ -1,5 +1,6 @@
 //! `socialteach perceive`: OpenPose-layout skeletons from real images (MediaPipe BlazePose,
-//! converted to ONNX, run by tract). One person per image (no person detector yet).
+//! face mesh and iris, converted to ONNX, run by tract): BODY_25 and face-70. One person per
+//! image (no person detector yet).
 
 use std::path::PathBuf;
 
@@ -12,7 +13,8 @@ pub struct PerceiveArgs {
     /// A folder of PNG / JPEG images.
     #[arg(long)]
     images: PathBuf,
-    /// Folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25, one per image).
+    /// Folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25 and face-70, one per
+    /// image).
     #[arg(long)]
     out: PathBuf,
     /// Also draw the keypoints on each image into DIR (PNG).
@@ -36,6 +38,7 @@ pub fn run(_a: PerceiveArgs) -> Result<(), Failure> {
 #[cfg(feature = "perception")]
 pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     use socialteach_perception::blazepose::to_body25;
+    use socialteach_perception::face::{face_region, FaceModel};
     use socialteach_perception::pose::PoseModel;
 
     let models = a
@@ -44,6 +47,7 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
         .unwrap_or_else(socialteach_perception::models_dir);
     let model = PoseModel::load(&models.join("pose_landmark_full.onnx"))
         .map_err(|e| Failure::bad_input(e.to_string()))?;
+    let faces = FaceModel::load(&models).map_err(|e| Failure::bad_input(e.to_string()))?;
     let mut files: Vec<PathBuf> = std::fs::read_dir(&a.images)
         .map_err(|e| Failure::bad_input(format!("{}: {e}", a.images.display())))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -66,6 +70,7 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     }
     let mut people = 0usize;
     let mut ms = Vec::new();
+    let mut face_ms = Vec::new();
     let mut rows = Vec::new();
     for path in &files {
         let rgb = socialteach_formats::images::read_rgb(path, None)
@@ -75,10 +80,23 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
             .run(&rgb)
             .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
         ms.push(t.elapsed().as_secs_f64() * 1e3);
-        let found: Vec<_> = (pose.presence >= a.min_presence)
+        let mut found: Vec<_> = (pose.presence >= a.min_presence)
             .then(|| to_body25(&pose.landmarks))
             .into_iter()
             .collect();
+        // Face-70 (eye contours and pupils for the gaze features) where the face is seen.
+        let mut face_presence = None;
+        if let (Some(s), Some(region)) = (found.first_mut(), face_region(&pose.landmarks, 0.5)) {
+            let t = std::time::Instant::now();
+            let face = faces
+                .run(&rgb, &region)
+                .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
+            face_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            face_presence = Some(face.presence);
+            if face.presence >= a.min_presence {
+                s.face = Some(face.keypoints);
+            }
+        }
         people += found.len();
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
         let json = a.out.join(format!("{stem}_keypoints.json"));
@@ -90,15 +108,22 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
             img.save(&png)
                 .map_err(|e| Failure::other(format!("{}: {e}", png.display())))?;
         }
-        rows.push(serde_json::json!({"image": path.display().to_string(), "presence": pose.presence, "people": found.len()}));
+        rows.push(serde_json::json!({
+            "image": path.display().to_string(),
+            "presence": pose.presence,
+            "face_presence": face_presence,
+            "people": found.len(),
+        }));
     }
     ms.sort_by(f64::total_cmp);
+    face_ms.sort_by(f64::total_cmp);
     println!(
         "{}",
         serde_json::json!({
             "images": files.len(),
             "people": people,
             "pose_ms_median": ms[ms.len() / 2],
+            "face_ms_median": face_ms.get(face_ms.len() / 2),
             "out": a.out.display().to_string(),
             "per_image": rows,
         })
@@ -163,6 +188,14 @@ fn draw(
         for (i, k) in s.body.iter().enumerate() {
             if k.c >= 0.3 {
                 dot(&mut img, k.x, k.y, 4, colour(i));
+            }
+        }
+        // Face-70: yellow, the eye contours and pupils (the gaze features) cyan.
+        for (i, k) in s.face.iter().flat_map(|f| f.iter().enumerate()) {
+            if k.c >= 0.3 {
+                let gaze = (36..48).contains(&i) || i >= 68;
+                let c = if gaze { [0, 220, 255] } else { [255, 220, 0] };
+                dot(&mut img, k.x, k.y, if i >= 68 { 2 } else { 1 }, c);
             }
         }
     }

@@ -45,6 +45,18 @@ fn writes_openpose_json_for_a_photo() {
         socialteach_formats::openpose::read_file(&out.join("astronaut_keypoints.json")).unwrap();
     assert_eq!(people.len(), 1);
     assert!(people[0].body[0].c > 0.5, "nose {:?}", people[0].body[0]);
+    // Face-70 with the gaze features' points: eye contours 36-47 and pupils 68, 69.
+    let face = people[0].face.as_ref().expect("face keypoints");
+    for i in (36..48).chain(68..70) {
+        assert!(face[i].c > 0.5, "face {i}: {:?}", face[i]);
+    }
+    assert!(face[68].x < face[69].x, "her right pupil on the image left");
+    assert!(
+        summary["face_ms_median"].as_f64().unwrap() > 0.0,
+        "{summary}"
+    );
+    // The gaze features can be computed from these real keypoints.
+    assert!(socialteach_social::features::face_feature(&people[0]).is_some());
     let png = image::open(draw.join("astronaut.png")).unwrap();
     assert_eq!((png.width(), png.height()), (512, 512));
 

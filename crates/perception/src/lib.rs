@@ -5,12 +5,16 @@
 //! - [`blazepose`]: MediaPipe BlazePose's 33 landmarks and their mapping onto BODY_25
 //!   (always built);
 //! - [`pose`] (feature `onnx`): BlazePose `pose_landmark_full` run by tract-onnx on one
-//!   person's image.
+//!   person's image;
+//! - [`face`] (feature `onnx`): face mesh and iris on the face region the body model gives,
+//!   mapped onto OpenPose's face-70 (eye contours and pupils for the gaze features).
 //!
-//! Not built yet: the person detector for several people, face mesh and iris for the face-70
-//! eye keypoints, the face identity embedder, and CNN proposals.
+//! Not built yet: the person detector for several people, the face identity embedder, and CNN
+//! proposals.
 
 pub mod blazepose;
+#[cfg(feature = "onnx")]
+pub mod face;
 #[cfg(feature = "onnx")]
 pub mod pose;
 

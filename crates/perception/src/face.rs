@@ -1,0 +1,320 @@
+//! Face-70 keypoints (OpenPose's face layout: dlib's 68 points and the two pupils) from
+//! MediaPipe's face mesh and iris models, for the gaze features (eye contours 36-47, pupils
+//! 68 and 69).
+//!
+//! 1. The face region comes from the body model's face landmarks (as MediaPipe's holistic
+//!    graph does): centred between the nose and the middle of eyes and mouth, 1.6 times the
+//!    ear-to-ear distance (or 3.2 times eyes-to-mouth) wide, turned with the eye line.
+//! 2. `face_landmark.onnx` (192 x 192 RGB in [0, 1]) gives 468 mesh points in the crop and a
+//!    face-presence logit; the points are mapped back to the image.
+//! 3. Each eye: a 64 x 64 crop centred between its corners (mesh 33 / 133 and 362 / 263), 2.3
+//!    times the corner distance wide, the subject's right eye mirrored (the model is trained on
+//!    left eyes); `iris_landmark.onnx` gives the iris centre, the pupil.
+//! 4. The 68 points are taken from the mesh by the index table [`MESH_OF_68`]; 68 is the
+//!    subject's right pupil (near 36-41), 69 the left.
+//!
+//! The crops are sampled by hand (bilinear, one affine map per crop): no image library in the
+//! build does rotated crops, and the same map brings the model's points back.
+
+use std::path::Path;
+
+use socialteach_types::skeleton::FACE_70;
+use socialteach_types::{Keypoint, Rgb8Image};
+use tract_onnx::prelude::*;
+
+use crate::blazepose::{self, Landmark, LANDMARKS};
+use crate::{PerceptionError, Result};
+
+/// Face-mesh index of each of dlib's 68 points: jaw 0-16, brows 17-26, nose 27-35, eyes 36-47
+/// (36 the subject's right eye's outer corner, 39 its inner; 42 the left eye's inner, 45 its
+/// outer; then upper and lower lids), outer lips 48-59, inner lips 60-67.
+pub const MESH_OF_68: [usize; 68] = [
+    127, 234, 93, 132, 58, 136, 150, 176, 152, 400, 379, 365, 288, 361, 323, 454, 356, // jaw
+    70, 63, 105, 66, 107, // right brow
+    336, 296, 334, 293, 300, // left brow
+    168, 197, 5, 4, // nose bridge
+    75, 97, 2, 326, 305, // nostrils
+    33, 160, 158, 133, 153, 144, // right eye
+    362, 385, 387, 263, 373, 380, // left eye
+    61, 39, 37, 0, 267, 269, 291, 405, 314, 17, 84, 181, // outer lips
+    78, 82, 13, 312, 308, 317, 14, 87, // inner lips
+];
+
+const MESH_POINTS: usize = 468;
+const MESH_SIDE: u32 = 192;
+const IRIS_SIDE: u32 = 64;
+
+/// A square, rotated region of the image: output pixel (u, v) of an `n` x `n` crop samples the
+/// image at `a * (u, v) + t` with `a = size / n * R(angle)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Region {
+    pub centre: (f32, f32),
+    pub size: f32,
+    /// Radians, image x towards image y.
+    pub angle: f32,
+}
+
+impl Region {
+    fn map(&self, n: u32, mirrored: bool) -> Affine {
+        let s = self.size / n as f32;
+        let (sin, cos) = self.angle.sin_cos();
+        let half = n as f32 / 2.0;
+        // Mirrored crops read u from the other side: u' = n - u.
+        let m = if mirrored { -1.0 } else { 1.0 };
+        let (a, b, d, e) = (cos * s * m, -sin * s, sin * s * m, cos * s);
+        Affine {
+            a,
+            b,
+            c: self.centre.0 - (a * half + b * half),
+            d,
+            e,
+            f: self.centre.1 - (d * half + e * half),
+        }
+    }
+}
+
+/// Crop pixel -> image pixel.
+#[derive(Clone, Copy, Debug)]
+struct Affine {
+    a: f32,
+    b: f32,
+    c: f32,
+    d: f32,
+    e: f32,
+    f: f32,
+}
+
+impl Affine {
+    fn apply(&self, u: f32, v: f32) -> (f32, f32) {
+        (
+            self.a * u + self.b * v + self.c,
+            self.d * u + self.e * v + self.f,
+        )
+    }
+}
+
+/// The `n` x `n` crop through `map` as NHWC floats in [0, 1] (bilinear; black outside).
+fn crop(rgb: &Rgb8Image, map: &Affine, n: u32) -> Vec<f32> {
+    let (w, h) = (rgb.width() as i64, rgb.height() as i64);
+    let raw = rgb.as_raw();
+    let px = |x: i64, y: i64, ch: usize| -> f32 {
+        if x < 0 || y < 0 || x >= w || y >= h {
+            0.0
+        } else {
+            f32::from(raw[((y * w + x) * 3) as usize + ch])
+        }
+    };
+    let mut out = Vec::with_capacity((n * n * 3) as usize);
+    for v in 0..n {
+        for u in 0..n {
+            // Pixel centres.
+            let (x, y) = map.apply(u as f32 + 0.5, v as f32 + 0.5);
+            let (x, y) = (x - 0.5, y - 0.5);
+            let (x0, y0) = (x.floor(), y.floor());
+            let (fx, fy) = (x - x0, y - y0);
+            let (x0, y0) = (x0 as i64, y0 as i64);
+            for ch in 0..3 {
+                let top = px(x0, y0, ch) * (1.0 - fx) + px(x0 + 1, y0, ch) * fx;
+                let bottom = px(x0, y0 + 1, ch) * (1.0 - fx) + px(x0 + 1, y0 + 1, ch) * fx;
+                out.push((top * (1.0 - fy) + bottom * fy) / 255.0);
+            }
+        }
+    }
+    out
+}
+
+/// The face region from the body model's landmarks, or `None` when the face is not seen well
+/// enough (eyes or nose under `min_visibility`).
+pub fn face_region(lm: &[Landmark; LANDMARKS], min_visibility: f32) -> Option<Region> {
+    let seen = |i: usize| lm[i].visibility.min(lm[i].presence) >= min_visibility;
+    if !(seen(blazepose::NOSE) && seen(blazepose::LEFT_EYE) && seen(blazepose::RIGHT_EYE)) {
+        return None;
+    }
+    let p = |i: usize| (lm[i].x, lm[i].y);
+    let mid = |a: (f32, f32), b: (f32, f32)| ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0);
+    let dist = |a: (f32, f32), b: (f32, f32)| (a.0 - b.0).hypot(a.1 - b.1);
+    let eyes = mid(p(blazepose::LEFT_EYE), p(blazepose::RIGHT_EYE));
+    let mouth = mid(p(blazepose::MOUTH_LEFT), p(blazepose::MOUTH_RIGHT));
+    let centre = mid(mid(eyes, mouth), p(blazepose::NOSE));
+    let size =
+        (1.6 * dist(p(blazepose::LEFT_EAR), p(blazepose::RIGHT_EAR))).max(3.2 * dist(eyes, mouth));
+    // The subject's right eye is on the image left: the eye line runs from it to the left eye.
+    let (r, l) = (p(blazepose::RIGHT_EYE), p(blazepose::LEFT_EYE));
+    let angle = (l.1 - r.1).atan2(l.0 - r.0);
+    (size.is_finite() && size > 8.0).then_some(Region {
+        centre,
+        size,
+        angle,
+    })
+}
+
+/// The face keypoints of one face.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Face {
+    /// OpenPose face-70 keypoints in image pixels; confidence the face-presence probability.
+    pub keypoints: Box<[Keypoint; FACE_70]>,
+    /// How sure the mesh model is that a face is in the region.
+    pub presence: f32,
+    /// The 468 mesh points in image pixels.
+    pub mesh: Vec<(f32, f32)>,
+}
+
+pub struct FaceModel {
+    mesh: Arc<TypedRunnableModel>,
+    iris: Arc<TypedRunnableModel>,
+}
+
+impl std::fmt::Debug for FaceModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("FaceModel")
+    }
+}
+
+fn load(path: &Path) -> Result<Arc<TypedRunnableModel>> {
+    let err = |m: String| PerceptionError::Model {
+        path: path.display().to_string(),
+        message: m,
+    };
+    if !path.is_file() {
+        return Err(err(
+            "no such model file (run scripts/convert-models, or set SOCIALTEACH_MODELS)".into(),
+        ));
+    }
+    tract_onnx::onnx()
+        .model_for_path(path)
+        .and_then(|m| m.into_optimized())
+        .and_then(|m| m.into_runnable())
+        .map_err(|e| err(format!("{e:#}")))
+}
+
+fn sigmoid(v: f32) -> f32 {
+    1.0 / (1.0 + (-v).exp())
+}
+
+/// Runs `plan` on one NHWC image and returns its outputs flattened.
+fn run(
+    plan: &Arc<TypedRunnableModel>,
+    data: Vec<f32>,
+    n: u32,
+    what: &str,
+) -> Result<Vec<Vec<f32>>> {
+    let tensor = tract_ndarray::Array4::from_shape_vec((1, n as usize, n as usize, 3), data)
+        .map_err(|e| PerceptionError::Input(e.to_string()))?;
+    let out = plan
+        .run(tvec!(Tensor::from(tensor).into()))
+        .map_err(|e| PerceptionError::Input(format!("{what} model: {e:#}")))?;
+    out.iter()
+        .map(|t| {
+            t.to_plain_array_view::<f32>()
+                .map(|v| v.iter().copied().collect())
+                .map_err(|_| PerceptionError::Input(format!("{what} model: unexpected outputs")))
+        })
+        .collect()
+}
+
+impl FaceModel {
+    /// Loads `face_landmark.onnx` and `iris_landmark.onnx` from `dir`.
+    pub fn load(dir: &Path) -> Result<Self> {
+        Ok(Self {
+            mesh: load(&dir.join("face_landmark.onnx"))?,
+            iris: load(&dir.join("iris_landmark.onnx"))?,
+        })
+    }
+
+    /// The face in `region` of `rgb`.
+    pub fn run(&self, rgb: &Rgb8Image, region: &Region) -> Result<Face> {
+        if !(region.size.is_finite() && region.size > 0.0) {
+            return Err(PerceptionError::Input(format!(
+                "face region of size {}",
+                region.size
+            )));
+        }
+        let map = region.map(MESH_SIDE, false);
+        let out = run(
+            &self.mesh,
+            crop(rgb, &map, MESH_SIDE),
+            MESH_SIDE,
+            "face mesh",
+        )?;
+        let (Some(points), Some(flag)) = (out.first(), out.get(1)) else {
+            return Err(PerceptionError::Input(
+                "face mesh model: unexpected outputs".into(),
+            ));
+        };
+        if points.len() < MESH_POINTS * 3 || flag.is_empty() {
+            return Err(PerceptionError::Input(
+                "face mesh model: unexpected outputs".into(),
+            ));
+        }
+        let mesh: Vec<(f32, f32)> = (0..MESH_POINTS)
+            .map(|i| map.apply(points[3 * i], points[3 * i + 1]))
+            .collect();
+        let presence = sigmoid(flag[0]);
+        let mut keypoints = Box::new([Keypoint::MISSING; FACE_70]);
+        for (k, &m) in MESH_OF_68.iter().enumerate() {
+            keypoints[k] = Keypoint::new(mesh[m].0, mesh[m].1, presence);
+        }
+        // The pupils: the subject's right eye (33 outer, 133 inner corner) mirrored, then the
+        // left eye (362 inner, 263 outer).
+        for (slot, (outer, inner), mirrored) in [(68, (33, 133), true), (69, (263, 362), false)] {
+            let (a, b) = (mesh[outer], mesh[inner]);
+            let width = (a.0 - b.0).hypot(a.1 - b.1);
+            let eye = Region {
+                centre: ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0),
+                size: 2.3 * width,
+                angle: region.angle,
+            };
+            if eye.size < 4.0 {
+                continue;
+            }
+            let emap = eye.map(IRIS_SIDE, mirrored);
+            let out = run(&self.iris, crop(rgb, &emap, IRIS_SIDE), IRIS_SIDE, "iris")?;
+            let Some(iris) = out.get(1).filter(|v| v.len() >= 3) else {
+                return Err(PerceptionError::Input(
+                    "iris model: unexpected outputs".into(),
+                ));
+            };
+            let (x, y) = emap.apply(iris[0], iris[1]);
+            keypoints[slot] = Keypoint::new(x, y, presence);
+        }
+        Ok(Face {
+            keypoints,
+            presence,
+            mesh,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regions_map_the_crop_centre_to_the_region_centre_and_mirror() {
+        let r = Region {
+            centre: (100.0, 50.0),
+            size: 64.0,
+            angle: 0.3,
+        };
+        let m = r.map(32, false);
+        let (x, y) = m.apply(16.0, 16.0);
+        assert!((x - 100.0).abs() < 1e-4 && (y - 50.0).abs() < 1e-4);
+        // One crop pixel along u is size / n image pixels along the turned x axis.
+        let (x1, y1) = m.apply(17.0, 16.0);
+        assert!(((x1 - x).hypot(y1 - y) - 2.0).abs() < 1e-4);
+        assert!((((y1 - y).atan2(x1 - x)) - 0.3).abs() < 1e-4);
+        // Mirrored: u runs the other way.
+        let mm = r.map(32, true);
+        let (xm, ym) = mm.apply(17.0, 16.0);
+        assert!((xm - (2.0 * x - x1)).abs() < 1e-4 && (ym - (2.0 * y - y1)).abs() < 1e-4);
+    }
+
+    #[test]
+    fn the_index_table_has_distinct_mesh_points() {
+        let mut v = MESH_OF_68.to_vec();
+        v.sort_unstable();
+        v.dedup();
+        assert_eq!(v.len(), 68);
+        assert!(v.iter().all(|&i| i < MESH_POINTS));
+    }
+}
