@@ -82,8 +82,9 @@ enum Command {
     /// committed with its skeletons, annotation and events; after a crash, run it again to
     /// recover the store and resume after the last committed frame.
     Record(record::RecordArgs),
-    /// OpenPose-layout (BODY_25) skeletons from real images with MediaPipe's pose model (one
-    /// person per image; build with `--features perception`); writes NAME_keypoints.json.
+    /// OpenPose-layout skeletons (BODY_25 and face-70) from real images with MediaPipe's
+    /// person detector, pose, face-mesh and iris models, every person found (build with
+    /// `--features perception`); writes NAME_keypoints.json.
     Perceive(perceive::PerceiveArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {

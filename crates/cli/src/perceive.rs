@@ -1,6 +1,6 @@
 //! `socialteach perceive`: OpenPose-layout skeletons from real images (MediaPipe BlazePose,
-//! face mesh and iris, converted to ONNX, run by tract): BODY_25 and face-70. One person per
-//! image (no person detector yet).
+//! detector, face mesh and iris, converted to ONNX, run by tract): BODY_25 and face-70 for
+//! every person the detector finds.
 
 use std::path::PathBuf;
 
@@ -20,7 +20,7 @@ pub struct PerceiveArgs {
     /// Also draw the keypoints on each image into DIR (PNG).
     #[arg(long, value_name = "DIR")]
     draw: Option<PathBuf>,
-    /// Below this probability that a person is in the image, the file lists nobody.
+    /// People whose body (or face) model is less sure than this are left out (or their face).
     #[arg(long, default_value_t = 0.5)]
     min_presence: f32,
     /// Folder with the converted models (default: $SOCIALTEACH_MODELS or models/perception).
@@ -39,6 +39,7 @@ pub fn run(_a: PerceiveArgs) -> Result<(), Failure> {
 pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     use socialteach_perception::blazepose::to_body25;
     use socialteach_perception::face::{face_region, FaceModel};
+    use socialteach_perception::persons::PersonDetector;
     use socialteach_perception::pose::PoseModel;
 
     let models = a
@@ -48,6 +49,8 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     let model = PoseModel::load(&models.join("pose_landmark_full.onnx"))
         .map_err(|e| Failure::bad_input(e.to_string()))?;
     let faces = FaceModel::load(&models).map_err(|e| Failure::bad_input(e.to_string()))?;
+    let detector = PersonDetector::load(&models.join("pose_detection.onnx"))
+        .map_err(|e| Failure::bad_input(e.to_string()))?;
     let mut files: Vec<PathBuf> = std::fs::read_dir(&a.images)
         .map_err(|e| Failure::bad_input(format!("{}: {e}", a.images.display())))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -71,31 +74,49 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     let mut people = 0usize;
     let mut ms = Vec::new();
     let mut face_ms = Vec::new();
+    let mut detect_ms = Vec::new();
     let mut rows = Vec::new();
     for path in &files {
         let rgb = socialteach_formats::images::read_rgb(path, None)
             .map_err(|e| Failure::bad_input(e.to_string()))?;
         let t = std::time::Instant::now();
-        let pose = model
+        let detected = detector
             .run(&rgb)
             .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
-        ms.push(t.elapsed().as_secs_f64() * 1e3);
-        let mut found: Vec<_> = (pose.presence >= a.min_presence)
-            .then(|| to_body25(&pose.landmarks))
-            .into_iter()
-            .collect();
-        // Face-70 (eye contours and pupils for the gaze features) where the face is seen.
-        let mut face_presence = None;
-        if let (Some(s), Some(region)) = (found.first_mut(), face_region(&pose.landmarks, 0.5)) {
+        detect_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let mut found = Vec::new();
+        let mut presences = Vec::new();
+        for person in &detected {
             let t = std::time::Instant::now();
-            let face = faces
-                .run(&rgb, &region)
+            let pose = model
+                .run_region(&rgb, &person.region)
                 .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
-            face_ms.push(t.elapsed().as_secs_f64() * 1e3);
-            face_presence = Some(face.presence);
-            if face.presence >= a.min_presence {
-                s.face = Some(face.keypoints);
+            ms.push(t.elapsed().as_secs_f64() * 1e3);
+            if pose.presence < a.min_presence {
+                presences
+                    .push(serde_json::json!({"detector": person.score, "pose": pose.presence}));
+                continue;
             }
+            let mut s = to_body25(&pose.landmarks);
+            // Face-70 (eye contours and pupils for the gaze features) where the face is seen.
+            let mut face_presence = None;
+            if let Some(region) = face_region(&pose.landmarks, 0.5) {
+                let t = std::time::Instant::now();
+                let face = faces
+                    .run(&rgb, &region)
+                    .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
+                face_ms.push(t.elapsed().as_secs_f64() * 1e3);
+                face_presence = Some(face.presence);
+                if face.presence >= a.min_presence {
+                    s.face = Some(face.keypoints);
+                }
+            }
+            presences.push(serde_json::json!({
+                "detector": person.score,
+                "pose": pose.presence,
+                "face": face_presence,
+            }));
+            found.push(s);
         }
         people += found.len();
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
@@ -110,19 +131,20 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
         }
         rows.push(serde_json::json!({
             "image": path.display().to_string(),
-            "presence": pose.presence,
-            "face_presence": face_presence,
             "people": found.len(),
+            "detections": presences,
         }));
     }
-    ms.sort_by(f64::total_cmp);
-    face_ms.sort_by(f64::total_cmp);
+    for v in [&mut ms, &mut face_ms, &mut detect_ms] {
+        v.sort_by(f64::total_cmp);
+    }
     println!(
         "{}",
         serde_json::json!({
             "images": files.len(),
             "people": people,
-            "pose_ms_median": ms[ms.len() / 2],
+            "detector_ms_median": detect_ms.get(detect_ms.len() / 2),
+            "pose_ms_median": ms.get(ms.len() / 2),
             "face_ms_median": face_ms.get(face_ms.len() / 2),
             "out": a.out.display().to_string(),
             "per_image": rows,

@@ -55,6 +55,10 @@ fn writes_openpose_json_for_a_photo() {
         summary["face_ms_median"].as_f64().unwrap() > 0.0,
         "{summary}"
     );
+    assert!(
+        summary["detector_ms_median"].as_f64().unwrap() > 0.0,
+        "{summary}"
+    );
     // The gaze features can be computed from these real keypoints.
     assert!(socialteach_social::features::face_feature(&people[0]).is_some());
     let png = image::open(draw.join("astronaut.png")).unwrap();

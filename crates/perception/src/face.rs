@@ -13,8 +13,7 @@
 //! 4. The 68 points are taken from the mesh by the index table [`MESH_OF_68`]; 68 is the
 //!    subject's right pupil (near 36-41), 69 the left.
 //!
-//! The crops are sampled by hand (bilinear, one affine map per crop): no image library in the
-//! build does rotated crops, and the same map brings the model's points back.
+//! The crops are [`crate::crop`]'s rotated, bilinear ones.
 
 use std::path::Path;
 
@@ -23,6 +22,8 @@ use socialteach_types::{Keypoint, Rgb8Image};
 use tract_onnx::prelude::*;
 
 use crate::blazepose::{self, Landmark, LANDMARKS};
+use crate::crop::crop;
+pub use crate::crop::Region;
 use crate::{PerceptionError, Result};
 
 /// Face-mesh index of each of dlib's 68 points: jaw 0-16, brows 17-26, nose 27-35, eyes 36-47
@@ -43,85 +44,6 @@ pub const MESH_OF_68: [usize; 68] = [
 const MESH_POINTS: usize = 468;
 const MESH_SIDE: u32 = 192;
 const IRIS_SIDE: u32 = 64;
-
-/// A square, rotated region of the image: output pixel (u, v) of an `n` x `n` crop samples the
-/// image at `a * (u, v) + t` with `a = size / n * R(angle)`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Region {
-    pub centre: (f32, f32),
-    pub size: f32,
-    /// Radians, image x towards image y.
-    pub angle: f32,
-}
-
-impl Region {
-    fn map(&self, n: u32, mirrored: bool) -> Affine {
-        let s = self.size / n as f32;
-        let (sin, cos) = self.angle.sin_cos();
-        let half = n as f32 / 2.0;
-        // Mirrored crops read u from the other side: u' = n - u.
-        let m = if mirrored { -1.0 } else { 1.0 };
-        let (a, b, d, e) = (cos * s * m, -sin * s, sin * s * m, cos * s);
-        Affine {
-            a,
-            b,
-            c: self.centre.0 - (a * half + b * half),
-            d,
-            e,
-            f: self.centre.1 - (d * half + e * half),
-        }
-    }
-}
-
-/// Crop pixel -> image pixel.
-#[derive(Clone, Copy, Debug)]
-struct Affine {
-    a: f32,
-    b: f32,
-    c: f32,
-    d: f32,
-    e: f32,
-    f: f32,
-}
-
-impl Affine {
-    fn apply(&self, u: f32, v: f32) -> (f32, f32) {
-        (
-            self.a * u + self.b * v + self.c,
-            self.d * u + self.e * v + self.f,
-        )
-    }
-}
-
-/// The `n` x `n` crop through `map` as NHWC floats in [0, 1] (bilinear; black outside).
-fn crop(rgb: &Rgb8Image, map: &Affine, n: u32) -> Vec<f32> {
-    let (w, h) = (rgb.width() as i64, rgb.height() as i64);
-    let raw = rgb.as_raw();
-    let px = |x: i64, y: i64, ch: usize| -> f32 {
-        if x < 0 || y < 0 || x >= w || y >= h {
-            0.0
-        } else {
-            f32::from(raw[((y * w + x) * 3) as usize + ch])
-        }
-    };
-    let mut out = Vec::with_capacity((n * n * 3) as usize);
-    for v in 0..n {
-        for u in 0..n {
-            // Pixel centres.
-            let (x, y) = map.apply(u as f32 + 0.5, v as f32 + 0.5);
-            let (x, y) = (x - 0.5, y - 0.5);
-            let (x0, y0) = (x.floor(), y.floor());
-            let (fx, fy) = (x - x0, y - y0);
-            let (x0, y0) = (x0 as i64, y0 as i64);
-            for ch in 0..3 {
-                let top = px(x0, y0, ch) * (1.0 - fx) + px(x0 + 1, y0, ch) * fx;
-                let bottom = px(x0, y0 + 1, ch) * (1.0 - fx) + px(x0 + 1, y0 + 1, ch) * fx;
-                out.push((top * (1.0 - fy) + bottom * fy) / 255.0);
-            }
-        }
-    }
-    out
-}
 
 /// The face region from the body model's landmarks, or `None` when the face is not seen well
 /// enough (eyes or nose under `min_visibility`).
@@ -232,7 +154,7 @@ impl FaceModel {
         let map = region.map(MESH_SIDE, false);
         let out = run(
             &self.mesh,
-            crop(rgb, &map, MESH_SIDE),
+            crop(rgb, &map, MESH_SIDE, (0.0, 1.0)),
             MESH_SIDE,
             "face mesh",
         )?;
@@ -268,7 +190,12 @@ impl FaceModel {
                 continue;
             }
             let emap = eye.map(IRIS_SIDE, mirrored);
-            let out = run(&self.iris, crop(rgb, &emap, IRIS_SIDE), IRIS_SIDE, "iris")?;
+            let out = run(
+                &self.iris,
+                crop(rgb, &emap, IRIS_SIDE, (0.0, 1.0)),
+                IRIS_SIDE,
+                "iris",
+            )?;
             let Some(iris) = out.get(1).filter(|v| v.len() >= 3) else {
                 return Err(PerceptionError::Input(
                     "iris model: unexpected outputs".into(),
@@ -288,26 +215,6 @@ impl FaceModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn regions_map_the_crop_centre_to_the_region_centre_and_mirror() {
-        let r = Region {
-            centre: (100.0, 50.0),
-            size: 64.0,
-            angle: 0.3,
-        };
-        let m = r.map(32, false);
-        let (x, y) = m.apply(16.0, 16.0);
-        assert!((x - 100.0).abs() < 1e-4 && (y - 50.0).abs() < 1e-4);
-        // One crop pixel along u is size / n image pixels along the turned x axis.
-        let (x1, y1) = m.apply(17.0, 16.0);
-        assert!(((x1 - x).hypot(y1 - y) - 2.0).abs() < 1e-4);
-        assert!((((y1 - y).atan2(x1 - x)) - 0.3).abs() < 1e-4);
-        // Mirrored: u runs the other way.
-        let mm = r.map(32, true);
-        let (xm, ym) = mm.apply(17.0, 16.0);
-        assert!((xm - (2.0 * x - x1)).abs() < 1e-4 && (ym - (2.0 * y - y1)).abs() < 1e-4);
-    }
 
     #[test]
     fn the_index_table_has_distinct_mesh_points() {

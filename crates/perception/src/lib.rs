@@ -4,17 +4,21 @@
 //!
 //! - [`blazepose`]: MediaPipe BlazePose's 33 landmarks and their mapping onto BODY_25
 //!   (always built);
-//! - [`pose`] (feature `onnx`): BlazePose `pose_landmark_full` run by tract-onnx on one
-//!   person's image;
+//! - [`persons`] (feature `onnx`): BlazePose's person detector, one body region per person;
+//! - [`pose`] (feature `onnx`): BlazePose `pose_landmark_full` run by tract-onnx on a body
+//!   region (or the whole image for one person);
 //! - [`face`] (feature `onnx`): face mesh and iris on the face region the body model gives,
 //!   mapped onto OpenPose's face-70 (eye contours and pupils for the gaze features).
 //!
-//! Not built yet: the person detector for several people, the face identity embedder, and CNN
-//! proposals.
+//! Not built yet: the face identity embedder and CNN proposals.
 
 pub mod blazepose;
 #[cfg(feature = "onnx")]
+mod crop;
+#[cfg(feature = "onnx")]
 pub mod face;
+#[cfg(feature = "onnx")]
+pub mod persons;
 #[cfg(feature = "onnx")]
 pub mod pose;
 

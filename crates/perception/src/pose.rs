@@ -13,6 +13,7 @@ use socialteach_types::Rgb8Image;
 use tract_onnx::prelude::*;
 
 use crate::blazepose::{Landmark, LANDMARKS};
+use crate::crop::{crop, Region};
 use crate::{PerceptionError, Result};
 
 const SIDE: u32 = 256;
@@ -62,24 +63,38 @@ impl PoseModel {
         Ok(Self { plan })
     }
 
-    /// The pose of the one person in `rgb`.
-    pub fn run(&self, rgb: &Rgb8Image) -> Result<Pose> {
-        let (w, h) = (rgb.width(), rgb.height());
-        if w == 0 || h == 0 {
-            return Err(PerceptionError::Input("the image is empty".into()));
+    /// The pose of the person in `region` of `rgb` (from [`crate::persons::PersonDetector`]).
+    pub fn run_region(&self, rgb: &Rgb8Image, region: &Region) -> Result<Pose> {
+        if !(region.size.is_finite() && region.size > 1.0) {
+            return Err(PerceptionError::Input(format!(
+                "body region of size {}",
+                region.size
+            )));
         }
-        let side = w.max(h);
-        let (ox, oy) = ((side - w) / 2, (side - h) / 2);
-        let src = RgbImage::from_raw(w, h, rgb.as_raw().to_vec())
-            .ok_or_else(|| PerceptionError::Input(format!("{w}x{h}: wrong buffer size")))?;
-        let mut square = RgbImage::new(side, side);
-        imageops::overlay(&mut square, &src, i64::from(ox), i64::from(oy));
-        let input = imageops::resize(&square, SIDE, SIDE, imageops::FilterType::Triangle);
-        let data: Vec<f32> = input
-            .as_raw()
-            .iter()
-            .map(|&v| f32::from(v) / 255.0)
-            .collect();
+        let map = region.map(SIDE, false);
+        let data = crop(rgb, &map, SIDE, (0.0, 1.0));
+        let (lm, presence) = self.infer(data)?;
+        let scale = region.size / SIDE as f32;
+        let mut landmarks = [Landmark::default(); LANDMARKS];
+        for (i, l) in landmarks.iter_mut().enumerate() {
+            let v = &lm[i * 5..i * 5 + 5];
+            let (x, y) = map.apply(v[0], v[1]);
+            *l = Landmark {
+                x,
+                y,
+                z: v[2] * scale,
+                visibility: sigmoid(v[3]),
+                presence: sigmoid(v[4]),
+            };
+        }
+        Ok(Pose {
+            landmarks,
+            presence,
+        })
+    }
+
+    /// The landmark output (39 x 5) and the presence probability for one 256 x 256 input.
+    fn infer(&self, data: Vec<f32>) -> Result<(Vec<f32>, f32)> {
         let tensor =
             tract_ndarray::Array4::from_shape_vec((1, SIDE as usize, SIDE as usize, 3), data)
                 .map_err(|e| PerceptionError::Input(e.to_string()))?;
@@ -97,6 +112,28 @@ impl PoseModel {
         if lm.len() < LANDMARKS * 5 || flag.is_empty() {
             return Err(shape_err());
         }
+        Ok((lm, flag[0]))
+    }
+
+    /// The pose of the one person in `rgb` (the whole image letterboxed).
+    pub fn run(&self, rgb: &Rgb8Image) -> Result<Pose> {
+        let (w, h) = (rgb.width(), rgb.height());
+        if w == 0 || h == 0 {
+            return Err(PerceptionError::Input("the image is empty".into()));
+        }
+        let side = w.max(h);
+        let (ox, oy) = ((side - w) / 2, (side - h) / 2);
+        let src = RgbImage::from_raw(w, h, rgb.as_raw().to_vec())
+            .ok_or_else(|| PerceptionError::Input(format!("{w}x{h}: wrong buffer size")))?;
+        let mut square = RgbImage::new(side, side);
+        imageops::overlay(&mut square, &src, i64::from(ox), i64::from(oy));
+        let input = imageops::resize(&square, SIDE, SIDE, imageops::FilterType::Triangle);
+        let data: Vec<f32> = input
+            .as_raw()
+            .iter()
+            .map(|&v| f32::from(v) / 255.0)
+            .collect();
+        let (lm, presence) = self.infer(data)?;
         // Input pixels -> image pixels.
         let scale = side as f32 / SIDE as f32;
         let mut landmarks = [Landmark::default(); LANDMARKS];
@@ -112,7 +149,7 @@ impl PoseModel {
         }
         Ok(Pose {
             landmarks,
-            presence: flag[0],
+            presence,
         })
     }
 }

@@ -1,0 +1,204 @@
+//! People in an image: MediaPipe's BlazePose detector (`pose_detection.onnx`, 224 x 224 RGB in
+//! [-1, 1], NHWC), then one body region per person for the landmark model.
+//!
+//! The detector finds a person by the face: for each of its 2254 SSD anchors it gives a face
+//! box, four alignment points (mid-hip, a point on the circle around the whole body, mid
+//! shoulders, a point on the circle around the upper body) and a score. Anchors as MediaPipe's
+//! `SsdAnchorsCalculator` builds them for this model (strides 8, 16, 32, 32, 32; two anchors per
+//! cell and layer; layers of one stride share the grid; all anchors of size 1); decoding as its
+//! `TensorsToDetectionsCalculator` (offsets / 224 around the anchor centre). Overlapping
+//! detections are suppressed greedily (IoU 0.3; MediaPipe blends them instead). The body region
+//! (as `pose_detection_to_roi`): centred on the mid-hip, twice the body circle's radius, 1.25
+//! times larger, turned so the hip-to-circle line points up.
+
+use std::path::Path;
+
+use socialteach_types::Rgb8Image;
+use tract_onnx::prelude::*;
+
+use crate::crop::{crop, Region};
+use crate::{PerceptionError, Result};
+
+const SIDE: u32 = 224;
+const ANCHORS: usize = 2254;
+const COORDS: usize = 12;
+
+/// One person found: the face box and alignment points in image pixels, and the body region.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Person {
+    pub score: f32,
+    /// Face box `(x0, y0, x1, y1)`.
+    pub face_box: (f32, f32, f32, f32),
+    /// Mid-hip, body circle point, mid-shoulder, upper-body circle point.
+    pub keypoints: [(f32, f32); 4],
+    /// Where to run the landmark model.
+    pub region: Region,
+}
+
+pub struct PersonDetector {
+    plan: Arc<TypedRunnableModel>,
+    anchors: Vec<(f32, f32)>,
+    /// Detections under this score are dropped.
+    pub min_score: f32,
+    /// Greedy suppression of detections overlapping a better one by more than this IoU.
+    pub nms_iou: f32,
+}
+
+impl std::fmt::Debug for PersonDetector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PersonDetector")
+            .field("min_score", &self.min_score)
+            .field("nms_iou", &self.nms_iou)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Anchor centres in [0, 1], in the model's output order.
+fn anchors() -> Vec<(f32, f32)> {
+    let mut out = Vec::with_capacity(ANCHORS);
+    // (stride, anchors per cell): layers 2-4 share stride 32, two anchors each.
+    for (stride, per_cell) in [(8u32, 2usize), (16, 2), (32, 6)] {
+        let g = SIDE / stride;
+        for y in 0..g {
+            for x in 0..g {
+                for _ in 0..per_cell {
+                    out.push(((x as f32 + 0.5) / g as f32, (y as f32 + 0.5) / g as f32));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn iou(a: (f32, f32, f32, f32), b: (f32, f32, f32, f32)) -> f32 {
+    let w = (a.2.min(b.2) - a.0.max(b.0)).max(0.0);
+    let h = (a.3.min(b.3) - a.1.max(b.1)).max(0.0);
+    let i = w * h;
+    let u = (a.2 - a.0) * (a.3 - a.1) + (b.2 - b.0) * (b.3 - b.1) - i;
+    if u > 0.0 {
+        i / u
+    } else {
+        0.0
+    }
+}
+
+impl PersonDetector {
+    /// Loads `pose_detection.onnx` from `path`.
+    pub fn load(path: &Path) -> Result<Self> {
+        let err = |m: String| PerceptionError::Model {
+            path: path.display().to_string(),
+            message: m,
+        };
+        if !path.is_file() {
+            return Err(err(
+                "no such model file (run scripts/convert-models, or set SOCIALTEACH_MODELS)".into(),
+            ));
+        }
+        let plan = tract_onnx::onnx()
+            .model_for_path(path)
+            .and_then(|m| m.into_optimized())
+            .and_then(|m| m.into_runnable())
+            .map_err(|e| err(format!("{e:#}")))?;
+        Ok(Self {
+            plan,
+            anchors: anchors(),
+            min_score: 0.5,
+            nms_iou: 0.3,
+        })
+    }
+
+    /// The people in `rgb`, best first.
+    pub fn run(&self, rgb: &Rgb8Image) -> Result<Vec<Person>> {
+        let (w, h) = (rgb.width(), rgb.height());
+        if w == 0 || h == 0 {
+            return Err(PerceptionError::Input("the image is empty".into()));
+        }
+        // The whole image letterboxed into the square input.
+        let side = w.max(h) as f32;
+        let whole = Region {
+            centre: (w as f32 / 2.0, h as f32 / 2.0),
+            size: side,
+            angle: 0.0,
+        };
+        let map = whole.map(SIDE, false);
+        let data = crop(rgb, &map, SIDE, (-1.0, 1.0));
+        let tensor =
+            tract_ndarray::Array4::from_shape_vec((1, SIDE as usize, SIDE as usize, 3), data)
+                .map_err(|e| PerceptionError::Input(e.to_string()))?;
+        let out = self
+            .plan
+            .run(tvec!(Tensor::from(tensor).into()))
+            .map_err(|e| PerceptionError::Input(format!("person detector: {e:#}")))?;
+        let shape_err = || PerceptionError::Input("person detector: unexpected outputs".into());
+        let values = |k: usize| -> Result<Vec<f32>> {
+            let t = out.get(k).ok_or_else(shape_err)?;
+            let v = t.to_plain_array_view::<f32>().map_err(|_| shape_err())?;
+            Ok(v.iter().copied().collect())
+        };
+        let (reg, scores) = (values(0)?, values(1)?);
+        if reg.len() != ANCHORS * COORDS || scores.len() != ANCHORS {
+            return Err(shape_err());
+        }
+        // Model-input units ([0, 1] of the square) -> image pixels.
+        let to_px = |x: f32, y: f32| map.apply(x * SIDE as f32, y * SIDE as f32);
+        let mut cands: Vec<Person> = Vec::new();
+        for (i, &(ax, ay)) in self.anchors.iter().enumerate() {
+            let score = 1.0 / (1.0 + (-scores[i].clamp(-100.0, 100.0)).exp());
+            if score < self.min_score {
+                continue;
+            }
+            let r = &reg[i * COORDS..(i + 1) * COORDS];
+            let s = SIDE as f32;
+            let (cx, cy) = (r[0] / s + ax, r[1] / s + ay);
+            let (bw, bh) = (r[2] / s, r[3] / s);
+            let p0 = to_px(cx - bw / 2.0, cy - bh / 2.0);
+            let p1 = to_px(cx + bw / 2.0, cy + bh / 2.0);
+            let mut keypoints = [(0.0, 0.0); 4];
+            for (k, kp) in keypoints.iter_mut().enumerate() {
+                *kp = to_px(r[4 + 2 * k] / s + ax, r[5 + 2 * k] / s + ay);
+            }
+            let (hip, circle) = (keypoints[0], keypoints[1]);
+            let radius = (circle.0 - hip.0).hypot(circle.1 - hip.1);
+            // Turned so that hip -> circle points up (image -y).
+            let angle = std::f32::consts::FRAC_PI_2 + (circle.1 - hip.1).atan2(circle.0 - hip.0);
+            cands.push(Person {
+                score,
+                face_box: (p0.0, p0.1, p1.0, p1.1),
+                keypoints,
+                region: Region {
+                    centre: hip,
+                    size: 2.0 * radius * 1.25,
+                    angle,
+                },
+            });
+        }
+        cands.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let mut kept: Vec<Person> = Vec::new();
+        for c in cands {
+            if kept
+                .iter()
+                .all(|k| iou(k.face_box, c.face_box) <= self.nms_iou)
+            {
+                kept.push(c);
+            }
+        }
+        Ok(kept)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn anchors_follow_the_models_layout() {
+        let a = anchors();
+        assert_eq!(a.len(), ANCHORS);
+        // The first two share the first stride-8 cell; the stride-32 block starts at 1960.
+        assert_eq!(a[0], (0.5 / 28.0, 0.5 / 28.0));
+        assert_eq!(a[1], a[0]);
+        assert_eq!(a[1568], (0.5 / 14.0, 0.5 / 14.0));
+        assert_eq!(a[1960], (0.5 / 7.0, 0.5 / 7.0));
+        assert_eq!(a[ANCHORS - 1], (6.5 / 7.0, 6.5 / 7.0));
+    }
+}

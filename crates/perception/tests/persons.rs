@@ -1,0 +1,70 @@
+//! Two people in one 640 x 480 frame (`tests/data/two-people.png`: scikit-image's astronaut,
+//! and the same photo mirrored and smaller, on a grey canvas): the person detector finds both, and the landmark, face-mesh and
+//! iris models on each body region give each person's own keypoints.
+#![cfg(feature = "onnx")]
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
+
+use std::path::Path;
+
+use socialteach_perception::blazepose::to_body25;
+use socialteach_perception::face::{face_region, FaceModel};
+use socialteach_perception::persons::PersonDetector;
+use socialteach_perception::pose::PoseModel;
+use socialteach_types::skeleton::body;
+use socialteach_types::Rgb8Image;
+
+/// The test frame (see tests/data/PROVENANCE.md) and the horizontal span of each photo in it.
+fn two_people() -> (Rgb8Image, [(u32, u32); 2]) {
+    let rgb = socialteach_formats::images::read_rgb(
+        Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/two-people.png"
+        )),
+        None,
+    )
+    .unwrap();
+    (rgb, [(10, 310), (360, 620)])
+}
+
+#[test]
+fn finds_both_people_and_gives_each_their_keypoints() {
+    let dir = socialteach_perception::models_dir();
+    let (frame, spans) = two_people();
+    let people = PersonDetector::load(&dir.join("pose_detection.onnx"))
+        .unwrap()
+        .run(&frame)
+        .unwrap();
+    assert_eq!(people.len(), 2, "{people:?}");
+    let pose = PoseModel::load(&dir.join("pose_landmark_full.onnx")).unwrap();
+    let faces = FaceModel::load(&dir).unwrap();
+    let mut noses: Vec<f32> = Vec::new();
+    for p in &people {
+        // The face box lies in one of the two photos.
+        let (x0, _, x1, _) = p.face_box;
+        let span = spans
+            .iter()
+            .find(|(a, b)| x0 >= *a as f32 - 5.0 && x1 <= *b as f32 + 5.0)
+            .expect("face box inside one photo");
+        let result = pose.run_region(&frame, &p.region).unwrap();
+        assert!(result.presence > 0.5, "presence {}", result.presence);
+        let s = to_body25(&result.landmarks);
+        let k = |i: usize| s.body[i];
+        let nose = k(body::NOSE);
+        assert!(nose.c > 0.5 && nose.x >= span.0 as f32 && nose.x <= span.1 as f32);
+        assert!(
+            nose.x > x0 && nose.x < x1,
+            "nose {nose:?} in its face box {:?}",
+            p.face_box
+        );
+        assert!(k(body::R_EYE).x < k(body::L_EYE).x);
+        assert!(k(body::R_EYE).y < nose.y && nose.y < k(body::NECK).y);
+        let region = face_region(&result.landmarks, 0.5).expect("face region");
+        let face = faces.run(&frame, &region).unwrap();
+        assert!(face.presence > 0.9);
+        let kp = &face.keypoints;
+        assert!(kp[68].x < kp[69].x && kp[68].x > x0 && kp[69].x < x1);
+        noses.push(nose.x);
+    }
+    noses.sort_by(f32::total_cmp);
+    assert!(noses[0] < 320.0 && noses[1] > 320.0, "{noses:?}");
+}
