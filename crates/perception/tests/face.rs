@@ -12,9 +12,17 @@ use socialteach_perception::face::{face_region, FaceModel};
 use socialteach_perception::pose::PoseModel;
 use socialteach_types::Keypoint;
 
+mod common;
+
 #[test]
 fn astronaut_face_keypoints_are_where_a_face_is() {
-    let dir = socialteach_perception::models_dir();
+    let Some(dir) = common::models(&[
+        "pose_landmark_full.onnx",
+        "face_landmark.onnx",
+        "iris_landmark.onnx",
+    ]) else {
+        return;
+    };
     let rgb = socialteach_formats::images::read_rgb(
         Path::new(concat!(
             env!("CARGO_MANIFEST_DIR"),

@@ -13,6 +13,8 @@ use socialteach_perception::pose::PoseModel;
 use socialteach_types::skeleton::body;
 use socialteach_types::Rgb8Image;
 
+mod common;
+
 /// The test frame (see tests/data/PROVENANCE.md) and the horizontal span of each photo in it.
 fn two_people() -> (Rgb8Image, [(u32, u32); 2]) {
     let rgb = socialteach_formats::images::read_rgb(
@@ -28,7 +30,14 @@ fn two_people() -> (Rgb8Image, [(u32, u32); 2]) {
 
 #[test]
 fn finds_both_people_and_gives_each_their_keypoints() {
-    let dir = socialteach_perception::models_dir();
+    let Some(dir) = common::models(&[
+        "pose_detection.onnx",
+        "pose_landmark_full.onnx",
+        "face_landmark.onnx",
+        "iris_landmark.onnx",
+    ]) else {
+        return;
+    };
     let (frame, spans) = two_people();
     let people = PersonDetector::load(&dir.join("pose_detection.onnx"))
         .unwrap()

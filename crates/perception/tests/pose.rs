@@ -10,13 +10,13 @@ use socialteach_perception::blazepose::{self, to_body25};
 use socialteach_perception::pose::PoseModel;
 use socialteach_types::skeleton::body;
 
-fn model() -> PoseModel {
-    let path = socialteach_perception::models_dir().join("pose_landmark_full.onnx");
-    PoseModel::load(&path).unwrap()
-}
+mod common;
 
 #[test]
 fn astronaut_keypoints_are_where_a_body_is() {
+    let Some(dir) = common::models(&["pose_landmark_full.onnx"]) else {
+        return;
+    };
     let rgb = socialteach_formats::images::read_rgb(
         Path::new(concat!(
             env!("CARGO_MANIFEST_DIR"),
@@ -25,7 +25,10 @@ fn astronaut_keypoints_are_where_a_body_is() {
         None,
     )
     .unwrap();
-    let pose = model().run(&rgb).unwrap();
+    let pose = PoseModel::load(&dir.join("pose_landmark_full.onnx"))
+        .unwrap()
+        .run(&rgb)
+        .unwrap();
     assert!(pose.presence > 0.5, "presence {}", pose.presence);
     let l = &pose.landmarks;
     let s = to_body25(l);

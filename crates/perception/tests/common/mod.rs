@@ -1,0 +1,28 @@
+//! The converted models' folder for the tests, or a printed reason to skip when they are absent
+//! (a checkout without `models/perception/`, e.g. a trimmed copy). With
+//! `SOCIALTEACH_REQUIRE_MODELS=1` (CI) a missing model fails instead.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+pub fn models(files: &[&str]) -> Option<PathBuf> {
+    let dir = socialteach_perception::models_dir();
+    let missing: Vec<&str> = files
+        .iter()
+        .copied()
+        .filter(|f| !dir.join(f).is_file())
+        .collect();
+    if missing.is_empty() {
+        return Some(dir);
+    }
+    let why = format!(
+        "{}: missing {} (run scripts/convert-models, or set SOCIALTEACH_MODELS)",
+        dir.display(),
+        missing.join(", ")
+    );
+    if std::env::var_os("SOCIALTEACH_REQUIRE_MODELS").is_some_and(|v| v == "1") {
+        panic!("{why}");
+    }
+    eprintln!("skipped: {why}");
+    None
+}
