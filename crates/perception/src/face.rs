@@ -19,11 +19,11 @@ use std::path::Path;
 
 use socialteach_types::skeleton::FACE_70;
 use socialteach_types::{Keypoint, Rgb8Image};
-use tract_onnx::prelude::*;
 
 use crate::blazepose::{self, Landmark, LANDMARKS};
 use crate::crop::crop;
 pub use crate::crop::Region;
+use crate::runtime::{self, sigmoid, Plan};
 use crate::{PerceptionError, Result};
 
 /// Face-mesh index of each of dlib's 68 points: jaw 0-16, brows 17-26, nose 27-35, eyes 36-47
@@ -82,8 +82,8 @@ pub struct Face {
 }
 
 pub struct FaceModel {
-    mesh: Arc<TypedRunnableModel>,
-    iris: Arc<TypedRunnableModel>,
+    mesh: Plan,
+    iris: Plan,
 }
 
 impl std::fmt::Debug for FaceModel {
@@ -92,54 +92,12 @@ impl std::fmt::Debug for FaceModel {
     }
 }
 
-fn load(path: &Path) -> Result<Arc<TypedRunnableModel>> {
-    let err = |m: String| PerceptionError::Model {
-        path: path.display().to_string(),
-        message: m,
-    };
-    if !path.is_file() {
-        return Err(err(
-            "no such model file (run scripts/convert-models, or set SOCIALTEACH_MODELS)".into(),
-        ));
-    }
-    tract_onnx::onnx()
-        .model_for_path(path)
-        .and_then(|m| m.into_optimized())
-        .and_then(|m| m.into_runnable())
-        .map_err(|e| err(format!("{e:#}")))
-}
-
-fn sigmoid(v: f32) -> f32 {
-    1.0 / (1.0 + (-v).exp())
-}
-
-/// Runs `plan` on one NHWC image and returns its outputs flattened.
-fn run(
-    plan: &Arc<TypedRunnableModel>,
-    data: Vec<f32>,
-    n: u32,
-    what: &str,
-) -> Result<Vec<Vec<f32>>> {
-    let tensor = tract_ndarray::Array4::from_shape_vec((1, n as usize, n as usize, 3), data)
-        .map_err(|e| PerceptionError::Input(e.to_string()))?;
-    let out = plan
-        .run(tvec!(Tensor::from(tensor).into()))
-        .map_err(|e| PerceptionError::Input(format!("{what} model: {e:#}")))?;
-    out.iter()
-        .map(|t| {
-            t.to_plain_array_view::<f32>()
-                .map(|v| v.iter().copied().collect())
-                .map_err(|_| PerceptionError::Input(format!("{what} model: unexpected outputs")))
-        })
-        .collect()
-}
-
 impl FaceModel {
     /// Loads `face_landmark.onnx` and `iris_landmark.onnx` from `dir`.
     pub fn load(dir: &Path) -> Result<Self> {
         Ok(Self {
-            mesh: load(&dir.join("face_landmark.onnx"))?,
-            iris: load(&dir.join("iris_landmark.onnx"))?,
+            mesh: runtime::load(&dir.join("face_landmark.onnx"))?,
+            iris: runtime::load(&dir.join("iris_landmark.onnx"))?,
         })
     }
 
@@ -152,21 +110,17 @@ impl FaceModel {
             )));
         }
         let map = region.map(MESH_SIDE, false);
-        let out = run(
+        let out = runtime::run(
             &self.mesh,
             crop(rgb, &map, MESH_SIDE, (0.0, 1.0)),
             MESH_SIDE,
             "face mesh",
         )?;
         let (Some(points), Some(flag)) = (out.first(), out.get(1)) else {
-            return Err(PerceptionError::Input(
-                "face mesh model: unexpected outputs".into(),
-            ));
+            return Err(runtime::unexpected("face mesh"));
         };
         if points.len() < MESH_POINTS * 3 || flag.is_empty() {
-            return Err(PerceptionError::Input(
-                "face mesh model: unexpected outputs".into(),
-            ));
+            return Err(runtime::unexpected("face mesh"));
         }
         let mesh: Vec<(f32, f32)> = (0..MESH_POINTS)
             .map(|i| map.apply(points[3 * i], points[3 * i + 1]))
@@ -190,7 +144,7 @@ impl FaceModel {
                 continue;
             }
             let emap = eye.map(IRIS_SIDE, mirrored);
-            let out = run(
+            let out = runtime::run(
                 &self.iris,
                 crop(rgb, &emap, IRIS_SIDE, (0.0, 1.0)),
                 IRIS_SIDE,

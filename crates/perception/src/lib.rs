@@ -21,6 +21,8 @@ pub mod face;
 pub mod persons;
 #[cfg(feature = "onnx")]
 pub mod pose;
+#[cfg(feature = "onnx")]
+mod runtime;
 
 use std::path::PathBuf;
 

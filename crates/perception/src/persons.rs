@@ -13,11 +13,10 @@
 
 use std::path::Path;
 
-use socialteach_types::Rgb8Image;
-use tract_onnx::prelude::*;
-
 use crate::crop::{crop, Region};
+use crate::runtime::{self, Plan};
 use crate::{PerceptionError, Result};
+use socialteach_types::Rgb8Image;
 
 const SIDE: u32 = 224;
 const ANCHORS: usize = 2254;
@@ -36,7 +35,7 @@ pub struct Person {
 }
 
 pub struct PersonDetector {
-    plan: Arc<TypedRunnableModel>,
+    plan: Plan,
     anchors: Vec<(f32, f32)>,
     /// Detections under this score are dropped.
     pub min_score: f32,
@@ -85,22 +84,8 @@ fn iou(a: (f32, f32, f32, f32), b: (f32, f32, f32, f32)) -> f32 {
 impl PersonDetector {
     /// Loads `pose_detection.onnx` from `path`.
     pub fn load(path: &Path) -> Result<Self> {
-        let err = |m: String| PerceptionError::Model {
-            path: path.display().to_string(),
-            message: m,
-        };
-        if !path.is_file() {
-            return Err(err(
-                "no such model file (run scripts/convert-models, or set SOCIALTEACH_MODELS)".into(),
-            ));
-        }
-        let plan = tract_onnx::onnx()
-            .model_for_path(path)
-            .and_then(|m| m.into_optimized())
-            .and_then(|m| m.into_runnable())
-            .map_err(|e| err(format!("{e:#}")))?;
         Ok(Self {
-            plan,
+            plan: runtime::load(path)?,
             anchors: anchors(),
             min_score: 0.5,
             nms_iou: 0.3,
@@ -122,28 +107,18 @@ impl PersonDetector {
         };
         let map = whole.map(SIDE, false);
         let data = crop(rgb, &map, SIDE, (-1.0, 1.0));
-        let tensor =
-            tract_ndarray::Array4::from_shape_vec((1, SIDE as usize, SIDE as usize, 3), data)
-                .map_err(|e| PerceptionError::Input(e.to_string()))?;
-        let out = self
-            .plan
-            .run(tvec!(Tensor::from(tensor).into()))
-            .map_err(|e| PerceptionError::Input(format!("person detector: {e:#}")))?;
-        let shape_err = || PerceptionError::Input("person detector: unexpected outputs".into());
-        let values = |k: usize| -> Result<Vec<f32>> {
-            let t = out.get(k).ok_or_else(shape_err)?;
-            let v = t.to_plain_array_view::<f32>().map_err(|_| shape_err())?;
-            Ok(v.iter().copied().collect())
+        let out = runtime::run(&self.plan, data, SIDE, "person detector")?;
+        let (Some(reg), Some(scores)) = (out.first(), out.get(1)) else {
+            return Err(runtime::unexpected("person detector"));
         };
-        let (reg, scores) = (values(0)?, values(1)?);
         if reg.len() != ANCHORS * COORDS || scores.len() != ANCHORS {
-            return Err(shape_err());
+            return Err(runtime::unexpected("person detector"));
         }
         // Model-input units ([0, 1] of the square) -> image pixels.
         let to_px = |x: f32, y: f32| map.apply(x * SIDE as f32, y * SIDE as f32);
         let mut cands: Vec<Person> = Vec::new();
         for (i, &(ax, ay)) in self.anchors.iter().enumerate() {
-            let score = 1.0 / (1.0 + (-scores[i].clamp(-100.0, 100.0)).exp());
+            let score = runtime::sigmoid(scores[i].clamp(-100.0, 100.0));
             if score < self.min_score {
                 continue;
             }

@@ -5,8 +5,6 @@
 #![cfg(feature = "onnx")]
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
 
-use std::path::Path;
-
 use socialteach_perception::blazepose;
 use socialteach_perception::face::{face_region, FaceModel};
 use socialteach_perception::pose::PoseModel;
@@ -23,14 +21,7 @@ fn astronaut_face_keypoints_are_where_a_face_is() {
     ]) else {
         return;
     };
-    let rgb = socialteach_formats::images::read_rgb(
-        Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/astronaut.png"
-        )),
-        None,
-    )
-    .unwrap();
+    let rgb = common::photo("astronaut.png");
     let pose = PoseModel::load(&dir.join("pose_landmark_full.onnx"))
         .unwrap()
         .run(&rgb)

@@ -4,8 +4,6 @@
 #![cfg(feature = "onnx")]
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
 
-use std::path::Path;
-
 use socialteach_perception::blazepose::to_body25;
 use socialteach_perception::face::{face_region, FaceModel};
 use socialteach_perception::persons::PersonDetector;
@@ -17,14 +15,7 @@ mod common;
 
 /// The test frame (see tests/data/PROVENANCE.md) and the horizontal span of each photo in it.
 fn two_people() -> (Rgb8Image, [(u32, u32); 2]) {
-    let rgb = socialteach_formats::images::read_rgb(
-        Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/two-people.png"
-        )),
-        None,
-    )
-    .unwrap();
+    let rgb = common::photo("two-people.png");
     (rgb, [(10, 310), (360, 620)])
 }
 

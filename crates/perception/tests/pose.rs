@@ -4,8 +4,6 @@
 #![cfg(feature = "onnx")]
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
 
-use std::path::Path;
-
 use socialteach_perception::blazepose::{self, to_body25};
 use socialteach_perception::pose::PoseModel;
 use socialteach_types::skeleton::body;
@@ -17,14 +15,7 @@ fn astronaut_keypoints_are_where_a_body_is() {
     let Some(dir) = common::models(&["pose_landmark_full.onnx"]) else {
         return;
     };
-    let rgb = socialteach_formats::images::read_rgb(
-        Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/astronaut.png"
-        )),
-        None,
-    )
-    .unwrap();
+    let rgb = common::photo("astronaut.png");
     let pose = PoseModel::load(&dir.join("pose_landmark_full.onnx"))
         .unwrap()
         .run(&rgb)
@@ -64,6 +55,6 @@ fn astronaut_keypoints_are_where_a_body_is() {
 
 #[test]
 fn a_missing_model_is_a_clear_error() {
-    let e = PoseModel::load(Path::new("/nonexistent/pose.onnx")).unwrap_err();
+    let e = PoseModel::load(std::path::Path::new("/nonexistent/pose.onnx")).unwrap_err();
     assert!(e.to_string().contains("scripts/convert-models"), "{e}");
 }

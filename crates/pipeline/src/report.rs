@@ -136,35 +136,39 @@ pub fn gap_cells(r: &DemoResults) -> Vec<GapCell> {
     out
 }
 
-/// The gap check as a markdown paragraph and list.
-fn gap_markdown(cells: &[GapCell]) -> String {
+/// The gap check in words: the summary sentence, and one line per cell that misses.
+fn gap_text(cells: &[GapCell]) -> (String, Vec<String>) {
     let ahead = cells.iter().filter(|c| c.ours_ahead()).count();
-    let mut md = format!(
-        "**Gap check.** Ours is ahead of the baseline in {ahead} of the {} cells where the paper shows it ahead by more than 5 points.",
+    let summary = format!(
+        "Ours is ahead of the baseline in {ahead} of the {} cells where the paper shows it ahead by more than 5 points.",
         cells.len()
     );
-    let behind: Vec<&GapCell> = cells.iter().filter(|c| !c.ours_ahead()).collect();
-    if behind.is_empty() {
-        md.push_str(
-            "
-
-",
-        );
-    } else {
-        md.push_str(
-            " Not in:
-
-",
-        );
-        for c in behind {
+    let behind = cells
+        .iter()
+        .filter(|c| !c.ours_ahead())
+        .map(|c| {
             let run = c.run.map_or("no result".to_string(), |(d, o)| {
                 format!("baseline {d:.1}, ours {o:.1}")
             });
-            let _ = writeln!(
-                md,
-                "- {}: {run} (paper {:.1} and {:.1})",
+            format!(
+                "{}: {run} (paper {:.1} and {:.1})",
                 c.cell, c.paper.0, c.paper.1
-            );
+            )
+        })
+        .collect();
+    (summary, behind)
+}
+
+/// The gap check as a markdown paragraph and list.
+fn gap_markdown(cells: &[GapCell]) -> String {
+    let (summary, behind) = gap_text(cells);
+    let mut md = format!("**Gap check.** {summary}");
+    if behind.is_empty() {
+        md.push_str("\n\n");
+    } else {
+        md.push_str(" Not in:\n\n");
+        for b in behind {
+            let _ = writeln!(md, "- {b}");
         }
         md.push('\n');
     }
@@ -452,28 +456,12 @@ pub fn write(
     for t in &tables {
         html.push_str(&t.html());
     }
-    let cells = gap_cells(r);
-    let _ = writeln!(
-        html,
-        "<p><b>Gap check.</b> Ours is ahead of the baseline in {} of the {} cells where the paper shows it ahead by more than 5 points.</p>",
-        cells.iter().filter(|c| c.ours_ahead()).count(),
-        cells.len()
-    );
-    let behind: Vec<&GapCell> = cells.iter().filter(|c| !c.ours_ahead()).collect();
+    let (summary, behind) = gap_text(&gap_cells(r));
+    let _ = writeln!(html, "<p><b>Gap check.</b> {}</p>", esc(&summary));
     if !behind.is_empty() {
         html.push_str("<p>Not in:</p><ul>\n");
-        for c in behind {
-            let run = c.run.map_or("no result".to_string(), |(d, o)| {
-                format!("baseline {d:.1}, ours {o:.1}")
-            });
-            let _ = writeln!(
-                html,
-                "<li>{}: {} (paper {:.1} and {:.1})</li>",
-                esc(&c.cell),
-                esc(&run),
-                c.paper.0,
-                c.paper.1
-            );
+        for b in behind {
+            let _ = writeln!(html, "<li>{}</li>", esc(&b));
         }
         html.push_str("</ul>\n");
     }

@@ -1,9 +1,11 @@
 //! The converted models' folder for the tests, or a printed reason to skip when they are absent
 //! (a checkout without `models/perception/`, e.g. a trimmed copy). With
 //! `SOCIALTEACH_REQUIRE_MODELS=1` (CI) a missing model fails instead.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::panic, clippy::unwrap_used)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use socialteach_types::Rgb8Image;
 
 pub fn models(files: &[&str]) -> Option<PathBuf> {
     let dir = socialteach_perception::models_dir();
@@ -25,4 +27,12 @@ pub fn models(files: &[&str]) -> Option<PathBuf> {
     }
     eprintln!("skipped: {why}");
     None
+}
+
+/// A photo from `tests/data/` (see its PROVENANCE.md).
+pub fn photo(name: &str) -> Rgb8Image {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name);
+    socialteach_formats::images::read_rgb(&path, None).unwrap()
 }
