@@ -11,10 +11,14 @@ use crate::Failure;
 #[derive(Args)]
 pub struct PerceiveArgs {
     /// A folder of PNG / JPEG images.
+    #[arg(long, required_unless_present = "session", conflicts_with = "session")]
+    images: Option<PathBuf>,
+    /// A recorded session (`socialteach record`, or any session folder): its frames' skeletons
+    /// are perceived and a copy of the session with them is written to `--out`.
     #[arg(long)]
-    images: PathBuf,
-    /// Folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25 and face-70, one per
-    /// image).
+    session: Option<PathBuf>,
+    /// With `--images`: folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25 and
+    /// face-70, one per image). With `--session`: the new session folder.
     #[arg(long)]
     out: PathBuf,
     /// Also draw the keypoints on each image into DIR (PNG).
@@ -35,24 +39,147 @@ pub fn run(_a: PerceiveArgs) -> Result<(), Failure> {
     ))
 }
 
+/// The models and the per-stage timings.
+#[cfg(feature = "perception")]
+struct Perceiver {
+    detector: socialteach_perception::persons::PersonDetector,
+    pose: socialteach_perception::pose::PoseModel,
+    faces: socialteach_perception::face::FaceModel,
+    min_presence: f32,
+    detect_ms: Vec<f64>,
+    pose_ms: Vec<f64>,
+    face_ms: Vec<f64>,
+}
+
+#[cfg(feature = "perception")]
+impl Perceiver {
+    fn load(a: &PerceiveArgs) -> Result<Self, Failure> {
+        let models = a
+            .models
+            .clone()
+            .unwrap_or_else(socialteach_perception::models_dir);
+        let bad = |e: socialteach_perception::PerceptionError| Failure::bad_input(e.to_string());
+        Ok(Self {
+            pose: socialteach_perception::pose::PoseModel::load(
+                &models.join("pose_landmark_full.onnx"),
+            )
+            .map_err(bad)?,
+            faces: socialteach_perception::face::FaceModel::load(&models).map_err(bad)?,
+            detector: socialteach_perception::persons::PersonDetector::load(
+                &models.join("pose_detection.onnx"),
+            )
+            .map_err(bad)?,
+            min_presence: a.min_presence,
+            detect_ms: Vec::new(),
+            pose_ms: Vec::new(),
+            face_ms: Vec::new(),
+        })
+    }
+
+    /// Every person in `rgb` (BODY_25, with face-70 where the face is seen) and what each model
+    /// said of them. `what` names the image in errors.
+    fn people(
+        &mut self,
+        rgb: &socialteach_types::Rgb8Image,
+        what: &str,
+    ) -> Result<(Vec<socialteach_types::Skeleton>, Vec<serde_json::Value>), Failure> {
+        use socialteach_perception::blazepose::to_body25;
+        use socialteach_perception::face::face_region;
+        let bad =
+            |e: socialteach_perception::PerceptionError| Failure::bad_input(format!("{what}: {e}"));
+        let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
+        let t = std::time::Instant::now();
+        let detected = self.detector.run(rgb).map_err(bad)?;
+        self.detect_ms.push(ms(t));
+        let mut found = Vec::new();
+        let mut said = Vec::new();
+        for person in &detected {
+            let t = std::time::Instant::now();
+            let pose = self.pose.run_region(rgb, &person.region).map_err(bad)?;
+            self.pose_ms.push(ms(t));
+            if pose.presence < self.min_presence {
+                said.push(serde_json::json!({"detector": person.score, "pose": pose.presence}));
+                continue;
+            }
+            let mut s = to_body25(&pose.landmarks);
+            // Face-70 (eye contours and pupils for the gaze features) where the face is seen.
+            let mut face_presence = None;
+            if let Some(region) = face_region(&pose.landmarks, 0.5) {
+                let t = std::time::Instant::now();
+                let face = self.faces.run(rgb, &region).map_err(bad)?;
+                self.face_ms.push(ms(t));
+                face_presence = Some(face.presence);
+                if face.presence >= self.min_presence {
+                    s.face = Some(face.keypoints);
+                }
+            }
+            said.push(serde_json::json!({
+                "detector": person.score,
+                "pose": pose.presence,
+                "face": face_presence,
+            }));
+            found.push(s);
+        }
+        Ok((found, said))
+    }
+
+    /// Median milliseconds per stage.
+    fn timings(&mut self) -> serde_json::Value {
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied()
+        };
+        serde_json::json!({
+            "detector_ms_median": median(&mut self.detect_ms),
+            "pose_ms_median": median(&mut self.pose_ms),
+            "face_ms_median": median(&mut self.face_ms),
+        })
+    }
+}
+
 #[cfg(feature = "perception")]
 pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
-    use socialteach_perception::blazepose::to_body25;
-    use socialteach_perception::face::{face_region, FaceModel};
-    use socialteach_perception::persons::PersonDetector;
-    use socialteach_perception::pose::PoseModel;
+    let mut p = Perceiver::load(&a)?;
+    if let Some(dir) = &a.draw {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::other(format!("{}: {e}", dir.display())))?;
+    }
+    let mut summary = match (&a.images, &a.session) {
+        (Some(images), _) => on_images(&a, images, &mut p)?,
+        (None, Some(session)) => on_session(&a, session, &mut p)?,
+        (None, None) => return Err(Failure::bad_input("give --images or --session".into())),
+    };
+    if let (Some(m), serde_json::Value::Object(t)) = (summary.as_object_mut(), p.timings()) {
+        m.extend(t);
+    }
+    println!("{summary}");
+    Ok(())
+}
 
-    let models = a
-        .models
-        .clone()
-        .unwrap_or_else(socialteach_perception::models_dir);
-    let model = PoseModel::load(&models.join("pose_landmark_full.onnx"))
-        .map_err(|e| Failure::bad_input(e.to_string()))?;
-    let faces = FaceModel::load(&models).map_err(|e| Failure::bad_input(e.to_string()))?;
-    let detector = PersonDetector::load(&models.join("pose_detection.onnx"))
-        .map_err(|e| Failure::bad_input(e.to_string()))?;
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&a.images)
-        .map_err(|e| Failure::bad_input(format!("{}: {e}", a.images.display())))?
+#[cfg(feature = "perception")]
+fn draw_into(
+    dir: Option<&PathBuf>,
+    stem: &str,
+    rgb: &socialteach_types::Rgb8Image,
+    people: &[socialteach_types::Skeleton],
+) -> Result<(), Failure> {
+    if let Some(dir) = dir {
+        let png = dir.join(format!("{stem}.png"));
+        draw(rgb, people)
+            .save(&png)
+            .map_err(|e| Failure::other(format!("{}: {e}", png.display())))?;
+    }
+    Ok(())
+}
+
+#[cfg(feature = "perception")]
+fn on_images(
+    a: &PerceiveArgs,
+    images: &std::path::Path,
+    p: &mut Perceiver,
+) -> Result<serde_json::Value, Failure> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(images)
+        .map_err(|e| Failure::bad_input(format!("{}: {e}", images.display())))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.extension()
@@ -64,93 +191,102 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     if files.is_empty() {
         return Err(Failure::bad_input(format!(
             "{}: no PNG or JPEG images",
-            a.images.display()
+            images.display()
         )));
     }
-    for dir in std::iter::once(&a.out).chain(a.draw.as_ref()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| Failure::other(format!("{}: {e}", dir.display())))?;
-    }
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| Failure::other(format!("{}: {e}", a.out.display())))?;
     let mut people = 0usize;
-    let mut ms = Vec::new();
-    let mut face_ms = Vec::new();
-    let mut detect_ms = Vec::new();
     let mut rows = Vec::new();
     for path in &files {
         let rgb = socialteach_formats::images::read_rgb(path, None)
             .map_err(|e| Failure::bad_input(e.to_string()))?;
-        let t = std::time::Instant::now();
-        let detected = detector
-            .run(&rgb)
-            .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
-        detect_ms.push(t.elapsed().as_secs_f64() * 1e3);
-        let mut found = Vec::new();
-        let mut presences = Vec::new();
-        for person in &detected {
-            let t = std::time::Instant::now();
-            let pose = model
-                .run_region(&rgb, &person.region)
-                .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
-            ms.push(t.elapsed().as_secs_f64() * 1e3);
-            if pose.presence < a.min_presence {
-                presences
-                    .push(serde_json::json!({"detector": person.score, "pose": pose.presence}));
-                continue;
-            }
-            let mut s = to_body25(&pose.landmarks);
-            // Face-70 (eye contours and pupils for the gaze features) where the face is seen.
-            let mut face_presence = None;
-            if let Some(region) = face_region(&pose.landmarks, 0.5) {
-                let t = std::time::Instant::now();
-                let face = faces
-                    .run(&rgb, &region)
-                    .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
-                face_ms.push(t.elapsed().as_secs_f64() * 1e3);
-                face_presence = Some(face.presence);
-                if face.presence >= a.min_presence {
-                    s.face = Some(face.keypoints);
-                }
-            }
-            presences.push(serde_json::json!({
-                "detector": person.score,
-                "pose": pose.presence,
-                "face": face_presence,
-            }));
-            found.push(s);
-        }
+        let (found, said) = p.people(&rgb, &path.display().to_string())?;
         people += found.len();
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
         let json = a.out.join(format!("{stem}_keypoints.json"));
         socialteach_formats::openpose::write_file(&json, &found)
             .map_err(|e| Failure::other(e.to_string()))?;
-        if let Some(dir) = &a.draw {
-            let img = draw(&rgb, &found);
-            let png = dir.join(format!("{stem}.png"));
-            img.save(&png)
-                .map_err(|e| Failure::other(format!("{}: {e}", png.display())))?;
-        }
+        draw_into(a.draw.as_ref(), stem, &rgb, &found)?;
         rows.push(serde_json::json!({
             "image": path.display().to_string(),
             "people": found.len(),
-            "detections": presences,
+            "detections": said,
         }));
     }
-    for v in [&mut ms, &mut face_ms, &mut detect_ms] {
-        v.sort_by(f64::total_cmp);
+    Ok(serde_json::json!({
+        "images": files.len(),
+        "people": people,
+        "out": a.out.display().to_string(),
+        "per_image": rows,
+    }))
+}
+
+/// A copy of the session with perceived skeletons: the frames, the per-frame truth and masks
+/// and the ground truth carried over; skeletons already there are replaced.
+#[cfg(feature = "perception")]
+fn on_session(
+    a: &PerceiveArgs,
+    dir: &std::path::Path,
+    p: &mut Perceiver,
+) -> Result<serde_json::Value, Failure> {
+    use socialteach_formats::session::{Session, SessionWriter};
+    let bad = |e: socialteach_formats::FormatError| Failure::bad_input(e.to_string());
+    let s = Session::open(dir).map_err(bad)?;
+    let m = &s.manifest;
+    let mut w = SessionWriter::create(
+        &a.out,
+        &format!("{} (skeletons by socialteach perceive)", m.name),
+        m.source.as_deref(),
+        m.intrinsics,
+    )
+    .map_err(bad)?;
+    let mut people = 0usize;
+    let mut per_frame = Vec::new();
+    for i in 0..s.len() {
+        let f = s.read_frame(i).map_err(bad)?;
+        let entry = &m.frames[i];
+        let (found, _) = p.people(&f.rgb, &format!("{} frame {}", dir.display(), f.id))?;
+        people += found.len();
+        per_frame.push(found.len());
+        let truth = match &entry.truth {
+            Some(rel) => {
+                let path = s.path(rel);
+                let text = std::fs::read_to_string(&path)
+                    .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
+                Some(
+                    serde_json::from_str::<serde_json::Value>(&text)
+                        .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?,
+                )
+            }
+            None => None,
+        };
+        let mask = match &entry.mask {
+            Some(rel) => Some(
+                socialteach_formats::images::read_mask_png(
+                    &s.path(rel),
+                    Some((f.rgb.width(), f.rgb.height())),
+                )
+                .map_err(bad)?,
+            ),
+            None => None,
+        };
+        w.add_frame_with_truth(&f, Some(&found), truth.as_ref(), mask.as_ref())
+            .map_err(|e| Failure::other(e.to_string()))?;
+        draw_into(a.draw.as_ref(), &format!("{:06}", f.id), &f.rgb, &found)?;
     }
-    println!(
-        "{}",
-        serde_json::json!({
-            "images": files.len(),
-            "people": people,
-            "detector_ms_median": detect_ms.get(detect_ms.len() / 2),
-            "pose_ms_median": ms.get(ms.len() / 2),
-            "face_ms_median": face_ms.get(face_ms.len() / 2),
-            "out": a.out.display().to_string(),
-            "per_image": rows,
-        })
-    );
-    Ok(())
+    if let Some(gt) = s.read_ground_truth().map_err(bad)? {
+        w.set_ground_truth(&gt)
+            .map_err(|e| Failure::other(e.to_string()))?;
+    }
+    w.finish().map_err(|e| Failure::other(e.to_string()))?;
+    Ok(serde_json::json!({
+        "session": dir.display().to_string(),
+        "frames": s.len(),
+        "people": people,
+        "people_per_frame": per_frame,
+        "out": a.out.display().to_string(),
+    }))
 }
 
 /// Keypoints above confidence 0.3 and the limbs between them: the person's right side red,

@@ -88,6 +88,69 @@ fn writes_openpose_json_for_a_photo() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("pose_landmark_full.onnx"));
 }
 
+#[cfg(feature = "perception")]
+#[test]
+fn perceives_the_people_of_a_recorded_session() {
+    use socialteach_formats::session::{Session, SessionWriter};
+    use socialteach_types::{DepthImage, Frame, Intrinsics};
+    let tmp = tempfile::tempdir().unwrap();
+    let rgb = socialteach_formats::images::read_rgb(
+        std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../perception/tests/data/two-people.png"
+        )),
+        None,
+    )
+    .unwrap();
+    // A three-frame recording of the two-people photo, flat depth, no skeletons.
+    let rec = tmp.path().join("rec");
+    let mut w = SessionWriter::create(&rec, "photo", Some("test"), Intrinsics::default()).unwrap();
+    for i in 0..3u64 {
+        let depth = DepthImage::from_metres(640, 480, vec![1.5; 640 * 480]).unwrap();
+        let f = Frame::new(i, i as f64 / 7.0, rgb.clone(), depth, Intrinsics::default()).unwrap();
+        w.add_frame(&f, None).unwrap();
+    }
+    w.finish().unwrap();
+    let out = tmp.path().join("perceived");
+    let o = run(&[
+        "perceive",
+        "--session",
+        rec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        summary["people_per_frame"],
+        serde_json::json!([2, 2, 2]),
+        "{summary}"
+    );
+    let s = Session::open(&out).unwrap();
+    assert_eq!(s.len(), 3);
+    for i in 0..3 {
+        let people = s.read_skeletons(i).unwrap();
+        assert_eq!(people.len(), 2);
+        assert!(people.iter().all(|p| p.face.is_some()));
+        assert_eq!(s.read_frame(i).unwrap().rgb, rgb);
+    }
+    // The output is a new session: writing over it is refused.
+    let o = run(&[
+        "perceive",
+        "--session",
+        rec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("refusing to overwrite"));
+}
+
 #[cfg(not(feature = "perception"))]
 #[test]
 fn says_how_to_build_it() {

@@ -162,6 +162,24 @@ pub fn write_mask_png(path: &Path, mask: &socialteach_types::Mask) -> Result<()>
     )
 }
 
+/// Reads a mask PNG (8-bit grey; any non-zero pixel is foreground), as
+/// [`write_mask_png`] writes it. `expected` checks the size.
+pub fn read_mask_png(path: &Path, expected: Option<(u32, u32)>) -> Result<socialteach_types::Mask> {
+    let img = open(path)?;
+    check_size(path, img.width(), img.height(), expected)?;
+    if img.color() != ColorType::L8 {
+        return Err(FormatError::new(
+            path,
+            "(pixel format)",
+            format!("{:?} is not an 8-bit grey mask", img.color()),
+        ));
+    }
+    let grey = img.into_luma8();
+    let (w, h) = grey.dimensions();
+    socialteach_types::Mask::from_raw(w, h, grey.as_raw())
+        .map_err(|e| FormatError::new(path, "(mask)", e.to_string()))
+}
+
 /// Reads a Ho3D depth PNG.
 pub fn read_depth_ho3d(path: &Path, expected: Option<(u32, u32)>) -> Result<DepthImage> {
     let img = open(path)?;
@@ -216,6 +234,25 @@ mod tests {
         assert_eq!(e.field, "(image size)");
         assert!(e.problem.contains("image is 4x3; expected 640x480"));
         assert_eq!(probe(&p).unwrap(), (4, 3, ColorType::Rgb8));
+    }
+
+    #[test]
+    fn mask_png_round_trip_and_wrong_format() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("m.png");
+        let mut m = socialteach_types::Mask::new(5, 4);
+        m.set(1, 2, true);
+        m.set(4, 3, true);
+        write_mask_png(&p, &m).unwrap();
+        assert_eq!(read_mask_png(&p, Some((5, 4))).unwrap(), m);
+        assert_eq!(
+            read_mask_png(&p, Some((6, 4))).unwrap_err().field,
+            "(image size)"
+        );
+        let rgb = dir.path().join("c.png");
+        write_rgb_png(&rgb, &Rgb8Image::new(5, 4)).unwrap();
+        let e = read_mask_png(&rgb, None).unwrap_err();
+        assert!(e.problem.contains("not an 8-bit grey mask"), "{e}");
     }
 
     #[test]
