@@ -77,7 +77,7 @@ impl Perceiver {
     }
 
     /// Every person in `rgb` (BODY_25, with face-70 where the face is seen) and what each model
-    /// said of them. `what` names the image in errors.
+    /// said of them; the people in parallel, a thread each. `what` names the image in errors.
     fn people(
         &mut self,
         rgb: &socialteach_types::Rgb8Image,
@@ -85,40 +85,70 @@ impl Perceiver {
     ) -> Result<(Vec<socialteach_types::Skeleton>, Vec<serde_json::Value>), Failure> {
         use socialteach_perception::blazepose::to_body25;
         use socialteach_perception::face::face_region;
+        type One = (
+            Option<socialteach_types::Skeleton>,
+            serde_json::Value,
+            f64,
+            Option<f64>,
+        );
         let bad =
             |e: socialteach_perception::PerceptionError| Failure::bad_input(format!("{what}: {e}"));
         let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
         let t = std::time::Instant::now();
         let detected = self.detector.run(rgb).map_err(bad)?;
         self.detect_ms.push(ms(t));
-        let mut found = Vec::new();
-        let mut said = Vec::new();
-        for person in &detected {
+        let (pose_model, faces, min_presence) = (&self.pose, &self.faces, self.min_presence);
+        let one = |person: &socialteach_perception::persons::Person| -> Result<One, Failure> {
             let t = std::time::Instant::now();
-            let pose = self.pose.run_region(rgb, &person.region).map_err(bad)?;
-            self.pose_ms.push(ms(t));
-            if pose.presence < self.min_presence {
-                said.push(serde_json::json!({"detector": person.score, "pose": pose.presence}));
-                continue;
+            let pose = pose_model.run_region(rgb, &person.region).map_err(bad)?;
+            let pose_ms = ms(t);
+            if pose.presence < min_presence {
+                let said = serde_json::json!({"detector": person.score, "pose": pose.presence});
+                return Ok((None, said, pose_ms, None));
             }
             let mut s = to_body25(&pose.landmarks);
             // Face-70 (eye contours and pupils for the gaze features) where the face is seen.
-            let mut face_presence = None;
+            let (mut face_presence, mut face_ms) = (None, None);
             if let Some(region) = face_region(&pose.landmarks, 0.5) {
                 let t = std::time::Instant::now();
-                let face = self.faces.run(rgb, &region).map_err(bad)?;
-                self.face_ms.push(ms(t));
+                let face = faces.run(rgb, &region).map_err(bad)?;
+                face_ms = Some(ms(t));
                 face_presence = Some(face.presence);
-                if face.presence >= self.min_presence {
+                if face.presence >= min_presence {
                     s.face = Some(face.keypoints);
                 }
             }
-            said.push(serde_json::json!({
+            let said = serde_json::json!({
                 "detector": person.score,
                 "pose": pose.presence,
                 "face": face_presence,
-            }));
-            found.push(s);
+            });
+            Ok((Some(s), said, pose_ms, face_ms))
+        };
+        let results: Vec<Result<One, Failure>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = detected
+                .iter()
+                .map(|person| scope.spawn(move || one(person)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(Failure::other(format!(
+                            "{what}: a perception thread failed"
+                        )))
+                    })
+                })
+                .collect()
+        });
+        let mut found = Vec::new();
+        let mut said = Vec::new();
+        for r in results {
+            let (s, v, pose_ms, face_ms) = r?;
+            self.pose_ms.push(pose_ms);
+            self.face_ms.extend(face_ms);
+            found.extend(s);
+            said.push(v);
         }
         Ok((found, said))
     }

@@ -1,6 +1,7 @@
 //! End-to-end perception latency on a 640 x 480 frame with two people
-//! (`tests/data/two-people.png`), one thread: the person detector, then per person the body
-//! landmarks on its region and the face mesh with the two iris crops. `RUNS` frames (default
+//! (`tests/data/two-people.png`): the person detector, then per person the body landmarks on
+//! its region and the face mesh with the two iris crops; on one thread, stage by stage, and
+//! with the people in parallel (a thread each, as on the two cores here). `RUNS` frames (default
 //! 20); prints median and 90th percentile per stage and for the whole frame, and frames per
 //! second.
 //!
@@ -41,6 +42,24 @@ fn main() {
     let detector = PersonDetector::load(&dir.join("pose_detection.onnx")).unwrap();
     let pose_model = PoseModel::load(&dir.join("pose_landmark_full.onnx")).unwrap();
     let face_model = FaceModel::load(&dir).unwrap();
+    // Two cores: the people of a frame in parallel, one thread each.
+    let mut two = Vec::new();
+    for _ in 0..runs {
+        let t0 = Instant::now();
+        let found = detector.run(&frame).unwrap();
+        std::thread::scope(|s| {
+            for p in &found {
+                let (frame, pose_model, face_model) = (&frame, &pose_model, &face_model);
+                s.spawn(move || {
+                    let r = pose_model.run_region(frame, &p.region).unwrap();
+                    if let Some(region) = face_region(&r.landmarks, 0.5) {
+                        face_model.run(frame, &region).unwrap();
+                    }
+                });
+            }
+        });
+        two.push(ms(t0));
+    }
     let (mut det, mut pose, mut face, mut total) = (vec![], vec![], vec![], vec![]);
     let mut people = 0;
     for _ in 0..runs {
@@ -73,6 +92,11 @@ fn main() {
     let (m, p) = stats(total);
     println!(
         "  whole frame: {m:.1} / {p:.1} ms, {:.1} frames per second",
+        1000.0 / m
+    );
+    let (m, p) = stats(two);
+    println!(
+        "  whole frame, the people in parallel (one thread each): {m:.1} / {p:.1} ms, {:.1} frames per second",
         1000.0 / m
     );
 }
