@@ -18,7 +18,8 @@ pub struct PerceiveArgs {
     #[arg(long)]
     session: Option<PathBuf>,
     /// With `--images`: folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25 and
-    /// face-70, one per image). With `--session`: the new session folder.
+    /// face-70, one per image) and the face embeddings (`NAME_faces.json`, 128-D per person,
+    /// in the same order). With `--session`: the new session folder.
     #[arg(long)]
     out: PathBuf,
     /// Also draw the keypoints on each image into DIR (PNG).
@@ -45,10 +46,12 @@ struct Perceiver {
     detector: socialteach_perception::persons::PersonDetector,
     pose: socialteach_perception::pose::PoseModel,
     faces: socialteach_perception::face::FaceModel,
+    embedder: socialteach_perception::embed::FaceEmbedder,
     min_presence: f32,
     detect_ms: Vec<f64>,
     pose_ms: Vec<f64>,
     face_ms: Vec<f64>,
+    embed_ms: Vec<f64>,
 }
 
 #[cfg(feature = "perception")]
@@ -65,6 +68,7 @@ impl Perceiver {
             )
             .map_err(bad)?,
             faces: socialteach_perception::face::FaceModel::load(&models).map_err(bad)?,
+            embedder: socialteach_perception::embed::FaceEmbedder::load(&models).map_err(bad)?,
             detector: socialteach_perception::persons::PersonDetector::load(
                 &models.join("pose_detection.onnx"),
             )
@@ -73,22 +77,33 @@ impl Perceiver {
             detect_ms: Vec::new(),
             pose_ms: Vec::new(),
             face_ms: Vec::new(),
+            embed_ms: Vec::new(),
         })
     }
 
-    /// Every person in `rgb` (BODY_25, with face-70 where the face is seen) and what each model
-    /// said of them; the people in parallel, a thread each. `what` names the image in errors.
+    /// Every person in `rgb` (BODY_25, with face-70 where the face is seen), their face
+    /// embeddings (128-D, `None` without a face) and what each model said of them; the people
+    /// in parallel, a thread each. `what` names the image in errors.
+    #[allow(clippy::type_complexity)]
     fn people(
         &mut self,
         rgb: &socialteach_types::Rgb8Image,
         what: &str,
-    ) -> Result<(Vec<socialteach_types::Skeleton>, Vec<serde_json::Value>), Failure> {
+    ) -> Result<
+        (
+            Vec<socialteach_types::Skeleton>,
+            Vec<Option<Vec<f32>>>,
+            Vec<serde_json::Value>,
+        ),
+        Failure,
+    > {
         use socialteach_perception::blazepose::to_body25;
         use socialteach_perception::face::face_region;
         type One = (
-            Option<socialteach_types::Skeleton>,
+            Option<(socialteach_types::Skeleton, Option<Vec<f32>>)>,
             serde_json::Value,
             f64,
+            Option<f64>,
             Option<f64>,
         );
         let bad =
@@ -97,24 +112,29 @@ impl Perceiver {
         let t = std::time::Instant::now();
         let detected = self.detector.run(rgb).map_err(bad)?;
         self.detect_ms.push(ms(t));
-        let (pose_model, faces, min_presence) = (&self.pose, &self.faces, self.min_presence);
+        let (pose_model, faces, embedder) = (&self.pose, &self.faces, &self.embedder);
+        let min_presence = self.min_presence;
         let one = |person: &socialteach_perception::persons::Person| -> Result<One, Failure> {
             let t = std::time::Instant::now();
             let pose = pose_model.run_region(rgb, &person.region).map_err(bad)?;
             let pose_ms = ms(t);
             if pose.presence < min_presence {
                 let said = serde_json::json!({"detector": person.score, "pose": pose.presence});
-                return Ok((None, said, pose_ms, None));
+                return Ok((None, said, pose_ms, None, None));
             }
             let mut s = to_body25(&pose.landmarks);
             // Face-70 (eye contours and pupils for the gaze features) where the face is seen.
-            let (mut face_presence, mut face_ms) = (None, None);
+            let (mut face_presence, mut face_ms, mut embed_ms, mut embedding) =
+                (None, None, None, None);
             if let Some(region) = face_region(&pose.landmarks, 0.5) {
                 let t = std::time::Instant::now();
                 let face = faces.run(rgb, &region).map_err(bad)?;
                 face_ms = Some(ms(t));
                 face_presence = Some(face.presence);
                 if face.presence >= min_presence {
+                    let t = std::time::Instant::now();
+                    embedding = Some(embedder.embed(rgb, &face.keypoints[..]).map_err(bad)?);
+                    embed_ms = Some(ms(t));
                     s.face = Some(face.keypoints);
                 }
             }
@@ -123,7 +143,7 @@ impl Perceiver {
                 "pose": pose.presence,
                 "face": face_presence,
             });
-            Ok((Some(s), said, pose_ms, face_ms))
+            Ok((Some((s, embedding)), said, pose_ms, face_ms, embed_ms))
         };
         let results: Vec<Result<One, Failure>> = std::thread::scope(|scope| {
             let handles: Vec<_> = detected
@@ -141,16 +161,19 @@ impl Perceiver {
                 })
                 .collect()
         });
-        let mut found = Vec::new();
-        let mut said = Vec::new();
+        let (mut found, mut embeddings, mut said) = (Vec::new(), Vec::new(), Vec::new());
         for r in results {
-            let (s, v, pose_ms, face_ms) = r?;
+            let (s, v, pose_ms, face_ms, embed_ms) = r?;
             self.pose_ms.push(pose_ms);
             self.face_ms.extend(face_ms);
-            found.extend(s);
+            self.embed_ms.extend(embed_ms);
+            if let Some((s, e)) = s {
+                found.push(s);
+                embeddings.push(e);
+            }
             said.push(v);
         }
-        Ok((found, said))
+        Ok((found, embeddings, said))
     }
 
     /// Median milliseconds per stage.
@@ -163,6 +186,7 @@ impl Perceiver {
             "detector_ms_median": median(&mut self.detect_ms),
             "pose_ms_median": median(&mut self.pose_ms),
             "face_ms_median": median(&mut self.face_ms),
+            "embed_ms_median": median(&mut self.embed_ms),
         })
     }
 }
@@ -231,12 +255,19 @@ fn on_images(
     for path in &files {
         let rgb = socialteach_formats::images::read_rgb(path, None)
             .map_err(|e| Failure::bad_input(e.to_string()))?;
-        let (found, said) = p.people(&rgb, &path.display().to_string())?;
+        let (found, embeddings, said) = p.people(&rgb, &path.display().to_string())?;
         people += found.len();
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
         let json = a.out.join(format!("{stem}_keypoints.json"));
         socialteach_formats::openpose::write_file(&json, &found)
             .map_err(|e| Failure::other(e.to_string()))?;
+        // The face embedding of each person, in the keypoint file's order (null: no face).
+        let faces = a.out.join(format!("{stem}_faces.json"));
+        std::fs::write(
+            &faces,
+            serde_json::json!({ "embeddings": embeddings }).to_string(),
+        )
+        .map_err(|e| Failure::other(format!("{}: {e}", faces.display())))?;
         draw_into(a.draw.as_ref(), stem, &rgb, &found)?;
         rows.push(serde_json::json!({
             "image": path.display().to_string(),
@@ -276,7 +307,7 @@ fn on_session(
     for i in 0..s.len() {
         let f = s.read_frame(i).map_err(bad)?;
         let entry = &m.frames[i];
-        let (found, _) = p.people(&f.rgb, &format!("{} frame {}", dir.display(), f.id))?;
+        let (found, _, _) = p.people(&f.rgb, &format!("{} frame {}", dir.display(), f.id))?;
         people += found.len();
         per_frame.push(found.len());
         let truth = match &entry.truth {

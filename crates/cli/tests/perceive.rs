@@ -59,6 +59,15 @@ fn writes_openpose_json_for_a_photo() {
         summary["detector_ms_median"].as_f64().unwrap() > 0.0,
         "{summary}"
     );
+    // One 128-D face embedding per person, in the keypoint file's order.
+    let faces: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("astronaut_faces.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        faces["embeddings"][0].as_array().unwrap().len(),
+        128,
+        "{faces}"
+    );
     // The gaze features can be computed from these real keypoints.
     assert!(socialteach_social::features::face_feature(&people[0]).is_some());
     let png = image::open(draw.join("astronaut.png")).unwrap();

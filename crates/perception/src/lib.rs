@@ -10,11 +10,16 @@
 //! - [`face`] (feature `onnx`): face mesh and iris on the face region the body model gives,
 //!   mapped onto OpenPose's face-70 (eye contours and pupils for the gaze features).
 //!
-//! Not built yet: the face identity embedder and CNN proposals.
+//! - [`embed`] (feature `onnx`): 128-D face identity embeddings (dlib's ResNet, face-api.js's
+//!   port).
+//!
+//! Not built yet: CNN proposals.
 
 pub mod blazepose;
 #[cfg(feature = "onnx")]
 mod crop;
+#[cfg(feature = "onnx")]
+pub mod embed;
 #[cfg(feature = "onnx")]
 pub mod face;
 #[cfg(feature = "onnx")]
