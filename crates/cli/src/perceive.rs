@@ -14,7 +14,8 @@ pub struct PerceiveArgs {
     #[arg(long, required_unless_present = "session", conflicts_with = "session")]
     images: Option<PathBuf>,
     /// A recorded session (`socialteach record`, or any session folder): its frames' skeletons
-    /// are perceived and a copy of the session with them is written to `--out`.
+    /// and face embeddings are perceived and a copy of the session with them is written to
+    /// `--out`, ready for `social` and the teaching loop.
     #[arg(long)]
     session: Option<PathBuf>,
     /// With `--images`: folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25 and
@@ -283,8 +284,9 @@ fn on_images(
     }))
 }
 
-/// A copy of the session with perceived skeletons: the frames, the per-frame truth and masks
-/// and the ground truth carried over; skeletons already there are replaced.
+/// A copy of the session with perceived skeletons and face embeddings (a faces file per
+/// frame): the frames, the per-frame truth and masks and the ground truth carried over;
+/// skeletons already there are replaced.
 #[cfg(feature = "perception")]
 fn on_session(
     a: &PerceiveArgs,
@@ -307,7 +309,8 @@ fn on_session(
     for i in 0..s.len() {
         let f = s.read_frame(i).map_err(bad)?;
         let entry = &m.frames[i];
-        let (found, _, _) = p.people(&f.rgb, &format!("{} frame {}", dir.display(), f.id))?;
+        let (found, embeddings, _) =
+            p.people(&f.rgb, &format!("{} frame {}", dir.display(), f.id))?;
         people += found.len();
         per_frame.push(found.len());
         let truth = match &entry.truth {
@@ -333,6 +336,8 @@ fn on_session(
             None => None,
         };
         w.add_frame_with_truth(&f, Some(&found), truth.as_ref(), mask.as_ref())
+            .map_err(|e| Failure::other(e.to_string()))?;
+        w.set_faces(&embeddings)
             .map_err(|e| Failure::other(e.to_string()))?;
         draw_into(a.draw.as_ref(), &format!("{:06}", f.id), &f.rgb, &found)?;
     }

@@ -142,7 +142,19 @@ fn perceives_the_people_of_a_recorded_session() {
         assert_eq!(people.len(), 2);
         assert!(people.iter().all(|p| p.face.is_some()));
         assert_eq!(s.read_frame(i).unwrap().rgb, rgb);
+        // A face embedding per person, and the loop's frame source takes them.
+        let faces = s.read_faces(i).unwrap().expect("faces file");
+        assert!(faces
+            .iter()
+            .all(|f| f.as_ref().is_some_and(|e| e.len() == 128)));
+        let (_, sk, seen) = socialteach_pipeline::teach::FrameSource::frame(&s, i).unwrap();
+        assert_eq!((sk.len(), seen), (2, faces));
     }
+    // The two people are the same person (the photo and its mirror image): closer than the
+    // 0.6 of different people.
+    let f = s.read_faces(0).unwrap().unwrap();
+    let d = socialteach_perception::embed::distance(f[0].as_ref().unwrap(), f[1].as_ref().unwrap());
+    assert!(d < 0.4, "{d}");
     // The output is a new session: writing over it is refused.
     let o = run(&[
         "perceive",

@@ -6,6 +6,7 @@
 //!   rgb/000000.png         colour, 8-bit PNG or JPEG
 //!   depth/000000.png       depth aligned to colour (16-bit mm PNG, or Ho3D code)
 //!   skeletons/000000_keypoints.json   OpenPose JSON (optional per frame)
+//!   faces/000000.json      face embeddings, one per skeleton (optional per frame)
 //!   ground_truth.json      COCO boxes, image id = frame id (optional)
 //! ```
 //! The full description is `docs/session-format.md`. Paths in the manifest are relative to
@@ -67,6 +68,10 @@ pub struct FrameEntry {
     /// Optional ground-truth object mask, 8-bit PNG (0 / 255).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mask: Option<String>,
+    /// Optional face embeddings, one per skeleton in the skeleton file's order (`null` where
+    /// the face was not seen): JSON `{"embeddings": [[f32; D] | null, ...]}`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faces: Option<String>,
 }
 
 impl FrameEntry {
@@ -77,6 +82,7 @@ impl FrameEntry {
             ("skeletons", &self.skeletons),
             ("truth", &self.truth),
             ("mask", &self.mask),
+            ("faces", &self.faces),
         ] {
             if let Some(p) = p {
                 v.push((k, p.as_str()));
@@ -289,6 +295,47 @@ impl Session {
         }
     }
 
+    /// The face embeddings of frame `index`, one per skeleton (`None` where no face was seen),
+    /// or `None` when the frame has no faces file. A file whose count differs from the
+    /// skeletons' is refused.
+    pub fn read_faces(&self, index: usize) -> Result<Option<Vec<Option<Vec<f32>>>>> {
+        let Some(rel) = &self.entry(index)?.faces else {
+            return Ok(None);
+        };
+        let path = self.path(rel);
+        let text = std::fs::read_to_string(&path).map_err(|e| FormatError::io(&path, &e))?;
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Faces {
+            embeddings: Vec<Option<Vec<f32>>>,
+        }
+        let f: Faces = parse_json(&text, &path)?;
+        let people = self.read_skeletons(index)?.len();
+        if f.embeddings.len() != people {
+            return Err(FormatError::new(
+                &path,
+                "embeddings",
+                format!(
+                    "{} embeddings for {people} skeletons (one per skeleton, null for no face)",
+                    f.embeddings.len()
+                ),
+            ));
+        }
+        if let Some(bad) = f
+            .embeddings
+            .iter()
+            .flatten()
+            .position(|e| e.is_empty() || e.iter().any(|v| !v.is_finite()))
+        {
+            return Err(FormatError::new(
+                &path,
+                "embeddings",
+                format!("embedding {bad} is empty or not finite"),
+            ));
+        }
+        Ok(Some(f.embeddings))
+    }
+
     /// The COCO ground truth, checked against the frames: every image id must be a frame id.
     pub fn read_ground_truth(&self) -> Result<Option<CocoGroundTruth>> {
         let Some(rel) = &self.manifest.ground_truth else {
@@ -438,7 +485,28 @@ impl SessionWriter {
             skeletons,
             truth,
             mask,
+            faces: None,
         });
+        Ok(())
+    }
+
+    /// Writes the face embeddings of the last added frame (one per skeleton, in order).
+    pub fn set_faces(&mut self, embeddings: &[Option<Vec<f32>>]) -> Result<()> {
+        let root = self.root.join(MANIFEST);
+        let Some(entry) = self.manifest.frames.last_mut() else {
+            return Err(FormatError::new(
+                &root,
+                "frames",
+                "no frame to attach faces to",
+            ));
+        };
+        let rel = format!("faces/{:06}.json", entry.id);
+        let path = self.root.join(&rel);
+        create_parent(&path)?;
+        let text = serde_json::to_string(&serde_json::json!({ "embeddings": embeddings }))
+            .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
+        write_atomic(&path, text.as_bytes())?;
+        entry.faces = Some(rel);
         Ok(())
     }
 
@@ -501,6 +569,35 @@ mod tests {
             .problem
             .contains("past the last frame"));
         assert!(SessionWriter::create(dir.path(), "again", None, tiny()).is_err());
+    }
+
+    #[test]
+    fn faces_one_per_skeleton() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut w = SessionWriter::create(dir.path(), "unit", Some("test"), tiny()).unwrap();
+        let s = Skeleton::default();
+        w.add_frame(&frame(0), Some(&[s.clone(), s.clone()]))
+            .unwrap();
+        w.set_faces(&[Some(vec![0.5, -0.25]), None]).unwrap();
+        w.add_frame(&frame(1), Some(std::slice::from_ref(&s)))
+            .unwrap();
+        w.set_faces(&[None, None]).unwrap();
+        w.add_frame(&frame(2), None).unwrap();
+        let session = w.finish().unwrap();
+        assert_eq!(
+            session.read_faces(0).unwrap(),
+            Some(vec![Some(vec![0.5, -0.25]), None])
+        );
+        let e = session.read_faces(1).unwrap_err();
+        assert!(e.problem.contains("2 embeddings for 1 skeletons"), "{e}");
+        assert_eq!(session.read_faces(2).unwrap(), None);
+        std::fs::write(
+            dir.path().join("faces/000000.json"),
+            r#"{"embeddings":[[],null]}"#,
+        )
+        .unwrap();
+        let e = session.read_faces(0).unwrap_err();
+        assert!(e.problem.contains("embedding 0 is empty"), "{e}");
     }
 
     fn manifest_err(edit: impl Fn(&mut serde_json::Value)) -> String {

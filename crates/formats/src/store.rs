@@ -259,6 +259,7 @@ impl Store {
             skeletons: Some(format!("skeletons/{stem}{}", openpose::FILE_SUFFIX)),
             truth: None,
             mask: None,
+            faces: None,
         };
         let tmp = |rel: &str| self.root.join(format!("{rel}.tmp"));
         images::write_rgb_png(&tmp(&entry.rgb), &frame.rgb)?;

@@ -200,11 +200,14 @@ impl FrameSource for socialteach_formats::session::Session {
     fn frame(&self, i: usize) -> Result<FrameData> {
         let f = self.read_frame(i)?;
         let sk = self.read_skeletons(i)?;
-        let faces = match read_truth(self, i)? {
-            Some(t) => t.faces(sk.len()),
-            None => {
+        // Embeddings from a faces file (`socialteach perceive --session`), else the simulator's
+        // truth file.
+        let faces = match (self.read_faces(i)?, read_truth(self, i)?) {
+            (Some(faces), _) => faces,
+            (None, Some(t)) => t.faces(sk.len()),
+            (None, None) => {
                 return Err(PipelineError::Input(format!(
-                    "{}: frame {i} has no face embeddings (truth file); the face embedder for real images is not part of this build",
+                    "{}: frame {i} has no face embeddings (no faces file and no truth file); run `socialteach perceive --session` on it (build with --features perception)",
                     self.root().display()
                 )))
             }
