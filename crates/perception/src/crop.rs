@@ -45,6 +45,22 @@ pub(crate) struct Affine {
 }
 
 impl Affine {
+    /// The stretch of a whole `width` x `height` image onto an `n` x `n` input that samples
+    /// output pixel (u, v) at (u * width / n, v * height / n): TensorFlow's `resize_bilinear`
+    /// without aligned corners or half-pixel centres.
+    pub(crate) fn stretch(width: u32, height: u32, n: u32) -> Self {
+        let (sx, sy) = (width as f32 / n as f32, height as f32 / n as f32);
+        // `crop` samples at map(u + 0.5) - 0.5.
+        Affine {
+            a: sx,
+            b: 0.0,
+            c: 0.5 - 0.5 * sx,
+            d: 0.0,
+            e: sy,
+            f: 0.5 - 0.5 * sy,
+        }
+    }
+
     pub(crate) fn apply(&self, u: f32, v: f32) -> (f32, f32) {
         (
             self.a * u + self.b * v + self.c,

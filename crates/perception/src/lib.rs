@@ -13,15 +13,20 @@
 //! - [`embed`] (feature `onnx`): 128-D face identity embeddings (dlib's ResNet, face-api.js's
 //!   port).
 //!
-//! Not built yet: CNN proposals.
+//! - [`objects`] (feature `onnx`): MobileNetV3-CenterNet (COCO) for region proposals and RoI
+//!   features, and [`cnn`]: those as the detector's `ProposalSource` and `FeatureExtractor`.
 
 pub mod blazepose;
+#[cfg(feature = "onnx")]
+pub mod cnn;
 #[cfg(feature = "onnx")]
 mod crop;
 #[cfg(feature = "onnx")]
 pub mod embed;
 #[cfg(feature = "onnx")]
 pub mod face;
+#[cfg(feature = "onnx")]
+pub mod objects;
 #[cfg(feature = "onnx")]
 pub mod persons;
 #[cfg(feature = "onnx")]
