@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use socialteach_detect::detector::{ClassData, Runtime};
-use socialteach_detect::features::ClassicalFeatures;
+use socialteach_detect::features::{ClassicalFeatures, FeatureExtractor};
 use socialteach_detect::proposals::{DepthProposalParams, DepthProposals, GridWindows};
 use socialteach_detect::{DetectorParams, OnlineDetector, ProposalSource, TrainImage, View};
 use socialteach_formats::coco::{CocoGroundTruth, CocoImage};
@@ -21,12 +21,77 @@ fn bad(e: impl std::fmt::Display) -> Failure {
     Failure::bad_input(e.to_string())
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Features {
     /// HOG + hue-saturation histogram + physical size (no model file needed).
     Classical,
-    /// RoIAlign on the CNN feature map: needs the perception models, not in this build.
+    /// RoIAlign on the object CNN's stride-16 feature map (1024 values; needs a build with the
+    /// `perception` feature and its models).
     Cnn,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Proposals {
+    /// Depth-contrast windows (plain multi-scale windows for images without depth).
+    Depth,
+    /// The object CNN's centres, every COCO class but people (needs a build with the
+    /// `perception` feature and its models).
+    Cnn,
+}
+
+/// The proposal source and feature extractor a command runs with.
+struct Parts {
+    proposals: Box<dyn ProposalSource>,
+    features: Box<dyn FeatureExtractor>,
+}
+
+#[cfg(feature = "perception")]
+fn cnn(
+    shared: &mut Option<socialteach_perception::cnn::Cnn>,
+) -> Result<socialteach_perception::cnn::Cnn, Failure> {
+    if let Some(c) = shared {
+        return Ok(c.clone());
+    }
+    let c = socialteach_perception::cnn::Cnn::load(&socialteach_perception::models_dir())
+        .map_err(bad)?;
+    *shared = Some(c.clone());
+    Ok(c)
+}
+
+impl Parts {
+    fn new(features: Features, proposals: Proposals) -> Result<Self, Failure> {
+        #[cfg(feature = "perception")]
+        {
+            let mut shared = None;
+            let proposals: Box<dyn ProposalSource> = match proposals {
+                Proposals::Depth => Box::new(Proposer::new()?),
+                Proposals::Cnn => Box::new(
+                    cnn(&mut shared)?
+                        .proposals(socialteach_perception::cnn::CnnProposalParams::default()),
+                ),
+            };
+            let features: Box<dyn FeatureExtractor> = match features {
+                Features::Classical => Box::new(ClassicalFeatures::new()),
+                Features::Cnn => Box::new(cnn(&mut shared)?.features()),
+            };
+            Ok(Self {
+                proposals,
+                features,
+            })
+        }
+        #[cfg(not(feature = "perception"))]
+        {
+            if features == Features::Cnn || proposals == Proposals::Cnn {
+                return Err(bad(
+                    "the CNN features and proposals need the perception models, and this build was made without them: build with `--features perception` (cargo build --release -p socialteach --features perception), or use --features classical --proposals depth",
+                ));
+            }
+            Ok(Self {
+                proposals: Box::new(Proposer::new()?),
+                features: Box::new(ClassicalFeatures::new()),
+            })
+        }
+    }
 }
 
 #[derive(Args)]
@@ -41,6 +106,8 @@ pub struct TrainArgs {
     images: Vec<PathBuf>,
     #[arg(long, value_enum, default_value = "classical")]
     features: Features,
+    #[arg(long, value_enum, default_value = "depth")]
+    proposals: Proposals,
     /// Add the classes to this model instead of starting a new one.
     #[arg(long)]
     model: Option<PathBuf>,
@@ -66,6 +133,9 @@ pub struct DetectArgs {
     /// COCO results JSON to write.
     #[arg(long)]
     out: PathBuf,
+    /// Region proposals (the features are those the model was trained on).
+    #[arg(long, value_enum, default_value = "depth")]
+    proposals: Proposals,
 }
 
 #[derive(Args)]
@@ -246,11 +316,6 @@ impl ProposalSource for Proposer {
 }
 
 pub fn train(a: TrainArgs) -> Result<(), Failure> {
-    if let Features::Cnn = a.features {
-        return Err(bad(
-            "--features cnn needs the CNN feature model of the perception issue, which this build does not include; use --features classical",
-        ));
-    }
     if a.annotations.len() != a.images.len() {
         return Err(bad(format!(
             "{} --annotations but {} --images: give one images folder per annotations file",
@@ -258,7 +323,7 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
             a.images.len()
         )));
     }
-    let mut fe = ClassicalFeatures::new();
+    let mut parts = Parts::new(a.features, a.proposals)?;
     let mut detector = match &a.model {
         Some(p) => OnlineDetector::load(p).map_err(bad)?,
         None => {
@@ -271,10 +336,9 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
                 threads: a.threads.max(1),
                 ..DetectorParams::default()
             };
-            OnlineDetector::new(params, &fe).map_err(bad)?
+            OnlineDetector::new(params, parts.features.as_ref()).map_err(bad)?
         }
     };
-    let mut proposer = Proposer::new()?;
     let mut per_class: BTreeMap<String, ClassData> = BTreeMap::new();
     let timer = std::time::Instant::now();
     for (ann, dir) in a.annotations.iter().zip(&a.images) {
@@ -290,8 +354,8 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
                     intrinsics: &k,
                 };
                 let mut rt = Runtime {
-                    proposals: &mut proposer,
-                    features: &mut fe,
+                    proposals: parts.proposals.as_mut(),
+                    features: parts.features.as_mut(),
                 };
                 let d = rt
                     .prepare(
@@ -323,6 +387,8 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
     let report = json!({
         "model": a.out.display().to_string(),
         "classes": detector.labels(),
+        "features": parts.features.name(),
+        "proposals": parts.proposals.name(),
         "trained": reports,
         "features_s": features_s,
         "train_s": reports.iter().map(|r| r.train_s).sum::<f64>(),
@@ -368,8 +434,17 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
         };
         cat_ids.insert(l.to_string(), id);
     }
-    let mut proposer = Proposer::new()?;
-    let mut fe = ClassicalFeatures::new();
+    let features = match model.features.as_str() {
+        "classical" => Features::Classical,
+        "centernet-roi" => Features::Cnn,
+        other => {
+            return Err(bad(format!(
+                "{}: trained on unknown features {other:?}",
+                a.model.display()
+            )))
+        }
+    };
+    let mut parts = Parts::new(features, a.proposals)?;
     let ids = source.ids();
     let pb = bar(ids.len(), "detect");
     let mut out = Vec::new();
@@ -382,8 +457,8 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
             intrinsics: &k,
         };
         let mut rt = Runtime {
-            proposals: &mut proposer,
-            features: &mut fe,
+            proposals: parts.proposals.as_mut(),
+            features: parts.features.as_mut(),
         };
         for d in rt.detect(&model, &view).map_err(bad)? {
             let b = d.bbox.to_xywh();

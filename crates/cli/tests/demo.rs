@@ -183,7 +183,7 @@ fn train_detect_forget_and_bad_inputs() {
     ]);
     assert_eq!(code, 2);
     assert!(err.contains("2 --annotations but 1 --images"), "{err}");
-    let (code, _, err) = run(&[
+    let (code, out, err) = run(&[
         "train",
         "--annotations",
         &format!("{mug}/ground_truth.json"),
@@ -191,14 +191,45 @@ fn train_detect_forget_and_bad_inputs() {
         &mug,
         "--features",
         "cnn",
+        "--proposals",
+        "cnn",
         "--out",
-        &p("x.json"),
+        &p("cnn.json"),
     ]);
-    assert_eq!(code, 2);
-    assert!(
-        err.contains("--features cnn needs the CNN feature model"),
-        "{err}"
-    );
+    if cfg!(feature = "perception") {
+        // The CNN path end to end: RoI features and proposals of the object network.
+        assert_eq!(code, 0, "{err}");
+        let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(r["features"], "centernet-roi", "{r}");
+        assert_eq!(r["proposals"], "centernet", "{r}");
+        let (code, out, err) = run(&[
+            "detect",
+            "--model",
+            &p("cnn.json"),
+            "--images",
+            &mug,
+            "--proposals",
+            "cnn",
+            "--out",
+            &p("cnn-d.json"),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        assert!(out.contains("\"detections\""), "{out}");
+        let (code, out, err) = run(&[
+            "eval",
+            "--gt",
+            &format!("{mug}/ground_truth.json"),
+            "--dt",
+            &p("cnn-d.json"),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let e: serde_json::Value = serde_json::from_str(&out).unwrap();
+        // On its own training frames the mug is found.
+        assert!(e["map50"].as_f64().unwrap() > 0.5, "{e}");
+    } else {
+        assert_eq!(code, 2);
+        assert!(err.contains("need the perception models"), "{err}");
+    }
     std::fs::write(
         p("res.json"),
         "[{\"image_id\": 0, \"category_id\": 1, \"bbox\": [1, 2, 3, 4], \"score\": 1}]",

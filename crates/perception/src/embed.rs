@@ -10,7 +10,7 @@
 
 use std::path::Path;
 
-use socialteach_types::{Keypoint, Rgb8Image};
+use socialteach_types::{Keypoint, Rgb8Image, Skeleton};
 
 use crate::crop::{crop, Region};
 use crate::runtime::{self, Plan};
@@ -94,6 +94,30 @@ impl FaceEmbedder {
             Some(e) if e.len() == DIM => Ok(e),
             _ => Err(runtime::unexpected("face embedding")),
         }
+    }
+}
+
+/// The social crate's embedder interface: the face-70 keypoints of the skeleton (as
+/// `perception::face` gives them) align the face.
+impl socialteach_social::face::FaceEmbedder for FaceEmbedder {
+    fn dim(&self) -> usize {
+        DIM
+    }
+
+    fn embed(
+        &mut self,
+        rgb: &Rgb8Image,
+        person: &Skeleton,
+    ) -> socialteach_social::Result<Option<Vec<f32>>> {
+        let Some(face) = person.face.as_ref() else {
+            return Ok(None);
+        };
+        if face_box(&face[..]).is_none() {
+            return Ok(None);
+        }
+        FaceEmbedder::embed(self, rgb, &face[..])
+            .map(Some)
+            .map_err(|e| socialteach_social::SocialError::Data(e.to_string()))
     }
 }
 

@@ -308,3 +308,92 @@ impl ObjectMaps {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn maps(width: u32, height: u32) -> ObjectMaps {
+        ObjectMaps {
+            heatmap: vec![0.0; CLASSES * GRID * GRID],
+            sides: vec![0.0; 4 * GRID * GRID],
+            features: vec![0.0; FEATURE_CHANNELS * FEATURE_GRID * FEATURE_GRID],
+            width,
+            height,
+        }
+    }
+
+    #[test]
+    fn boxes_are_peaks_with_their_sides_scaled_to_the_image() {
+        // A 1024 x 256 image: x scales by 2, y by 0.5.
+        let mut m = maps(1024, 256);
+        let cell = |x: usize, y: usize| y * GRID + x;
+        // Class 41 (cup): a peak at cell (10, 20) with a weaker neighbour, which is no peak.
+        m.heatmap[41 * GRID * GRID + cell(10, 20)] = 0.8;
+        m.heatmap[41 * GRID * GRID + cell(11, 20)] = 0.5;
+        // Class 0 (person) elsewhere.
+        m.heatmap[cell(100, 100)] = 0.9;
+        for i in 0..4 {
+            m.sides[i * GRID * GRID + cell(100, 100)] = 10.0;
+        }
+        for (i, v) in [8.0, 4.0, 12.0, 16.0].into_iter().enumerate() {
+            m.sides[i * GRID * GRID + cell(10, 20)] = v;
+        }
+        let all = m.boxes(10, &[]);
+        assert_eq!(all.len(), 2, "{all:?}");
+        assert_eq!((all[0].class, all[1].class), (0, 41));
+        let cup = m.boxes(10, &[0]);
+        assert_eq!(cup.len(), 1);
+        // Centre (40, 80) input px; sides 8, 4, 12, 16 -> (32, 76, 52, 96) -> image.
+        let b = cup[0].bbox;
+        assert!(
+            (b.x0 - 64.0).abs() < 1e-6 && (b.x1 - 104.0).abs() < 1e-6,
+            "{b:?}"
+        );
+        assert!(
+            (b.y0 - 38.0).abs() < 1e-6 && (b.y1 - 48.0).abs() < 1e-6,
+            "{b:?}"
+        );
+        assert_eq!(m.boxes(1, &[]).len(), 1);
+        assert!(maps(640, 480).boxes(10, &[]).is_empty());
+    }
+
+    #[test]
+    fn roi_features_pool_their_bins_and_are_unit_length() {
+        let mut m = maps(512, 512);
+        let plane = FEATURE_GRID * FEATURE_GRID;
+        // Channel 0 is 1 on the left half of the map, channel 1 on the right half.
+        for y in 0..FEATURE_GRID {
+            for x in 0..FEATURE_GRID {
+                let c = usize::from(x >= FEATURE_GRID / 2);
+                m.features[c * plane + y * FEATURE_GRID + x] = 1.0;
+            }
+        }
+        // A box over cells 4..12 (left half only): channel 0 in all four bins, nothing else.
+        let mut f = Vec::new();
+        m.roi_feature(&BBox::new(64.0, 64.0, 192.0, 192.0).unwrap(), &mut f);
+        assert_eq!(f.len(), ROI_DIM);
+        let bins = ROI_BINS * ROI_BINS;
+        assert!(
+            f[..bins].iter().all(|v| (v - 0.5).abs() < 1e-6),
+            "{:?}",
+            &f[..bins]
+        );
+        assert!(f[bins..].iter().all(|v| v.abs() < 1e-6));
+        // A box across the middle: channel 0 in its left bins, channel 1 in its right bins.
+        f.clear();
+        m.roi_feature(&BBox::new(128.0, 64.0, 384.0, 192.0).unwrap(), &mut f);
+        let norm: f32 = f.iter().map(|v| v * v).sum::<f32>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-5);
+        assert!(
+            f[0] > 0.4 && f[2] > 0.4 && f[1] < 1e-6 && f[3] < 1e-6,
+            "{:?}",
+            &f[..4]
+        );
+        assert!(
+            f[bins + 1] > 0.4 && f[bins + 3] > 0.4 && f[bins] < 1e-6,
+            "{:?}",
+            &f[bins..bins + 4]
+        );
+    }
+}

@@ -9,6 +9,7 @@ use socialteach_perception::embed::{distance, FaceEmbedder};
 use socialteach_perception::face::{face_region, FaceModel};
 use socialteach_perception::persons::PersonDetector;
 use socialteach_perception::pose::PoseModel;
+use socialteach_social::face::FaceEmbedder as SocialEmbedder;
 
 mod common;
 
@@ -26,7 +27,7 @@ fn the_same_person_is_closer_than_another_on_every_pair() {
     let detector = PersonDetector::load(&dir.join("pose_detection.onnx")).unwrap();
     let pose = PoseModel::load(&dir.join("pose_landmark_full.onnx")).unwrap();
     let faces = FaceModel::load(&dir).unwrap();
-    let embedder = FaceEmbedder::load(&dir).unwrap();
+    let mut embedder = FaceEmbedder::load(&dir).unwrap();
     // (identity, embedding) of every face in the photos.
     let mut seen: Vec<(&str, String, Vec<f32>)> = Vec::new();
     for (who, file) in [
@@ -48,6 +49,14 @@ fn the_same_person_is_closer_than_another_on_every_pair() {
             s.face = Some(face.keypoints);
             let e = embedder.embed(&rgb, &s.face.as_ref().unwrap()[..]).unwrap();
             assert_eq!(e.len(), 128);
+            // The social crate's interface gives the same embedding, and none without a face.
+            let via_trait = SocialEmbedder::embed(&mut embedder, &rgb, &s).unwrap();
+            assert_eq!(via_trait.as_deref(), Some(&e[..]));
+            s.face = None;
+            assert_eq!(
+                SocialEmbedder::embed(&mut embedder, &rgb, &s).unwrap(),
+                None
+            );
             seen.push((who, format!("{file}#{k}"), e));
         }
     }

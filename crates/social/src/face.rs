@@ -65,13 +65,15 @@ pub fn face_box(sk: &Skeleton, width: u32, height: u32) -> Option<BBox> {
     (b.width() >= 8.0 && b.height() >= 8.0).then_some(b)
 }
 
-/// Turns a face crop into an identity embedding (unit-length, compared by Euclidean distance).
-/// The CNN embedder comes with the perception models; simulated sessions carry embeddings.
+/// Turns a person's face into an identity embedding, compared by Euclidean distance. The CNN
+/// embedder (dlib's ResNet, aligned on the 68 face points) is `socialteach-perception`'s
+/// `embed::FaceEmbedder`; simulated sessions carry embeddings.
 pub trait FaceEmbedder {
     /// Length of the embeddings.
     fn dim(&self) -> usize;
-    /// The embedding of the face in `crop` of `rgb`.
-    fn embed(&mut self, rgb: &Rgb8Image, crop: BBox) -> Result<Vec<f32>>;
+    /// The embedding of `person`'s face in `rgb`; `None` when their keypoints do not place a
+    /// face well enough for this embedder.
+    fn embed(&mut self, rgb: &Rgb8Image, person: &Skeleton) -> Result<Option<Vec<f32>>>;
 }
 
 #[cfg(test)]
