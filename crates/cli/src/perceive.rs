@@ -29,6 +29,11 @@ pub struct PerceiveArgs {
     /// People whose body (or face) model is less sure than this are left out (or their face).
     #[arg(long, default_value_t = 0.5)]
     min_presence: f32,
+    /// Also run the person detector on a TILES x TILES grid of overlapping squares, for groups
+    /// whose faces are small in the whole image (1: the whole image only; each square costs a
+    /// detector run, ~35 ms).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4))]
+    tiles: u32,
     /// Folder with the converted models (default: $SOCIALTEACH_MODELS or models/perception).
     #[arg(long)]
     models: Option<PathBuf>,
@@ -49,6 +54,7 @@ struct Perceiver {
     faces: socialteach_perception::face::FaceModel,
     embedder: socialteach_perception::embed::FaceEmbedder,
     min_presence: f32,
+    tiles: u32,
     detect_ms: Vec<f64>,
     pose_ms: Vec<f64>,
     face_ms: Vec<f64>,
@@ -75,6 +81,7 @@ impl Perceiver {
             )
             .map_err(bad)?,
             min_presence: a.min_presence,
+            tiles: a.tiles,
             detect_ms: Vec::new(),
             pose_ms: Vec::new(),
             face_ms: Vec::new(),
@@ -111,7 +118,7 @@ impl Perceiver {
             |e: socialteach_perception::PerceptionError| Failure::bad_input(format!("{what}: {e}"));
         let ms = |t: std::time::Instant| t.elapsed().as_secs_f64() * 1e3;
         let t = std::time::Instant::now();
-        let detected = self.detector.run(rgb).map_err(bad)?;
+        let detected = self.detector.run_tiled(rgb, self.tiles).map_err(bad)?;
         self.detect_ms.push(ms(t));
         let (pose_model, faces, embedder) = (&self.pose, &self.faces, &self.embedder);
         let min_presence = self.min_presence;

@@ -92,20 +92,73 @@ impl PersonDetector {
         })
     }
 
-    /// The people in `rgb`, best first.
+    /// The people in `rgb`, best first: the detector on the whole image, letterboxed.
     pub fn run(&self, rgb: &Rgb8Image) -> Result<Vec<Person>> {
+        self.run_tiled(rgb, 1)
+    }
+
+    /// The people in `rgb`, best first, from the whole image and, for `tiles` > 1, also from a
+    /// `tiles` x `tiles` grid of overlapping squares (each `1.5 / tiles` of the shorter side,
+    /// spread evenly over the image), which finds the smaller faces of a group further away:
+    /// the detector sees the whole image at 224 x 224. Detections of all passes are suppressed
+    /// together. Costs one detector run per square.
+    pub fn run_tiled(&self, rgb: &Rgb8Image, tiles: u32) -> Result<Vec<Person>> {
         let (w, h) = (rgb.width(), rgb.height());
         if w == 0 || h == 0 {
             return Err(PerceptionError::Input("the image is empty".into()));
         }
-        // The whole image letterboxed into the square input.
-        let side = w.max(h) as f32;
-        let whole = Region {
-            centre: (w as f32 / 2.0, h as f32 / 2.0),
-            size: side,
+        if tiles == 0 {
+            return Err(PerceptionError::Input("tiles must be at least 1".into()));
+        }
+        let (wf, hf) = (w as f32, h as f32);
+        let mut squares = vec![Region {
+            centre: (wf / 2.0, hf / 2.0),
+            size: wf.max(hf),
             angle: 0.0,
+        }];
+        if tiles > 1 {
+            let side = (1.5 / tiles as f32 * wf.min(hf)).max(16.0);
+            let centre = |k: u32, len: f32| {
+                side / 2.0 + (len - side).max(0.0) * k as f32 / (tiles - 1) as f32
+            };
+            for ty in 0..tiles {
+                for tx in 0..tiles {
+                    squares.push(Region {
+                        centre: (centre(tx, wf), centre(ty, hf)),
+                        size: side,
+                        angle: 0.0,
+                    });
+                }
+            }
+        }
+        let mut cands: Vec<Person> = Vec::new();
+        for sq in &squares {
+            self.candidates(rgb, sq, &mut cands)?;
+        }
+        cands.sort_by(|a, b| b.score.total_cmp(&a.score));
+        // Suppressed: overlapping a better face by more than `nms_iou`, or (from another
+        // square, where the same face comes out at another size) with either face's centre
+        // inside the other's box.
+        let inside = |a: (f32, f32, f32, f32), b: (f32, f32, f32, f32)| {
+            let (cx, cy) = ((a.0 + a.2) / 2.0, (a.1 + a.3) / 2.0);
+            cx >= b.0 && cx <= b.2 && cy >= b.1 && cy <= b.3
         };
-        let map = whole.map(SIDE, false);
+        let mut kept: Vec<Person> = Vec::new();
+        for c in cands {
+            if kept.iter().all(|k| {
+                iou(k.face_box, c.face_box) <= self.nms_iou
+                    && !inside(k.face_box, c.face_box)
+                    && !inside(c.face_box, k.face_box)
+            }) {
+                kept.push(c);
+            }
+        }
+        Ok(kept)
+    }
+
+    /// The detector on the square `sq` of the image; appends its detections above the score.
+    fn candidates(&self, rgb: &Rgb8Image, sq: &Region, cands: &mut Vec<Person>) -> Result<()> {
+        let map = sq.map(SIDE, false);
         let data = crop(rgb, &map, SIDE, (-1.0, 1.0));
         let out = runtime::run(&self.plan, data, SIDE, "person detector")?;
         let (Some(reg), Some(scores)) = (out.first(), out.get(1)) else {
@@ -116,7 +169,6 @@ impl PersonDetector {
         }
         // Model-input units ([0, 1] of the square) -> image pixels.
         let to_px = |x: f32, y: f32| map.apply(x * SIDE as f32, y * SIDE as f32);
-        let mut cands: Vec<Person> = Vec::new();
         for (i, &(ax, ay)) in self.anchors.iter().enumerate() {
             let score = runtime::sigmoid(scores[i].clamp(-100.0, 100.0));
             if score < self.min_score {
@@ -147,17 +199,7 @@ impl PersonDetector {
                 },
             });
         }
-        cands.sort_by(|a, b| b.score.total_cmp(&a.score));
-        let mut kept: Vec<Person> = Vec::new();
-        for c in cands {
-            if kept
-                .iter()
-                .all(|k| iou(k.face_box, c.face_box) <= self.nms_iou)
-            {
-                kept.push(c);
-            }
-        }
-        Ok(kept)
+        Ok(())
     }
 }
 

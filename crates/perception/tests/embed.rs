@@ -1,6 +1,7 @@
 //! Face identity embeddings on real photos: three portraits of one person and one of another
 //! (`face_recognition`'s test images, see tests/data/PROVENANCE.md), and the astronaut with her
-//! mirror image. Every same-person pair must be closer than every different-person pair.
+//! mirror image, and the six people of insightface's group photo. Every same-person pair must be
+//! closer than every different-person pair.
 #![cfg(feature = "onnx")]
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
 
@@ -29,7 +30,7 @@ fn the_same_person_is_closer_than_another_on_every_pair() {
     let faces = FaceModel::load(&dir).unwrap();
     let mut embedder = FaceEmbedder::load(&dir).unwrap();
     // (identity, embedding) of every face in the photos.
-    let mut seen: Vec<(&str, String, Vec<f32>)> = Vec::new();
+    let mut seen: Vec<(String, String, Vec<f32>)> = Vec::new();
     for (who, file) in [
         ("obama", "obama.jpg"),
         ("obama", "obama2.jpg"),
@@ -37,9 +38,12 @@ fn the_same_person_is_closer_than_another_on_every_pair() {
         ("biden", "biden.jpg"),
         ("astronaut", "astronaut.png"),
         ("astronaut", "two-people.png"),
+        // Six different people (insightface's group photo; the detector needs its 3 x 3 tiles).
+        ("group", "group.jpg"),
     ] {
         let rgb = common::photo(file);
-        let people = detector.run(&rgb).unwrap();
+        let tiles = if who == "group" { 3 } else { 1 };
+        let people = detector.run_tiled(&rgb, tiles).unwrap();
         assert!(!people.is_empty(), "{file}: nobody found");
         for (k, p) in people.iter().enumerate() {
             let r = pose.run_region(&rgb, &p.region).unwrap();
@@ -57,10 +61,16 @@ fn the_same_person_is_closer_than_another_on_every_pair() {
                 SocialEmbedder::embed(&mut embedder, &rgb, &s).unwrap(),
                 None
             );
-            seen.push((who, format!("{file}#{k}"), e));
+            // Everyone in the group is someone else.
+            let id = if who == "group" {
+                format!("group{k}")
+            } else {
+                who.to_string()
+            };
+            seen.push((id, format!("{file}#{k}"), e));
         }
     }
-    assert_eq!(seen.len(), 7);
+    assert_eq!(seen.len(), 13);
     let (mut same, mut other) = (Vec::new(), Vec::new());
     for i in 0..seen.len() {
         for j in i + 1..seen.len() {

@@ -68,3 +68,62 @@ fn finds_both_people_and_gives_each_their_keypoints() {
     noses.sort_by(f32::total_cmp);
     assert!(noses[0] < 320.0 && noses[1] > 320.0, "{noses:?}");
 }
+
+/// The six people around the table in insightface's group photo (tests/data/group.jpg), by the
+/// horizontal position of their nose, left to right, drawn by hand: whole-image detection finds
+/// three of them, the 3 x 3 tiles all six, each once.
+#[test]
+fn tiles_find_everyone_in_a_group_photo_once() {
+    let Some(dir) = common::models(&[
+        "pose_detection.onnx",
+        "pose_landmark_full.onnx",
+        "face_landmark.onnx",
+        "iris_landmark.onnx",
+    ]) else {
+        return;
+    };
+    let rgb = common::photo("group.jpg");
+    let detector = PersonDetector::load(&dir.join("pose_detection.onnx")).unwrap();
+    let pose = PoseModel::load(&dir.join("pose_landmark_full.onnx")).unwrap();
+    let faces = FaceModel::load(&dir).unwrap();
+    // Nose x of each person, and their face's vertical extent (forehead, chin), approximately.
+    let truth: [(f32, (f32, f32)); 6] = [
+        (60.0, (140.0, 200.0)),
+        (165.0, (85.0, 140.0)),
+        (255.0, (140.0, 205.0)),
+        (395.0, (175.0, 240.0)),
+        (490.0, (25.0, 100.0)),
+        (590.0, (130.0, 200.0)),
+    ];
+    let whole = detector.run(&rgb).unwrap();
+    assert!(whole.len() < 6, "whole image: {}", whole.len());
+    let people = detector.run_tiled(&rgb, 3).unwrap();
+    assert_eq!(people.len(), 6, "{people:?}");
+    let mut matched = [false; 6];
+    for p in &people {
+        let r = pose.run_region(&rgb, &p.region).unwrap();
+        let s = to_body25(&r.landmarks);
+        let nose = s.body[body::NOSE];
+        let (i, &(x, (top, chin))) = truth
+            .iter()
+            .enumerate()
+            .min_by(|a, b| (a.1 .0 - nose.x).abs().total_cmp(&(b.1 .0 - nose.x).abs()))
+            .unwrap();
+        assert!(
+            (nose.x - x).abs() < 30.0 && nose.y > top && nose.y < chin,
+            "nose at ({}, {}), nearest person at x {x}",
+            nose.x,
+            nose.y
+        );
+        assert!(!matched[i], "person {i} found twice");
+        matched[i] = true;
+        let region = face_region(&r.landmarks, 0.5).expect("a face");
+        let face = faces.run(&rgb, &region).unwrap();
+        // The face's eye contours sit on this person's face.
+        let eye = face.keypoints[36];
+        assert!(
+            (eye.x - x).abs() < 40.0 && eye.y > top - 10.0 && eye.y < chin,
+            "{eye:?}"
+        );
+    }
+}
