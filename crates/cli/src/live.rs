@@ -87,6 +87,17 @@ pub struct RunArgs {
     /// Detector model to start from, and the default of the rpc `save` / `load`.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Perceive the people (skeletons, face-70, face embeddings) in each camera image with the
+    /// perception models instead of reading skeleton:i and faces:i (a build with `--features
+    /// perception`).
+    #[arg(long)]
+    perceive: bool,
+    /// With --perceive: the person detector's tiles (see `socialteach perceive --tiles`).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4))]
+    tiles: u32,
+    /// With --perceive: the models' folder (default: $SOCIALTEACH_MODELS or models/perception).
+    #[arg(long)]
+    models: Option<PathBuf>,
 }
 
 fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
@@ -119,7 +130,29 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         "socialteach: listening on {}/rgb:i, depth:i, skeleton:i, faces:i, speech:i; rpc {}/rpc (Ctrl-C stops)",
         config.prefix, config.prefix
     );
-    let sum = live::run(&ns, &mut cues, &config, &stop).map_err(bad)?;
+    #[cfg(feature = "perception")]
+    let mut perceiver = if a.perceive {
+        Some(crate::perceive::Perceiver::with(
+            a.models.clone(),
+            0.5,
+            a.tiles,
+        )?)
+    } else {
+        None
+    };
+    #[cfg(not(feature = "perception"))]
+    if a.perceive {
+        return Err(Failure::other(
+            "--perceive needs the perception runtime: build with `cargo build --release -p socialteach --features perception`".into(),
+        ));
+    }
+    #[cfg(feature = "perception")]
+    let perceiver_ref = perceiver
+        .as_mut()
+        .map(|p| p as &mut dyn live::PeoplePerceiver);
+    #[cfg(not(feature = "perception"))]
+    let perceiver_ref: Option<&mut dyn live::PeoplePerceiver> = None;
+    let sum = live::run_with(&ns, &mut cues, &config, &stop, perceiver_ref).map_err(bad)?;
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
     println!("{text}");
     Ok(())

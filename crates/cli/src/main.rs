@@ -115,6 +115,10 @@ impl Failure {
     pub fn other(message: String) -> Self {
         Self { code: 1, message }
     }
+
+    pub fn message(&self) -> &str {
+        &self.message
+    }
 }
 
 fn inspect(path: PathBuf) -> Result<(), Failure> {

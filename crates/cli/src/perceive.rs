@@ -48,7 +48,7 @@ pub fn run(_a: PerceiveArgs) -> Result<(), Failure> {
 
 /// The models and the per-stage timings.
 #[cfg(feature = "perception")]
-struct Perceiver {
+pub(crate) struct Perceiver {
     detector: socialteach_perception::persons::PersonDetector,
     pose: socialteach_perception::pose::PoseModel,
     faces: socialteach_perception::face::FaceModel,
@@ -64,10 +64,16 @@ struct Perceiver {
 #[cfg(feature = "perception")]
 impl Perceiver {
     fn load(a: &PerceiveArgs) -> Result<Self, Failure> {
-        let models = a
-            .models
-            .clone()
-            .unwrap_or_else(socialteach_perception::models_dir);
+        Self::with(a.models.clone(), a.min_presence, a.tiles)
+    }
+
+    /// The models from `models` (default: `socialteach_perception::models_dir`).
+    pub(crate) fn with(
+        models: Option<PathBuf>,
+        min_presence: f32,
+        tiles: u32,
+    ) -> Result<Self, Failure> {
+        let models = models.unwrap_or_else(socialteach_perception::models_dir);
         let bad = |e: socialteach_perception::PerceptionError| Failure::bad_input(e.to_string());
         Ok(Self {
             pose: socialteach_perception::pose::PoseModel::load(
@@ -80,8 +86,8 @@ impl Perceiver {
                 &models.join("pose_detection.onnx"),
             )
             .map_err(bad)?,
-            min_presence: a.min_presence,
-            tiles: a.tiles,
+            min_presence,
+            tiles,
             detect_ms: Vec::new(),
             pose_ms: Vec::new(),
             face_ms: Vec::new(),
@@ -431,4 +437,17 @@ fn draw(
         }
     }
     img
+}
+
+/// The loop's perceiver (`socialteach run --perceive`).
+#[cfg(feature = "perception")]
+impl socialteach_pipeline::live::PeoplePerceiver for Perceiver {
+    fn people(
+        &mut self,
+        rgb: &socialteach_types::Rgb8Image,
+    ) -> Result<(Vec<socialteach_types::Skeleton>, Vec<Option<Vec<f32>>>), String> {
+        Perceiver::people(self, rgb, "rgb:i")
+            .map(|(s, e, _)| (s, e))
+            .map_err(|f| f.message().to_string())
+    }
 }

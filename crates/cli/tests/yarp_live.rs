@@ -191,3 +191,121 @@ fn replay_into_run_learns_the_object_over_yarp() {
         assert!(out.join("model.json").exists() && out.join("trace.json").exists());
     });
 }
+
+/// `run --perceive`: the loop perceives the people in each camera image itself. A recording
+/// of a real photo with two people (scikit-image's astronaut and her mirror image), replayed
+/// as a camera with no skeletons or faces, comes out with two perceived people per frame.
+#[cfg(feature = "perception")]
+#[test]
+fn run_perceives_the_people_in_the_camera_images() {
+    in_netns("run_perceives_the_people_in_the_camera_images", || {
+        use socialteach_formats::session::SessionWriter;
+        use socialteach_types::{DepthImage, Frame, Intrinsics};
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        sim("constrained", 400, 1, &d.join("enrol"));
+        let rgb = socialteach_formats::images::read_rgb(
+            Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../perception/tests/data/two-people.png"
+            )),
+            None,
+        )
+        .unwrap();
+        let rec = d.join("rec");
+        let mut w =
+            SessionWriter::create(&rec, "photo", Some("test"), Intrinsics::default()).unwrap();
+        for i in 0..8u64 {
+            let depth = DepthImage::from_metres(640, 480, vec![1.5; 640 * 480]).unwrap();
+            let f = Frame::new(i, i as f64, rgb.clone(), depth, Intrinsics::default()).unwrap();
+            w.add_frame(&f, None).unwrap();
+        }
+        w.finish().unwrap();
+        let mut y = Yarp::start();
+        let ns = "127.0.0.1:10000";
+        let out = d.join("run");
+        let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+        let mut run = Command::new(BIN)
+            .args([
+                "run",
+                "--yarp",
+                "--name-server",
+                ns,
+                "--idle-stop",
+                "3",
+                "--perceive",
+            ])
+            .arg("--enrol")
+            .arg(d.join("enrol/025_mug"))
+            .arg("--out")
+            .arg(&out)
+            .arg("--mutual-gaze")
+            .arg(models.join("mutual-gaze.json"))
+            .arg("--hand-selection")
+            .arg(models.join("hand-selection.json"))
+            .env("SOCIALTEACH_YARP_QUIET", "1")
+            .stdout(Stdio::piped())
+            .stderr(std::fs::File::create(d.join("run.err")).unwrap())
+            .spawn()
+            .unwrap();
+        let t = Instant::now();
+        while !y.wait_name("/socialteach/rpc", Duration::from_millis(200)) {
+            if run.try_wait().unwrap().is_some() || t.elapsed() > 60 * SEC {
+                panic!(
+                    "run did not open its ports: {}",
+                    std::fs::read_to_string(d.join("run.err")).unwrap_or_default()
+                );
+            }
+        }
+        // One frame a second: the loop has time to perceive each.
+        let replay = Command::new(BIN)
+            .args([
+                "replay",
+                "--yarp",
+                "--name-server",
+                ns,
+                "--connect",
+                "/socialteach",
+            ])
+            .arg("--session")
+            .arg(&rec)
+            .env("SOCIALTEACH_YARP_QUIET", "1")
+            .output()
+            .unwrap();
+        assert!(
+            replay.status.success(),
+            "{}",
+            String::from_utf8_lossy(&replay.stderr)
+        );
+        let t = Instant::now();
+        let st = loop {
+            if let Some(st) = run.try_wait().unwrap() {
+                break st;
+            }
+            assert!(t.elapsed() < 30 * SEC, "run did not stop");
+            std::thread::sleep(Duration::from_millis(100));
+        };
+        assert!(
+            st.success(),
+            "{}",
+            std::fs::read_to_string(d.join("run.err")).unwrap_or_default()
+        );
+        let sum: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        eprintln!("{sum}");
+        let events = std::fs::read_to_string(out.join("events.jsonl")).unwrap();
+        for l in events.lines().filter(|l| l.contains("bad_input")) {
+            eprintln!("{l}");
+        }
+        let frames = sum["frames"].as_u64().unwrap();
+        assert!(frames >= 6, "{sum}");
+        assert_eq!(sum["bad_frames"], 0, "{sum}");
+        assert_eq!(
+            sum["perceived_people"].as_u64().unwrap(),
+            2 * frames,
+            "{sum}"
+        );
+        assert!(sum["perceive_ms_median"].as_f64().unwrap() > 0.0, "{sum}");
+    });
+}

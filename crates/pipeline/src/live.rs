@@ -17,9 +17,11 @@
 //! | `rpc` | rpc | `help`, `status`, `train <label>`, `forget <label>`, `forget all`, `save [path]`, `load [path]`, `quit` |
 //!
 //! Frames pair by Stamp sequence number when the inputs carry Stamps (as a replay and iCub's
-//! grabbers do), else by arrival. The face embedder for camera images is not part of this
-//! build: embeddings come on `faces:i` (from a replay, or any module that computes them);
-//! without them the teacher is never recognised, which `status` reports.
+//! grabbers do), else by arrival. Skeletons and face embeddings come on `skeleton:i` and
+//! `faces:i` (from a replay, yarpOpenPose, or any module that computes them), or, with a
+//! [`PeoplePerceiver`] given to [`run_with`] (`socialteach run --perceive`), from the camera
+//! image itself, and the two ports are then not read; without embeddings the teacher is never
+//! recognised, which `status` reports.
 
 use std::collections::VecDeque;
 use std::io::Write;
@@ -105,6 +107,12 @@ pub struct LiveSummary {
     /// them (the loop was busy: latest-frame semantics).
     pub rgb_received: u64,
     pub rgb_dropped: u64,
+    /// With a perceiver: the people it found over all frames, and its median time per frame.
+    pub perceived_people: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub perceive_ms_median: Option<f64>,
+    #[serde(skip)]
+    pub perceive_ms: Vec<f64>,
 }
 
 struct Rpc {
@@ -343,12 +351,33 @@ impl Learner for LiveLearner {
     }
 }
 
+/// Skeletons (BODY_25 with face-70) and face embeddings (one per skeleton, `None` without a
+/// face) of the people in a camera image: the perception models, for a loop fed images only.
+pub trait PeoplePerceiver {
+    fn people(
+        &mut self,
+        rgb: &Rgb8Image,
+    ) -> std::result::Result<(Vec<Skeleton>, Vec<Option<Vec<f32>>>), String>;
+}
+
 /// Opens the ports, runs until `stop` is set (or a configured limit), writes what it did.
 pub fn run(
     ns: &NameServer,
     cues: &mut SocialCues,
     config: &LiveConfig,
     stop: &AtomicBool,
+) -> Result<LiveSummary> {
+    run_with(ns, cues, config, stop, None)
+}
+
+/// [`run`], with the people perceived from each image by `perceiver` when one is given
+/// (`skeleton:i` and `faces:i` are then not read).
+pub fn run_with(
+    ns: &NameServer,
+    cues: &mut SocialCues,
+    config: &LiveConfig,
+    stop: &AtomicBool,
+    perceiver: Option<&mut dyn PeoplePerceiver>,
 ) -> Result<LiveSummary> {
     let p = |s: &str| format!("{}/{s}", config.prefix);
     let open = |name: &str, opts: PortOptions| Port::open(ns, &p(name), opts).map_err(yarp_err);
@@ -424,7 +453,7 @@ pub fn run(
         };
         port.connect(dst).map_err(yarp_err)?;
     }
-    let result = run_loop(cues, config, stop, &inputs, &outputs, &rpc_rx);
+    let result = run_loop(cues, config, stop, &inputs, &outputs, &rpc_rx, perceiver);
     drop(rpc);
     result
 }
@@ -476,6 +505,7 @@ fn run_loop(
     inputs: &Inputs,
     outputs: &Outputs,
     rpc: &Receiver<Rpc>,
+    mut perceiver: Option<&mut dyn PeoplePerceiver>,
 ) -> Result<LiveSummary> {
     cues.reset();
     let fe = ClassicalFeatures::new();
@@ -536,19 +566,23 @@ fn run_loop(
         let deadline = Instant::now() + PAIRING_WAIT;
         let (d, s, f) = loop {
             depth.pull(&inputs.depth)?;
-            skel.pull(&inputs.skeleton)?;
-            faces.pull(&inputs.faces)?;
-            let ready = |l: &Latest| -> bool {
-                !l.ever
-                    || match seq {
-                        Some(q) => l
-                            .queue
-                            .iter()
-                            .any(|m| m.stamp().is_none_or(|st| st.seq >= q)),
-                        None => !l.queue.is_empty(),
-                    }
+            if perceiver.is_none() {
+                skel.pull(&inputs.skeleton)?;
+                faces.pull(&inputs.faces)?;
+            }
+            let arrived = |l: &Latest| -> bool {
+                match seq {
+                    Some(q) => l
+                        .queue
+                        .iter()
+                        .any(|m| m.stamp().is_none_or(|st| st.seq >= q)),
+                    None => !l.queue.is_empty(),
+                }
             };
-            if (ready(&depth) && ready(&skel) && ready(&faces)) || Instant::now() >= deadline {
+            // Skeletons and faces are waited for once they have ever come; depth always (a
+            // frame needs it, and the first image may come before the first depth image).
+            let ready = |l: &Latest| -> bool { !l.ever || arrived(l) };
+            if (arrived(&depth) && ready(&skel) && ready(&faces)) || Instant::now() >= deadline {
                 break (depth.take(seq), skel.take(seq), faces.take(seq));
             }
             std::thread::sleep(Duration::from_millis(2));
@@ -586,7 +620,34 @@ fn run_loop(
                 continue;
             }
         };
-        let (frame, skeletons, face_list) = frame;
+        let (frame, mut skeletons, mut face_list) = frame;
+        if let Some(p) = perceiver.as_deref_mut() {
+            let t0 = Instant::now();
+            match p.people(&frame.rgb) {
+                Ok((sk, f)) if sk.len() == f.len() => {
+                    sum.perceived_people += sk.len();
+                    sum.perceive_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+                    (skeletons, face_list) = (sk, f);
+                }
+                Ok((sk, f)) => {
+                    return Err(PipelineError::Input(format!(
+                        "the perceiver gave {} embeddings for {} skeletons",
+                        f.len(),
+                        sk.len()
+                    )))
+                }
+                Err(e) => {
+                    sum.bad_frames += 1;
+                    log.write(&[LogEvent {
+                        t_ms: (t * 1000.0).round() as i64,
+                        frame: id,
+                        kind: "bad_input".into(),
+                        detail: serde_json::json!({ "error": format!("perception: {e}") }),
+                    }])?;
+                    continue;
+                }
+            }
+        }
         // Speech heard on speech:i (no speaker localisation: accepted while engaged).
         while let Some(m) = inputs.speech.read(Duration::ZERO).map_err(yarp_err)? {
             let (text, confidence) = m.bottle().map(|v| speech_of(&v)).unwrap_or_default();
@@ -711,6 +772,11 @@ fn run_loop(
         .map(|s| s.to_string())
         .collect();
     sum.final_state = format!("{:?}", stepper.machine().state());
+    if !sum.perceive_ms.is_empty() {
+        let mut v = sum.perceive_ms.clone();
+        v.sort_by(f64::total_cmp);
+        sum.perceive_ms_median = Some(v[v.len() / 2]);
+    }
     sum.train_s = learner.trained.clone();
     if let Some(dir) = &config.out {
         let write = |name: &str, v: &dyn erased::Json| -> Result<()> {
