@@ -351,13 +351,13 @@ impl Learner for LiveLearner {
     }
 }
 
-/// Skeletons (BODY_25 with face-70) and face embeddings (one per skeleton, `None` without a
-/// face) of the people in a camera image: the perception models, for a loop fed images only.
+/// Skeletons (BODY_25 with face-70) and their face embeddings (one per skeleton, `None`
+/// without a face).
+pub type People = (Vec<Skeleton>, Vec<Option<Vec<f32>>>);
+
+/// The people in a camera image: the perception models, for a loop fed images only.
 pub trait PeoplePerceiver {
-    fn people(
-        &mut self,
-        rgb: &Rgb8Image,
-    ) -> std::result::Result<(Vec<Skeleton>, Vec<Option<Vec<f32>>>), String>;
+    fn people(&mut self, rgb: &Rgb8Image) -> std::result::Result<People, String>;
 }
 
 /// Opens the ports, runs until `stop` is set (or a configured limit), writes what it did.
