@@ -221,7 +221,7 @@ fn run_perceives_the_people_in_the_camera_images() {
             w.add_frame(&f, None).unwrap();
         }
         w.finish().unwrap();
-        let mut y = Yarp::start();
+        let y = Yarp::start();
         let ns = "127.0.0.1:10000";
         let out = d.join("run");
         let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
