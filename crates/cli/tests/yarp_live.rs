@@ -28,6 +28,39 @@ fn sim(scenario: &str, frames: usize, seed: u64, out: &Path) {
     assert!(st.success());
 }
 
+/// Starts `socialteach run` on the name server at 127.0.0.1:10000 (the teacher enrolled from
+/// `d/enrol/025_mug`, output in `d/run`, stderr in `d/run.err`, `extra` arguments added) and
+/// waits until its rpc port is registered.
+fn start_run(y: &Yarp, d: &Path, extra: &[&str]) -> std::process::Child {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    let mut run = Command::new(BIN)
+        .args(["run", "--yarp", "--name-server", "127.0.0.1:10000"])
+        .args(extra)
+        .arg("--enrol")
+        .arg(d.join("enrol/025_mug"))
+        .arg("--out")
+        .arg(d.join("run"))
+        .arg("--mutual-gaze")
+        .arg(models.join("mutual-gaze.json"))
+        .arg("--hand-selection")
+        .arg(models.join("hand-selection.json"))
+        .env("SOCIALTEACH_YARP_QUIET", "1")
+        .stdout(Stdio::piped())
+        .stderr(std::fs::File::create(d.join("run.err")).unwrap())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    while !y.wait_name("/socialteach/rpc", Duration::from_millis(200)) {
+        if run.try_wait().unwrap().is_some() || t.elapsed() > 60 * SEC {
+            panic!(
+                "run did not open its ports: {}",
+                std::fs::read_to_string(d.join("run.err")).unwrap_or_default()
+            );
+        }
+    }
+    run
+}
+
 #[test]
 fn replay_into_run_learns_the_object_over_yarp() {
     in_netns("replay_into_run_learns_the_object_over_yarp", || {
@@ -38,31 +71,7 @@ fn replay_into_run_learns_the_object_over_yarp() {
         let mut y = Yarp::start();
         let ns = "127.0.0.1:10000";
         let out = d.join("run");
-        let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
-        let mut run = Command::new(BIN)
-            .args(["run", "--yarp", "--name-server", ns, "--idle-stop", "2"])
-            .arg("--enrol")
-            .arg(d.join("enrol/025_mug"))
-            .arg("--out")
-            .arg(&out)
-            .arg("--mutual-gaze")
-            .arg(models.join("mutual-gaze.json"))
-            .arg("--hand-selection")
-            .arg(models.join("hand-selection.json"))
-            .env("SOCIALTEACH_YARP_QUIET", "1")
-            .stdout(Stdio::piped())
-            .stderr(std::fs::File::create(d.join("run.err")).unwrap())
-            .spawn()
-            .unwrap();
-        let t = Instant::now();
-        while !y.wait_name("/socialteach/rpc", Duration::from_millis(200)) {
-            if run.try_wait().unwrap().is_some() || t.elapsed() > 60 * SEC {
-                panic!(
-                    "run did not open its ports: {}",
-                    std::fs::read_to_string(d.join("run.err")).unwrap_or_default()
-                );
-            }
-        }
+        let mut run = start_run(&y, d, &["--idle-stop", "2"]);
         let dets = y.spawn("yarp", &["read", "/dets", "/socialteach/detections:o"]);
         let rpc = |cmd: &str| -> String {
             let mut c = y
@@ -224,39 +233,7 @@ fn run_perceives_the_people_in_the_camera_images() {
         let y = Yarp::start();
         let ns = "127.0.0.1:10000";
         let out = d.join("run");
-        let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
-        let mut run = Command::new(BIN)
-            .args([
-                "run",
-                "--yarp",
-                "--name-server",
-                ns,
-                "--idle-stop",
-                "3",
-                "--perceive",
-            ])
-            .arg("--enrol")
-            .arg(d.join("enrol/025_mug"))
-            .arg("--out")
-            .arg(&out)
-            .arg("--mutual-gaze")
-            .arg(models.join("mutual-gaze.json"))
-            .arg("--hand-selection")
-            .arg(models.join("hand-selection.json"))
-            .env("SOCIALTEACH_YARP_QUIET", "1")
-            .stdout(Stdio::piped())
-            .stderr(std::fs::File::create(d.join("run.err")).unwrap())
-            .spawn()
-            .unwrap();
-        let t = Instant::now();
-        while !y.wait_name("/socialteach/rpc", Duration::from_millis(200)) {
-            if run.try_wait().unwrap().is_some() || t.elapsed() > 60 * SEC {
-                panic!(
-                    "run did not open its ports: {}",
-                    std::fs::read_to_string(d.join("run.err")).unwrap_or_default()
-                );
-            }
-        }
+        let mut run = start_run(&y, d, &["--idle-stop", "3", "--perceive"]);
         // One frame a second: the loop has time to perceive each.
         let replay = Command::new(BIN)
             .args([

@@ -607,7 +607,29 @@ fn run_loop(
             }])?;
             continue;
         }
-        let frame = match build_frame(config, id, t, &msg, d.as_ref(), s.as_ref(), f.as_ref()) {
+        // The frame, its people from the ports or, with a perceiver, from the image.
+        let built = build_frame(config, id, t, &msg, d.as_ref(), s.as_ref(), f.as_ref()).and_then(
+            |(frame, skeletons, faces)| match perceiver.as_deref_mut() {
+                None => Ok((frame, skeletons, faces)),
+                Some(p) => {
+                    let t0 = Instant::now();
+                    let (sk, fs) = p
+                        .people(&frame.rgb)
+                        .map_err(|e| PipelineError::Input(format!("perception: {e}")))?;
+                    if sk.len() != fs.len() {
+                        return Err(PipelineError::Input(format!(
+                            "perception: {} embeddings for {} skeletons",
+                            fs.len(),
+                            sk.len()
+                        )));
+                    }
+                    sum.perceived_people += sk.len();
+                    sum.perceive_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+                    Ok((frame, sk, fs))
+                }
+            },
+        );
+        let (frame, skeletons, face_list) = match built {
             Ok(x) => x,
             Err(e) => {
                 sum.bad_frames += 1;
@@ -620,34 +642,6 @@ fn run_loop(
                 continue;
             }
         };
-        let (frame, mut skeletons, mut face_list) = frame;
-        if let Some(p) = perceiver.as_deref_mut() {
-            let t0 = Instant::now();
-            match p.people(&frame.rgb) {
-                Ok((sk, f)) if sk.len() == f.len() => {
-                    sum.perceived_people += sk.len();
-                    sum.perceive_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-                    (skeletons, face_list) = (sk, f);
-                }
-                Ok((sk, f)) => {
-                    return Err(PipelineError::Input(format!(
-                        "the perceiver gave {} embeddings for {} skeletons",
-                        f.len(),
-                        sk.len()
-                    )))
-                }
-                Err(e) => {
-                    sum.bad_frames += 1;
-                    log.write(&[LogEvent {
-                        t_ms: (t * 1000.0).round() as i64,
-                        frame: id,
-                        kind: "bad_input".into(),
-                        detail: serde_json::json!({ "error": format!("perception: {e}") }),
-                    }])?;
-                    continue;
-                }
-            }
-        }
         // Speech heard on speech:i (no speaker localisation: accepted while engaged).
         while let Some(m) = inputs.speech.read(Duration::ZERO).map_err(yarp_err)? {
             let (text, confidence) = m.bottle().map(|v| speech_of(&v)).unwrap_or_default();
