@@ -6,7 +6,6 @@
 //! `cargo run --release -p socialteach-perception --features onnx --example objects_speed -- 10`
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark: a failure is the report
 
-use std::path::Path;
 use std::time::Instant;
 
 use socialteach_detect::features::{ClassicalFeatures, FeatureExtractor};
@@ -16,29 +15,12 @@ use socialteach_perception::cnn::CnnProposalParams;
 use socialteach_perception::objects::ObjectNet;
 use socialteach_types::{BBox, Intrinsics};
 
-fn stats(mut v: Vec<f64>) -> (f64, f64) {
-    v.sort_by(f64::total_cmp);
-    (v[v.len() / 2], v[(v.len() * 9 / 10).min(v.len() - 1)])
-}
-
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
+mod common;
+use common::{ms, stats};
 
 fn main() {
-    let runs: usize = std::env::args()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(10)
-        .max(1);
-    let frame = socialteach_formats::images::read_rgb(
-        Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/two-people.png"
-        )),
-        None,
-    )
-    .unwrap();
+    let runs = common::runs(10);
+    let frame = common::two_people();
     let net = ObjectNet::load(&socialteach_perception::models_dir()).unwrap();
     let params = CnnProposalParams::default();
     let k = Intrinsics::default();

@@ -8,37 +8,19 @@
 //! `cargo run --release -p socialteach-perception --features onnx --example perception_speed -- 20`
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark: a failure is the report
 
-use std::path::Path;
 use std::time::Instant;
 
 use socialteach_perception::face::{face_region, FaceModel};
 use socialteach_perception::persons::PersonDetector;
 use socialteach_perception::pose::PoseModel;
 
-fn stats(mut v: Vec<f64>) -> (f64, f64) {
-    v.sort_by(f64::total_cmp);
-    (v[v.len() / 2], v[(v.len() * 9 / 10).min(v.len() - 1)])
-}
-
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
+mod common;
+use common::{ms, stats};
 
 fn main() {
-    let runs: usize = std::env::args()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(20)
-        .max(1);
+    let runs = common::runs(20);
     let dir = socialteach_perception::models_dir();
-    let frame = socialteach_formats::images::read_rgb(
-        Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/two-people.png"
-        )),
-        None,
-    )
-    .unwrap();
+    let frame = common::two_people();
     let detector = PersonDetector::load(&dir.join("pose_detection.onnx")).unwrap();
     let pose_model = PoseModel::load(&dir.join("pose_landmark_full.onnx")).unwrap();
     let face_model = FaceModel::load(&dir).unwrap();

@@ -21,12 +21,7 @@ fn two_people() -> (Rgb8Image, [(u32, u32); 2]) {
 
 #[test]
 fn finds_both_people_and_gives_each_their_keypoints() {
-    let Some(dir) = common::models(&[
-        "pose_detection.onnx",
-        "pose_landmark_full.onnx",
-        "face_landmark.onnx",
-        "iris_landmark.onnx",
-    ]) else {
+    let Some(dir) = common::models(&common::PEOPLE) else {
         return;
     };
     let (frame, spans) = two_people();
@@ -74,12 +69,7 @@ fn finds_both_people_and_gives_each_their_keypoints() {
 /// three of them, the 3 x 3 tiles all six, each once.
 #[test]
 fn tiles_find_everyone_in_a_group_photo_once() {
-    let Some(dir) = common::models(&[
-        "pose_detection.onnx",
-        "pose_landmark_full.onnx",
-        "face_landmark.onnx",
-        "iris_landmark.onnx",
-    ]) else {
+    let Some(dir) = common::models(&common::PEOPLE) else {
         return;
     };
     let rgb = common::photo("group.jpg");

@@ -7,6 +7,14 @@ use std::path::{Path, PathBuf};
 
 use socialteach_types::Rgb8Image;
 
+/// The models that give people's keypoints: person detector, body landmarks, face mesh, iris.
+pub const PEOPLE: [&str; 4] = [
+    "pose_detection.onnx",
+    "pose_landmark_full.onnx",
+    "face_landmark.onnx",
+    "iris_landmark.onnx",
+];
+
 pub fn models(files: &[&str]) -> Option<PathBuf> {
     let dir = socialteach_perception::models_dir();
     let missing: Vec<&str> = files
