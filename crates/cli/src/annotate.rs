@@ -207,7 +207,7 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
     let text = serde_json::to_string(&dets).map_err(|e| Failure::other(e.to_string()))?;
     std::fs::write(&a.out, text)
         .map_err(|e| Failure::other(format!("{}: {e}", a.out.display())))?;
-    println!(
+    outln!(
         "{}",
         serde_json::json!({
             "frames": picks.len(),

@@ -155,26 +155,6 @@ fn parse_class_weight(s: &str) -> Result<ClassWeight, String> {
     }
 }
 
-/// scikit-learn's `gamma="scale"`: `1 / (n_features * X.var())` over all entries.
-fn gamma_scale(x: &Mat<f64>) -> f64 {
-    let n = (x.nrows() * x.ncols()) as f64;
-    let mean = (0..x.ncols())
-        .flat_map(|j| (0..x.nrows()).map(move |i| (i, j)))
-        .map(|(i, j)| x[(i, j)])
-        .sum::<f64>()
-        / n;
-    let var = (0..x.ncols())
-        .flat_map(|j| (0..x.nrows()).map(move |i| (i, j)))
-        .map(|(i, j)| (x[(i, j)] - mean).powi(2))
-        .sum::<f64>()
-        / n;
-    if var > 0.0 {
-        1.0 / (x.ncols() as f64 * var)
-    } else {
-        1.0
-    }
-}
-
 fn learn_err(data: &Path, e: LearnError) -> Failure {
     match e {
         LearnError::Param { .. } => Failure::bad_input(format!("{e}")),
@@ -248,7 +228,8 @@ fn fit(a: FitArgs) -> Result<(), Failure> {
             } else {
                 (
                     a.c.unwrap_or(1.0),
-                    a.gamma.unwrap_or_else(|| gamma_scale(&x)),
+                    a.gamma
+                        .unwrap_or_else(|| socialteach_learn::kernel::gamma_scale(x.as_ref())),
                 )
             };
             let params = SvmParams {
@@ -355,7 +336,7 @@ fn fit(a: FitArgs) -> Result<(), Failure> {
     };
     model_file::save(&file, &a.out)
         .map_err(|e| Failure::other(format!("{}: cannot write: {e}", a.out.display())))?;
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(&training).unwrap_or_default()
     );
@@ -406,7 +387,7 @@ fn predict(a: PredictArgs) -> Result<(), Failure> {
         let p = prob.as_ref().map_or(String::new(), |p| format!("{}", p[i]));
         out.push_str(&format!("{},{d},{p}\n", coding.write(*d > 0.0)));
     }
-    print!("{out}");
+    out!("{out}");
     if let Some(y) = &table.y {
         let correct = dec.iter().zip(y).filter(|(d, &l)| (**d > 0.0) == l).count();
         eprintln!(

@@ -23,10 +23,12 @@ pub struct DemoArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
-    #[arg(long, default_value = "models/mutual-gaze.json")]
-    mutual_gaze: PathBuf,
-    #[arg(long, default_value = "models/hand-selection.json")]
-    hand_selection: PathBuf,
+    /// Mutual-gaze model (default: the shipped models/mutual-gaze.json, built into the binary).
+    #[arg(long)]
+    mutual_gaze: Option<PathBuf>,
+    /// Hand-selection model (default: the shipped models/hand-selection.json).
+    #[arg(long)]
+    hand_selection: Option<PathBuf>,
     /// Sense-of-agency mode: every robot reaction (speech, looking at or away from the
     /// teacher) comes this many seconds after its cause; the event logs record when.
     #[arg(long, default_value_t = 0.0)]
@@ -80,10 +82,10 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    for m in [&a.mutual_gaze, &a.hand_selection] {
+    for m in [&a.mutual_gaze, &a.hand_selection].into_iter().flatten() {
         if !m.is_file() {
             return Err(Failure::bad_input(format!(
-                "{} not found: run the demo from the repository root, or pass --mutual-gaze / --hand-selection (scripts/train_social_models.sh makes them)",
+                "{} not found: pass the path of a model file (scripts/train_social_models.sh makes them), or leave --mutual-gaze / --hand-selection out for the shipped ones",
                 m.display()
             )));
         }
@@ -183,21 +185,21 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     socialteach_pipeline::report::write(&a.out, &r, &strips, &plots, &traces)
         .map_err(|e| Failure::other(e.to_string()))?;
     for t in socialteach_pipeline::report::tables(&r) {
-        println!("{}\n", t.markdown_text());
+        outln!("{}\n", t.markdown_text());
     }
     let cells = socialteach_pipeline::report::gap_cells(&r);
-    println!(
+    outln!(
         "gap check: ours ahead in {} of the {} cells where the paper shows it ahead by more than 5 points",
         cells.iter().filter(|c| c.ours_ahead()).count(),
         cells.len()
     );
     for c in cells.iter().filter(|c| !c.ours_ahead()) {
         match c.run {
-            Some((d, o)) => println!("  not in {}: baseline {d:.1}, ours {o:.1}", c.cell),
-            None => println!("  not in {}: no result", c.cell),
+            Some((d, o)) => outln!("  not in {}: baseline {d:.1}, ours {o:.1}", c.cell),
+            None => outln!("  not in {}: no result", c.cell),
         }
     }
-    println!(
+    outln!(
         "report: {} and {} ({:.0} s)",
         a.out.join("report.md").display(),
         a.out.join("report.html").display(),

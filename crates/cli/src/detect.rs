@@ -2,18 +2,18 @@
 //! COCO annotations and image folders or sessions.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use socialteach_detect::detector::{ClassData, Runtime};
 use socialteach_detect::features::{ClassicalFeatures, FeatureExtractor};
-use socialteach_detect::proposals::{DepthProposalParams, DepthProposals, GridWindows};
+use socialteach_detect::proposals::DepthOrGrid;
 use socialteach_detect::{DetectorParams, OnlineDetector, ProposalSource, TrainImage, View};
 use socialteach_formats::coco::{CocoGroundTruth, CocoImage};
-use socialteach_formats::session::Session;
-use socialteach_types::{BBox, DepthImage, Intrinsics, Label, Rgb8Image};
+use socialteach_formats::dataset::{read_boxes, ImageSource, SourceImage};
+use socialteach_types::Label;
 
 use crate::Failure;
 
@@ -52,8 +52,9 @@ fn cnn(
     if let Some(c) = shared {
         return Ok(c.clone());
     }
-    let c = socialteach_perception::cnn::Cnn::load(&socialteach_perception::models_dir())
-        .map_err(bad)?;
+    let c =
+        socialteach_perception::cnn::Cnn::from_models(&socialteach_perception::Models::from_env())
+            .map_err(bad)?;
     *shared = Some(c.clone());
     Ok(c)
 }
@@ -64,7 +65,7 @@ impl Parts {
         {
             let mut shared = None;
             let proposals: Box<dyn ProposalSource> = match proposals {
-                Proposals::Depth => Box::new(Proposer::new()?),
+                Proposals::Depth => Box::new(DepthOrGrid::new().map_err(bad)?),
                 Proposals::Cnn => Box::new(
                     cnn(&mut shared)?
                         .proposals(socialteach_perception::cnn::CnnProposalParams::default()),
@@ -83,11 +84,11 @@ impl Parts {
         {
             if features == Features::Cnn || proposals == Proposals::Cnn {
                 return Err(bad(
-                    "the CNN features and proposals need the perception models, and this build was made without them: build with `--features perception` (cargo build --release -p socialteach --features perception), or use --features classical --proposals depth",
+                    "the CNN features and proposals need the perception runtime, which this build was made without (--no-default-features): build the default binary (cargo build --release -p socialteach), or use --features classical --proposals depth",
                 ));
             }
             Ok(Self {
-                proposals: Box::new(Proposer::new()?),
+                proposals: Box::new(DepthOrGrid::new().map_err(bad)?),
                 features: Box::new(ClassicalFeatures::new()),
             })
         }
@@ -146,131 +147,12 @@ pub struct ForgetArgs {
     label: String,
 }
 
-/// Images of one annotations file: a session (with depth) or a folder.
-enum Source {
-    Session(Session),
-    Folder(PathBuf, BTreeMap<u64, CocoImage>),
-}
-
-impl Source {
-    fn open(dir: &Path, gt_images: &[CocoImage]) -> Result<Self, Failure> {
-        if dir.join(socialteach_formats::session::MANIFEST).is_file() {
-            Ok(Source::Session(Session::open(dir).map_err(bad)?))
-        } else if dir.is_dir() {
-            Ok(Source::Folder(
-                dir.to_path_buf(),
-                gt_images.iter().map(|i| (i.id, i.clone())).collect(),
-            ))
-        } else {
-            Err(bad(format!("{}: not a folder", dir.display())))
-        }
+fn view_of(im: &SourceImage) -> View<'_> {
+    View {
+        rgb: &im.rgb,
+        depth: im.depth.as_ref(),
+        intrinsics: &im.intrinsics,
     }
-
-    /// RGB, depth (sessions only) and intrinsics of image `id`.
-    fn load(&self, id: u64) -> Result<(Rgb8Image, Option<DepthImage>, Intrinsics), Failure> {
-        match self {
-            Source::Session(s) => {
-                let idx = s
-                    .manifest
-                    .frames
-                    .iter()
-                    .position(|f| f.id == id)
-                    .ok_or_else(|| bad(format!("{}: no frame with id {id}", s.root().display())))?;
-                let f = s.read_frame(idx).map_err(bad)?;
-                Ok((f.rgb, Some(f.depth), f.intrinsics))
-            }
-            Source::Folder(dir, images) => {
-                let im = images.get(&id).ok_or_else(|| {
-                    bad(format!(
-                        "annotation image_id {id} is not in the COCO images list"
-                    ))
-                })?;
-                let rgb = socialteach_formats::images::read_rgb(
-                    &dir.join(&im.file_name),
-                    Some((im.width, im.height)),
-                )
-                .map_err(bad)?;
-                let k = Intrinsics {
-                    width: im.width,
-                    height: im.height,
-                    cx: f64::from(im.width) / 2.0,
-                    cy: f64::from(im.height) / 2.0,
-                    ..Intrinsics::default()
-                };
-                Ok((rgb, None, k))
-            }
-        }
-    }
-
-    fn ids(&self) -> Vec<u64> {
-        match self {
-            Source::Session(s) => s.manifest.frames.iter().map(|f| f.id).collect(),
-            Source::Folder(_, images) => images.keys().copied().collect(),
-        }
-    }
-}
-
-/// Boxes per (label, image id) of one annotations file.
-type Boxes = BTreeMap<String, BTreeMap<u64, Vec<BBox>>>;
-
-fn read_annotations(path: &Path, dir: &Path) -> Result<(Boxes, Source), Failure> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
-    let is_results = text.trim_start().starts_with('[');
-    let (gt, results) = if is_results {
-        let session_gt = dir.join("ground_truth.json");
-        if !session_gt.is_file() {
-            return Err(bad(format!(
-                "{}: a results file has no category names; {} has no ground_truth.json to take them from",
-                path.display(),
-                dir.display()
-            )));
-        }
-        let gt = CocoGroundTruth::read(&session_gt).map_err(bad)?;
-        let dets = socialteach_eval::read_detections(path, &gt).map_err(bad)?;
-        (gt, Some(dets))
-    } else {
-        (CocoGroundTruth::parse(&text, path).map_err(bad)?, None)
-    };
-    let names: BTreeMap<u64, String> = gt
-        .categories
-        .iter()
-        .map(|c| (c.id, c.name.clone()))
-        .collect();
-    let mut boxes: Boxes = BTreeMap::new();
-    let mut add = |cat: u64, image: u64, b: [f64; 4], i: usize| -> Result<(), Failure> {
-        let name = names.get(&cat).ok_or_else(|| {
-            bad(format!(
-                "{}: annotation {i}: unknown category {cat}",
-                path.display()
-            ))
-        })?;
-        let bb = BBox::from_xywh(b[0], b[1], b[2], b[3])
-            .map_err(|e| bad(format!("{}: annotation {i}: {e}", path.display())))?;
-        boxes
-            .entry(name.clone())
-            .or_default()
-            .entry(image)
-            .or_default()
-            .push(bb);
-        Ok(())
-    };
-    match &results {
-        Some(dets) => {
-            for (i, d) in dets.iter().enumerate() {
-                add(d.category_id, d.image_id, d.bbox, i)?;
-            }
-        }
-        None => {
-            for (i, a) in gt.annotations.iter().enumerate() {
-                if a.iscrowd == 0 {
-                    add(a.category_id, a.image_id, a.bbox, i)?;
-                }
-            }
-        }
-    }
-    let source = Source::open(dir, &gt.images)?;
-    Ok((boxes, source))
 }
 
 fn bar(n: usize, what: &str) -> ProgressBar {
@@ -282,37 +164,6 @@ fn bar(n: usize, what: &str) -> ProgressBar {
     }
     pb.set_message(what.to_string());
     pb
-}
-
-/// Proposals for a view: depth-contrast windows with depth, plain windows without.
-pub struct Proposer {
-    depth: DepthProposals,
-    grid: GridWindows,
-}
-
-impl Proposer {
-    pub fn new() -> Result<Self, Failure> {
-        Ok(Self {
-            depth: DepthProposals::new(DepthProposalParams::default()).map_err(bad)?,
-            grid: GridWindows::default(),
-        })
-    }
-}
-
-impl ProposalSource for Proposer {
-    fn name(&self) -> &'static str {
-        "depth-contrast or grid windows"
-    }
-    fn propose(
-        &mut self,
-        view: &View<'_>,
-    ) -> socialteach_detect::Result<Vec<socialteach_detect::proposals::Proposal>> {
-        if view.depth.is_some() {
-            self.depth.propose(view)
-        } else {
-            self.grid.propose(view)
-        }
-    }
 }
 
 pub fn train(a: TrainArgs) -> Result<(), Failure> {
@@ -342,17 +193,13 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
     let mut per_class: BTreeMap<String, ClassData> = BTreeMap::new();
     let timer = std::time::Instant::now();
     for (ann, dir) in a.annotations.iter().zip(&a.images) {
-        let (boxes, source) = read_annotations(ann, dir)?;
+        let (boxes, source) = read_boxes(ann, dir).map_err(bad)?;
         let n: usize = boxes.values().map(|m| m.len()).sum();
         let pb = bar(n, "features");
         for (label, images) in &boxes {
             for (&id, bs) in images {
-                let (rgb, depth, k) = source.load(id)?;
-                let view = View {
-                    rgb: &rgb,
-                    depth: depth.as_ref(),
-                    intrinsics: &k,
-                };
+                let im = source.load(id).map_err(bad)?;
+                let view = view_of(&im);
                 let mut rt = Runtime {
                     proposals: parts.proposals.as_mut(),
                     features: parts.features.as_mut(),
@@ -393,7 +240,7 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
         "features_s": features_s,
         "train_s": reports.iter().map(|r| r.train_s).sum::<f64>(),
     });
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(&report).map_err(|e| Failure::other(e.to_string()))?
     );
@@ -406,8 +253,8 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
         Some(p) => CocoGroundTruth::read(p).map_err(bad)?.images,
         None => Vec::new(),
     };
-    let source = Source::open(&a.images, &gt_images)?;
-    if let (Source::Folder(..), None) = (&source, &a.coco) {
+    let source = ImageSource::open(&a.images, &gt_images).map_err(bad)?;
+    if let (ImageSource::Folder { .. }, None) = (&source, &a.coco) {
         return Err(bad(format!(
             "{} is not a session: pass --coco with the images list",
             a.images.display()
@@ -415,13 +262,13 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
     }
     // Category ids: as in the ground truth (the session's, or --coco) where it names the
     // class; classes it does not name get ids after its largest, so ids never collide.
-    let mut gt_cats: Vec<(String, u64)> = Vec::new();
-    let gt_path = a.images.join("ground_truth.json");
-    let cat_source = a.coco.clone().or(gt_path.is_file().then_some(gt_path));
-    if let Some(p) = cat_source {
-        let gt = CocoGroundTruth::read(&p).map_err(bad)?;
-        gt_cats = gt.categories.into_iter().map(|c| (c.name, c.id)).collect();
-    }
+    let cat_source = match &a.coco {
+        Some(p) => Some(CocoGroundTruth::read(p).map_err(bad)?),
+        None => source.ground_truth().map_err(bad)?,
+    };
+    let gt_cats: Vec<(String, u64)> = cat_source
+        .map(|gt| gt.categories.into_iter().map(|c| (c.name, c.id)).collect())
+        .unwrap_or_default();
     let mut next = gt_cats.iter().map(|c| c.1).max().unwrap_or(0) + 1;
     let mut cat_ids: BTreeMap<String, u64> = BTreeMap::new();
     for l in model.labels() {
@@ -450,12 +297,8 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
     let mut out = Vec::new();
     let timer = std::time::Instant::now();
     for id in ids {
-        let (rgb, depth, k) = source.load(id)?;
-        let view = View {
-            rgb: &rgb,
-            depth: depth.as_ref(),
-            intrinsics: &k,
-        };
+        let im = source.load(id).map_err(bad)?;
+        let view = view_of(&im);
         let mut rt = Runtime {
             proposals: parts.proposals.as_mut(),
             features: parts.features.as_mut(),
@@ -475,7 +318,7 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
     let text = serde_json::to_string(&out).map_err(|e| Failure::other(e.to_string()))?;
     std::fs::write(&a.out, text)
         .map_err(|e| Failure::other(format!("{}: {e}", a.out.display())))?;
-    println!(
+    outln!(
         "{}",
         json!({"detections": out.len(), "category_ids": cat_ids, "seconds": timer.elapsed().as_secs_f64(), "out": a.out.display().to_string()})
     );
@@ -488,7 +331,7 @@ pub fn forget(a: ForgetArgs) -> Result<(), Failure> {
     model
         .save(&a.model)
         .map_err(|e| Failure::other(e.to_string()))?;
-    println!(
+    outln!(
         "{}",
         json!({"model": a.model.display().to_string(), "classes": model.labels()})
     );

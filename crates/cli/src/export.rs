@@ -182,9 +182,7 @@ fn copy_image(s: &Session, rel: &str, id: u64, dir: &Path) -> Result<String, Fai
 }
 
 fn write_atomic(path: &Path, text: &str) -> Result<(), Failure> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io(path, e))
+    socialteach_types::fs::write_atomic(path, text.as_bytes()).map_err(|e| io(path, e))
 }
 
 pub fn run(a: ExportArgs) -> Result<(), Failure> {
@@ -275,7 +273,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         }
         other => return Err(bad(format!("--format {other}: expected coco or yolo"))),
     };
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(&summary).map_err(|e| Failure::other(e.to_string()))?
     );

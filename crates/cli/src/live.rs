@@ -88,14 +88,14 @@ pub struct RunArgs {
     #[arg(long)]
     model: Option<PathBuf>,
     /// Perceive the people (skeletons, face-70, face embeddings) in each camera image with the
-    /// perception models instead of reading skeleton:i and faces:i (a build with `--features
-    /// perception`).
+    /// perception models instead of reading skeleton:i and faces:i.
     #[arg(long)]
     perceive: bool,
     /// With --perceive: the person detector's tiles (see `socialteach perceive --tiles`).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4))]
     tiles: u32,
-    /// With --perceive: the models' folder (default: $SOCIALTEACH_MODELS or models/perception).
+    /// With --perceive: a folder of converted models (default: $SOCIALTEACH_MODELS, else the
+    /// models built into the binary).
     #[arg(long)]
     models: Option<PathBuf>,
 }
@@ -132,18 +132,14 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
     );
     #[cfg(feature = "perception")]
     let mut perceiver = if a.perceive {
-        Some(crate::perceive::Perceiver::with(
-            a.models.clone(),
-            0.5,
-            a.tiles,
-        )?)
+        Some(crate::perceive::pipeline(a.models.clone(), 0.5, a.tiles)?)
     } else {
         None
     };
     #[cfg(not(feature = "perception"))]
     if a.perceive {
         return Err(Failure::other(
-            "--perceive needs the perception runtime: build with `cargo build --release -p socialteach --features perception`".into(),
+            "--perceive needs the perception runtime, which this build was made without (--no-default-features): build the default binary, `cargo build --release -p socialteach`".into(),
         ));
     }
     #[cfg(feature = "perception")]
@@ -154,7 +150,7 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
     let perceiver_ref: Option<&mut dyn live::PeoplePerceiver> = None;
     let sum = live::run_with(&ns, &mut cues, &config, &stop, perceiver_ref).map_err(bad)?;
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
-    println!("{text}");
+    outln!("{text}");
     Ok(())
 }
 
@@ -203,6 +199,6 @@ pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
     let stop = stop_on_ctrl_c();
     let sum = replay::replay(&ns, &session, &config, &stop).map_err(bad)?;
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
-    println!("{text}");
+    outln!("{text}");
     Ok(())
 }

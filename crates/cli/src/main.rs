@@ -5,6 +5,36 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// Writes to stdout like `print!`, but a reader that has gone away (`socialteach inspect ... |
+/// head`) ends the command quietly instead of a panic; every command prints its summary last,
+/// after its files are written.
+macro_rules! out {
+    ($($t:tt)*) => { $crate::write_stdout(format_args!($($t)*), false) };
+}
+
+/// `println!` with [`out!`]'s handling of a closed stdout.
+macro_rules! outln {
+    ($($t:tt)*) => { $crate::write_stdout(format_args!($($t)*), true) };
+}
+
+/// See [`out!`].
+fn write_stdout(args: std::fmt::Arguments<'_>, newline: bool) {
+    use std::io::Write as _;
+    let mut o = std::io::stdout().lock();
+    let written = o
+        .write_fmt(args)
+        .and_then(|()| if newline { o.write_all(b"\n") } else { Ok(()) })
+        .and_then(|()| o.flush());
+    match written {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        Err(e) => {
+            eprintln!("error: cannot write to stdout: {e}");
+            std::process::exit(1)
+        }
+    }
+}
+
 mod annotate;
 mod classifier;
 mod demo;
@@ -71,7 +101,7 @@ enum Command {
     /// Play a session over YARP as a camera, yarpOpenPose and face embedder, at the recorded
     /// rate, with a scripted teacher who answers the robot's greeting.
     Replay(live::ReplayArgs),
-    /// Recognise a spoken command (16 kHz WAV; build with `--features pocketsphinx`) or parse
+    /// Recognise a spoken command (16 kHz WAV; needs Debian's pocketsphinx) or parse
     /// a typed one; prints the command, the n-best readings and whether the robot would ask
     /// for confirmation, as JSON.
     Speech(speech::SpeechArgs),
@@ -83,8 +113,8 @@ enum Command {
     /// recover the store and resume after the last committed frame.
     Record(record::RecordArgs),
     /// OpenPose-layout skeletons (BODY_25 and face-70) from real images with MediaPipe's
-    /// person detector, pose, face-mesh and iris models, every person found (build with
-    /// `--features perception`); writes NAME_keypoints.json.
+    /// person detector, pose, face-mesh and iris models, every person found; writes
+    /// NAME_keypoints.json and NAME_faces.json.
     Perceive(perceive::PerceiveArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {
@@ -126,7 +156,7 @@ fn inspect(path: PathBuf) -> Result<(), Failure> {
         .map_err(|e| Failure::bad_input(e.to_string()))?;
     let text = serde_json::to_string_pretty(&summary)
         .map_err(|e| Failure::other(format!("cannot print the summary: {e}")))?;
-    println!("{text}");
+    outln!("{text}");
     Ok(())
 }
 
@@ -135,8 +165,15 @@ fn eval(gt: PathBuf, dt: PathBuf) -> Result<(), Failure> {
         socialteach_eval::EvalError::Input(e) => Failure::bad_input(e.to_string()),
         other => Failure::other(other.to_string()),
     })?;
+    if report.ignored_detections > 0 {
+        eprintln!(
+            "note: {} detections of categories that {} does not have were left out, as pycocotools leaves them out",
+            report.ignored_detections,
+            gt.display()
+        );
+    }
     let text = serde_json::to_string_pretty(&report).map_err(|e| Failure::other(e.to_string()))?;
-    println!("{text}");
+    outln!("{text}");
     Ok(())
 }
 

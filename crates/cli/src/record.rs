@@ -90,6 +90,6 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
     )
     .map_err(bad)?;
     store.close().map_err(bad)?;
-    println!("{}", serde_json::json!({ "summary": sum }));
+    outln!("{}", serde_json::json!({ "summary": sum }));
     Ok(())
 }

@@ -97,7 +97,7 @@ pub fn run(a: SimArgs) -> Result<(), Failure> {
             .map_err(|e| Failure::other(e.to_string()))?;
         eprintln!("preview: {}", path.display());
     }
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(&summaries).unwrap_or_default()
     );

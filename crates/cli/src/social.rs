@@ -12,11 +12,12 @@ use socialteach_learn::cv::{leave_groups_out, BinaryMetrics, MetricsSummary};
 use socialteach_learn::Predict;
 use socialteach_social::cue_model::CueReport;
 use socialteach_social::features::N_FEATURES;
-use socialteach_social::session::{cue_samples, read_truth};
+use socialteach_social::session::{cue_samples, frame_faces, read_truth};
+use socialteach_social::shipped::cue_model_or;
 use socialteach_social::teacher::Found;
 use socialteach_social::{
-    CueKind, CueModel, CueTraining, EyeContactParams, HandSelector, MutualGaze, RecognizerParams,
-    SocialCues, TeacherRecognizer, TeacherTracker, TrackerParams,
+    enrol_from_session, CueKind, CueModel, CueTraining, EyeContactParams, HandSelector, MutualGaze,
+    RecognizerParams, SocialCues, TeacherRecognizer, TeacherTracker, TrackerParams,
 };
 
 use crate::Failure;
@@ -144,7 +145,7 @@ pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
     if kind == CueKind::HandSelection && n_groups > a.protocol_test && a.protocol_test > 0 {
         report["protocol"] = protocol(&x, &y, &groups, &a, &training)?;
     }
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(&report).map_err(|e| Failure::other(e.to_string()))?
     );
@@ -203,51 +204,14 @@ pub struct SocialArgs {
     hide_faces_at_object: bool,
 }
 
-/// Embeddings of the frame's skeletons from its truth file; the face embedder of real
-/// recordings is not part of this build, so sessions without truth cannot be run.
+/// Embeddings of the frame's skeletons: its faces file, else its truth file.
 fn faces_of(session: &Session, i: usize, n: usize) -> Result<Vec<Option<Vec<f32>>>, Failure> {
-    match read_truth(session, i).map_err(bad)? {
-        Some(t) => Ok(t.faces(n)),
-        None => Err(bad(format!(
-            "{}: frame {i} has no truth file with face embeddings; computing embeddings from images needs the face model, which this build does not have",
+    frame_faces(session, i, n).map_err(bad)?.ok_or_else(|| {
+        bad(format!(
+            "{}: frame {i} has no face embeddings (no faces file and no truth file); run `socialteach perceive --session` on it",
             session.root().display()
-        ))),
-    }
-}
-
-/// Enrols `name` from every visible face of a session with one person in it.
-pub fn enrol(
-    recognizer: &mut TeacherRecognizer,
-    name: &str,
-    session: &Session,
-) -> Result<Vec<socialteach_social::teacher::RoundReport>, Failure> {
-    let mut rounds = Vec::new();
-    for i in 0..session.len() {
-        let sk = session.read_skeletons(i).map_err(bad)?;
-        if sk.len() > 1 {
-            return Err(bad(format!(
-                "{}: frame {i} has {} people; enrolment needs the teacher alone",
-                session.root().display(),
-                sk.len()
-            )));
-        }
-        for f in faces_of(session, i, sk.len())?.into_iter().flatten() {
-            if let Some(r) = recognizer.add_sample(name, &f).map_err(bad)? {
-                rounds.push(r);
-            }
-        }
-        if recognizer.is_enrolled(name) {
-            break;
-        }
-    }
-    if rounds.is_empty() {
-        return Err(bad(format!(
-            "{}: fewer than {} visible faces: not enough to enrol the teacher",
-            session.root().display(),
-            recognizer.params().batch
-        )));
-    }
-    Ok(rounds)
+        ))
+    })
 }
 
 /// The teacher's enrolment and the cue models, as every command running the cues takes them.
@@ -256,12 +220,13 @@ pub struct CueArgs {
     /// A session of the teacher alone in front of the robot: their visible faces enrol them.
     #[arg(long)]
     pub enrol: PathBuf,
-    /// Mutual-gaze model (`socialteach train-social mutual-gaze`).
-    #[arg(long, default_value = "models/mutual-gaze.json")]
-    pub mutual_gaze: PathBuf,
-    /// Hand-selection model.
-    #[arg(long, default_value = "models/hand-selection.json")]
-    pub hand_selection: PathBuf,
+    /// Mutual-gaze model (`socialteach train-social mutual-gaze`; default: the shipped
+    /// models/mutual-gaze.json, built into the binary).
+    #[arg(long)]
+    pub mutual_gaze: Option<PathBuf>,
+    /// Hand-selection model (default: the shipped models/hand-selection.json).
+    #[arg(long)]
+    pub hand_selection: Option<PathBuf>,
 }
 
 impl CueArgs {
@@ -270,8 +235,8 @@ impl CueArgs {
         load_cues(
             "teacher",
             &self.enrol,
-            &self.mutual_gaze,
-            &self.hand_selection,
+            self.mutual_gaze.as_deref(),
+            self.hand_selection.as_deref(),
         )
     }
 }
@@ -279,15 +244,17 @@ impl CueArgs {
 pub fn load_cues(
     name: &str,
     enrol_session: &Path,
-    mutual_gaze: &Path,
-    hand_selection: &Path,
+    mutual_gaze: Option<&Path>,
+    hand_selection: Option<&Path>,
 ) -> Result<(SocialCues, serde_json::Value), Failure> {
-    let gaze_model = CueModel::load(mutual_gaze, CueKind::MutualGaze).map_err(bad)?;
-    let hand_model = CueModel::load(hand_selection, CueKind::HandSelection).map_err(bad)?;
-    let bank = socialteach_sim::faces::negative_bank(100, 10, 7);
+    let gaze_model = cue_model_or(mutual_gaze, CueKind::MutualGaze).map_err(bad)?;
+    let hand_model = cue_model_or(hand_selection, CueKind::HandSelection).map_err(bad)?;
+    let bank = socialteach_sim::faces::recogniser_negatives();
     let mut recognizer = TeacherRecognizer::new(RecognizerParams::default(), &bank).map_err(bad)?;
     let es = Session::open(enrol_session).map_err(bad)?;
-    let rounds = enrol(&mut recognizer, name, &es)?;
+    let rounds = enrol_from_session(&mut recognizer, name, &es)
+        .map_err(bad)?
+        .rounds;
     let cues = SocialCues {
         teacher_name: name.into(),
         recognizer,
@@ -413,7 +380,7 @@ pub fn run(a: SocialArgs) -> Result<(), Failure> {
         })),
         "seconds": elapsed,
     });
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(&report).map_err(|e| Failure::other(e.to_string()))?
     );

@@ -9,7 +9,8 @@ use crate::Failure;
 
 #[derive(Args)]
 pub struct SpeechArgs {
-    /// A 16 kHz mono 16-bit WAV file to recognise (needs the `pocketsphinx` feature).
+    /// A 16 kHz mono 16-bit WAV file to recognise (needs Debian's libpocketsphinx3 and
+    /// pocketsphinx-en-us).
     #[arg(long, conflicts_with = "text")]
     wav: Option<PathBuf>,
     /// A typed command instead (always available).
@@ -34,7 +35,7 @@ pub fn run(a: SpeechArgs) -> Result<(), Failure> {
         None => Vocabulary::default(),
     };
     if a.grammar {
-        print!("{}", vocab.jsgf());
+        out!("{}", vocab.jsgf());
         return Ok(());
     }
     let out = match (&a.wav, &a.text) {
@@ -46,19 +47,20 @@ pub fn run(a: SpeechArgs) -> Result<(), Failure> {
         (Some(w), None) => recognise(w, &vocab)?,
         _ => return Err(bad("give --wav FILE or --text \"...\" (or --grammar)")),
     };
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(&out).map_err(|e| Failure::other(e.to_string()))?
     );
     Ok(())
 }
 
-#[cfg(feature = "pocketsphinx")]
 fn recognise(w: &std::path::Path, vocab: &Vocabulary) -> Result<serde_json::Value, Failure> {
     use socialteach_speech::sphinx::{ModelPaths, Recognizer};
     let samples = socialteach_speech::wav::read(w).map_err(bad)?;
     let mut r = Recognizer::new(&ModelPaths::default(), vocab).map_err(|e| match e {
         socialteach_speech::SpeechError::Engine(m) => Failure::other(m),
+        // Not installed here: the machine, not the input.
+        e @ socialteach_speech::SpeechError::Missing(_) => Failure::other(e.to_string()),
         other => bad(other),
     })?;
     let t = std::time::Instant::now();
@@ -88,13 +90,4 @@ fn recognise(w: &std::path::Path, vocab: &Vocabulary) -> Result<serde_json::Valu
         "hypothesis": h,
         "next": next,
     }))
-}
-
-#[cfg(not(feature = "pocketsphinx"))]
-fn recognise(_: &std::path::Path, _: &Vocabulary) -> Result<serde_json::Value, Failure> {
-    Err(Failure::other(
-        socialteach_speech::audio_support()
-            .err()
-            .unwrap_or_else(|| "no recogniser".into()),
-    ))
 }

@@ -196,3 +196,56 @@ fn copy_dir(src: &Path, dst: &Path) {
         }
     }
 }
+
+#[test]
+fn folder_of_sessions_names_each_session() {
+    let dir = tempfile::tempdir().unwrap();
+    for rel in ["constrained/mug", "constrained/sugar_box"] {
+        let to = dir.path().join(rel);
+        std::fs::create_dir_all(&to).unwrap();
+        copy_dir(&sample("session-mini"), &to);
+    }
+    let (code, stdout, stderr) = inspect(dir.path());
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["kind"], "sessions_folder");
+    let sessions = v["sessions"].as_array().unwrap();
+    assert_eq!(sessions.len(), 2);
+    assert!(sessions[0]["path"]
+        .as_str()
+        .unwrap()
+        .ends_with("constrained/mug"));
+    assert!(sessions[1]["path"]
+        .as_str()
+        .unwrap()
+        .ends_with("constrained/sugar_box"));
+    // The counts are over both sessions of three frames each.
+    assert_eq!(v["frames"], 6);
+    assert_eq!(v["people_per_frame"].as_array().unwrap().len(), 6);
+    // A folder with neither OpenPose files nor sessions says it looked for both.
+    let empty = tempfile::tempdir().unwrap();
+    let (code, _, stderr) = inspect(empty.path());
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("no OpenPose files (*_keypoints.json), and no sessions (manifest.json)"),
+        "{stderr}"
+    );
+}
+
+/// `socialteach inspect ... | head`: the reader is gone before the summary is written; the
+/// command ends quietly (no panic message, exit code 0), as Unix tools do.
+#[test]
+fn a_closed_pipe_ends_the_command_quietly() {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_socialteach"))
+        .arg("inspect")
+        .arg(sample("session-mini"))
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.is_empty(), "stderr: {stderr}");
+    assert_eq!(out.status.code(), Some(0), "{:?}", out.status);
+}

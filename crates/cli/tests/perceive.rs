@@ -177,5 +177,5 @@ fn perceives_the_people_of_a_recorded_session() {
 fn says_how_to_build_it() {
     let o = run(&["perceive", "--images", ".", "--out", "/tmp/unused"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--features perception"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("build the default binary"));
 }

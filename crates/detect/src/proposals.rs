@@ -224,6 +224,39 @@ impl ProposalSource for DepthProposals {
     }
 }
 
+/// Depth-contrast windows where the view has depth, plain multi-scale windows where it has
+/// none: the proposals of `socialteach train` and `socialteach detect` on sessions and image
+/// folders alike.
+#[derive(Clone, Debug)]
+pub struct DepthOrGrid {
+    pub depth: DepthProposals,
+    pub grid: GridWindows,
+}
+
+impl DepthOrGrid {
+    /// Both with their default parameters.
+    pub fn new() -> Result<Self> {
+        Ok(Self {
+            depth: DepthProposals::new(DepthProposalParams::default())?,
+            grid: GridWindows::default(),
+        })
+    }
+}
+
+impl ProposalSource for DepthOrGrid {
+    fn name(&self) -> &'static str {
+        "depth-contrast or grid windows"
+    }
+
+    fn propose(&mut self, view: &View<'_>) -> Result<Vec<Proposal>> {
+        if view.depth.is_some() {
+            self.depth.propose(view)
+        } else {
+            self.grid.propose(view)
+        }
+    }
+}
+
 /// Plain multi-scale windows (for images without depth), all with score 0.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GridWindows {

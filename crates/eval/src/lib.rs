@@ -4,11 +4,12 @@
 //! ids only warn, a missing `area` is filled from the box) and a bad file must fail with the
 //! field named instead of giving a silently different score.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use socialteach_formats::coco::CocoGroundTruth;
+pub use socialteach_formats::coco::{read_detections, CocoDetection};
 use socialteach_formats::FormatError;
 
 /// Names of the 12 COCO statistics, in pycocotools' `summarize()` order.
@@ -39,16 +40,6 @@ pub enum EvalError {
 
 pub type Result<T> = std::result::Result<T, EvalError>;
 
-/// One detection in the COCO results format.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CocoDetection {
-    pub image_id: u64,
-    pub category_id: u64,
-    /// `[x, y, width, height]`.
-    pub bbox: [f64; 4],
-    pub score: f64,
-}
-
 /// What `socialteach eval` prints.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EvalReport {
@@ -61,51 +52,11 @@ pub struct EvalReport {
     pub map50: f64,
     pub images: usize,
     pub ground_truth_boxes: usize,
+    /// Detections evaluated (those of the ground truth's categories).
     pub detections: usize,
-}
-
-/// Reads and validates a detections file against the ground truth.
-pub fn read_detections(path: &Path, gt: &CocoGroundTruth) -> Result<Vec<CocoDetection>> {
-    let text = std::fs::read_to_string(path).map_err(|e| FormatError::io(path, &e))?;
-    let dets: Vec<CocoDetection> =
-        socialteach_formats::coco::parse_json(&text, path).map_err(|mut e| {
-            e.problem.push_str(
-                " (a detections file is a JSON array of {image_id, category_id, bbox, score})",
-            );
-            e
-        })?;
-    let images: HashSet<u64> = gt.images.iter().map(|i| i.id).collect();
-    let cats: HashSet<u64> = gt.categories.iter().map(|c| c.id).collect();
-    for (i, d) in dets.iter().enumerate() {
-        let here = |f: &str| format!("[{i}].{f}");
-        if !images.contains(&d.image_id) {
-            return Err(FormatError::new(
-                path,
-                here("image_id"),
-                format!("{} is not an image of the ground truth", d.image_id),
-            )
-            .into());
-        }
-        if !cats.contains(&d.category_id) {
-            return Err(FormatError::new(
-                path,
-                here("category_id"),
-                format!("{} is not a category of the ground truth", d.category_id),
-            )
-            .into());
-        }
-        socialteach_formats::coco::check_xywh(&d.bbox)
-            .map_err(|why| FormatError::new(path, here("bbox"), why))?;
-        if !d.score.is_finite() {
-            return Err(FormatError::new(
-                path,
-                here("score"),
-                format!("{} is not a finite score", d.score),
-            )
-            .into());
-        }
-    }
-    Ok(dets)
+    /// Detections of categories the ground truth does not have, left out as pycocotools
+    /// leaves them out (it evaluates the ground truth's categories only).
+    pub ignored_detections: usize,
 }
 
 /// Validates both files and evaluates.
@@ -124,7 +75,8 @@ pub fn evaluate_files(gt_path: &Path, dt_path: &Path) -> Result<EvalReport> {
         )
         .into());
     }
-    let dets = read_detections(dt_path, &gt)?;
+    let (dets, ignored_detections) =
+        socialteach_formats::coco::read_detections_of_gt_categories(dt_path, &gt)?;
     let coco_gt =
         hotcoco::coco::COCO::new(gt_path).map_err(|e| EvalError::Evaluator(e.to_string()))?;
     let report_empty = dets.is_empty();
@@ -136,8 +88,20 @@ pub fn evaluate_files(gt_path: &Path, dt_path: &Path) -> Result<EvalReport> {
         .map(|c| (c.id, c.name.as_str()))
         .collect();
     if !report_empty {
+        // The validated detections, not the file again: those of other categories are left
+        // out here, which is what pycocotools' evaluation does with them.
+        let anns = dets
+            .iter()
+            .map(|d| hotcoco::types::Annotation {
+                image_id: d.image_id,
+                category_id: d.category_id,
+                bbox: Some(d.bbox),
+                score: Some(d.score),
+                ..Default::default()
+            })
+            .collect();
         let coco_dt = coco_gt
-            .load_res(dt_path)
+            .load_res_anns(anns)
             .map_err(|e| EvalError::Evaluator(e.to_string()))?;
         let mut ev =
             hotcoco::detection::COCOeval::new(coco_gt, coco_dt, hotcoco::params::IouType::Bbox);
@@ -186,5 +150,6 @@ pub fn evaluate_files(gt_path: &Path, dt_path: &Path) -> Result<EvalReport> {
         images: gt.images.len(),
         ground_truth_boxes: gt.annotations.len(),
         detections: dets.len(),
+        ignored_detections,
     })
 }

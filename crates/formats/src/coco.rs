@@ -213,3 +213,77 @@ mod tests {
         assert!(e(GOOD[..50].to_string()).contains("truncated JSON"));
     }
 }
+
+/// One detection in the COCO results format.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CocoDetection {
+    pub image_id: u64,
+    pub category_id: u64,
+    /// `[x, y, width, height]`.
+    pub bbox: [f64; 4],
+    pub score: f64,
+}
+
+/// Reads and validates a detections file against the ground truth; a detection of a category
+/// the ground truth lacks is an error.
+pub fn read_detections(path: &Path, gt: &CocoGroundTruth) -> Result<Vec<CocoDetection>> {
+    read_detections_with(path, gt, false).map(|(d, _)| d)
+}
+
+/// Reads and validates a detections file for evaluation, as pycocotools evaluates it: the
+/// detections of the ground truth's categories, and how many detections of other categories
+/// were left out (everything else is validated as by [`read_detections`]).
+pub fn read_detections_of_gt_categories(
+    path: &Path,
+    gt: &CocoGroundTruth,
+) -> Result<(Vec<CocoDetection>, usize)> {
+    read_detections_with(path, gt, true)
+}
+
+fn read_detections_with(
+    path: &Path,
+    gt: &CocoGroundTruth,
+    leave_out_other_categories: bool,
+) -> Result<(Vec<CocoDetection>, usize)> {
+    let text = read_text(path)?;
+    let dets: Vec<CocoDetection> = parse_json(&text, path).map_err(|mut e| {
+        e.problem.push_str(
+            " (a detections file is a JSON array of {image_id, category_id, bbox, score})",
+        );
+        e
+    })?;
+    let images: HashSet<u64> = gt.images.iter().map(|i| i.id).collect();
+    let cats: HashSet<u64> = gt.categories.iter().map(|c| c.id).collect();
+    for (i, d) in dets.iter().enumerate() {
+        let here = |f: &str| format!("[{i}].{f}");
+        if !images.contains(&d.image_id) {
+            return Err(FormatError::new(
+                path,
+                here("image_id"),
+                format!("{} is not an image of the ground truth", d.image_id),
+            ));
+        }
+        if !cats.contains(&d.category_id) && !leave_out_other_categories {
+            return Err(FormatError::new(
+                path,
+                here("category_id"),
+                format!("{} is not a category of the ground truth", d.category_id),
+            ));
+        }
+        check_xywh(&d.bbox).map_err(|why| FormatError::new(path, here("bbox"), why))?;
+        if !d.score.is_finite() {
+            return Err(FormatError::new(
+                path,
+                here("score"),
+                format!("{} is not a finite score", d.score),
+            ));
+        }
+    }
+    let before = dets.len();
+    let kept: Vec<CocoDetection> = dets
+        .into_iter()
+        .filter(|d| cats.contains(&d.category_id))
+        .collect();
+    let left_out = before - kept.len();
+    Ok((kept, left_out))
+}

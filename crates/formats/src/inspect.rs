@@ -13,7 +13,7 @@ use crate::{openpose, yarp_openpose};
 /// What `inspect` found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
-    /// `openpose_json`, `openpose_folder`, `yarp_bottle` or `session`.
+    /// `openpose_json`, `openpose_folder`, `yarp_bottle`, `session` or `sessions_folder`.
     pub kind: &'static str,
     pub path: String,
     pub frames: usize,
@@ -24,6 +24,9 @@ pub struct Summary {
     /// Sessions only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub session: Option<SessionSummary>,
+    /// A folder of sessions: each session's summary (the counts above are over all of them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sessions: Option<Vec<Summary>>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -46,7 +49,23 @@ pub fn inspect(path: &Path) -> Result<Summary> {
         if path.join(MANIFEST).is_file() {
             return inspect_session(path);
         }
-        let files = openpose::list_folder(path)?;
+        let files = match openpose::list_folder(path) {
+            Ok(files) => files,
+            Err(no_openpose) => {
+                let sessions = find_sessions(path, SESSION_SEARCH_DEPTH)?;
+                if sessions.is_empty() {
+                    return Err(FormatError::new(
+                        path,
+                        "(folder)",
+                        format!(
+                            "{}, and no sessions ({MANIFEST}) in it or up to {SESSION_SEARCH_DEPTH} folders below",
+                            no_openpose.problem.trim_end_matches(" in this folder")
+                        ),
+                    ));
+                }
+                return inspect_sessions(path, &sessions);
+            }
+        };
         let frames = files
             .iter()
             .map(|f| openpose::read_file(f))
@@ -68,6 +87,56 @@ pub fn inspect(path: &Path) -> Result<Summary> {
         let frames = yarp_openpose::read_file(path)?;
         Ok(summary("yarp_bottle", path, &frames, None))
     }
+}
+
+/// How many folders deep `inspect` looks for sessions in a folder that is not one (the demo
+/// writes `sessions/SCENARIO/OBJECT/METHOD/`).
+pub const SESSION_SEARCH_DEPTH: usize = 4;
+
+/// The session folders at or below `dir`, down to `depth` levels, in path order.
+fn find_sessions(dir: &Path, depth: usize) -> Result<Vec<std::path::PathBuf>> {
+    let mut out = Vec::new();
+    if dir.join(MANIFEST).is_file() {
+        out.push(dir.to_path_buf());
+        return Ok(out);
+    }
+    if depth == 0 {
+        return Ok(out);
+    }
+    let mut subdirs = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| FormatError::io(dir, &e))? {
+        let entry = entry.map_err(|e| FormatError::io(dir, &e))?;
+        if entry.file_type().is_ok_and(|t| t.is_dir()) {
+            subdirs.push(entry.path());
+        }
+    }
+    subdirs.sort();
+    for d in subdirs {
+        out.extend(find_sessions(&d, depth - 1)?);
+    }
+    Ok(out)
+}
+
+fn inspect_sessions(dir: &Path, sessions: &[std::path::PathBuf]) -> Result<Summary> {
+    let each = sessions
+        .iter()
+        .map(|s| inspect_session(s))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Summary {
+        kind: "sessions_folder",
+        path: dir.display().to_string(),
+        frames: each.iter().map(|s| s.frames).sum(),
+        people_per_frame: each
+            .iter()
+            .flat_map(|s| s.people_per_frame.clone())
+            .collect(),
+        keypoints_per_person: each
+            .iter()
+            .flat_map(|s| s.keypoints_per_person.clone())
+            .collect(),
+        session: None,
+        sessions: Some(each),
+    })
 }
 
 fn inspect_session(dir: &Path) -> Result<Summary> {
@@ -152,5 +221,6 @@ fn summary(
             .map(|people| people.iter().map(|s| s.count_detected(0.0)).collect())
             .collect(),
         session,
+        sessions: None,
     }
 }

@@ -6,10 +6,14 @@
 //! - [`openpose`]: OpenPose `*_keypoints.json` (read and write).
 //! - [`yarp_openpose`]: the text form of yarpOpenPose's `target:o` bottle.
 //! - [`images`]: RGB PNG/JPEG, 16-bit millimetre depth PNG (RealSense), Ho3D depth PNG.
+//! - [`coco`]: COCO ground truth and results files, validated.
+//! - [`dataset`]: labelled images for the detector (a session or an image folder, boxes per
+//!   class).
 //! - [`session`]: the on-disk session folder (see `docs/session-format.md`).
 //! - [`inspect`]: validation summaries behind `socialteach inspect`.
 
 pub mod coco;
+pub mod dataset;
 mod error;
 pub mod images;
 pub mod inspect;

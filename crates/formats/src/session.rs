@@ -391,6 +391,14 @@ pub struct SessionWriter {
     manifest: Manifest,
 }
 
+/// Writes a faces file: `{"embeddings": [[128 values] or null, ...]}`, one entry per skeleton
+/// of the frame's keypoint file, in its order (`null`: no face seen).
+pub fn write_faces(path: &Path, embeddings: &[Option<Vec<f32>>]) -> Result<()> {
+    let text = serde_json::to_string(&serde_json::json!({ "embeddings": embeddings }))
+        .map_err(|e| FormatError::new(path, "(json)", e.to_string()))?;
+    write_atomic(path, text.as_bytes())
+}
+
 impl SessionWriter {
     /// Creates `dir` (which must not already hold a session) with its sub-folders.
     pub fn create(
@@ -503,9 +511,7 @@ impl SessionWriter {
         let rel = format!("faces/{:06}.json", entry.id);
         let path = self.root.join(&rel);
         create_parent(&path)?;
-        let text = serde_json::to_string(&serde_json::json!({ "embeddings": embeddings }))
-            .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
-        write_atomic(&path, text.as_bytes())?;
+        write_faces(&path, embeddings)?;
         entry.faces = Some(rel);
         Ok(())
     }

@@ -72,17 +72,12 @@ pub struct Store {
 const SUBDIRS: [&str; 3] = ["rgb", "depth", "skeletons"];
 
 fn sync_dir(dir: &Path) -> Result<()> {
-    File::open(dir)
-        .and_then(|d| d.sync_all())
-        .map_err(|e| FormatError::io(dir, &e))
+    socialteach_types::fs::sync_dir(dir).map_err(|e| FormatError::io(dir, &e))
 }
 
 /// Moves a finished temporary file into place durably.
 fn publish(tmp: &Path, path: &Path) -> Result<()> {
-    File::open(tmp)
-        .and_then(|f| f.sync_all())
-        .and_then(|_| std::fs::rename(tmp, path))
-        .map_err(|e| FormatError::io(path, &e))
+    socialteach_types::fs::persist(tmp, path).map_err(|e| FormatError::io(path, &e))
 }
 
 impl Store {

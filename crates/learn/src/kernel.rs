@@ -335,8 +335,34 @@ pub fn squared_distances(x: MatRef<'_, f64>, par: Par) -> Mat<f64> {
     d
 }
 
+/// scikit-learn's `gamma="scale"`: `1 / (n_features * X.var())`, the variance over every entry
+/// of `x` (one sample per row); 1 when `x` has no spread.
+pub fn gamma_scale(x: MatRef<'_, f64>) -> f64 {
+    let n = (x.nrows() * x.ncols()) as f64;
+    let entries = || (0..x.ncols()).flat_map(move |j| (0..x.nrows()).map(move |i| x[(i, j)]));
+    let mean = entries().sum::<f64>() / n;
+    let var = entries().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    if var > 0.0 {
+        1.0 / (x.ncols() as f64 * var)
+    } else {
+        1.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn gamma_scale_is_scikit_learns() {
+        // X = [[1, 2], [3, 5], [0, 4]]: mean 2.5, X.var() = 17.5 / 6, so
+        // 1 / (X.shape[1] * X.var()) = 6 / 35 (numpy: 0.17142857142857143).
+        let x = faer::mat![[1.0, 2.0], [3.0, 5.0], [0.0, 4.0]];
+        assert!((super::gamma_scale(x.as_ref()) - 6.0 / 35.0).abs() < 1e-15);
+        assert_eq!(
+            super::gamma_scale(faer::Mat::<f64>::ones(3, 2).as_ref()),
+            1.0
+        );
+    }
+
     use super::*;
 
     #[test]

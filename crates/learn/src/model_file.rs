@@ -93,16 +93,9 @@ pub fn check_header(
     Ok(())
 }
 
-/// Writes `text` to `path` atomically: a temporary file beside it, fsync, rename.
+/// Writes `text` to `path` atomically and durably ([`socialteach_types::fs::write_atomic`]).
 pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
-    use std::io::Write as _;
-    let tmp = path.with_extension("tmp");
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
+    socialteach_types::fs::write_atomic(path, text.as_bytes())
 }
 
 /// Parses model file text, checking format and version first.

@@ -75,9 +75,14 @@ fn detect_err(e: crate::PerceptionError) -> DetectError {
 impl Cnn {
     /// Loads `centernet.onnx` from `dir`.
     pub fn load(dir: &Path) -> Result<Self> {
+        Self::from_models(&crate::Models::Dir(dir.to_path_buf()))
+    }
+
+    /// Loads `centernet.onnx` of `models`.
+    pub fn from_models(models: &crate::Models) -> Result<Self> {
         Ok(Self {
             shared: Rc::new(Shared {
-                net: ObjectNet::load(dir)?,
+                net: ObjectNet::from_models(models)?,
                 last: RefCell::new(None),
                 runs: RefCell::new(0),
             }),

@@ -57,8 +57,13 @@ pub fn distance(a: &[f32], b: &[f32]) -> f32 {
 impl FaceEmbedder {
     /// Loads `face_recognition.onnx` from `dir`.
     pub fn load(dir: &Path) -> Result<Self> {
+        Self::from_models(&crate::Models::Dir(dir.to_path_buf()))
+    }
+
+    /// Loads `face_recognition.onnx` of `models`.
+    pub fn from_models(models: &crate::Models) -> Result<Self> {
         Ok(Self {
-            plan: runtime::load(&dir.join("face_recognition.onnx"))?,
+            plan: runtime::load_named(models, "face_recognition.onnx")?,
         })
     }
 

@@ -95,9 +95,14 @@ impl std::fmt::Debug for FaceModel {
 impl FaceModel {
     /// Loads `face_landmark.onnx` and `iris_landmark.onnx` from `dir`.
     pub fn load(dir: &Path) -> Result<Self> {
+        Self::from_models(&crate::Models::Dir(dir.to_path_buf()))
+    }
+
+    /// Loads `face_landmark.onnx` and `iris_landmark.onnx` of `models`.
+    pub fn from_models(models: &crate::Models) -> Result<Self> {
         Ok(Self {
-            mesh: runtime::load(&dir.join("face_landmark.onnx"))?,
-            iris: runtime::load(&dir.join("iris_landmark.onnx"))?,
+            mesh: runtime::load_named(models, "face_landmark.onnx")?,
+            iris: runtime::load_named(models, "iris_landmark.onnx")?,
         })
     }
 

@@ -15,12 +15,20 @@
 //!
 //! - [`objects`] (feature `onnx`): MobileNetV3-CenterNet (COCO) for region proposals and RoI
 //!   features, and [`cnn`]: those as the detector's `ProposalSource` and `FeatureExtractor`.
+//!
+//! - [`people`] (feature `onnx`): the whole people pipeline (detector, pose, face, embedding, a
+//!   thread per person, per-stage timings), the loop's [`PeoplePerceiver`]; [`batch`]: it over
+//!   an image folder or a session; [`draw`]: skeletons drawn on their image.
 
+#[cfg(feature = "onnx")]
+pub mod batch;
 pub mod blazepose;
 #[cfg(feature = "onnx")]
 pub mod cnn;
 #[cfg(feature = "onnx")]
 mod crop;
+#[cfg(feature = "onnx")]
+pub mod draw;
 #[cfg(feature = "onnx")]
 pub mod embed;
 #[cfg(feature = "onnx")]
@@ -28,23 +36,87 @@ pub mod face;
 #[cfg(feature = "onnx")]
 pub mod objects;
 #[cfg(feature = "onnx")]
+pub mod people;
+#[cfg(feature = "onnx")]
 pub mod persons;
 #[cfg(feature = "onnx")]
 pub mod pose;
 #[cfg(feature = "onnx")]
 mod runtime;
+#[cfg(feature = "shipped-models")]
+pub mod shipped;
 
 use std::path::PathBuf;
 
+use socialteach_types::{Rgb8Image, Skeleton};
+
 #[derive(Debug, thiserror::Error)]
 pub enum PerceptionError {
+    /// A model file that is missing or cannot be run.
     #[error("{path}: {message}")]
     Model { path: String, message: String },
+    /// An input image, folder or parameter that cannot be used.
     #[error("{0}")]
     Input(String),
+    /// An input file (image, session) that cannot be read.
+    #[error(transparent)]
+    Read(#[from] socialteach_formats::FormatError),
+    /// An output file that cannot be written.
+    #[error("cannot write: {0}")]
+    Write(#[source] socialteach_formats::FormatError),
+    /// An output file or folder that cannot be written.
+    #[error("{path}: {message}")]
+    Io { path: String, message: String },
+}
+
+impl PerceptionError {
+    /// Whether the error is about what was given (input, models) rather than about writing the
+    /// output.
+    pub fn is_input(&self) -> bool {
+        !matches!(self, PerceptionError::Write(_) | PerceptionError::Io { .. })
+    }
 }
 
 pub type Result<T> = std::result::Result<T, PerceptionError>;
+
+/// Skeletons (BODY_25 with face-70) and their face embeddings (`None` without a face).
+pub type People = (Vec<Skeleton>, Vec<Option<Vec<f32>>>);
+
+/// The people in a camera image: what the teaching loop needs from perception when it is fed
+/// camera images only (`socialteach run --perceive`). [`people::PeoplePipeline`] is the
+/// implementation of the pretrained models.
+pub trait PeoplePerceiver {
+    fn people(&mut self, rgb: &Rgb8Image) -> Result<People>;
+}
+
+/// Where the perception models come from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Models {
+    /// Built into the binary (feature `shipped-models`).
+    Shipped,
+    /// A folder of converted models (`scripts/convert-models` writes them).
+    Dir(PathBuf),
+}
+
+impl Models {
+    /// `$SOCIALTEACH_MODELS` if set; else the models built into the binary where this build has
+    /// them; else the repository's `models/perception/`.
+    pub fn from_env() -> Self {
+        match std::env::var_os("SOCIALTEACH_MODELS") {
+            Some(dir) => Models::Dir(PathBuf::from(dir)),
+            None if cfg!(feature = "shipped-models") => Models::Shipped,
+            None => Models::Dir(models_dir()),
+        }
+    }
+
+    /// Where a model comes from, for messages.
+    pub fn describe(&self) -> String {
+        match self {
+            Models::Shipped => "the models built into this binary".into(),
+            Models::Dir(d) => d.display().to_string(),
+        }
+    }
+}
 
 /// Where the converted models are: `$SOCIALTEACH_MODELS` if set, else the repository's
 /// `models/perception/`.

@@ -159,8 +159,13 @@ pub struct ObjectBox {
 impl ObjectNet {
     /// Loads `centernet.onnx` from `dir`.
     pub fn load(dir: &Path) -> Result<Self> {
+        Self::from_models(&crate::Models::Dir(dir.to_path_buf()))
+    }
+
+    /// Loads `centernet.onnx` of `models`.
+    pub fn from_models(models: &crate::Models) -> Result<Self> {
         Ok(Self {
-            plan: runtime::load(&dir.join("centernet.onnx"))?,
+            plan: runtime::load_named(models, "centernet.onnx")?,
         })
     }
 

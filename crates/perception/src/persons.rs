@@ -84,12 +84,24 @@ fn iou(a: (f32, f32, f32, f32), b: (f32, f32, f32, f32)) -> f32 {
 impl PersonDetector {
     /// Loads `pose_detection.onnx` from `path`.
     pub fn load(path: &Path) -> Result<Self> {
-        Ok(Self {
-            plan: runtime::load(path)?,
+        Ok(Self::with_plan(runtime::load(path)?))
+    }
+
+    /// Loads `pose_detection.onnx` of `models`.
+    pub fn from_models(models: &crate::Models) -> Result<Self> {
+        Ok(Self::with_plan(runtime::load_named(
+            models,
+            "pose_detection.onnx",
+        )?))
+    }
+
+    fn with_plan(plan: runtime::Plan) -> Self {
+        Self {
+            plan,
             anchors: anchors(),
             min_score: 0.5,
             nms_iou: 0.3,
-        })
+        }
     }
 
     /// The people in `rgb`, best first: the detector on the whole image, letterboxed.

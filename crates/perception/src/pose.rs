@@ -42,6 +42,13 @@ impl PoseModel {
         })
     }
 
+    /// Loads `pose_landmark_full.onnx` of `models`.
+    pub fn from_models(models: &crate::Models) -> Result<Self> {
+        Ok(Self {
+            plan: runtime::load_named(models, "pose_landmark_full.onnx")?,
+        })
+    }
+
     /// The pose of the one person in `rgb`: the whole image letterboxed (centred, black
     /// borders).
     pub fn run(&self, rgb: &Rgb8Image) -> Result<Pose> {

@@ -27,6 +27,36 @@ pub(crate) fn load(path: &Path) -> Result<Plan> {
         .map_err(|e| err(format!("{e:#}")))
 }
 
+/// Loads and optimises the model file `name` of `models`.
+pub(crate) fn load_named(models: &crate::Models, name: &str) -> Result<Plan> {
+    match models {
+        crate::Models::Dir(dir) => load(&dir.join(name)),
+        crate::Models::Shipped => shipped_plan(name),
+    }
+}
+
+#[cfg(feature = "shipped-models")]
+fn shipped_plan(name: &str) -> Result<Plan> {
+    let err = |m: String| PerceptionError::Model {
+        path: format!("(shipped) {name}"),
+        message: m,
+    };
+    let bytes = crate::shipped::bytes(name).ok_or_else(|| err("not a shipped model".into()))?;
+    tract_onnx::onnx()
+        .model_for_read(&mut std::io::Cursor::new(bytes))
+        .and_then(|m| m.into_optimized())
+        .and_then(|m| m.into_runnable())
+        .map_err(|e| err(format!("{e:#}")))
+}
+
+#[cfg(not(feature = "shipped-models"))]
+fn shipped_plan(name: &str) -> Result<Plan> {
+    Err(PerceptionError::Model {
+        path: format!("(shipped) {name}"),
+        message: "this build has no models built in (feature shipped-models): give a models folder (--models or SOCIALTEACH_MODELS)".into(),
+    })
+}
+
 /// Runs `plan` on one `n` x `n` x 3 NHWC image; every output flattened. `what` names the model
 /// in errors.
 pub(crate) fn run(plan: &Plan, data: Vec<f32>, n: u32, what: &str) -> Result<Vec<Vec<f32>>> {

@@ -24,7 +24,7 @@ use socialteach_formats::session::Session;
 use socialteach_sim::objects::{ObjectModel, Size, OBJECTS};
 use socialteach_sim::{simulate, Scenario, SimConfig};
 use socialteach_social::{
-    CueKind, CueModel, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
+    CueKind, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
     TeacherRecognizer, TeacherTracker, TrackerParams,
 };
 use socialteach_types::{BBox, Hand, Label};
@@ -56,8 +56,10 @@ pub struct DemoConfig {
     pub quick: bool,
     pub seed: u64,
     pub threads: usize,
-    pub mutual_gaze_model: PathBuf,
-    pub hand_selection_model: PathBuf,
+    /// The mutual-gaze model file (`None`: the shipped one).
+    pub mutual_gaze_model: Option<PathBuf>,
+    /// The hand-selection model file (`None`: the shipped one).
+    pub hand_selection_model: Option<PathBuf>,
     /// Sense-of-agency mode: delay of every robot reaction, seconds.
     #[serde(default)]
     pub reaction_delay_s: f64,
@@ -283,9 +285,15 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
 
     // 2. Social cues, enrolment from the constrained sequences.
     let clock = std::time::Instant::now();
-    let gaze_model = CueModel::load(&config.mutual_gaze_model, CueKind::MutualGaze)?;
-    let hand_model = CueModel::load(&config.hand_selection_model, CueKind::HandSelection)?;
-    let bank = socialteach_sim::faces::negative_bank(100, 10, 7);
+    let gaze_model = socialteach_social::shipped::cue_model_or(
+        config.mutual_gaze_model.as_deref(),
+        CueKind::MutualGaze,
+    )?;
+    let hand_model = socialteach_social::shipped::cue_model_or(
+        config.hand_selection_model.as_deref(),
+        CueKind::HandSelection,
+    )?;
+    let bank = socialteach_sim::faces::recogniser_negatives();
     let batch = if config.quick { 40 } else { 300 };
     let mut recognizer = TeacherRecognizer::new(
         RecognizerParams {

@@ -51,12 +51,11 @@ pub(crate) fn yarp_err(e: socialteach_yarp::Error) -> PipelineError {
     PipelineError::Input(format!("yarp: {e}"))
 }
 
-/// Writes JSON to a temporary file beside `path`, then renames it over `path`.
+/// Writes JSON atomically and durably ([`socialteach_types::fs::write_atomic`]).
 pub fn write_json_atomic(path: &std::path::Path, v: &serde_json::Value) -> Result<()> {
     let text = serde_json::to_string_pretty(v).map_err(|e| PipelineError::io(path, e))?;
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, text).map_err(|e| PipelineError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| PipelineError::io(path, e))
+    socialteach_types::fs::write_atomic(path, text.as_bytes())
+        .map_err(|e| PipelineError::io(path, e))
 }
 
 pub type Result<T> = std::result::Result<T, PipelineError>;

@@ -351,14 +351,7 @@ impl Learner for LiveLearner {
     }
 }
 
-/// Skeletons (BODY_25 with face-70) and their face embeddings (one per skeleton, `None`
-/// without a face).
-pub type People = (Vec<Skeleton>, Vec<Option<Vec<f32>>>);
-
-/// The people in a camera image: the perception models, for a loop fed images only.
-pub trait PeoplePerceiver {
-    fn people(&mut self, rgb: &Rgb8Image) -> std::result::Result<People, String>;
-}
+pub use socialteach_perception::{People, PeoplePerceiver};
 
 /// Opens the ports, runs until `stop` is set (or a configured limit), writes what it did.
 pub fn run(
@@ -646,7 +639,7 @@ fn run_loop(
         while let Some(m) = inputs.speech.read(Duration::ZERO).map_err(yarp_err)? {
             let (text, confidence) = m.bottle().map(|v| speech_of(&v)).unwrap_or_default();
             sum.heard.push(text.clone());
-            match Command::parse(&text) {
+            match crate::machine::parse_command(&text) {
                 Some(command) => pending.push_back(Utterance {
                     command,
                     speaker: Speaker::Unknown,

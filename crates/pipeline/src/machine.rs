@@ -20,49 +20,14 @@ use socialteach_types::Hand;
 /// What the robot says when it engages with the teacher (a scripted teacher waits for it).
 pub const GREETING: &str = "Hello! I am listening.";
 
-/// A command, from speech or typed.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(tag = "command", content = "label", rename_all = "snake_case")]
-pub enum Command {
-    /// "this is the X" / "have a look at this X".
-    ThisIs(String),
-    /// "what is this?"
-    WhatIsThis,
-    /// "forget the X".
-    Forget(String),
-    /// "forget all objects".
-    ForgetAll,
-    /// "where is the X".
-    WhereIs(String),
-    /// "yes": an answer to a confirmation question (ignored otherwise).
-    Yes,
-    /// "no".
-    No,
-}
+/// A command, from speech or typed: the one grammar every channel shares.
+pub use socialteach_speech::Command;
 
-impl Command {
-    /// Parses the iCub demos' phrases with the grammar every channel shares
-    /// (`socialteach_speech::command`; case and punctuation ignored, labels may be spoken
-    /// with spaces for underscores). "I am NAME" is not a command of the loop: it gives
-    /// `None` here.
-    pub fn parse(text: &str) -> Option<Command> {
-        socialteach_speech::parse(text).and_then(Command::from_speech)
-    }
-
-    /// The loop's command for a parsed or recognised one.
-    pub fn from_speech(c: socialteach_speech::Command) -> Option<Command> {
-        use socialteach_speech::Command as S;
-        match c {
-            S::ThisIs(l) => Some(Command::ThisIs(l)),
-            S::WhatIsThis => Some(Command::WhatIsThis),
-            S::Forget(l) => Some(Command::Forget(l)),
-            S::ForgetAll => Some(Command::ForgetAll),
-            S::WhereIs(l) => Some(Command::WhereIs(l)),
-            S::Yes => Some(Command::Yes),
-            S::No => Some(Command::No),
-            S::IAm(_) => None,
-        }
-    }
+/// Parses the iCub demos' phrases with the grammar every channel shares
+/// (`socialteach_speech::command`; case and punctuation ignored, labels may be spoken with
+/// spaces for underscores). "I am NAME" is not acted on by the loop: it gives `None` here.
+pub fn parse_command(text: &str) -> Option<Command> {
+    socialteach_speech::parse(text).filter(|c| !matches!(c, Command::IAm(_)))
 }
 
 /// Who spoke.
@@ -517,6 +482,12 @@ impl Machine {
                 Some(Command::Yes | Command::No) => {
                     self.note(t, "yes / no with no question asked: ignored");
                 }
+                Some(Command::IAm(_)) => {
+                    self.note(
+                        t,
+                        "\"I am NAME\": the loop does not enrol by speech: ignored",
+                    );
+                }
                 None => {
                     if t - since_s >= p.engaged_timeout_s {
                         self.go(t, State::Idle, "no command: timeout");
@@ -781,19 +752,19 @@ mod tests {
     #[test]
     fn parses_the_demo_phrases() {
         assert_eq!(
-            Command::parse("This is the mustard bottle."),
+            parse_command("This is the mustard bottle."),
             Some(Command::ThisIs("mustard_bottle".into()))
         );
-        assert_eq!(Command::parse("what is this?"), Some(Command::WhatIsThis));
+        assert_eq!(parse_command("what is this?"), Some(Command::WhatIsThis));
         assert_eq!(
-            Command::parse("Forget all objects"),
+            parse_command("Forget all objects"),
             Some(Command::ForgetAll)
         );
         assert_eq!(
-            Command::parse("where is the 025_mug"),
+            parse_command("where is the 025_mug"),
             Some(Command::WhereIs("025_mug".into()))
         );
-        assert_eq!(Command::parse("this is the "), None);
-        assert_eq!(Command::parse("hello robot"), None);
+        assert_eq!(parse_command("this is the "), None);
+        assert_eq!(parse_command("hello robot"), None);
     }
 }

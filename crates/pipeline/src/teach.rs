@@ -6,7 +6,6 @@ use serde::{Deserialize, Serialize};
 use socialteach_annotate::distance::{DispBlobber, DispBlobberParams};
 use socialteach_annotate::hand::{extract, HandParams};
 use socialteach_annotate::quality::{Implausible, QualityFilter, QualityParams};
-use socialteach_social::session::read_truth;
 use socialteach_social::SocialCues;
 use socialteach_types::skeleton::body;
 use socialteach_types::{BBox, Frame, Hand, Skeleton};
@@ -202,15 +201,11 @@ impl FrameSource for socialteach_formats::session::Session {
         let sk = self.read_skeletons(i)?;
         // Embeddings from a faces file (`socialteach perceive --session`), else the simulator's
         // truth file.
-        let faces = match (self.read_faces(i)?, read_truth(self, i)?) {
-            (Some(faces), _) => faces,
-            (None, Some(t)) => t.faces(sk.len()),
-            (None, None) => {
-                return Err(PipelineError::Input(format!(
-                    "{}: frame {i} has no face embeddings (no faces file and no truth file); run `socialteach perceive --session` on it (build with --features perception)",
-                    self.root().display()
-                )))
-            }
+        let Some(faces) = socialteach_social::session::frame_faces(self, i, sk.len())? else {
+            return Err(PipelineError::Input(format!(
+                "{}: frame {i} has no face embeddings (no faces file and no truth file); run `socialteach perceive --session` on it",
+                self.root().display()
+            )));
         };
         Ok((f, sk, faces))
     }

@@ -50,6 +50,12 @@ pub fn observe(mu: &[f64], z_m: f64, angle: f64, rng: &mut impl rand::Rng) -> Ve
     e.into_iter().map(|x| x as f32).collect()
 }
 
+/// The negatives every recogniser of the project starts from (the CLI's, the loop's, the
+/// demo's and the tests'): 100 synthetic people x 10 observations, seed 7.
+pub fn recogniser_negatives() -> Vec<Vec<f32>> {
+    negative_bank(100, 10, 7)
+}
+
 /// A bank of other people's faces, the stand-in for LFW as the negatives of teacher
 /// recognition: `identities` synthetic people (none of them a simulated teacher or distractor),
 /// `per_identity` observations each at 0.8-3 m and up to 0.8 rad from frontal.

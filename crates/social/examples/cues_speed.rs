@@ -4,7 +4,7 @@
 //!     cargo run --release -p socialteach-social --example cues_speed -- [MODELS_DIR]
 
 use rand::{Rng, SeedableRng};
-use socialteach_sim::faces::{identity_mean, negative_bank, observe};
+use socialteach_sim::faces::{identity_mean, observe, recogniser_negatives};
 use socialteach_social::{
     CueKind, CueModel, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
     TeacherRecognizer, TeacherTracker, TrackerParams,
@@ -49,7 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         CueKind::HandSelection,
     )?;
     let mut rng = rand::rngs::SmallRng::seed_from_u64(1);
-    let mut rec = TeacherRecognizer::new(RecognizerParams::default(), &negative_bank(100, 10, 7))?;
+    let mut rec = TeacherRecognizer::new(RecognizerParams::default(), &recogniser_negatives())?;
     let mu = identity_mean("teacher");
     while !rec.is_enrolled("teacher") {
         let f = observe(&mu, 1.5, 0.2, &mut rng);

@@ -9,19 +9,24 @@
 //! - [`hand`]: hand selection from the teacher's gaze.
 //! - [`cue_model`]: the calibrated RBF-SVM behind mutual gaze and hand selection, its training
 //!   and its file.
+//! - [`enrol`]: enrolling a teacher from a recorded session.
+//! - [`shipped`]: the cue models built into every binary.
 //! - [`session`]: cue datasets and per-frame observations read from recorded sessions.
 
 pub mod cue_model;
 pub mod cues;
+pub mod enrol;
 pub mod face;
 pub mod features;
 pub mod gaze;
 pub mod hand;
 pub mod session;
+pub mod shipped;
 pub mod teacher;
 
 pub use cue_model::{CueKind, CueModel, CueTraining};
 pub use cues::{FrameCues, SocialCues};
+pub use enrol::{enrol_from_session, Enrolment};
 pub use gaze::{EyeContact, EyeContactParams, MutualGaze};
 pub use hand::HandSelector;
 pub use teacher::{

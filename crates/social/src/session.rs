@@ -80,6 +80,20 @@ pub fn read_truth(session: &Session, index: usize) -> Result<Option<FrameTruth>>
     Ok(Some(truth))
 }
 
+/// The face embedding of each of frame `index`'s `people` skeletons: from the session's faces
+/// file (`socialteach perceive --session`), else from the simulator's truth file; `None` when
+/// the frame has neither.
+pub fn frame_faces(
+    session: &Session,
+    index: usize,
+    people: usize,
+) -> Result<Option<Vec<Option<Vec<f32>>>>> {
+    if let Some(faces) = session.read_faces(index)? {
+        return Ok(Some(faces));
+    }
+    Ok(read_truth(session, index)?.map(|t| t.faces(people)))
+}
+
 /// Labelled face features of one session's teacher for a cue.
 #[derive(Clone, Debug, Default)]
 pub struct CueSamples {

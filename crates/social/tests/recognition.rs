@@ -3,7 +3,7 @@
 //! the cue-model file.
 
 use rand::{Rng, SeedableRng};
-use socialteach_sim::faces::{identity_mean, negative_bank, observe};
+use socialteach_sim::faces::{identity_mean, negative_bank, observe, recogniser_negatives};
 use socialteach_social::features::N_FEATURES;
 use socialteach_social::{CueKind, CueModel, CueTraining, RecognizerParams, TeacherRecognizer};
 
@@ -21,7 +21,7 @@ fn faces(name: &str, n: usize, seed: u64) -> Vec<Vec<f32>> {
 
 #[test]
 fn enrols_and_tells_the_teacher_from_strangers() {
-    let bank = negative_bank(100, 10, 7);
+    let bank = recogniser_negatives();
     let mut r = TeacherRecognizer::new(RecognizerParams::default(), &bank).unwrap();
     let mut rounds = Vec::new();
     for f in faces("teacher", 900, 1) {

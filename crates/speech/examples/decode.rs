@@ -1,11 +1,15 @@
 //! Decodes WAV files with the default vocabulary and prints one JSON line each:
-//! `cargo run --release -p socialteach-speech --features pocketsphinx --example decode -- A.wav ...`
+//! `cargo run --release -p socialteach-speech --example decode -- A.wav ...` (needs Debian's
+//! libpocketsphinx3 and pocketsphinx-en-us).
 //! With `--bench N` first, decodes each file N times and prints the median time and the
 //! real-time factor (pocketsphinx decodes on one thread).
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 fn main() {
-    #[cfg(feature = "pocketsphinx")]
+    if let Err(why) = socialteach_speech::audio_support() {
+        eprintln!("{why}");
+        std::process::exit(1);
+    }
     {
         use socialteach_speech::{sphinx, wav, Vocabulary};
         let mut r = sphinx::Recognizer::new(&sphinx::ModelPaths::default(), &Vocabulary::default())
@@ -42,6 +46,4 @@ fn main() {
             println!("{p}\t{ms:.1} ms\t{}", serde_json::to_string(&h).unwrap());
         }
     }
-    #[cfg(not(feature = "pocketsphinx"))]
-    eprintln!("{}", socialteach_speech::audio_support().unwrap_err());
 }

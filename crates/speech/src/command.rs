@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// What the teacher asked.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "command", content = "arg")]
+#[serde(rename_all = "snake_case", tag = "command", content = "label")]
 pub enum Command {
     /// "this is the X", "this is a X", "have a look at this X", "look at this X".
     ThisIs(String),

@@ -11,7 +11,6 @@
 
 pub mod command;
 pub mod dialogue;
-#[cfg(feature = "pocketsphinx")]
 pub mod sphinx;
 mod vocabulary;
 pub mod wav;
@@ -63,16 +62,11 @@ pub struct Hypothesis {
     pub alternatives: Vec<Alternative>,
 }
 
-/// Whether this build can decode audio, and if not, why (for a clear message).
+/// Whether this machine can decode audio (pocketsphinx's libraries and its en-US model), and if
+/// not, why and what to install.
 pub fn audio_support() -> std::result::Result<(), String> {
-    #[cfg(feature = "pocketsphinx")]
-    {
-        sphinx::ModelPaths::default()
-            .check()
-            .map_err(|e| e.to_string())
-    }
-    #[cfg(not(feature = "pocketsphinx"))]
-    {
-        Err("this build has no speech recogniser: rebuild with `--features socialteach/pocketsphinx` (needs Debian's libpocketsphinx-dev and pocketsphinx-en-us); typed commands work without it".into())
-    }
+    sphinx::library_available().map_err(|e| e.to_string())?;
+    sphinx::ModelPaths::default()
+        .check()
+        .map_err(|e| e.to_string())
 }

@@ -1,50 +1,130 @@
 //! Offline recognition with Debian 12's pocketsphinx (0.8+5prealpha, with sphinxbase).
 //!
-//! The `extern "C"` block below matches `/usr/include/pocketsphinx/pocketsphinx.h`,
-//! `ps_search.h` and sphinxbase's `cmd_ln.h` / `logmath.h` of that release (the
-//! `pocketsphinx-sys` crate's prototypes are for an older API). This module is the only
-//! unsafe code of the project: each call is wrapped once, pointers never escape, and the
-//! decoder is freed on drop.
+//! The libraries are loaded at run time (`libloading`), so every build has the recogniser and
+//! a machine without pocketsphinx gets a clear message naming the packages to install. The
+//! prototypes of [`Api`] match `/usr/include/pocketsphinx/pocketsphinx.h`, `ps_search.h` and
+//! sphinxbase's `cmd_ln.h` / `logmath.h` of that release (the `pocketsphinx-sys` crate's are
+//! for an older API). This module is the only unsafe code of the project: each call is
+//! wrapped once, pointers never escape, and the decoder is freed on drop.
 #![allow(unsafe_code)]
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use crate::{Alternative, Hypothesis, Result, SpeechError, Vocabulary};
 
-#[link(name = "pocketsphinx")]
-#[link(name = "sphinxbase")]
-extern "C" {
-    fn ps_args() -> *const c_void;
-    fn cmd_ln_parse_r(
+/// The library files tried, in order: Debian 12's runtime packages `libpocketsphinx3` and
+/// `libsphinxbase3` (the development symlinks last).
+const POCKETSPHINX_LIBS: [&str; 2] = ["libpocketsphinx.so.3", "libpocketsphinx.so"];
+const SPHINXBASE_LIBS: [&str; 2] = ["libsphinxbase.so.3", "libsphinxbase.so"];
+
+/// How to get the recogniser when it is missing.
+pub const INSTALL_HINT: &str =
+    "install Debian's pocketsphinx: `apt install libpocketsphinx3 pocketsphinx-en-us`";
+
+/// The functions of pocketsphinx and sphinxbase the recogniser calls, looked up once at run
+/// time, so that the binary needs pocketsphinx only when it decodes audio.
+struct Api {
+    ps_args: unsafe extern "C" fn() -> *const c_void,
+    cmd_ln_parse_r: unsafe extern "C" fn(
         inout_cmdln: *mut c_void,
         defn: *const c_void,
         argc: i32,
         argv: *mut *mut c_char,
         strict: i32,
-    ) -> *mut c_void;
-    fn cmd_ln_free_r(cmdln: *mut c_void) -> c_int;
-    fn ps_init(config: *mut c_void) -> *mut c_void;
-    fn ps_free(ps: *mut c_void) -> c_int;
-    fn ps_set_jsgf_string(ps: *mut c_void, name: *const c_char, jsgf: *const c_char) -> c_int;
-    fn ps_set_search(ps: *mut c_void, name: *const c_char) -> c_int;
-    fn ps_start_utt(ps: *mut c_void) -> c_int;
-    fn ps_process_raw(
+    ) -> *mut c_void,
+    cmd_ln_free_r: unsafe extern "C" fn(cmdln: *mut c_void) -> c_int,
+    ps_init: unsafe extern "C" fn(config: *mut c_void) -> *mut c_void,
+    ps_free: unsafe extern "C" fn(ps: *mut c_void) -> c_int,
+    ps_set_jsgf_string:
+        unsafe extern "C" fn(ps: *mut c_void, name: *const c_char, jsgf: *const c_char) -> c_int,
+    ps_set_search: unsafe extern "C" fn(ps: *mut c_void, name: *const c_char) -> c_int,
+    ps_start_utt: unsafe extern "C" fn(ps: *mut c_void) -> c_int,
+    ps_process_raw: unsafe extern "C" fn(
         ps: *mut c_void,
         data: *const i16,
         n_samples: usize,
         no_search: c_int,
         full_utt: c_int,
-    ) -> c_int;
-    fn ps_end_utt(ps: *mut c_void) -> c_int;
-    fn ps_get_hyp(ps: *mut c_void, out_best_score: *mut i32) -> *const c_char;
-    fn ps_get_prob(ps: *mut c_void) -> i32;
-    fn ps_get_logmath(ps: *mut c_void) -> *mut c_void;
-    fn logmath_exp(lmath: *mut c_void, logb_p: i32) -> f64;
-    fn ps_nbest(ps: *mut c_void) -> *mut c_void;
-    fn ps_nbest_next(nbest: *mut c_void) -> *mut c_void;
-    fn ps_nbest_hyp(nbest: *mut c_void, out_score: *mut i32) -> *const c_char;
-    fn ps_nbest_free(nbest: *mut c_void);
+    ) -> c_int,
+    ps_end_utt: unsafe extern "C" fn(ps: *mut c_void) -> c_int,
+    ps_get_hyp: unsafe extern "C" fn(ps: *mut c_void, out_best_score: *mut i32) -> *const c_char,
+    ps_get_prob: unsafe extern "C" fn(ps: *mut c_void) -> i32,
+    ps_get_logmath: unsafe extern "C" fn(ps: *mut c_void) -> *mut c_void,
+    logmath_exp: unsafe extern "C" fn(lmath: *mut c_void, logb_p: i32) -> f64,
+    ps_nbest: unsafe extern "C" fn(ps: *mut c_void) -> *mut c_void,
+    ps_nbest_next: unsafe extern "C" fn(nbest: *mut c_void) -> *mut c_void,
+    ps_nbest_hyp: unsafe extern "C" fn(nbest: *mut c_void, out_score: *mut i32) -> *const c_char,
+    ps_nbest_free: unsafe extern "C" fn(nbest: *mut c_void),
+    // The libraries stay loaded for the life of the process (the `Api` is a static), so the
+    // function pointers above stay valid.
+    _libs: [libloading::Library; 2],
+}
+
+fn open_first(names: &[&str]) -> std::result::Result<libloading::Library, String> {
+    let mut why = Vec::new();
+    for name in names {
+        // SAFETY: loading runs the library's initialisers; pocketsphinx's and sphinxbase's
+        // only set up their own static tables.
+        match unsafe { libloading::Library::new(name) } {
+            Ok(lib) => return Ok(lib),
+            Err(e) => why.push(e.to_string()),
+        }
+    }
+    Err(why.join("; "))
+}
+
+impl Api {
+    fn load() -> std::result::Result<Api, String> {
+        let sphinxbase = open_first(&SPHINXBASE_LIBS)?;
+        let pocketsphinx = open_first(&POCKETSPHINX_LIBS)?;
+        macro_rules! sym {
+            ($lib:expr, $name:ident) => {
+                // SAFETY: the symbol's type is the prototype of Debian 12's headers (see the
+                // module docs); the pointer is copied out and used only while the library
+                // stays loaded.
+                *unsafe { $lib.get(concat!(stringify!($name), "\0").as_bytes()) }
+                    .map_err(|e| format!("{}: {e}", stringify!($name)))?
+            };
+        }
+        Ok(Api {
+            ps_args: sym!(pocketsphinx, ps_args),
+            cmd_ln_parse_r: sym!(sphinxbase, cmd_ln_parse_r),
+            cmd_ln_free_r: sym!(sphinxbase, cmd_ln_free_r),
+            ps_init: sym!(pocketsphinx, ps_init),
+            ps_free: sym!(pocketsphinx, ps_free),
+            ps_set_jsgf_string: sym!(pocketsphinx, ps_set_jsgf_string),
+            ps_set_search: sym!(pocketsphinx, ps_set_search),
+            ps_start_utt: sym!(pocketsphinx, ps_start_utt),
+            ps_process_raw: sym!(pocketsphinx, ps_process_raw),
+            ps_end_utt: sym!(pocketsphinx, ps_end_utt),
+            ps_get_hyp: sym!(pocketsphinx, ps_get_hyp),
+            ps_get_prob: sym!(pocketsphinx, ps_get_prob),
+            ps_get_logmath: sym!(pocketsphinx, ps_get_logmath),
+            logmath_exp: sym!(sphinxbase, logmath_exp),
+            ps_nbest: sym!(pocketsphinx, ps_nbest),
+            ps_nbest_next: sym!(pocketsphinx, ps_nbest_next),
+            ps_nbest_hyp: sym!(pocketsphinx, ps_nbest_hyp),
+            ps_nbest_free: sym!(pocketsphinx, ps_nbest_free),
+            _libs: [pocketsphinx, sphinxbase],
+        })
+    }
+}
+
+static API: OnceLock<std::result::Result<Api, String>> = OnceLock::new();
+
+fn api() -> Result<&'static Api> {
+    API.get_or_init(Api::load).as_ref().map_err(|why| {
+        SpeechError::Missing(format!(
+            "speech recognition needs pocketsphinx, which is not installed here ({why}): {INSTALL_HINT}; typed commands work without it"
+        ))
+    })
+}
+
+/// Whether pocketsphinx's libraries load (not its model files: [`ModelPaths::check`]).
+pub fn library_available() -> Result<()> {
+    api().map(|_| ())
 }
 
 /// Where the acoustic model and the dictionary are (Debian's `pocketsphinx-en-us`).
@@ -107,6 +187,7 @@ enum Listen {
 /// A pocketsphinx decoder with the command grammar of one vocabulary (and an object-only
 /// grammar for answers).
 pub struct Recognizer {
+    api: &'static Api,
     ps: *mut c_void,
     config: *mut c_void,
     vocab: Vocabulary,
@@ -135,6 +216,7 @@ fn text(p: *const c_char) -> String {
 
 impl Recognizer {
     pub fn new(paths: &ModelPaths, vocab: &Vocabulary) -> Result<Self> {
+        let api = api()?;
         paths.check()?;
         vocab.check().map_err(SpeechError::Input)?;
         let missing = missing_words(&paths.dict, vocab)?;
@@ -164,9 +246,9 @@ impl Recognizer {
         // SAFETY: argv points at NUL-terminated strings that outlive the call; cmd_ln copies
         // what it keeps. ps_args() is a static table.
         let config = unsafe {
-            cmd_ln_parse_r(
+            (api.cmd_ln_parse_r)(
                 std::ptr::null_mut(),
-                ps_args(),
+                (api.ps_args)(),
                 argv.len() as i32,
                 argv.as_mut_ptr(),
                 1,
@@ -178,16 +260,17 @@ impl Recognizer {
             ));
         }
         // SAFETY: config is a valid cmd_ln_t from above; ps_init retains it.
-        let ps = unsafe { ps_init(config) };
+        let ps = unsafe { (api.ps_init)(config) };
         if ps.is_null() {
             // SAFETY: config came from cmd_ln_parse_r and is released once.
-            unsafe { cmd_ln_free_r(config) };
+            unsafe { (api.cmd_ln_free_r)(config) };
             return Err(SpeechError::Engine(format!(
                 "pocketsphinx could not load the model in {}",
                 paths.hmm.display()
             )));
         }
         let r = Recognizer {
+            api,
             ps,
             config,
             vocab: vocab.clone(),
@@ -199,7 +282,7 @@ impl Recognizer {
             let name = cstring(name)?;
             let grammar = cstring(&grammar)?;
             // SAFETY: ps is live; both strings are NUL-terminated and copied by pocketsphinx.
-            if unsafe { ps_set_jsgf_string(r.ps, name.as_ptr(), grammar.as_ptr()) } != 0 {
+            if unsafe { (api.ps_set_jsgf_string)(r.ps, name.as_ptr(), grammar.as_ptr()) } != 0 {
                 return Err(SpeechError::Engine(
                     "pocketsphinx rejected a JSGF grammar".into(),
                 ));
@@ -216,7 +299,7 @@ impl Recognizer {
             Listen::Object => "objects",
         })?;
         // SAFETY: ps is live; the search was added in `new`.
-        if unsafe { ps_set_search(self.ps, name.as_ptr()) } != 0 {
+        if unsafe { (self.api.ps_set_search)(self.ps, name.as_ptr()) } != 0 {
             return Err(SpeechError::Engine(
                 "pocketsphinx could not switch grammars".into(),
             ));
@@ -239,36 +322,38 @@ impl Recognizer {
 
     /// Decodes one utterance of 16 kHz mono samples.
     pub fn recognize(&mut self, samples: &[i16], nbest: usize) -> Result<Hypothesis> {
+        let api = self.api;
         // SAFETY: ps is live for &mut self; samples is a valid slice for the call.
         unsafe {
-            if ps_start_utt(self.ps) < 0 {
+            if (api.ps_start_utt)(self.ps) < 0 {
                 return Err(SpeechError::Engine("ps_start_utt failed".into()));
             }
-            if ps_process_raw(self.ps, samples.as_ptr(), samples.len(), 0, 1) < 0 {
+            if (api.ps_process_raw)(self.ps, samples.as_ptr(), samples.len(), 0, 1) < 0 {
                 return Err(SpeechError::Engine("ps_process_raw failed".into()));
             }
-            if ps_end_utt(self.ps) < 0 {
+            if (api.ps_end_utt)(self.ps) < 0 {
                 return Err(SpeechError::Engine("ps_end_utt failed".into()));
             }
         }
         let mut score = 0i32;
         // SAFETY: as above; the strings are copied by `text`.
-        let hyp = text(unsafe { ps_get_hyp(self.ps, &mut score) });
+        let hyp = text(unsafe { (api.ps_get_hyp)(self.ps, &mut score) });
         // SAFETY: the logmath object belongs to the decoder.
-        let confidence = unsafe { logmath_exp(ps_get_logmath(self.ps), ps_get_prob(self.ps)) };
+        let confidence =
+            unsafe { (api.logmath_exp)((api.ps_get_logmath)(self.ps), (api.ps_get_prob)(self.ps)) };
         let mut alternatives = Vec::new();
         if nbest > 0 {
             // SAFETY: the n-best iterator is advanced until null (which frees it) or freed
             // when we stop early.
             unsafe {
-                let mut it = ps_nbest(self.ps);
+                let mut it = (api.ps_nbest)(self.ps);
                 while !it.is_null() {
-                    it = ps_nbest_next(it);
+                    it = (api.ps_nbest_next)(it);
                     if it.is_null() {
                         break;
                     }
                     let mut s = 0i32;
-                    let t = text(ps_nbest_hyp(it, &mut s));
+                    let t = text((api.ps_nbest_hyp)(it, &mut s));
                     if !t.is_empty() && !alternatives.iter().any(|a: &Alternative| a.text == t) {
                         alternatives.push(Alternative {
                             command: self.vocab.parse(&t),
@@ -277,7 +362,7 @@ impl Recognizer {
                         });
                     }
                     if alternatives.len() >= nbest {
-                        ps_nbest_free(it);
+                        (api.ps_nbest_free)(it);
                         break;
                     }
                 }
@@ -309,8 +394,8 @@ impl Drop for Recognizer {
     fn drop(&mut self) {
         // SAFETY: both were created in `new` and are released once, decoder first.
         unsafe {
-            ps_free(self.ps);
-            cmd_ln_free_r(self.config);
+            (self.api.ps_free)(self.ps);
+            (self.api.cmd_ln_free_r)(self.config);
         }
     }
 }

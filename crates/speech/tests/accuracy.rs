@@ -6,8 +6,6 @@
 //! Prints the per-voice table. Skips (with the reason) only where the recogniser or the
 //! synthesiser is missing; `SOCIALTEACH_REQUIRE_SPEECH=1` (CI) turns a skip into a failure.
 
-#![cfg(feature = "pocketsphinx")]
-
 use socialteach_speech::dialogue::{ConfirmParams, Confirmation, Turn};
 use socialteach_speech::sphinx::{ModelPaths, Recognizer};
 use socialteach_speech::{wav, Command, Vocabulary};
@@ -130,8 +128,10 @@ struct Tally {
 
 #[test]
 fn spoken_commands_are_recognised() {
-    if ModelPaths::default().check().is_err() && skip("pocketsphinx-en-us is not installed") {
-        return;
+    if let Err(why) = socialteach_speech::audio_support() {
+        if skip(&why) {
+            return;
+        }
     }
     if !(tool("espeak-ng") && tool("sox")) && skip("espeak-ng or sox is not installed") {
         return;

@@ -1,12 +1,13 @@
 //! Core data types shared by every socialteach crate.
 //!
-//! Nothing here does I/O or depends on an image library: readers and writers live in
-//! `socialteach-formats`. Units are in the names: `_px` pixels, `_m` metres, `_s` seconds.
+//! Nothing here depends on an image library, and the only I/O is [`fs::write_atomic`], the
+//! project's one durable file replacement: readers and writers live in `socialteach-formats`. Units are in the names: `_px` pixels, `_m` metres, `_s` seconds.
 
 mod bbox;
 mod camera;
 mod error;
 mod frame;
+pub mod fs;
 mod image;
 mod label;
 mod mask;

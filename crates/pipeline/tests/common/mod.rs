@@ -17,7 +17,7 @@ pub fn cues(enrol: &Session) -> SocialCues {
 /// The same, enrolment ending after `batch` faces.
 pub fn cues_enrolled_by(enrol: &Session, batch: usize) -> SocialCues {
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
-    let bank = socialteach_sim::faces::negative_bank(100, 10, 7);
+    let bank = socialteach_sim::faces::recogniser_negatives();
     let params = RecognizerParams {
         batch,
         ..RecognizerParams::default()

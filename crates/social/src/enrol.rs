@@ -1,0 +1,65 @@
+//! Enrolling a teacher from a recorded session: every visible face of the teacher, alone in
+//! front of the robot, goes to the recogniser until it has seen enough of them (paper
+//! Sec. III B: batches of faces, each one a round of the on-line SVM).
+
+use socialteach_formats::session::Session;
+
+use crate::session::frame_faces;
+use crate::teacher::{RoundReport, TeacherRecognizer};
+use crate::{Result, SocialError};
+
+/// How an enrolment went: the recogniser's rounds and how many faces it took.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Enrolment {
+    pub rounds: Vec<RoundReport>,
+    pub faces: usize,
+    pub frames: usize,
+}
+
+/// Enrols `name` from the faces of `session`, frame by frame, until the recogniser counts them
+/// enrolled. Every frame must hold at most one person (the teacher alone); a session with
+/// fewer visible faces than one batch is refused.
+pub fn enrol_from_session(
+    recognizer: &mut TeacherRecognizer,
+    name: &str,
+    session: &Session,
+) -> Result<Enrolment> {
+    let mut out = Enrolment {
+        rounds: Vec::new(),
+        faces: 0,
+        frames: 0,
+    };
+    for i in 0..session.len() {
+        let people = session.read_skeletons(i)?.len();
+        if people > 1 {
+            return Err(SocialError::Data(format!(
+                "{}: frame {i} has {people} people; enrolment needs the teacher alone",
+                session.root().display()
+            )));
+        }
+        let faces = frame_faces(session, i, people)?.ok_or_else(|| {
+            SocialError::Data(format!(
+                "{}: frame {i} has no face embeddings (no faces file and no truth file); run `socialteach perceive --session` on it",
+                session.root().display()
+            ))
+        })?;
+        out.frames += 1;
+        for f in faces.into_iter().flatten() {
+            out.faces += 1;
+            if let Some(r) = recognizer.add_sample(name, &f)? {
+                out.rounds.push(r);
+            }
+        }
+        if recognizer.is_enrolled(name) {
+            break;
+        }
+    }
+    if out.rounds.is_empty() {
+        return Err(SocialError::Data(format!(
+            "{}: fewer than {} visible faces: not enough to enrol the teacher",
+            session.root().display(),
+            recognizer.params().batch
+        )));
+    }
+    Ok(out)
+}
