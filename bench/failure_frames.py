@@ -9,7 +9,9 @@ the annotation and its mask.
 
 For each scenario it simulates one object (025_mug), runs `socialteach annotate --draw` with
 both methods on 30 sampled frames, and puts side by side the first frame where the baseline
-misses (IoU < 0.5) and ours does not. Needs Pillow.
+misses (IoU < 0.5) and the hand-seeded extractor does not. `annotate --method hand` takes the
+teacher and the holding hand from the simulator's truth (perfect social cues), so the right
+half shows the extractor, not the whole of our system. Needs Pillow.
 """
 import argparse
 import json
@@ -63,11 +65,11 @@ def main():
             sheet.paste(right, (w + 10, 28))
             d = ImageDraw.Draw(sheet)
             d.text((8, 8), f"{scenario}, frame {frame}: distance-based (closest blob)", fill="black")
-            d.text((w + 18, 8), "hand-seeded (ours)", fill="black")
+            d.text((w + 18, 8), "hand-seeded, with the truth's teacher and hand", fill="black")
             path = os.path.join(args.out, name)
             sheet.save(path)
             print(f"{scenario}: baseline misses {fails['distance_n'][0]}/{fails['distance_n'][1]} frames, "
-                  f"ours {fails['hand_n'][0]}/{fails['hand_n'][1]}; frame {frame} -> {os.path.relpath(path, ROOT)}")
+                  f"hand-seeded with the truth's cues {fails['hand_n'][0]}/{fails['hand_n'][1]}; frame {frame} -> {os.path.relpath(path, ROOT)}")
 
 
 if __name__ == "__main__":

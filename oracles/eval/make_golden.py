@@ -8,7 +8,8 @@ Each case is a pair gt.json / dt.json in crates/eval/tests/golden/CASE/ and expe
 pycocotools' 12 stats and AP@0.5 per category (mean of precision[0, :, k, 0, -1] over defined
 recall thresholds, -1 when none). Cases: random sets with crowd regions, images without ground
 truth, images without detections, many classes, more than 100 detections on an image, tied
-scores, and a category with no ground truth.
+scores, a category with no ground truth, and detections of categories the ground truth does not
+list at all (pycocotools evaluates the ground truth's categories and leaves those out).
 """
 import contextlib
 import io
@@ -23,7 +24,7 @@ OUT = "crates/eval/tests/golden"
 
 
 def make_case(rng, n_images, n_cats, dets_per_image, crowd_rate=0.05, empty_gt_rate=0.1,
-              tie_scores=False, extra_cat=False):
+              tie_scores=False, extra_cat=False, foreign_cats=()):
     images, anns, dets = [], [], []
     cats = [{"id": c + 1, "name": f"class_{c + 1}"} for c in range(n_cats)]
     if extra_cat:
@@ -54,6 +55,8 @@ def make_case(rng, n_images, n_cats, dets_per_image, crowd_rate=0.05, empty_gt_r
                 w, h = rng.uniform(8, 150), rng.uniform(8, 150)
                 x, y = rng.uniform(0, 640 - w), rng.uniform(0, 480 - h)
                 c = int(rng.integers(1, n_cats + 1 + int(extra_cat)))
+            if foreign_cats and rng.random() < 0.3:
+                c = int(foreign_cats[int(rng.integers(len(foreign_cats)))])
             score = round(float(rng.random()), 1) if tie_scores else float(rng.random())
             dets.append({"image_id": iid, "category_id": c, "bbox": [float(x), float(y), float(w), float(h)],
                          "score": score})
@@ -63,6 +66,8 @@ def make_case(rng, n_images, n_cats, dets_per_image, crowd_rate=0.05, empty_gt_r
 def evaluate(gt_path, dt_path):
     with contextlib.redirect_stdout(io.StringIO()):
         gt = COCO(gt_path)
+        # pycocotools 2.0.10's loadRes copies the optional `info` field.
+        gt.dataset.setdefault("info", {})
         dt = gt.loadRes(dt_path)
         ev = COCOeval(gt, dt, "bbox")
         ev.evaluate()
@@ -87,6 +92,7 @@ def main():
         "over_max_dets": dict(n_images=8, n_cats=2, dets_per_image=140),
         "tied_scores": dict(n_images=50, n_cats=3, dets_per_image=10, tie_scores=True),
         "category_without_gt": dict(n_images=30, n_cats=3, dets_per_image=6, extra_cat=True),
+        "categories_not_in_gt": dict(n_images=30, n_cats=3, dets_per_image=6, foreign_cats=(7, 12)),
     }
     for name, kw in cases.items():
         d = os.path.join(OUT, name)
@@ -97,8 +103,11 @@ def main():
         with open(os.path.join(d, "dt.json"), "w") as f:
             json.dump(dets, f)
         stats, ap50 = evaluate(os.path.join(d, "gt.json"), os.path.join(d, "dt.json"))
+        cat_ids = {c["id"] for c in gt["categories"]}
+        left_out = sum(1 for x in dets if x["category_id"] not in cat_ids)
         with open(os.path.join(d, "expected.json"), "w") as f:
-            json.dump({"stats": stats, "ap50_per_class": ap50}, f, indent=1)
+            json.dump({"stats": stats, "ap50_per_class": ap50,
+                       "detections_of_other_categories": left_out}, f, indent=1)
         print(name, "mAP %.4f AP50 %.4f" % (stats[0], stats[1]))
 
 

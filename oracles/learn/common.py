@@ -1,7 +1,7 @@
 """Shared pieces of the learning-core oracles: gaze-like data and the numpy FALKON reference."""
 import numpy as np
 
-# 19 face keypoints of the mutual-gaze feature (DESIGN.md): BODY_25 [0, 15, 16, 17, 18]
+# 19 face keypoints of the mutual-gaze feature (hsp-iit/mutual-gaze-classifier-demo): BODY_25 [0, 15, 16, 17, 18]
 # (nose, eyes, ears) + face-70 [36..47, 68, 69] (eye contours, pupils). A 3-D head template in
 # metres, x right, y down, z towards the camera.
 def _template():

@@ -1,6 +1,7 @@
 //! The distance-based baseline: iCub's `dispBlobber` (robotology, Tanis Mar and Giulia Pasquale,
 //! 2015; used by Maiettini et al. 2017/2020 for on-line detection learning), step by step as
-//! summarised in DESIGN.md, with its iCub application defaults. It is the baseline: it is kept
+//! the public code of robotology's `dispBlobber` module does it, with its iCub application
+//! defaults. It is the baseline: it is kept
 //! as the original, not improved.
 //!
 //! 1. depth to an 8-bit "disparity" image, closer = brighter ([`DepthToGray`]);

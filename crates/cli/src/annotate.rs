@@ -168,7 +168,7 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
             if fail {
                 failures.push(serde_json::json!({"frame_id": frame.id, "iou": iou, "png": name}));
             }
-            let img = socialteach_pipeline::report::annotated_frame(
+            let img = socialteach_experiment::report::annotated_frame(
                 &frame.rgb,
                 &truth,
                 found.as_ref().map(|(b, _)| b),

@@ -7,10 +7,11 @@ use clap::{Args, Subcommand, ValueEnum};
 use faer::Mat;
 use serde_json::json;
 use socialteach_learn::cv::{
-    fold_metrics, out_of_fold_decisions, stratified_kfold, GridSearch, MetricsSummary,
+    fold_metrics, out_of_fold_decisions, stratified_kfold, MetricsSummary,
 };
 use socialteach_learn::dataset::{parse_csv, Table};
 use socialteach_learn::falkon::{Centres, FalkonParams, Precision};
+use socialteach_learn::grid::GridSearch;
 use socialteach_learn::model_file::{self, AnyModel, ModelFile};
 use socialteach_learn::platt::Platt;
 use socialteach_learn::svm::{select_rows, ClassWeight, SvmParams};
@@ -121,7 +122,7 @@ fn parse_range(spec: &str) -> Result<Vec<f64>, String> {
     if n == 0 || !(lo.is_finite() && hi.is_finite()) || hi < lo {
         return Err(format!("{spec:?}: need LO <= HI and N >= 1"));
     }
-    Ok(socialteach_learn::cv::linspace(lo, hi, n))
+    Ok(socialteach_learn::grid::linspace(lo, hi, n))
 }
 
 fn parse_grid(spec: &str) -> Result<(Vec<f64>, Vec<f64>), String> {

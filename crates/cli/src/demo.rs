@@ -5,7 +5,7 @@ use std::sync::Mutex;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use socialteach_pipeline::demo::{self, DemoConfig, Progress, METHODS, TRAIN_SCENARIOS};
+use socialteach_experiment::demo::{self, DemoConfig, Progress, METHODS, TRAIN_SCENARIOS};
 use socialteach_pipeline::machine::Transition;
 
 use crate::Failure;
@@ -168,7 +168,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
                 }
             }
             let rel = format!("strips/{}-{}.png", s.name(), m.name());
-            socialteach_pipeline::report::strip(&a.out.join(&rel), &session_dir, &boxes, 5)
+            socialteach_experiment::report::strip(&a.out.join(&rel), &session_dir, &boxes, 5)
                 .map_err(|e| Failure::other(e.to_string()))?;
             strips.push((s.name().to_string(), m.name().to_string(), rel));
             if m == socialteach_pipeline::teach::Method::Ours {
@@ -180,14 +180,14 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             }
         }
     }
-    let plots = socialteach_pipeline::report::plots(&a.out, &r)
+    let plots = socialteach_experiment::report::plots(&a.out, &r)
         .map_err(|e| Failure::other(e.to_string()))?;
-    socialteach_pipeline::report::write(&a.out, &r, &strips, &plots, &traces)
+    socialteach_experiment::report::write(&a.out, &r, &strips, &plots, &traces)
         .map_err(|e| Failure::other(e.to_string()))?;
-    for t in socialteach_pipeline::report::tables(&r) {
+    for t in socialteach_experiment::report::tables(&r) {
         outln!("{}\n", t.markdown_text());
     }
-    let cells = socialteach_pipeline::report::gap_cells(&r);
+    let cells = socialteach_experiment::report::gap_cells(&r);
     outln!(
         "gap check: ours ahead in {} of the {} cells where the paper shows it ahead by more than 5 points",
         cells.iter().filter(|c| c.ours_ahead()).count(),

@@ -157,11 +157,31 @@ fn train_detect_forget_and_bad_inputs() {
         "--dt",
         &p("d.json"),
     ]);
-    assert_eq!(
-        code, 2,
-        "detections of a class the ground truth lacks are refused: {out}"
+    // Detections of a class the ground truth lacks are left out, as pycocotools leaves them
+    // out, and counted.
+    assert_eq!(code, 0, "{err}");
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let all: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(p("d.json")).unwrap()).unwrap();
+    let banana_dets = all.iter().filter(|d| d["category_id"] == 2).count();
+    assert!(
+        banana_dets > 0,
+        "the banana class gave no detection to leave out"
     );
-    assert!(err.contains("category"), "{err}");
+    assert_eq!(r["ignored_detections"], banana_dets);
+    assert_eq!(r["detections"], all.len() - banana_dets);
+    assert_eq!(
+        r["ap50_per_class"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .collect::<Vec<_>>(),
+        ["025_mug"]
+    );
+    assert!(
+        err.contains(&format!("note: {banana_dets} detections of categories")),
+        "{err}"
+    );
     let (code, out, err) = run(&["forget", "--model", &p("m.json"), "--label", "011_banana"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("\"classes\":[\"025_mug\"]"), "{out}");

@@ -1,6 +1,7 @@
 //! The on-line detector: one-vs-background FALKON per class with minibootstrap, RLS box
-//! refinement per class, inference with per-class NMS (hsp-iit/online-detection; facts in
-//! DESIGN.md).
+//! refinement per class, inference with per-class NMS, as the public code of
+//! hsp-iit/online-detection does them (Maiettini et al. 2019; its Ho3D and demo configurations
+//! give the defaults).
 //!
 //! Training a class needs only that class's images: positives are its boxes (and jittered
 //! copies and proposals overlapping them by >= `pos_min_iou`), negatives are proposals with

@@ -17,7 +17,7 @@ fn equals_pycocotools_to_1e9() {
         .map(|e| e.unwrap().path())
         .collect();
     cases.sort();
-    assert!(cases.len() >= 6);
+    assert!(cases.len() >= 7);
     for case in cases {
         let report = evaluate_files(&case.join("gt.json"), &case.join("dt.json")).unwrap();
         let expected: serde_json::Value =
@@ -46,6 +46,8 @@ fn equals_pycocotools_to_1e9() {
             );
         }
         assert_eq!(report.map50, stats[1]);
+        let left_out = expected["detections_of_other_categories"].as_u64().unwrap() as usize;
+        assert_eq!(report.ignored_detections, left_out, "{case:?}");
     }
 }
 
@@ -69,10 +71,6 @@ fn malformed_inputs_name_the_field() {
     let ok = r#"[{"image_id":1,"category_id":1,"bbox":[10,10,50,50],"score":0.9}]"#;
     assert!(err(GT, &ok.replace("\"image_id\":1", "\"image_id\":5"))
         .starts_with("[0].image_id: 5 is not an image"));
-    assert!(
-        err(GT, &ok.replace("\"category_id\":1", "\"category_id\":2"))
-            .starts_with("[0].category_id: 2 is not a category")
-    );
     assert!(err(GT, &ok.replace("[10,10,50,50]", "[10,10,-5,50]")).starts_with("[0].bbox:"));
     assert!(err(GT, &ok.replace("0.9", "\"high\"")).starts_with("[0].score: invalid type"));
     assert!(err(GT, r#"{"annotations":[]}"#).starts_with("(root): invalid type: map"));

@@ -11,6 +11,7 @@ pub mod cv;
 pub mod dataset;
 mod error;
 pub mod falkon;
+pub mod grid;
 pub mod kernel;
 pub mod model_file;
 pub mod platt;

@@ -4,7 +4,7 @@
 //! selection (Fan, Chen & Lin 2005, "WSS 3"), the analytic two-variable update with clipping,
 //! shrinking with gradient reconstruction, and `rho` from the free support vectors. Written
 //! from the algorithm's description; with the same `C`, `gamma` and a tight tolerance it
-//! reproduces scikit-learn's `SVC` decision values (see `tests/oracle_svm.rs`).
+//! reproduces scikit-learn's `SVC` decision values (see `tests/oracle.rs`).
 //!
 //! Kernel columns come from a precomputed matrix (small problems, grid search) or from an LRU
 //! column cache bounded in memory (`cache_mb`, as libsvm's `cache_size`).

@@ -7,8 +7,9 @@ use std::path::Path;
 
 use faer::Mat;
 use serde_json::Value;
-use socialteach_learn::cv::{stratified_kfold, GridSearch};
+use socialteach_learn::cv::stratified_kfold;
 use socialteach_learn::falkon::{Centres, FalkonParams, Precision};
+use socialteach_learn::grid::GridSearch;
 use socialteach_learn::model_file::{self, AnyModel};
 use socialteach_learn::platt::Platt;
 use socialteach_learn::rls::BoxRegressor;

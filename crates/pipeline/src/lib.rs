@@ -1,22 +1,19 @@
-//! The teacher-learner loop (paper Fig. 2) and the demo that reruns the paper's experiment.
+//! The robot's runtime: the teacher-learner loop (paper Fig. 2). The paper's experiment on
+//! the simulator, which drives this loop, is the crate `socialteach-experiment`.
 //!
 //! - [`machine`]: the state machine, the only orchestrator, with its trace.
 //! - [`gaze_ctrl`]: target pixel + depth -> azimuth / elevation through neck and eye dynamics.
-//! - [`teach`]: one sequence through cues, machine, annotation and the quality filter.
-//! - [`sim_scene`]: the simulator as a scene the robot takes part in (the camera follows the
-//!   gaze controller, the teacher reacts to being heard).
-//! - [`demo`]: the paper's experiment on the simulator, its tables and report.
+//! - [`teach`]: one sequence through cues, machine, annotation and the quality filter; the
+//!   [`teach::Scene`] a robot takes part in.
 //! - [`live`]: the loop live over YARP with iCub's port names; [`replay`] plays a session
 //!   as camera, yarpOpenPose and face embeddings over YARP.
+//! - [`record`]: a session acquired through the loop into the crash-safe store.
 
-pub mod demo;
 pub mod gaze_ctrl;
 pub mod live;
 pub mod machine;
 pub mod record;
 pub mod replay;
-pub mod report;
-pub mod sim_scene;
 pub mod teach;
 
 #[derive(Debug, thiserror::Error)]
@@ -27,10 +24,9 @@ pub enum PipelineError {
     Social(#[from] socialteach_social::SocialError),
     #[error(transparent)]
     Detect(#[from] socialteach_detect::DetectError),
-    #[error(transparent)]
-    Eval(#[from] socialteach_eval::EvalError),
-    #[error(transparent)]
-    Sim(#[from] socialteach_sim::SimError),
+    /// A scene (a simulator, a camera) failed to give a frame.
+    #[error("scene: {0}")]
+    Scene(#[source] Box<dyn std::error::Error + Send + Sync>),
     #[error("{0}")]
     Input(String),
     #[error("{path}: {message}")]
@@ -38,6 +34,11 @@ pub enum PipelineError {
 }
 
 impl PipelineError {
+    /// A scene's own error, its source kept.
+    pub fn scene(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        PipelineError::Scene(Box::new(e))
+    }
+
     pub fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
         PipelineError::Io {
             path: path.display().to_string(),

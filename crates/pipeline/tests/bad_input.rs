@@ -137,19 +137,27 @@ fn every_bad_input_has_a_defined_outcome_and_no_false_annotation() {
     });
     assert!(crowd.len() <= base.len());
 
-    // Confidences above 1 (some pose models): weighed as 1, same outcome as the raw run's.
-    let over = run(&mut c, &s, &gt, &|_, d| {
-        for p in &mut d.1 {
-            for kp in p
-                .body
-                .iter_mut()
-                .chain(p.face.iter_mut().flat_map(|f| f.iter_mut()))
-            {
-                kp.c = (kp.c * 1.5).min(1.5);
+    // Confidences above 1 (some pose models): weighed as 1, so the run where the surest
+    // keypoints say 1.5 has the same outcome as the run where they say 1.
+    let with_sure = |sure: f32| {
+        move |_: usize, d: &mut FrameData| {
+            for p in &mut d.1 {
+                for kp in p
+                    .body
+                    .iter_mut()
+                    .chain(p.face.iter_mut().flat_map(|f| f.iter_mut()))
+                {
+                    if kp.c >= 0.8 {
+                        kp.c = sure;
+                    }
+                }
             }
         }
-    });
-    assert!(!over.is_empty());
+    };
+    let over = run(&mut c, &s, &gt, &with_sure(1.5));
+    let one = run(&mut c, &s, &gt, &with_sure(1.0));
+    assert!(!one.is_empty());
+    assert_eq!(over, one);
 
     // The teacher leaves mid-acquisition: nothing is annotated once they are gone.
     let leave = first + 5;

@@ -7,7 +7,8 @@ use std::path::Path;
 
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
-use socialteach_learn::cv::{linspace, stratified_kfold, GridReport, GridSearch};
+use socialteach_learn::cv::stratified_kfold;
+use socialteach_learn::grid::{linspace, GridReport, GridSearch};
 use socialteach_learn::model_file;
 use socialteach_learn::svm::{ClassWeight, SvmModel, SvmParams};
 use socialteach_learn::{Fit, Kernel, Predict};

@@ -3,14 +3,15 @@
 //! acquisition the held object stays nearer the middle of the image than a still camera
 //! keeps it, and the annotations still match the truth of what this camera saw.
 
+use socialteach_experiment::sim_scene::SimScene;
 use socialteach_formats::session::Session;
 use socialteach_pipeline::machine::MachineParams;
-use socialteach_pipeline::sim_scene::SimScene;
 use socialteach_pipeline::teach::{teach, teach_in, Method, ScriptedTeacher, TeachResult};
 use socialteach_sim::{objects, Scenario, SimConfig};
 use socialteach_social::session::read_truth;
 use socialteach_types::{BBox, Hand};
 
+#[path = "../../pipeline/tests/common/mod.rs"]
 mod common;
 use common::{cues_enrolled_by, sim};
 

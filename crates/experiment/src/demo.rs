@@ -29,10 +29,10 @@ use socialteach_social::{
 };
 use socialteach_types::{BBox, Hand, Label};
 
-use crate::machine::MachineParams;
 use crate::sim_scene::SimScene;
-use crate::teach::{teach_in, Method, ScriptedTeacher, TeachResult};
-use crate::{PipelineError, Result};
+use crate::{ExperimentError, Result};
+use socialteach_pipeline::machine::MachineParams;
+use socialteach_pipeline::teach::{teach_in, Method, ScriptedTeacher, TeachResult};
 
 pub const TRAIN_SCENARIOS: [Scenario; 3] = [
     Scenario::Constrained,
@@ -172,13 +172,13 @@ fn parallel<J: Sync, R: Send>(
     });
     let v = results
         .into_inner()
-        .map_err(|_| PipelineError::Input("a worker thread panicked".into()))?;
+        .map_err(|_| ExperimentError::Input("a worker thread panicked".into()))?;
     let mut out = Vec::with_capacity(v.len());
     for r in v {
         match r {
             Some(r) => out.push(r?),
             None => {
-                return Err(PipelineError::Input(
+                return Err(ExperimentError::Input(
                     "a job did not run because another failed".into(),
                 ))
             }
@@ -214,10 +214,10 @@ fn category_ids(objects: &[ObjectModel]) -> BTreeMap<String, u64> {
 
 fn write_json(path: &Path, v: &impl Serialize) -> Result<()> {
     if let Some(d) = path.parent() {
-        std::fs::create_dir_all(d).map_err(|e| PipelineError::io(d, e))?;
+        std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
     }
-    let text = serde_json::to_string(v).map_err(|e| PipelineError::io(path, e))?;
-    std::fs::write(path, text).map_err(|e| PipelineError::io(path, e))
+    let text = serde_json::to_string(v).map_err(|e| ExperimentError::io(path, e))?;
+    std::fs::write(path, text).map_err(|e| ExperimentError::io(path, e))
 }
 
 fn evaluate(dir: &Path, m: &Merged) -> Result<f64> {
@@ -247,7 +247,7 @@ fn gt_boxes(gt: &CocoGroundTruth, frame_id: u64) -> Vec<&CocoAnnotation> {
 
 pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> {
     let out = &config.out;
-    std::fs::create_dir_all(out).map_err(|e| PipelineError::io(out, e))?;
+    std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
     let objects = config.objects();
     let cats = category_ids(&objects);
     let mut timings = BTreeMap::new();
@@ -320,7 +320,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         }
     }
     if recognizer.scores("teacher", &[]).is_err() {
-        return Err(PipelineError::Input(
+        return Err(ExperimentError::Input(
             "the test sequences hold too few faces to enrol the teacher".into(),
         ));
     }
@@ -347,7 +347,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     let results: Vec<TeachResult> = parallel(&seqs, threads, progress, |(s, o, m)| {
         let dir = seen_dir(out, *s, o.name, *m);
         if dir.exists() {
-            std::fs::remove_dir_all(&dir).map_err(|e| PipelineError::io(&dir, e))?;
+            std::fs::remove_dir_all(&dir).map_err(|e| ExperimentError::io(&dir, e))?;
         }
         let mut scene = SimScene::create(
             &SimConfig {
@@ -404,7 +404,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             .filter_map(|e| serde_json::to_string(e).ok())
             .map(|l| l + "\n")
             .collect();
-        std::fs::write(dir.join("events.jsonl"), log).map_err(|e| PipelineError::io(&dir, e))?;
+        std::fs::write(dir.join("events.jsonl"), log).map_err(|e| ExperimentError::io(&dir, e))?;
     }
 
     // 4. Table I, and the collected datasets as COCO.
@@ -439,7 +439,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 let dir = seen_dir(out, s, o.name, m);
                 let session = Session::open(&dir)?;
                 let Some(gt) = session.read_ground_truth()? else {
-                    return Err(PipelineError::Input(format!(
+                    return Err(ExperimentError::Input(format!(
                         "{}: no ground truth",
                         dir.display()
                     )));
@@ -544,7 +544,8 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                         &params,
                     )?);
                 }
-                let label = Label::new(o.name).map_err(|e| PipelineError::Input(e.to_string()))?;
+                let label =
+                    Label::new(o.name).map_err(|e| ExperimentError::Input(e.to_string()))?;
                 secs += det.add_class(&label, &data)?.train_s;
             }
             Ok((det, secs))
@@ -556,7 +557,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         detectors.iter().map(|d| d.1).sum(),
     );
     let models_dir = out.join("models");
-    std::fs::create_dir_all(&models_dir).map_err(|e| PipelineError::io(&models_dir, e))?;
+    std::fs::create_dir_all(&models_dir).map_err(|e| ExperimentError::io(&models_dir, e))?;
     for ((s, z, m), (d, _)) in train_jobs.iter().zip(&detectors) {
         d.save(&out.join("models").join(format!(
             "{}-{}-{}.json",
@@ -621,7 +622,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             }
             let session = Session::open(&session_dir(out, *t, o.name))?;
             let Some(gt) = session.read_ground_truth()? else {
-                return Err(PipelineError::Input(
+                return Err(ExperimentError::Input(
                     "test session without ground truth".into(),
                 ));
             };

@@ -9,9 +9,9 @@ use socialteach_formats::session::SessionWriter;
 use socialteach_sim::{GroundTruthBuilder, Look, SimConfig, Teaching, FPS};
 use socialteach_social::session::FrameTruth;
 
-use crate::machine::Command;
-use crate::teach::{FrameData, Scene};
-use crate::{PipelineError, Result};
+use socialteach_pipeline::machine::Command;
+use socialteach_pipeline::teach::{FrameData, Scene};
+use socialteach_pipeline::{PipelineError, Result};
 
 #[derive(Debug)]
 pub struct SimScene {
@@ -24,7 +24,7 @@ impl SimScene {
     /// A new sequence whose frames are written to the session folder `out` (which must not
     /// hold one already).
     pub fn create(config: &SimConfig, out: &Path, name: &str) -> Result<Self> {
-        let teaching = Teaching::new(config)?;
+        let teaching = Teaching::new(config).map_err(PipelineError::scene)?;
         let writer = SessionWriter::create(
             out,
             name,
@@ -71,7 +71,8 @@ impl Scene for SimScene {
             .step(Look {
                 azimuth_deg,
                 elevation_deg,
-            })?
+            })
+            .map_err(PipelineError::scene)?
             .ok_or_else(|| {
                 PipelineError::Input(format!("simulated frame {i} asked for after the last"))
             })?;

@@ -10,8 +10,8 @@ use socialteach_formats::session::Session;
 use socialteach_types::{BBox, Mask, Rgb8Image};
 
 use crate::demo::{DemoResults, METHODS, SIZES, TRAIN_SCENARIOS};
-use crate::teach::Method;
-use crate::{PipelineError, Result};
+use crate::{ExperimentError, Result};
+use socialteach_pipeline::teach::Method;
 
 /// The paper's Table I: scenario -> (distance-based, ours).
 pub const PAPER_TABLE_I: [(&str, f64, f64); 3] = [
@@ -385,9 +385,9 @@ pub fn strip(out: &Path, session_dir: &Path, boxes: &[(usize, BBox)], n: usize) 
         imageops::overlay(&mut sheet, &small, i64::from(k as u32 * tw), 0);
     }
     if let Some(d) = out.parent() {
-        std::fs::create_dir_all(d).map_err(|e| PipelineError::io(d, e))?;
+        std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
     }
-    sheet.save(out).map_err(|e| PipelineError::io(out, e))
+    sheet.save(out).map_err(|e| ExperimentError::io(out, e))
 }
 
 /// Writes `report.md` and `report.html` into `dir`. `strips` are (scenario, method, png path
@@ -444,7 +444,7 @@ pub fn write(
     }
     md.push_str("\nFiles: `results.json` (all numbers), `datasets/` (collected annotations as COCO), `annotation-quality/` and `detection/` (the COCO files each number was computed from), `models/` (the detectors), `sequences/*/*/*/{trace.json,events.jsonl}` (state trace and millisecond event log of every sequence).\n");
     let p = dir.join("report.md");
-    std::fs::write(&p, &md).map_err(|e| PipelineError::io(&p, e))?;
+    std::fs::write(&p, &md).map_err(|e| ExperimentError::io(&p, e))?;
 
     let mut html = String::from("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>socialteach demo report</title><style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #999;padding:4px 8px;text-align:right}th{background:#eee}img{max-width:100%}pre{background:#f6f6f6;padding:8px;overflow:auto}</style></head><body>\n<h1>socialteach demo report</h1>\n");
     let _ = writeln!(
@@ -490,7 +490,7 @@ pub fn write(
     }
     html.push_str("</table>\n</body></html>\n");
     let p = dir.join("report.html");
-    std::fs::write(&p, html).map_err(|e| PipelineError::io(&p, e))
+    std::fs::write(&p, html).map_err(|e| ExperimentError::io(&p, e))
 }
 
 /// One grouped bar chart: per group, one bar per series, and the paper's value of that series
@@ -529,14 +529,14 @@ fn register_fonts() -> Result<()> {
     if ok {
         Ok(())
     } else {
-        Err(PipelineError::Input(
+        Err(ExperimentError::Input(
             "charts: the embedded DejaVu Sans font did not load".into(),
         ))
     }
 }
 
-fn plot_err(path: &Path, e: impl std::fmt::Display) -> PipelineError {
-    PipelineError::io(path, format!("drawing the chart: {e}"))
+fn plot_err(path: &Path, e: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::io(path, format!("drawing the chart: {e}"))
 }
 
 /// Draws `b` into the PNG `path`.
@@ -622,11 +622,11 @@ fn bar_chart(path: &Path, b: &Bars) -> Result<()> {
         root.present().map_err(|e| plot_err(path, e))?;
     }
     let img = RgbImage::from_raw(w, h, buf)
-        .ok_or_else(|| PipelineError::io(path, "chart buffer size"))?;
+        .ok_or_else(|| ExperimentError::io(path, "chart buffer size"))?;
     if let Some(d) = path.parent() {
-        std::fs::create_dir_all(d).map_err(|e| PipelineError::io(d, e))?;
+        std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
     }
-    img.save(path).map_err(|e| PipelineError::io(path, e))
+    img.save(path).map_err(|e| ExperimentError::io(path, e))
 }
 
 /// Bar charts of the tables as PNG (plotters, DejaVu Sans from the `dejavu` crate): Table I,

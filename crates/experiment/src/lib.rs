@@ -1,0 +1,48 @@
+//! The paper's experiment on the simulator (`socialteach demo`), apart from the robot's runtime
+//! (`socialteach-pipeline`), which it drives like any other scene:
+//!
+//! - [`sim_scene`]: the simulator as a scene the robot takes part in (the camera follows the
+//!   gaze controller, the teacher reacts to being heard).
+//! - [`demo`]: every scenario through the whole loop with ours and the distance-based
+//!   baseline, the annotations scored, detectors trained and tested, as in Tables I-IV.
+//! - [`report`]: the tables beside the paper's, strips of annotated frames, bar charts, the
+//!   Markdown and HTML reports.
+
+pub mod demo;
+pub mod report;
+pub mod sim_scene;
+
+/// What can go wrong in the experiment.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// The teaching loop failed.
+    #[error(transparent)]
+    Pipeline(#[from] socialteach_pipeline::PipelineError),
+    #[error(transparent)]
+    Format(#[from] socialteach_formats::FormatError),
+    #[error(transparent)]
+    Social(#[from] socialteach_social::SocialError),
+    #[error(transparent)]
+    Detect(#[from] socialteach_detect::DetectError),
+    #[error(transparent)]
+    Eval(#[from] socialteach_eval::EvalError),
+    #[error(transparent)]
+    Sim(#[from] socialteach_sim::SimError),
+    /// A configuration or an intermediate result that cannot be used.
+    #[error("{0}")]
+    Input(String),
+    /// A file or folder of the output that cannot be written.
+    #[error("{path}: {message}")]
+    Io { path: String, message: String },
+}
+
+impl ExperimentError {
+    pub fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
+        ExperimentError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, ExperimentError>;
