@@ -1,5 +1,6 @@
 //! `socialteach classifier fit|predict`: train the learning core's classifiers on a CSV.
 
+use socialteach_types::params::ParamGuard;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -241,7 +242,7 @@ fn fit(a: FitArgs) -> Result<(), Failure> {
                 ..Default::default()
             }
             .check()
-            .map_err(|e| learn_err(&a.data, e))?;
+            .map_err(|e| learn_err(&a.data, e.into()))?;
             report.insert("params".into(), json!({"method": "svm", "c": c, "gamma": gamma, "tol": a.tol, "class_weight": a.class_weight}));
             let t = Instant::now();
             let mut model = params
@@ -287,7 +288,7 @@ fn fit(a: FitArgs) -> Result<(), Failure> {
                 ..Default::default()
             }
             .check()
-            .map_err(|e| learn_err(&a.data, e))?;
+            .map_err(|e| learn_err(&a.data, e.into()))?;
             report.insert("params".into(), json!({"method": "falkon", "sigma": sigma, "lambda": a.lambda, "centers": a.centers.min(x.nrows()), "maxiter": a.maxiter, "precision": format!("{:?}", params.params().precision).to_lowercase(), "seed": a.seed}));
             let targets = |idx: &[usize]| {
                 Mat::from_fn(idx.len(), 1, |i, _| if y[idx[i]] { 1.0 } else { -1.0 })

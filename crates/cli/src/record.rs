@@ -1,6 +1,5 @@
 //! `socialteach record`: acquisition into the crash-safe store, resumable after a crash.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
@@ -70,7 +69,6 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
         machine: MachineParams::default(),
         max_frames: a.max_frames,
     };
-    let stdout = std::io::stdout();
     let sum = record(
         &source,
         &mut cues,
@@ -79,13 +77,12 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
         &mut teacher,
         &mut |r| {
             // Printed only once the frame is durable: what this line reports survives a crash.
-            let mut o = stdout.lock();
-            let _ = writeln!(
-                o,
+            // A reader that went away ends the command here, quietly: the store is consistent
+            // after every commit, and running the command again resumes.
+            outln!(
                 "{}",
                 serde_json::json!({ "committed": r.frame.id, "annotation": r.annotation.is_some() })
             );
-            let _ = o.flush();
         },
     )
     .map_err(bad)?;

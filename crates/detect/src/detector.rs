@@ -22,6 +22,7 @@ use socialteach_learn::falkon::{
 use socialteach_learn::model_file;
 use socialteach_learn::rls::BoxRegressor;
 use socialteach_learn::Scalar;
+use socialteach_types::params::{positive, ParamError, ParamGuard};
 use socialteach_types::{BBox, Detection, Label};
 
 use crate::features::FeatureExtractor;
@@ -106,20 +107,26 @@ impl Default for DetectorParams {
     }
 }
 
-impl DetectorParams {
-    pub fn check(&self) -> Result<()> {
-        let bad = |m: String| Err(DetectError::Param(m));
+impl ParamGuard for DetectorParams {
+    /// The detector takes its parameters as they are, once checked.
+    type Checked = DetectorParams;
+
+    fn check(&self) -> std::result::Result<DetectorParams, ParamError> {
         for (n, v) in [
             ("sigma", self.sigma),
             ("lambda", self.lambda),
             ("reg_lambda", self.reg_lambda),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(format!("{n} = {v}: must be positive"));
-            }
+            positive(n, v)?;
         }
-        if self.centres == 0 || self.maxiter == 0 || self.max_detections == 0 {
-            return bad("centres, maxiter and max_detections must be at least 1".into());
+        for (n, v) in [
+            ("centres", self.centres),
+            ("maxiter", self.maxiter),
+            ("max_detections", self.max_detections),
+        ] {
+            if v == 0 {
+                return Err(ParamError::new(n, v, "must be at least 1"));
+            }
         }
         if let Some(b) = self.bootstrap {
             if b.batch == 0
@@ -128,8 +135,10 @@ impl DetectorParams {
                 || b.hard.is_nan()
                 || b.easy >= b.hard
             {
-                return bad(format!(
-                    "bootstrap {b:?}: needs batch, iterations >= 1 and easy < hard"
+                return Err(ParamError::new(
+                    "bootstrap",
+                    format!("{b:?}"),
+                    "needs batch, iterations >= 1 and easy < hard",
                 ));
             }
         }
@@ -140,10 +149,10 @@ impl DetectorParams {
             ("nms_iou", self.nms_iou),
         ] {
             if !(0.0..=1.0).contains(&v) {
-                return bad(format!("{n} = {v}: needs [0, 1]"));
+                return Err(ParamError::new(n, v, "needs [0, 1]"));
             }
         }
-        Ok(())
+        Ok(self.clone())
     }
 }
 

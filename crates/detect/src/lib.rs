@@ -34,9 +34,9 @@ pub enum DetectError {
     /// Training data that cannot be used.
     #[error("{0}")]
     Data(String),
-    /// Bad parameters.
-    #[error("{0}")]
-    Param(String),
+    /// A parameter out of its range.
+    #[error(transparent)]
+    Param(#[from] socialteach_types::params::ParamError),
     /// A model file that cannot be used.
     #[error("detector model: {0}")]
     ModelFile(String),

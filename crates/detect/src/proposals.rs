@@ -9,6 +9,7 @@
 //! [`GridWindows`] gives plain multi-scale windows.
 
 use serde::{Deserialize, Serialize};
+use socialteach_types::params::{ParamError, ParamGuard};
 use socialteach_types::BBox;
 
 use crate::{DetectError, Result, View};
@@ -64,27 +65,29 @@ impl Default for DepthProposalParams {
     }
 }
 
-impl DepthProposalParams {
-    pub fn check(&self) -> Result<()> {
-        let bad = |m: String| Err(DetectError::Param(m));
-        if self.scales_px.is_empty() || self.aspects.is_empty() {
-            return bad("depth proposals need at least one scale and one aspect".into());
-        }
-        if self
-            .scales_px
-            .iter()
-            .chain(&self.aspects)
-            .any(|v| !(v.is_finite() && *v > 0.0))
-        {
-            return bad("scales and aspects must be positive".into());
+impl ParamGuard for DepthProposalParams {
+    /// The proposals take their parameters as they are, once checked.
+    type Checked = DepthProposalParams;
+
+    fn check(&self) -> std::result::Result<DepthProposalParams, ParamError> {
+        for (n, list) in [("scales_px", &self.scales_px), ("aspects", &self.aspects)] {
+            if list.is_empty() {
+                return Err(ParamError::new(n, "[]", "needs at least one value"));
+            }
+            if let Some(v) = list.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+                return Err(ParamError::new(n, v, "every value must be finite and > 0"));
+            }
         }
         if !(self.stride > 0.0 && self.stride <= 1.0) {
-            return bad(format!("stride = {}: needs (0, 1]", self.stride));
+            return Err(ParamError::new("stride", self.stride, "needs (0, 1]"));
         }
-        if !(self.nms_iou > 0.0 && self.nms_iou <= 1.0) || self.top_k == 0 {
-            return bad("nms_iou needs (0, 1] and top_k at least 1".into());
+        if !(self.nms_iou > 0.0 && self.nms_iou <= 1.0) {
+            return Err(ParamError::new("nms_iou", self.nms_iou, "needs (0, 1]"));
         }
-        Ok(())
+        if self.top_k == 0 {
+            return Err(ParamError::new("top_k", 0, "must be at least 1"));
+        }
+        Ok(self.clone())
     }
 }
 

@@ -6,6 +6,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark driver: a bad file is fatal
 
+use socialteach_types::params::ParamGuard;
 use std::time::Instant;
 
 use faer::Mat;

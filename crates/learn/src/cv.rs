@@ -6,6 +6,7 @@ use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{LearnError, Result};
+use socialteach_types::params::ParamError;
 
 /// Stratified k-fold: the test fold of every sample.
 ///
@@ -16,11 +17,11 @@ use crate::error::{LearnError, Result};
 /// not numpy's permutation).
 pub fn stratified_kfold(y: &[bool], k: usize, seed: Option<u64>) -> Result<Vec<usize>> {
     if k < 2 {
-        return Err(LearnError::Param {
-            name: "folds",
-            value: k as f64,
-            reason: "needs at least 2 folds",
-        });
+        return Err(LearnError::Param(ParamError::new(
+            "folds",
+            k,
+            "needs at least 2 folds",
+        )));
     }
     // Class codes by first appearance.
     let first = y.first().copied().unwrap_or(false);

@@ -2,12 +2,8 @@
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LearnError {
     /// A hyperparameter outside its domain.
-    #[error("parameter {name} = {value}: {reason}")]
-    Param {
-        name: &'static str,
-        value: f64,
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    Param(#[from] socialteach_types::params::ParamError),
     /// Inconsistent sizes.
     #[error("{0}")]
     Shape(String),

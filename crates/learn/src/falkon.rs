@@ -25,6 +25,7 @@ use crate::buffer::Buffer;
 use crate::error::{LearnError, Result};
 use crate::kernel::{squared_norms, Kernel};
 use crate::{check_finite, Scalar};
+use socialteach_types::params::{positive, ParamError, ParamGuard};
 
 /// How the Nystrom centres are chosen.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -80,9 +81,11 @@ impl Default for FalkonParams {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ValidFalkonParams(FalkonParams);
 
-impl FalkonParams {
-    pub fn check(&self) -> Result<ValidFalkonParams> {
-        let pos = crate::check_positive;
+impl ParamGuard for FalkonParams {
+    type Checked = ValidFalkonParams;
+
+    fn check(&self) -> std::result::Result<ValidFalkonParams, ParamError> {
+        let pos = positive;
         pos("sigma", self.sigma)?;
         pos("lambda", self.lambda)?;
         pos("tol", self.tol)?;
@@ -91,26 +94,18 @@ impl FalkonParams {
             pos("jitter", j)?;
         }
         if self.maxiter == 0 {
-            return Err(LearnError::Param {
-                name: "maxiter",
-                value: 0.0,
-                reason: "must be >= 1",
-            });
+            return Err(ParamError::new("maxiter", 0, "must be >= 1"));
         }
         match &self.centres {
             Centres::Uniform { m, .. } if *m == 0 => {
-                return Err(LearnError::Param {
-                    name: "centres.m",
-                    value: 0.0,
-                    reason: "must be >= 1",
-                })
+                return Err(ParamError::new("centres.m", 0, "must be >= 1"))
             }
             Centres::Given { indices } if indices.is_empty() => {
-                return Err(LearnError::Param {
-                    name: "centres.indices",
-                    value: 0.0,
-                    reason: "must not be empty",
-                })
+                return Err(ParamError::new(
+                    "centres.indices",
+                    "[]",
+                    "must not be empty",
+                ))
             }
             _ => {}
         }

@@ -12,6 +12,7 @@ use crate::cv::MeanStd;
 use crate::error::{LearnError, Result};
 use crate::kernel::squared_distances;
 use crate::svm::{solve, ClassWeight, Precomputed};
+use socialteach_types::params::ParamError;
 
 /// Grid search over `C` x `gamma` for the RBF C-SVC, scored by accuracy on each fold.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -70,11 +71,11 @@ impl GridSearch {
             .chain(self.gammas.iter().map(|&g| ("gamma", g)))
         {
             if !(v.is_finite() && v > 0.0) {
-                return Err(LearnError::Param {
+                return Err(LearnError::Param(ParamError::new(
                     name,
-                    value: v,
-                    reason: "grid values must be finite and > 0",
-                });
+                    v,
+                    "grid values must be finite and > 0",
+                )));
             }
         }
         if self.cs.is_empty() || self.gammas.is_empty() {

@@ -20,6 +20,7 @@ pub mod svm;
 
 pub use error::{LearnError, Result};
 pub use kernel::Kernel;
+pub use socialteach_types::params::{ParamError, ParamGuard};
 
 use faer::MatRef;
 
@@ -80,15 +81,7 @@ pub trait Predict {
 
 /// A hyperparameter that must be finite and `> 0`.
 pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(LearnError::Param {
-            name,
-            value,
-            reason: "must be finite and > 0",
-        })
-    }
+    Ok(socialteach_types::params::positive(name, value)?)
 }
 
 /// Checks a training set: sizes agree, values finite, both classes present.

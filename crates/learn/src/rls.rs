@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{LearnError, Result};
 use crate::{check_features, check_finite};
+use socialteach_types::params::ParamError;
 
 /// Added to the target-covariance eigenvalues before whitening.
 pub const WHITENING_EPS: f64 = 0.001;
@@ -31,11 +32,11 @@ impl BoxRegressor {
     /// Fits `targets` (`n x t`) from `x` (`n x d`).
     pub fn fit(x: MatRef<'_, f64>, targets: MatRef<'_, f64>, lambda: f64) -> Result<Self> {
         if !(lambda.is_finite() && lambda >= 0.0) {
-            return Err(LearnError::Param {
-                name: "lambda",
-                value: lambda,
-                reason: "must be finite and >= 0",
-            });
+            return Err(LearnError::Param(ParamError::new(
+                "lambda",
+                lambda,
+                "must be finite and >= 0",
+            )));
         }
         let (n, d, t) = (x.nrows(), x.ncols(), targets.ncols());
         if n == 0 || targets.nrows() != n || t == 0 {

@@ -13,10 +13,11 @@ use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{LearnError, Result};
+use crate::error::Result;
 use crate::kernel::{squared_norms, Kernel};
 use crate::platt::Platt;
 use crate::{check_features, check_training_set, Fit, Predict};
+use socialteach_types::params::{positive, ParamError, ParamGuard};
 
 /// libsvm's guard for non-positive curvature.
 const TAU: f64 = 1e-12;
@@ -89,9 +90,10 @@ impl Default for SvmParams {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ValidSvmParams(SvmParams);
 
-impl SvmParams {
-    pub fn check(&self) -> Result<ValidSvmParams> {
-        let positive = crate::check_positive;
+impl ParamGuard for SvmParams {
+    type Checked = ValidSvmParams;
+
+    fn check(&self) -> std::result::Result<ValidSvmParams, ParamError> {
         positive("C", self.c)?;
         positive("tol", self.tol)?;
         positive("cache_mb", self.cache_mb)?;
@@ -108,11 +110,11 @@ impl SvmParams {
         }
         if let Some(k) = self.probability_folds {
             if k < 2 {
-                return Err(LearnError::Param {
-                    name: "probability_folds",
-                    value: k as f64,
-                    reason: "needs at least 2 folds",
-                });
+                return Err(ParamError::new(
+                    "probability_folds",
+                    k,
+                    "needs at least 2 folds",
+                ));
             }
         }
         Ok(ValidSvmParams(*self))
@@ -773,6 +775,7 @@ fn select_working_set(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::LearnError;
 
     fn two_blobs() -> (Mat<f64>, Vec<bool>) {
         // Deterministic, overlapping blobs around (-1, -1) and (1, 1).

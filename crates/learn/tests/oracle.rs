@@ -3,6 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
+use socialteach_types::params::ParamGuard;
 use std::path::Path;
 
 use faer::Mat;

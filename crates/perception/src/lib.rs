@@ -55,9 +55,12 @@ pub enum PerceptionError {
     /// A model file that is missing or cannot be run.
     #[error("{path}: {message}")]
     Model { path: String, message: String },
-    /// An input image, folder or parameter that cannot be used.
+    /// An input image or folder that cannot be used.
     #[error("{0}")]
     Input(String),
+    /// A parameter out of its range.
+    #[error(transparent)]
+    Param(#[from] socialteach_types::params::ParamError),
     /// An input file (image, session) that cannot be read.
     #[error(transparent)]
     Read(#[from] socialteach_formats::FormatError),

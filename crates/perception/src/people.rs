@@ -5,6 +5,7 @@
 
 use std::time::Instant;
 
+use socialteach_types::params::{ParamError, ParamGuard};
 use socialteach_types::{Rgb8Image, Skeleton};
 
 use crate::blazepose::to_body25;
@@ -34,22 +35,22 @@ impl Default for PeopleParams {
     }
 }
 
-impl PeopleParams {
-    /// Checks the parameters once: a presence in [0, 1], 1 to 4 tiles.
-    pub fn check(self) -> Result<Self> {
+impl ParamGuard for PeopleParams {
+    /// The pipeline takes its parameters as they are, once checked.
+    type Checked = PeopleParams;
+
+    fn check(&self) -> std::result::Result<PeopleParams, ParamError> {
         if !(0.0..=1.0).contains(&self.min_presence) {
-            return Err(PerceptionError::Input(format!(
-                "min_presence {} is not in [0, 1]",
-                self.min_presence
-            )));
+            return Err(ParamError::new(
+                "min_presence",
+                self.min_presence,
+                "needs [0, 1]",
+            ));
         }
         if !(1..=4).contains(&self.tiles) {
-            return Err(PerceptionError::Input(format!(
-                "tiles {} is not in 1..=4",
-                self.tiles
-            )));
+            return Err(ParamError::new("tiles", self.tiles, "needs 1 to 4"));
         }
-        Ok(self)
+        Ok(*self)
     }
 }
 

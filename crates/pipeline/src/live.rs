@@ -538,7 +538,9 @@ fn run_loop(
                 &mut quit,
                 config,
             );
-            let _ = r.reply.send(reply);
+            if r.reply.send(reply).is_err() {
+                // The rpc connection closed before its reply: there is no one to tell.
+            }
         }
         let Some(msg) = inputs
             .rgb
@@ -679,7 +681,15 @@ fn run_loop(
                     sum.said.push(text.clone());
                 }
                 Action::Forget { label } => {
-                    let _ = learner.detector.forget(label);
+                    // "Forget the X" for an X the detector does not know: said in the log.
+                    if let Err(e) = learner.detector.forget(label) {
+                        log.write(&[LogEvent {
+                            t_ms: (t * 1000.0).round() as i64,
+                            frame: id,
+                            kind: "forget_failed".into(),
+                            detail: serde_json::json!({ "label": label, "error": e.to_string() }),
+                        }])?;
+                    }
                     learner.data.remove(label);
                 }
                 Action::ForgetAll => {
@@ -690,7 +700,14 @@ fn run_loop(
                         .map(|s| s.to_string())
                         .collect::<Vec<_>>()
                     {
-                        let _ = learner.detector.forget(&l);
+                        if let Err(e) = learner.detector.forget(&l) {
+                            log.write(&[LogEvent {
+                                t_ms: (t * 1000.0).round() as i64,
+                                frame: id,
+                                kind: "forget_failed".into(),
+                                detail: serde_json::json!({ "label": l, "error": e.to_string() }),
+                            }])?;
+                        }
                     }
                     learner.data.clear();
                 }

@@ -11,6 +11,7 @@ use socialteach_learn::cv::stratified_kfold;
 use socialteach_learn::grid::{linspace, GridReport, GridSearch};
 use socialteach_learn::model_file;
 use socialteach_learn::svm::{ClassWeight, SvmModel, SvmParams};
+use socialteach_learn::ParamGuard;
 use socialteach_learn::{Fit, Kernel, Predict};
 
 use crate::features::N_FEATURES;

@@ -12,6 +12,7 @@
 use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
+use socialteach_types::params::{ParamError, ParamGuard};
 use socialteach_types::Skeleton;
 
 use crate::cue_model::{CueKind, CueModel};
@@ -41,29 +42,34 @@ impl Default for EyeContactParams {
     }
 }
 
-impl EyeContactParams {
-    pub fn check(&self) -> Result<()> {
+impl ParamGuard for EyeContactParams {
+    /// The eye-contact event takes its parameters as they are, once checked.
+    type Checked = EyeContactParams;
+
+    fn check(&self) -> std::result::Result<EyeContactParams, ParamError> {
         if self.vote_frames == 0 || self.vote_frames.is_multiple_of(2) {
-            return Err(SocialError::Param(format!(
-                "vote_frames = {}: needs an odd number of frames",
-                self.vote_frames
-            )));
+            return Err(ParamError::new(
+                "vote_frames",
+                self.vote_frames,
+                "needs an odd number of frames",
+            ));
         }
         if !(self.window_s.is_finite() && self.window_s > 0.0) {
-            return Err(SocialError::Param(format!(
-                "window_s = {}: needs a positive duration",
-                self.window_s
-            )));
+            return Err(ParamError::new(
+                "window_s",
+                self.window_s,
+                "needs a positive duration",
+            ));
         }
         for (name, v) in [
             ("min_fraction", self.min_fraction),
             ("threshold", self.threshold),
         ] {
             if !(0.0..1.0).contains(&v) {
-                return Err(SocialError::Param(format!("{name} = {v}: needs [0, 1)")));
+                return Err(ParamError::new(name, v, "needs [0, 1)"));
             }
         }
-        Ok(())
+        Ok(*self)
     }
 }
 
@@ -153,7 +159,7 @@ impl MutualGaze {
 
 impl EyeContact {
     pub fn new(params: EyeContactParams) -> Result<Self> {
-        params.check()?;
+        let params = params.check()?;
         Ok(Self {
             params,
             history: VecDeque::new(),

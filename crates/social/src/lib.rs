@@ -45,9 +45,9 @@ pub enum SocialError {
     /// A model file that cannot be used.
     #[error("social-cue model: {0}")]
     ModelFile(String),
-    /// Bad parameters.
-    #[error("{0}")]
-    Param(String),
+    /// A parameter out of its range.
+    #[error(transparent)]
+    Param(#[from] socialteach_types::params::ParamError),
 }
 
 pub type Result<T> = std::result::Result<T, SocialError>;

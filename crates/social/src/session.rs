@@ -8,6 +8,7 @@
 use serde::Deserialize;
 use socialteach_formats::session::Session;
 use socialteach_formats::FormatError;
+use socialteach_types::params::ParamError;
 use socialteach_types::Hand;
 
 use crate::cue_model::CueKind;
@@ -141,9 +142,12 @@ pub fn cue_samples(session: &Session, kind: CueKind) -> Result<CueSamples> {
 /// `margin_s` of the switch are left out (people take a moment to comply). Needs no truth.
 pub fn calibration_samples(session: &Session, look_s: f64, margin_s: f64) -> Result<CueSamples> {
     if !(look_s.is_finite() && look_s > 0.0 && margin_s.is_finite() && margin_s >= 0.0) {
-        return Err(SocialError::Param(format!(
-            "calibration look_s = {look_s}, margin_s = {margin_s}: need a positive look time and a non-negative margin"
-        )));
+        return Err(ParamError::new(
+            "look_s, margin_s",
+            format!("{look_s}, {margin_s}"),
+            "need a positive look time and a non-negative margin",
+        )
+        .into());
     }
     let t0 = session
         .manifest

@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use socialteach_learn::platt::Platt;
 use socialteach_learn::svm::{SvmModel, SvmParams};
 use socialteach_learn::{Fit, Kernel, Predict};
+use socialteach_types::params::{ParamError, ParamGuard};
 use socialteach_types::skeleton::body;
 use socialteach_types::Skeleton;
 
@@ -96,6 +97,39 @@ pub struct Recognition {
     pub score: f64,
 }
 
+impl ParamGuard for RecognizerParams {
+    /// The recogniser takes its parameters as they are, once checked.
+    type Checked = RecognizerParams;
+
+    fn check(&self) -> std::result::Result<RecognizerParams, ParamError> {
+        if self.batch < 10 {
+            return Err(ParamError::new(
+                "batch",
+                self.batch,
+                "needs at least 10 faces",
+            ));
+        }
+        if self.search_points == 0 {
+            return Err(ParamError::new("search_points", 0, "needs at least 1"));
+        }
+        if !(0.05..0.95).contains(&self.validation_fraction) {
+            return Err(ParamError::new(
+                "validation_fraction",
+                self.validation_fraction,
+                "needs (0.05, 0.95)",
+            ));
+        }
+        if self.cs.is_empty() || self.gammas.is_empty() {
+            return Err(ParamError::new(
+                "cs, gammas",
+                "[]",
+                "the grid needs at least one point",
+            ));
+        }
+        Ok(self.clone())
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct TeacherRecognizer {
     params: RecognizerParams,
@@ -127,21 +161,7 @@ impl TeacherRecognizer {
             ));
         };
         let dim = first.len();
-        if params.batch < 10 || params.search_points == 0 {
-            return Err(SocialError::Param(format!(
-                "batch {} and search_points {}: need at least 10 and 1",
-                params.batch, params.search_points
-            )));
-        }
-        if !(0.05..0.95).contains(&params.validation_fraction) {
-            return Err(SocialError::Param(format!(
-                "validation_fraction = {}: needs (0.05, 0.95)",
-                params.validation_fraction
-            )));
-        }
-        if params.cs.is_empty() || params.gammas.is_empty() {
-            return Err(SocialError::Param("empty hyperparameter grid".into()));
-        }
+        let params = params.check()?;
         let bank = bank
             .iter()
             .enumerate()
@@ -261,7 +281,9 @@ impl TeacherRecognizer {
             }
         }
         let Some((c, gamma, acc, model, dec)) = best else {
-            return Err(SocialError::Param("empty hyperparameter grid".into()));
+            return Err(
+                ParamError::new("cs, gammas", "[]", "the grid needs at least one point").into(),
+            );
         };
         let platt = Platt::fit(&dec, &yv);
         let t = &mut self.teachers[idx];

@@ -11,6 +11,7 @@ pub mod fs;
 mod image;
 mod label;
 mod mask;
+pub mod params;
 pub mod skeleton;
 
 pub use bbox::{BBox, Detection};
