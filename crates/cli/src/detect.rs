@@ -84,7 +84,7 @@ impl Parts {
         {
             if features == Features::Cnn || proposals == Proposals::Cnn {
                 return Err(bad(
-                    "the CNN features and proposals need the perception runtime, which this build was made without (--no-default-features): build the default binary (cargo build --release -p socialteach), or use --features classical --proposals depth",
+                    "the CNN features and proposals need the perception models and runtime, which this build was made without (--no-default-features): build the default binary (cargo build --release -p socialteach), or use --features classical --proposals depth",
                 ));
             }
             Ok(Self {

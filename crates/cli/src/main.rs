@@ -178,6 +178,11 @@ fn eval(gt: PathBuf, dt: PathBuf) -> Result<(), Failure> {
 }
 
 fn main() -> ExitCode {
+    // Library warnings (a YARP peer that vanished, ...) on stderr; `RUST_LOG=error` quiets them,
+    // `RUST_LOG=info` or `debug` says more.
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn"))
+        .format_timestamp(None)
+        .init();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect { path } => inspect(path),

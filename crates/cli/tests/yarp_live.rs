@@ -44,7 +44,7 @@ fn start_run(y: &Yarp, d: &Path, extra: &[&str]) -> std::process::Child {
         .arg(models.join("mutual-gaze.json"))
         .arg("--hand-selection")
         .arg(models.join("hand-selection.json"))
-        .env("SOCIALTEACH_YARP_QUIET", "1")
+        .env("RUST_LOG", "error")
         .stdout(Stdio::piped())
         .stderr(std::fs::File::create(d.join("run.err")).unwrap())
         .spawn()
@@ -107,7 +107,7 @@ fn replay_into_run_learns_the_object_over_yarp() {
             .args(["--rate", "2"])
             .arg("--session")
             .arg(d.join("teach/025_mug"))
-            .env("SOCIALTEACH_YARP_QUIET", "1")
+            .env("RUST_LOG", "error")
             .output()
             .unwrap();
         assert!(
@@ -246,7 +246,7 @@ fn run_perceives_the_people_in_the_camera_images() {
             ])
             .arg("--session")
             .arg(&rec)
-            .env("SOCIALTEACH_YARP_QUIET", "1")
+            .env("RUST_LOG", "error")
             .output()
             .unwrap();
         assert!(

@@ -136,7 +136,7 @@ pub fn read_boxes(path: &Path, dir: &Path) -> Result<(Boxes, ImageSource)> {
                 path,
                 "(file)",
                 format!(
-                    "a results file has no category names; {} is not a session with a ground truth to take them from",
+                    "a results file has no category names; {} has no ground_truth.json (it is not a session with a ground truth) to take them from",
                     dir.display()
                 ),
             )

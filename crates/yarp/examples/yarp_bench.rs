@@ -225,7 +225,7 @@ fn main() {
         c.env("LD_LIBRARY_PATH", build.join("lib"))
             .env("YARP_CONFIG_HOME", &conf)
             .env("YARP_DATA_DIRS", build.join("share/yarp"))
-            .env("SOCIALTEACH_YARP_QUIET", "1");
+            .env("RUST_LOG", "error");
     };
     let mut server = Command::new(build.join("bin/yarpserver"));
     server.args(["--ip", "127.0.0.1", "--socket", "10000", "--write"]);

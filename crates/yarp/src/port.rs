@@ -557,7 +557,7 @@ fn accept_loop(inner: Arc<Inner>, listener: TcpListener) {
         }
         let Ok(stream) = stream else { continue };
         if live.load(Ordering::SeqCst) >= MAX_CONNECTIONS {
-            log(&inner, "too many connections: refusing one");
+            note(&inner, "too many connections: refusing one");
             continue;
         }
         live.fetch_add(1, Ordering::SeqCst);
@@ -569,7 +569,7 @@ fn accept_loop(inner: Arc<Inner>, listener: TcpListener) {
                 move || {
                     if let Err(e) = serve(&inner, stream) {
                         if !inner.closed.load(Ordering::SeqCst) {
-                            log(&inner, &format!("input connection ended: {e}"));
+                            note(&inner, &format!("input connection ended: {e}"));
                         }
                     }
                     live.fetch_sub(1, Ordering::SeqCst);
@@ -581,10 +581,10 @@ fn accept_loop(inner: Arc<Inner>, listener: TcpListener) {
     }
 }
 
-fn log(inner: &Inner, msg: &str) {
-    if std::env::var_os("SOCIALTEACH_YARP_QUIET").is_none() {
-        eprintln!("[yarp {}] {msg}", inner.name);
-    }
+/// A connection-level event worth a warning (a peer that vanished, a malformed message): through
+/// the `log` facade, so the program decides where it goes (`socialteach`: stderr, `RUST_LOG`).
+fn note(inner: &Inner, msg: &str) {
+    log::warn!("[yarp {}] {msg}", inner.name);
 }
 
 /// Serves one accepted connection until it closes.
@@ -806,7 +806,7 @@ fn serve_text(
                                 body: Body::Text(v),
                             },
                         ),
-                        Err(e) => log(inner, &format!("{from} sent a bad text bottle: {e}")),
+                        Err(e) => note(inner, &format!("{from} sent a bad text bottle: {e}")),
                     }
                     if want {
                         reply = Some(Vec::new());
@@ -1073,7 +1073,7 @@ fn output_loop(inner: Arc<Inner>, out: Arc<Output>, mut stream: Option<TcpStream
             lock(&out.slot).connected = false;
             match res {
                 Ok(()) => return, // closed on purpose
-                Err(e) => log(&inner, &format!("output to {} broke: {e}", out.target)),
+                Err(e) => note(&inner, &format!("output to {} broke: {e}", out.target)),
             }
         }
         // Wait, then look the reader up again (it may have restarted on another socket).
@@ -1147,7 +1147,7 @@ fn keeper_loop(inner: Arc<Inner>) {
                     .register(&inner.name, &inner.host, inner.addr.port())
                     .is_ok()
                 {
-                    log(
+                    note(
                         &inner,
                         &format!("registered again with the name server (it had {found:?})"),
                     );
@@ -1190,7 +1190,7 @@ fn resubscribe(inner: &Arc<Inner>) {
                     }
                 }
             }
-            Ok(r) => log(
+            Ok(r) => note(
                 inner,
                 &format!("{src} refused to connect to us: {}", bottle::to_text(&r)),
             ),

@@ -50,7 +50,7 @@ pub fn in_netns(test: &str, body: impl FnOnce()) {
         .arg(&exe)
         .args([test, "--exact", "--nocapture", "--test-threads=1"])
         .env("SOCIALTEACH_IN_NETNS", "1")
-        .env("SOCIALTEACH_YARP_QUIET", "1")
+        .env("RUST_LOG", "error")
         .status();
     match status {
         Ok(s) if s.success() => {}
