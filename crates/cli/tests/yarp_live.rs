@@ -104,7 +104,10 @@ fn replay_into_run_learns_the_object_over_yarp() {
                 "--connect",
                 "/socialteach",
             ])
-            .args(["--rate", "2"])
+            // The recorded rate (7 fps, as the paper acquires): at twice that, the debug-build
+            // loop on a loaded 2-core machine kept too few frames to reach its 60 annotations
+            // (45 measured, before and after the architecture changes alike).
+            .args(["--rate", "1"])
             .arg("--session")
             .arg(d.join("teach/025_mug"))
             .env("RUST_LOG", "error")
