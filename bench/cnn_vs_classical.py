@@ -6,7 +6,7 @@ constrained sequence per object, detect on each object's test sequence, mAP@0.5 
 dropped before the evaluation, as false positives of another class would be scored against an
 empty ground truth).
 
-    cargo build --release -p socialteach --features perception
+    cargo build --release -p socialteach
     python3 bench/cnn_vs_classical.py [--bin target/release/socialteach] [--frames 60] [--out DIR]
 
 Prints one row per configuration: mAP@0.5 per object and their mean, training and detection
