@@ -1,0 +1,133 @@
+//! Conversions between YARP's messages and the loop's types: images, face embeddings, speech.
+
+use socialteach_types::{DepthImage, Rgb8Image};
+use socialteach_yarp::{Image, PixelType, Value};
+
+use crate::{PipelineError, Result};
+
+/// Converts a YARP image to RGB.
+pub fn to_rgb(img: &Image) -> Result<Rgb8Image> {
+    let (w, h) = (img.width as u32, img.height as u32);
+    let data = match img.pixel {
+        PixelType::Rgb => img.data.clone(),
+        PixelType::Bgr => img
+            .data
+            .chunks_exact(3)
+            .flat_map(|p| [p[2], p[1], p[0]])
+            .collect(),
+        PixelType::Rgba => img
+            .data
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect(),
+        PixelType::Mono => img.data.iter().flat_map(|&g| [g, g, g]).collect(),
+        other => {
+            return Err(PipelineError::Input(format!(
+                "rgb:i got a [{}] image; expected rgb, bgr, rgba or mono",
+                other.vocab()
+            )))
+        }
+    };
+    Rgb8Image::from_raw(w, h, data).map_err(|e| PipelineError::Input(format!("rgb:i: {e}")))
+}
+
+/// Converts a YARP depth image (float metres or mono16 millimetres); NaN, infinite and
+/// negative depths become invalid (0). Returns the map and how many pixels were replaced.
+pub fn to_depth(img: &Image) -> Result<(DepthImage, usize)> {
+    let (w, h) = (img.width as u32, img.height as u32);
+    let bad = |e: socialteach_types::TypesError| PipelineError::Input(format!("depth:i: {e}"));
+    match img.pixel {
+        PixelType::Float => {
+            DepthImage::from_metres_sanitised(w, h, img.to_f32().unwrap_or_default()).map_err(bad)
+        }
+        PixelType::Mono16 => DepthImage::from_millimetres(w, h, &img.to_u16().unwrap_or_default())
+            .map(|d| (d, 0))
+            .map_err(bad),
+        other => Err(PipelineError::Input(format!(
+            "depth:i got a [{}] image; expected float metres [dec] or millimetres [mo16]",
+            other.vocab()
+        ))),
+    }
+}
+
+/// Face embeddings per skeleton: `((f ...) () ...)`.
+pub fn parse_faces(values: &[Value], people: usize) -> Result<Vec<Option<Vec<f32>>>> {
+    let list = match values {
+        [Value::List(l)] => l.as_slice(),
+        [] => &[],
+        _ => values,
+    };
+    if list.len() != people {
+        return Err(PipelineError::Input(format!(
+            "faces:i has {} embeddings for {people} skeletons",
+            list.len()
+        )));
+    }
+    list.iter()
+        .enumerate()
+        .map(|(i, v)| match v {
+            Value::List(e) if e.is_empty() => Ok(None),
+            Value::List(e) => e
+                .iter()
+                .map(|x| {
+                    x.as_f64()
+                        .filter(|f| f.is_finite())
+                        .map(|f| f as f32)
+                        .ok_or_else(|| {
+                            PipelineError::Input(format!(
+                                "faces:i embedding {i} holds a {} that is not a finite number",
+                                x.kind()
+                            ))
+                        })
+                })
+                .collect::<Result<Vec<f32>>>()
+                .map(Some),
+            other => Err(PipelineError::Input(format!(
+                "faces:i item {i} is a {}, not a list",
+                other.kind()
+            ))),
+        })
+        .collect()
+}
+
+/// The embeddings as a Bottle (what a replay sends).
+pub fn faces_bottle(faces: &[Option<Vec<f32>>]) -> Vec<Value> {
+    vec![Value::List(
+        faces
+            .iter()
+            .map(|f| {
+                Value::List(
+                    f.iter()
+                        .flatten()
+                        .map(|&x| Value::Float(f64::from(x)))
+                        .collect(),
+                )
+            })
+            .collect(),
+    )]
+}
+
+/// A recogniser's confidence on `speech:i` below this makes the robot confirm what it heard.
+pub const SURE_SPEECH: f64 = 0.5;
+
+/// What `speech:i` carries: the words, and optionally a last number in [0, 1], the
+/// recogniser's confidence (`"this is the mug" 0.42`).
+pub(super) fn speech_of(values: &[Value]) -> (String, Option<f64>) {
+    match values.split_last() {
+        Some((Value::Float(c), words)) if !words.is_empty() && (0.0..=1.0).contains(c) => {
+            (text_of(words), Some(*c))
+        }
+        _ => (text_of(values), None),
+    }
+}
+
+fn text_of(values: &[Value]) -> String {
+    values
+        .iter()
+        .map(|v| match v {
+            Value::Str(s) | Value::Vocab(s) => s.clone(),
+            other => socialteach_yarp::to_text(std::slice::from_ref(other)),
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}

@@ -1,0 +1,64 @@
+//! The loop's event log, `events.jsonl`: one JSON line per event, flushed once per frame.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::teach::LogEvent;
+use crate::{PipelineError, Result};
+
+/// Where the loop's events go (nowhere without an output folder).
+pub(super) struct EventLog {
+    file: Option<std::io::BufWriter<std::fs::File>>,
+    path: PathBuf,
+}
+
+impl EventLog {
+    pub(super) fn open(out: Option<&Path>) -> Result<Self> {
+        let Some(dir) = out else {
+            return Ok(Self {
+                file: None,
+                path: PathBuf::new(),
+            });
+        };
+        std::fs::create_dir_all(dir).map_err(|e| PipelineError::io(dir, e))?;
+        let path = dir.join("events.jsonl");
+        let f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| PipelineError::io(&path, e))?;
+        Ok(Self {
+            file: Some(std::io::BufWriter::new(f)),
+            path,
+        })
+    }
+
+    pub(super) fn write(&mut self, events: &[LogEvent]) -> Result<()> {
+        if let Some(f) = &mut self.file {
+            for e in events {
+                let line =
+                    serde_json::to_string(e).map_err(|e| PipelineError::io(&self.path, e))?;
+                writeln!(f, "{line}").map_err(|e| PipelineError::io(&self.path, e))?;
+            }
+            // One flush per frame: a crash loses at most the frame being processed.
+            f.flush().map_err(|e| PipelineError::io(&self.path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Writes one event of the loop itself (not of the state machine) at time `t` (s).
+    pub(super) fn event(
+        &mut self,
+        t: f64,
+        frame: u64,
+        kind: &str,
+        detail: serde_json::Value,
+    ) -> Result<()> {
+        self.write(&[LogEvent {
+            t_ms: (t * 1000.0).round() as i64,
+            frame,
+            kind: kind.into(),
+            detail,
+        }])
+    }
+}

@@ -1,0 +1,90 @@
+//! One frame of the loop from its messages: the image, its depth, and the people, from
+//! `skeleton:i` and `faces:i` or from a perceiver run on the image.
+
+use std::path::Path;
+use std::time::Instant;
+
+use socialteach_types::{Frame, Skeleton};
+use socialteach_yarp::Received;
+
+use super::convert::{parse_faces, to_depth, to_rgb};
+use super::{LiveConfig, LiveSummary, PeoplePerceiver};
+use crate::{PipelineError, Result};
+
+/// A frame with its skeletons and one optional face embedding per skeleton.
+pub(super) type Built = (Frame, Vec<Skeleton>, Vec<Option<Vec<f32>>>);
+
+pub(super) fn build_frame(
+    config: &LiveConfig,
+    id: u64,
+    t: f64,
+    rgb: &Received,
+    depth: Option<&Received>,
+    skel: Option<&Received>,
+    faces: Option<&Received>,
+) -> Result<Built> {
+    let rgb_img = to_rgb(
+        &rgb.image()
+            .map_err(|e| PipelineError::Input(format!("rgb:i: {e}")))?,
+    )?;
+    let Some(depth) = depth else {
+        return Err(PipelineError::Input(
+            "no depth image on depth:i (is a depth source connected to it?)".into(),
+        ));
+    };
+    let (depth_img, _) = to_depth(
+        &depth
+            .image()
+            .map_err(|e| PipelineError::Input(format!("depth:i: {e}")))?,
+    )?;
+    let intr = config
+        .intrinsics
+        .unwrap_or_default()
+        .scaled(rgb_img.width(), rgb_img.height());
+    let frame = Frame::new(id, t, rgb_img, depth_img, intr)
+        .map_err(|e| PipelineError::Input(format!("frame {id}: {e}")))?;
+    let skeletons = match skel {
+        Some(m) => {
+            let v = m
+                .bottle()
+                .map_err(|e| PipelineError::Input(format!("skeleton:i: {e}")))?;
+            socialteach_formats::yarp_openpose::parse_bottle(
+                &socialteach_yarp::to_text(&v),
+                Path::new("skeleton:i"),
+            )?
+        }
+        None => Vec::new(),
+    };
+    let face_list = match faces {
+        Some(m) => parse_faces(
+            &m.bottle()
+                .map_err(|e| PipelineError::Input(format!("faces:i: {e}")))?,
+            skeletons.len(),
+        )?,
+        None => vec![None; skeletons.len()],
+    };
+    Ok((frame, skeletons, face_list))
+}
+
+/// The people in `frame` found by `perceiver`, with its time counted in `sum`.
+pub(super) fn perceive(
+    perceiver: &mut (dyn PeoplePerceiver + '_),
+    built: Built,
+    sum: &mut LiveSummary,
+) -> Result<Built> {
+    let (frame, _, _) = built;
+    let t0 = Instant::now();
+    let (sk, fs) = perceiver
+        .people(&frame.rgb)
+        .map_err(|e| PipelineError::Input(format!("perception: {e}")))?;
+    if sk.len() != fs.len() {
+        return Err(PipelineError::Input(format!(
+            "perception: {} embeddings for {} skeletons",
+            fs.len(),
+            sk.len()
+        )));
+    }
+    sum.perceived_people += sk.len();
+    sum.perceive_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+    Ok((frame, sk, fs))
+}

@@ -1,0 +1,324 @@
+//! The loop itself: between frames it answers rpc requests; per frame it pairs the image with
+//! its partners, builds the frame (perceiving its people when asked), hears speech, steps the
+//! state machine, sends what the step produced and, once a class is known, the detections.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+use socialteach_social::SocialCues;
+use socialteach_types::Frame;
+use socialteach_yarp::Received;
+
+use super::convert::{speech_of, SURE_SPEECH};
+use super::events::EventLog;
+use super::frame::{build_frame, perceive, Built};
+use super::learner::LiveLearner;
+use super::ports::{Inputs, Outputs, Partners, PAIRING_WAIT};
+use super::rpc::{self, Rpc};
+use super::{LiveConfig, LiveSummary, PeoplePerceiver};
+use crate::machine::{Action, Speaker, Utterance};
+use crate::teach::{Annotation, StepOut, Stepper};
+use crate::{yarp_err, PipelineError, Result};
+
+/// The loop's state between frames.
+struct Loop<'a> {
+    config: &'a LiveConfig,
+    learner: LiveLearner,
+    stepper: Stepper,
+    log: EventLog,
+    sum: LiveSummary,
+    partners: Partners,
+    start: Instant,
+    last_frame: Instant,
+    last_t: f64,
+    counter: u64,
+    pending: VecDeque<Utterance>,
+    quit: bool,
+    annotations: Vec<Annotation>,
+}
+
+/// A frame read and paired: its time (s) and id, and the messages it is built from.
+struct Incoming {
+    t: f64,
+    id: u64,
+    rgb: Received,
+    partners: super::ports::Paired,
+}
+
+/// Runs the loop until `stop`, `quit`, the frame limit or the idle limit; writes the trace,
+/// annotations, summary and model to the output folder.
+pub(super) fn run(
+    cues: &mut SocialCues,
+    config: &LiveConfig,
+    stop: &AtomicBool,
+    inputs: &Inputs,
+    outputs: &Outputs,
+    requests: &Receiver<Rpc>,
+    mut perceiver: Option<&mut dyn PeoplePerceiver>,
+) -> Result<LiveSummary> {
+    cues.reset();
+    let mut lp = Loop {
+        config,
+        learner: LiveLearner::new(&config.detector, config.model.as_deref())?,
+        stepper: Stepper::new(config.method, config.machine),
+        log: EventLog::open(config.out.as_deref())?,
+        sum: LiveSummary::default(),
+        partners: Partners::default(),
+        start: Instant::now(),
+        last_frame: Instant::now(),
+        last_t: f64::NEG_INFINITY,
+        counter: 0,
+        pending: VecDeque::new(),
+        quit: false,
+        annotations: Vec::new(),
+    };
+    while !stop.load(Ordering::SeqCst) && !lp.quit {
+        lp.serve(requests);
+        let Some(msg) = inputs
+            .rgb
+            .read(Duration::from_millis(100))
+            .map_err(yarp_err)?
+        else {
+            if lp.idle_for_too_long() {
+                break;
+            }
+            continue;
+        };
+        let Some(incoming) = lp.pair(inputs, msg, perceiver.is_none())? else {
+            continue;
+        };
+        let Some((frame, skeletons, faces)) = lp.build(incoming, perceiver.as_deref_mut())? else {
+            continue;
+        };
+        lp.hear(inputs, &frame)?;
+        let said = lp.pending.pop_front();
+        let out = lp.stepper.step(
+            cues,
+            &frame,
+            &skeletons,
+            &faces,
+            said.as_ref(),
+            &mut lp.learner,
+        )?;
+        lp.sum.frames += 1;
+        lp.send(outputs, &frame, &out)?;
+        if config.max_frames.is_some_and(|m| lp.sum.frames >= m) {
+            break;
+        }
+    }
+    lp.finish(inputs)
+}
+
+impl Loop<'_> {
+    /// Answers the rpc requests that came since the last frame.
+    fn serve(&mut self, requests: &Receiver<Rpc>) {
+        while let Ok(r) = requests.try_recv() {
+            let reply = rpc::command(
+                &r.request,
+                &mut self.learner,
+                &self.stepper,
+                &self.sum,
+                &mut self.pending,
+                &mut self.quit,
+                self.config,
+            );
+            if r.reply.send(reply).is_err() {
+                // The rpc connection closed before its reply: there is no one to tell.
+            }
+        }
+    }
+
+    /// Whether no image came for longer than the idle limit (after the first frame).
+    fn idle_for_too_long(&self) -> bool {
+        self.config.idle_stop_s.is_some_and(|idle| {
+            self.sum.frames > 0 && self.last_frame.elapsed().as_secs_f64() > idle
+        })
+    }
+
+    /// Waits (briefly) for the depth, skeletons and faces of image `msg`; `None` (logged as
+    /// `unpaired`) when depth streams but not this image's.
+    fn pair(&mut self, inputs: &Inputs, msg: Received, people: bool) -> Result<Option<Incoming>> {
+        self.last_frame = Instant::now();
+        let stamp = msg.stamp();
+        let seq = stamp.map(|s| s.seq);
+        let partners = self.partners.pair(inputs, seq, people)?;
+        let t = stamp
+            .map_or_else(|| self.start.elapsed().as_secs_f64(), |s| s.time)
+            .max(self.last_t);
+        self.last_t = t;
+        self.counter += 1;
+        let id = seq.map_or(self.counter, |s| s.max(0) as u64);
+        if partners.0.is_none() && self.partners.depth.ever {
+            // depth:i streams, but not this frame's image: skip it without calling it bad.
+            self.sum.unpaired_frames += 1;
+            self.log.event(
+                t,
+                id,
+                "unpaired",
+                serde_json::json!({
+                    "missing": "depth:i",
+                    "waited_ms": PAIRING_WAIT.as_millis() as u64,
+                }),
+            )?;
+            return Ok(None);
+        }
+        Ok(Some(Incoming {
+            t,
+            id,
+            rgb: msg,
+            partners,
+        }))
+    }
+
+    /// The frame and its people, from the ports or, with a perceiver, from the image; `None`
+    /// (logged as `bad_input` with the reason) when the input is bad.
+    fn build(
+        &mut self,
+        inc: Incoming,
+        perceiver: Option<&mut (dyn PeoplePerceiver + '_)>,
+    ) -> Result<Option<Built>> {
+        let (d, s, f) = &inc.partners;
+        let built = build_frame(
+            self.config,
+            inc.id,
+            inc.t,
+            &inc.rgb,
+            d.as_ref(),
+            s.as_ref(),
+            f.as_ref(),
+        )
+        .and_then(|b| match perceiver {
+            None => Ok(b),
+            Some(p) => perceive(p, b, &mut self.sum),
+        });
+        match built {
+            Ok(b) => Ok(Some(b)),
+            Err(e) => {
+                self.sum.bad_frames += 1;
+                self.log.event(
+                    inc.t,
+                    inc.id,
+                    "bad_input",
+                    serde_json::json!({ "error": e.to_string() }),
+                )?;
+                Ok(None)
+            }
+        }
+    }
+
+    /// Speech heard on speech:i (no speaker localisation: accepted while engaged), queued as
+    /// commands; what is not a command is logged.
+    fn hear(&mut self, inputs: &Inputs, frame: &Frame) -> Result<()> {
+        let (t, id) = (frame.timestamp_s, frame.id);
+        while let Some(m) = inputs.speech.read(Duration::ZERO).map_err(yarp_err)? {
+            let (text, confidence) = m.bottle().map(|v| speech_of(&v)).unwrap_or_default();
+            self.sum.heard.push(text.clone());
+            match crate::machine::parse_command(&text) {
+                Some(command) => self.pending.push_back(Utterance {
+                    command,
+                    speaker: Speaker::Unknown,
+                    confident: confidence.is_none_or(|c| c >= SURE_SPEECH),
+                }),
+                None => self.log.event(
+                    t,
+                    id,
+                    "speech_not_understood",
+                    serde_json::json!({ "text": text }),
+                )?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Sends what a step produced (gaze, speech, the annotation), carries out forgetting,
+    /// logs the step's events and, once a class is known and not while collecting, sends the
+    /// frame's detections.
+    fn send(&mut self, outputs: &Outputs, frame: &Frame, out: &StepOut) -> Result<()> {
+        let (t, id) = (frame.timestamp_s, frame.id);
+        for g in &out.gaze {
+            outputs.gaze(g);
+        }
+        for a in &out.actions {
+            match a {
+                Action::Say { text } => {
+                    outputs.say(text);
+                    self.sum.said.push(text.clone());
+                }
+                Action::Forget { label } => self.forget(t, id, label)?,
+                Action::ForgetAll => {
+                    for l in self.learner.labels() {
+                        self.forget(t, id, &l)?;
+                    }
+                    self.learner.data.clear();
+                }
+                _ => {}
+            }
+        }
+        if let Some(a) = &out.annotation {
+            outputs.annotation(a);
+            self.annotations.push(a.clone());
+        }
+        self.log.write(&out.events)?;
+        let collecting = out
+            .actions
+            .iter()
+            .any(|a| matches!(a, Action::Collect { .. }));
+        if self.learner.knows_any() && !collecting {
+            let dets = self.learner.detect(frame)?;
+            outputs.detections(&dets);
+            self.sum.detections_sent += 1;
+        }
+        Ok(())
+    }
+
+    /// Forgets `label`; "forget the X" for an X the detector does not know is said in the log.
+    fn forget(&mut self, t: f64, id: u64, label: &str) -> Result<()> {
+        if let Err(e) = self.learner.forget(label) {
+            self.log.event(
+                t,
+                id,
+                "forget_failed",
+                serde_json::json!({ "label": label, "error": e.to_string() }),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// The summary, and the trace, annotations, summary and model written to the output
+    /// folder.
+    fn finish(mut self, inputs: &Inputs) -> Result<LiveSummary> {
+        let st = inputs.rgb.stats();
+        let sum = &mut self.sum;
+        sum.rgb_received = st.received;
+        sum.rgb_dropped = st.dropped_in;
+        sum.annotations = self.annotations.len();
+        sum.labels = self.learner.labels();
+        sum.final_state = format!("{:?}", self.stepper.machine().state());
+        if !sum.perceive_ms.is_empty() {
+            let mut v = sum.perceive_ms.clone();
+            v.sort_by(f64::total_cmp);
+            sum.perceive_ms_median = Some(v[v.len() / 2]);
+        }
+        sum.train_s = self.learner.trained.clone();
+        if let Some(dir) = &self.config.out {
+            let write =
+                |name: &str, v: std::result::Result<serde_json::Value, serde_json::Error>| {
+                    let path = dir.join(name);
+                    let v = v.map_err(|e| PipelineError::io(&path, e))?;
+                    crate::write_json_atomic(&path, &v)
+                };
+            write(
+                "trace.json",
+                serde_json::to_value(self.stepper.machine().trace()),
+            )?;
+            write("annotations.json", serde_json::to_value(&self.annotations))?;
+            write("summary.json", serde_json::to_value(&*sum))?;
+            if self.learner.knows_any() {
+                self.learner.detector.save(&dir.join("model.json"))?;
+            }
+        }
+        Ok(self.sum)
+    }
+}

@@ -1,0 +1,153 @@
+//! The teacher-learner loop live over YARP, with iCub's port names and formats.
+//!
+//! Ports (prefix `/socialteach` by default):
+//!
+//! | port | direction | content |
+//! |---|---|---|
+//! | `rgb:i` | in | `yarp::sig::Image` rgb / bgr / rgba / mono (iCub grabber, RealSense `rgbImage:o`), optional Stamp |
+//! | `depth:i` | in | float image in metres (`depthImage:o`) or mono16 in millimetres, aligned with rgb |
+//! | `skeleton:i` | in | yarpOpenPose `target:o` bottles |
+//! | `faces:i` | in | one face embedding per skeleton, same order: `((f f ...) () ...)`, `()` = no face |
+//! | `speech:i` | in | recognised speech as text (`"this is the mug"`) |
+//! | `detections:o` | out | `((x_min y_min x_max y_max score label) ...)`, score > 0, per frame once a class is known |
+//! | `annotations:o` | out | `(frame label x_min y_min x_max y_max)` for every collected frame |
+//! | `gaze/angles:o` | out | iKinGazeCtrl `angles:i`: `abs azimuth elevation vergence` |
+//! | `gaze/mono:o` | out | iKinGazeCtrl `mono:i`: `left u v z` |
+//! | `speech:o` | out | text for iSpeak |
+//! | `rpc` | rpc | `help`, `status`, `train <label>`, `forget <label>`, `forget all`, `save [path]`, `load [path]`, `quit` |
+//!
+//! Frames pair by Stamp sequence number when the inputs carry Stamps (as a replay and iCub's
+//! grabbers do), else by arrival. Skeletons and face embeddings come on `skeleton:i` and
+//! `faces:i` (from a replay, yarpOpenPose, or any module that computes them), or, with a
+//! [`PeoplePerceiver`] given to [`run_with`] (`socialteach run --perceive`), from the camera
+//! image itself, and the two ports are then not read; without embeddings the teacher is never
+//! recognised, which `status` reports.
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use serde::Serialize;
+use socialteach_detect::DetectorParams;
+use socialteach_social::SocialCues;
+use socialteach_types::Intrinsics;
+use socialteach_yarp::NameServer;
+
+use crate::machine::MachineParams;
+use crate::teach::Method;
+use crate::Result;
+
+mod convert;
+mod events;
+mod frame;
+mod learner;
+mod main_loop;
+mod ports;
+mod rpc;
+
+pub use convert::{faces_bottle, parse_faces, to_depth, to_rgb, SURE_SPEECH};
+pub use socialteach_perception::{People, PeoplePerceiver};
+
+/// How the live loop runs.
+#[derive(Clone, Debug)]
+pub struct LiveConfig {
+    /// Port name prefix.
+    pub prefix: String,
+    pub method: Method,
+    pub machine: MachineParams,
+    pub detector: DetectorParams,
+    /// Camera intrinsics; default: the D435 at the image's size.
+    pub intrinsics: Option<Intrinsics>,
+    /// Source ports to subscribe to (`rgb`, `depth`, `skeleton`, `faces`, `speech`).
+    pub sources: Vec<(String, String)>,
+    /// Reader ports to send to (`detections`, `annotations`, `gaze/angles`, `gaze/mono`,
+    /// `speech`), e.g. `/iKinGazeCtrl/angles:i`, `/iSpeak`.
+    pub sinks: Vec<(String, String)>,
+    /// Stop after this many frames.
+    pub max_frames: Option<usize>,
+    /// Stop when no frame came for this long (after the first).
+    pub idle_stop_s: Option<f64>,
+    /// Where the trace, events, annotations and model go.
+    pub out: Option<PathBuf>,
+    /// A detector model to start from (`load` with no path loads it again).
+    pub model: Option<PathBuf>,
+}
+
+impl Default for LiveConfig {
+    fn default() -> Self {
+        Self {
+            prefix: "/socialteach".into(),
+            method: Method::Ours,
+            machine: MachineParams::default(),
+            detector: DetectorParams::default(),
+            intrinsics: None,
+            sources: Vec::new(),
+            sinks: Vec::new(),
+            max_frames: None,
+            idle_stop_s: None,
+            out: None,
+            model: None,
+        }
+    }
+}
+
+/// What a live run did.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct LiveSummary {
+    pub frames: usize,
+    /// Frames skipped for bad input (each logged with the reason).
+    pub bad_frames: usize,
+    /// Images skipped because their depth partner (same Stamp) did not arrive within the
+    /// pairing wait while depth:i was otherwise streaming: a message lost or late in transit,
+    /// not bad input. Each is logged as `unpaired`.
+    pub unpaired_frames: usize,
+    pub annotations: usize,
+    pub labels: Vec<String>,
+    pub heard: Vec<String>,
+    pub said: Vec<String>,
+    pub detections_sent: usize,
+    pub final_state: String,
+    pub train_s: Vec<(String, f64)>,
+    /// Images that arrived on rgb:i, and those replaced by a newer one before the loop took
+    /// them (the loop was busy: latest-frame semantics).
+    pub rgb_received: u64,
+    pub rgb_dropped: u64,
+    /// With a perceiver: the people it found over all frames, and its median time per frame.
+    pub perceived_people: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub perceive_ms_median: Option<f64>,
+    #[serde(skip)]
+    pub perceive_ms: Vec<f64>,
+}
+
+/// Opens the ports, runs until `stop` is set (or a configured limit), writes what it did.
+pub fn run(
+    ns: &NameServer,
+    cues: &mut SocialCues,
+    config: &LiveConfig,
+    stop: &AtomicBool,
+) -> Result<LiveSummary> {
+    run_with(ns, cues, config, stop, None)
+}
+
+/// [`run`], with the people perceived from each image by `perceiver` when one is given
+/// (`skeleton:i` and `faces:i` are then not read).
+pub fn run_with(
+    ns: &NameServer,
+    cues: &mut SocialCues,
+    config: &LiveConfig,
+    stop: &AtomicBool,
+    perceiver: Option<&mut dyn PeoplePerceiver>,
+) -> Result<LiveSummary> {
+    let inputs = ports::Inputs::open(ns, config)?;
+    let outputs = ports::Outputs::open(ns, config)?;
+    let (rpc_port, requests) = rpc::open(ns, config)?;
+    let result = main_loop::run(cues, config, stop, &inputs, &outputs, &requests, perceiver);
+    drop(rpc_port);
+    result
+}
+
+/// Keeps the loop's stop flag for a Ctrl-C handler.
+pub fn stop_flag() -> Arc<AtomicBool> {
+    Arc::new(AtomicBool::new(false))
+}

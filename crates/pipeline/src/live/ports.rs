@@ -1,0 +1,245 @@
+//! The loop's ports: opened under the prefix, wired to the configured sources and sinks, and
+//! the pairing of an image with the depth, skeletons and faces of the same Stamp.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use socialteach_types::Detection;
+use socialteach_yarp::{NameServer, Port, PortOptions, Received, Value};
+
+use super::LiveConfig;
+use crate::teach::{Annotation, GazeTarget};
+use crate::{yarp_err, PipelineError, Result};
+
+/// The input ports.
+pub(super) struct Inputs {
+    pub(super) rgb: Port,
+    pub(super) depth: Port,
+    pub(super) skeleton: Port,
+    pub(super) faces: Port,
+    pub(super) speech: Port,
+}
+
+/// The output ports.
+pub(super) struct Outputs {
+    detections: Port,
+    annotations: Port,
+    angles: Port,
+    mono: Port,
+    speech: Port,
+}
+
+/// Opens a port named `prefix/name`.
+pub(super) fn open(
+    ns: &NameServer,
+    config: &LiveConfig,
+    name: &str,
+    opts: PortOptions,
+) -> Result<Port> {
+    Port::open(ns, &format!("{}/{name}", config.prefix), opts).map_err(yarp_err)
+}
+
+impl Inputs {
+    /// Opens the inputs and subscribes them to the configured sources.
+    pub(super) fn open(ns: &NameServer, config: &LiveConfig) -> Result<Self> {
+        let inputs = Self {
+            rgb: open(ns, config, "rgb:i", PortOptions::input(1))?,
+            depth: open(ns, config, "depth:i", PortOptions::input(4))?,
+            skeleton: open(ns, config, "skeleton:i", PortOptions::input(4))?,
+            faces: open(ns, config, "faces:i", PortOptions::input(4))?,
+            speech: open(ns, config, "speech:i", PortOptions::input(16))?,
+        };
+        for (kind, src) in &config.sources {
+            let port = match kind.as_str() {
+                "rgb" => &inputs.rgb,
+                "depth" => &inputs.depth,
+                "skeleton" => &inputs.skeleton,
+                "faces" => &inputs.faces,
+                "speech" => &inputs.speech,
+                other => {
+                    return Err(PipelineError::Input(format!(
+                        "unknown source kind {other:?} (rgb, depth, skeleton, faces, speech)"
+                    )))
+                }
+            };
+            port.subscribe(src).map_err(yarp_err)?;
+        }
+        Ok(inputs)
+    }
+}
+
+impl Outputs {
+    /// Opens the outputs and connects them to the configured sinks.
+    pub(super) fn open(ns: &NameServer, config: &LiveConfig) -> Result<Self> {
+        let outputs = Self {
+            detections: open(ns, config, "detections:o", PortOptions::output())?,
+            annotations: open(ns, config, "annotations:o", PortOptions::strict_output(256))?,
+            angles: open(ns, config, "gaze/angles:o", PortOptions::output())?,
+            mono: open(ns, config, "gaze/mono:o", PortOptions::output())?,
+            speech: open(ns, config, "speech:o", PortOptions::strict_output(64))?,
+        };
+        for (kind, dst) in &config.sinks {
+            let port = match kind.as_str() {
+                "detections" => &outputs.detections,
+                "annotations" => &outputs.annotations,
+                "gaze/angles" => &outputs.angles,
+                "gaze/mono" => &outputs.mono,
+                "speech" => &outputs.speech,
+                other => {
+                    return Err(PipelineError::Input(format!(
+                        "unknown sink kind {other:?} (detections, annotations, gaze/angles, gaze/mono, speech)"
+                    )))
+                }
+            };
+            port.connect(dst).map_err(yarp_err)?;
+        }
+        Ok(outputs)
+    }
+
+    /// A gaze command to iKinGazeCtrl's `angles:i` and `mono:i`.
+    pub(super) fn gaze(&self, g: &GazeTarget) {
+        self.angles.write(std::slice::from_ref(&g.angles));
+        self.mono.write(&[
+            Value::Str("left".into()),
+            Value::Float(g.u),
+            Value::Float(g.v),
+            Value::Float(g.z_m),
+        ]);
+    }
+
+    /// Text for iSpeak.
+    pub(super) fn say(&self, text: &str) {
+        self.speech.write(&[Value::Str(text.into())]);
+    }
+
+    /// A collected frame's annotation: `(frame label x_min y_min x_max y_max)`.
+    pub(super) fn annotation(&self, a: &Annotation) {
+        let b = a.bbox;
+        self.annotations.write(&[
+            Value::Int(a.frame_id as i64),
+            Value::Str(a.label.clone()),
+            Value::Float(b.x0),
+            Value::Float(b.y0),
+            Value::Float(b.x1),
+            Value::Float(b.y1),
+        ]);
+    }
+
+    /// A frame's detections above the classifiers' decision boundary (score > 0).
+    pub(super) fn detections(&self, dets: &[Detection]) {
+        let list: Vec<Value> = dets
+            .iter()
+            .filter(|d| d.score > 0.0)
+            .map(|d| {
+                Value::List(vec![
+                    Value::Float(d.bbox.x0),
+                    Value::Float(d.bbox.y0),
+                    Value::Float(d.bbox.x1),
+                    Value::Float(d.bbox.y1),
+                    Value::Float(d.score),
+                    Value::Str(d.label.to_string()),
+                ])
+            })
+            .collect();
+        self.detections.write(&[Value::List(list)]);
+    }
+}
+
+/// How long an image waits for the depth, skeletons and faces with its Stamp.
+pub(super) const PAIRING_WAIT: Duration = Duration::from_millis(500);
+
+/// Messages of one input kept until paired with an rgb frame.
+#[derive(Default)]
+pub(super) struct Latest {
+    queue: VecDeque<Received>,
+    /// Whether anything ever came on this input.
+    pub(super) ever: bool,
+}
+
+impl Latest {
+    fn pull(&mut self, port: &Port) -> Result<()> {
+        while let Some(m) = port.read(Duration::ZERO).map_err(yarp_err)? {
+            self.ever = true;
+            self.queue.push_back(m);
+            while self.queue.len() > 8 {
+                self.queue.pop_front();
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether the message for Stamp `seq` (or any, without stamps) has come.
+    fn arrived(&self, seq: Option<i64>) -> bool {
+        match seq {
+            Some(q) => self
+                .queue
+                .iter()
+                .any(|m| m.stamp().is_none_or(|st| st.seq >= q)),
+            None => !self.queue.is_empty(),
+        }
+    }
+
+    /// The message for Stamp `seq` (or the newest when stamps are absent), once it is here.
+    fn take(&mut self, seq: Option<i64>) -> Option<Received> {
+        match seq {
+            Some(s) => {
+                while self
+                    .queue
+                    .front()
+                    .is_some_and(|m| m.stamp().is_some_and(|st| st.seq < s))
+                {
+                    self.queue.pop_front();
+                }
+                match self.queue.front() {
+                    Some(m) if m.stamp().is_none_or(|st| st.seq == s) => self.queue.pop_front(),
+                    _ => None,
+                }
+            }
+            None => self.queue.pop_back().inspect(|_| self.queue.clear()),
+        }
+    }
+}
+
+/// What waits to be paired with the next image.
+#[derive(Default)]
+pub(super) struct Partners {
+    pub(super) depth: Latest,
+    skeleton: Latest,
+    faces: Latest,
+}
+
+/// The depth, skeletons and faces of one image (each absent when it did not come in time).
+pub(super) type Paired = (Option<Received>, Option<Received>, Option<Received>);
+
+impl Partners {
+    /// Waits (at most [`PAIRING_WAIT`]) for the messages of Stamp `seq`; `people` is whether
+    /// to read skeletons and faces from their ports (not with a perceiver). Skeletons and faces
+    /// are waited for once they have ever come; depth always (a frame needs it, and the first
+    /// image may come before the first depth image).
+    pub(super) fn pair(
+        &mut self,
+        inputs: &Inputs,
+        seq: Option<i64>,
+        people: bool,
+    ) -> Result<Paired> {
+        let deadline = Instant::now() + PAIRING_WAIT;
+        loop {
+            self.depth.pull(&inputs.depth)?;
+            if people {
+                self.skeleton.pull(&inputs.skeleton)?;
+                self.faces.pull(&inputs.faces)?;
+            }
+            let ready = |l: &Latest| -> bool { !l.ever || l.arrived(seq) };
+            if (self.depth.arrived(seq) && ready(&self.skeleton) && ready(&self.faces))
+                || Instant::now() >= deadline
+            {
+                return Ok((
+                    self.depth.take(seq),
+                    self.skeleton.take(seq),
+                    self.faces.take(seq),
+                ));
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}

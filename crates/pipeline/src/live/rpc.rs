@@ -1,0 +1,179 @@
+//! The loop's `rpc` port: requests are handed to the loop between frames (the port's own
+//! thread never touches the loop's state) and answered from there.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::time::Duration;
+
+use socialteach_detect::OnlineDetector;
+use socialteach_types::Label;
+use socialteach_yarp::{NameServer, Port, PortOptions, Value};
+
+use super::learner::LiveLearner;
+use super::{LiveConfig, LiveSummary};
+use crate::machine::{Command, Speaker, Utterance};
+use crate::teach::Stepper;
+use crate::Result;
+
+/// One request and where its reply goes.
+pub(super) struct Rpc {
+    pub(super) request: Vec<Value>,
+    pub(super) reply: Sender<Vec<Value>>,
+}
+
+/// Opens `prefix/rpc`; its requests come out of the receiver.
+pub(super) fn open(ns: &NameServer, config: &LiveConfig) -> Result<(Port, Receiver<Rpc>)> {
+    let (rpc_tx, rpc_rx) = channel::<Rpc>();
+    let rpc_tx = std::sync::Mutex::new(rpc_tx);
+    let port = super::ports::open(
+        ns,
+        config,
+        "rpc",
+        PortOptions::rpc(move |req| {
+            let (tx, rx) = channel();
+            let sent = rpc_tx
+                .lock()
+                .map(|s| {
+                    s.send(Rpc {
+                        request: req.values.to_vec(),
+                        reply: tx,
+                    })
+                    .is_ok()
+                })
+                .unwrap_or(false);
+            if !sent {
+                return vec![Value::Vocab("fail".into()), Value::Str("stopping".into())];
+            }
+            rx.recv_timeout(Duration::from_secs(30))
+                .unwrap_or_else(|_| {
+                    vec![
+                        Value::Vocab("fail".into()),
+                        Value::Str("busy (training?) for 30 s; try again".into()),
+                    ]
+                })
+        }),
+    )?;
+    Ok((port, rpc_rx))
+}
+
+fn ok(v: Vec<Value>) -> Vec<Value> {
+    let mut r = vec![Value::Vocab("ok".into())];
+    r.extend(v);
+    r
+}
+
+fn fail(msg: &str) -> Vec<Value> {
+    vec![Value::Vocab("fail".into()), Value::Str(msg.into())]
+}
+
+const HELP: &[&str] = &[
+    "help: this list",
+    "status: state, frames, labels",
+    "train <label>: learn the object the teacher shows (as if they said \"this is the <label>\")",
+    "forget <label> | forget all: remove one or every learnt object",
+    "save [path]: write the detector model",
+    "load [path]: read a detector model",
+    "quit: stop the loop (the trace and model are written)",
+];
+
+pub(super) fn command(
+    req: &[Value],
+    learner: &mut LiveLearner,
+    stepper: &Stepper,
+    sum: &LiveSummary,
+    pending: &mut VecDeque<Utterance>,
+    quit: &mut bool,
+    config: &LiveConfig,
+) -> Vec<Value> {
+    let words: Vec<String> = req
+        .iter()
+        .map(|v| match v {
+            Value::Str(s) | Value::Vocab(s) => s.clone(),
+            other => socialteach_yarp::to_text(std::slice::from_ref(other)),
+        })
+        .collect();
+    let arg = words.get(1).cloned();
+    let default_model = || {
+        config
+            .model
+            .clone()
+            .or_else(|| config.out.as_ref().map(|d| d.join("model.json")))
+    };
+    match words.first().map(String::as_str) {
+        Some("help") => HELP.iter().map(|s| Value::Str(s.to_string())).collect(),
+        Some("status") => ok(vec![
+            Value::List(vec![
+                Value::Str("state".into()),
+                Value::Str(format!("{:?}", stepper.machine().state())),
+            ]),
+            Value::List(vec![
+                Value::Str("frames".into()),
+                Value::Int(sum.frames as i64),
+            ]),
+            Value::List(
+                std::iter::once(Value::Str("labels".into()))
+                    .chain(
+                        learner
+                            .detector
+                            .labels()
+                            .iter()
+                            .map(|l| Value::Str(l.to_string())),
+                    )
+                    .collect(),
+            ),
+        ]),
+        Some("train") => match arg {
+            Some(l) if Label::new(&l).is_ok() => {
+                pending.push_back(Utterance::sure(
+                    Command::ThisIs(l.clone()),
+                    Speaker::Teacher,
+                ));
+                ok(vec![Value::Str(l)])
+            }
+            Some(l) => fail(&format!("{l:?} is not a valid label")),
+            None => fail("train needs a label"),
+        },
+        Some("forget") => match arg.as_deref() {
+            Some("all") => {
+                pending.push_back(Utterance::sure(Command::ForgetAll, Speaker::Teacher));
+                ok(vec![])
+            }
+            Some(l) => {
+                if learner.detector.labels().contains(&l) {
+                    pending.push_back(Utterance::sure(
+                        Command::Forget(l.to_string()),
+                        Speaker::Teacher,
+                    ));
+                    ok(vec![Value::Str(l.into())])
+                } else {
+                    fail(&format!("{l} is not a known object"))
+                }
+            }
+            None => fail("forget needs a label or all"),
+        },
+        Some("save") => match arg.map(PathBuf::from).or_else(default_model) {
+            Some(p) => match learner.detector.save(&p) {
+                Ok(()) => ok(vec![Value::Str(p.display().to_string())]),
+                Err(e) => fail(&e.to_string()),
+            },
+            None => fail("save needs a path (no --model or --out given)"),
+        },
+        Some("load") => match arg.map(PathBuf::from).or_else(default_model) {
+            Some(p) => match OnlineDetector::load(&p) {
+                Ok(d) => {
+                    learner.detector = d;
+                    ok(vec![Value::Str(p.display().to_string())])
+                }
+                Err(e) => fail(&e.to_string()),
+            },
+            None => fail("load needs a path"),
+        },
+        Some("quit") => {
+            *quit = true;
+            ok(vec![])
+        }
+        Some(other) => fail(&format!("unknown command {other:?}; try help")),
+        None => fail("empty request; try help"),
+    }
+}
