@@ -106,7 +106,9 @@ impl FaceModel {
         })
     }
 
-    /// The face in `region` of `rgb`.
+    /// The face in `region` of `rgb`. The mesh runs twice: on `region`, then on the region
+    /// its own points give (as MediaPipe's face tracking takes the next crop from the last
+    /// landmarks), which corrects a region the body model placed off the face.
     pub fn run(&self, rgb: &Rgb8Image, region: &Region) -> Result<Face> {
         if !(region.size.is_finite() && region.size > 0.0) {
             return Err(PerceptionError::Input(format!(
@@ -114,23 +116,10 @@ impl FaceModel {
                 region.size
             )));
         }
-        let map = region.map(MESH_SIDE, false);
-        let out = runtime::run(
-            &self.mesh,
-            crop(rgb, &map, MESH_SIDE, (0.0, 1.0)),
-            MESH_SIDE,
-            "face mesh",
-        )?;
-        let (Some(points), Some(flag)) = (out.first(), out.get(1)) else {
-            return Err(runtime::unexpected("face mesh"));
-        };
-        if points.len() < MESH_POINTS * 3 || flag.is_empty() {
-            return Err(runtime::unexpected("face mesh"));
-        }
-        let mesh: Vec<(f32, f32)> = (0..MESH_POINTS)
-            .map(|i| map.apply(points[3 * i], points[3 * i + 1]))
-            .collect();
-        let presence = sigmoid(flag[0]);
+        let (first, _) = self.mesh(rgb, region)?;
+        let refined = mesh_region(&first).unwrap_or(*region);
+        let (mesh, presence) = self.mesh(rgb, &refined)?;
+        let region = &refined;
         let mut keypoints = Box::new([Keypoint::MISSING; FACE_70]);
         for (k, &m) in MESH_OF_68.iter().enumerate() {
             keypoints[k] = Keypoint::new(mesh[m].0, mesh[m].1, presence);
@@ -171,7 +160,59 @@ impl FaceModel {
     }
 }
 
+impl FaceModel {
+    /// The 468 mesh points (image pixels) in `region` and the face-presence probability.
+    fn mesh(&self, rgb: &Rgb8Image, region: &Region) -> Result<(Vec<(f32, f32)>, f32)> {
+        let map = region.map(MESH_SIDE, false);
+        let out = runtime::run(
+            &self.mesh,
+            crop(rgb, &map, MESH_SIDE, (0.0, 1.0)),
+            MESH_SIDE,
+            "face mesh",
+        )?;
+        let (Some(points), Some(flag)) = (out.first(), out.get(1)) else {
+            return Err(runtime::unexpected("face mesh"));
+        };
+        if points.len() < MESH_POINTS * 3 || flag.is_empty() {
+            return Err(runtime::unexpected("face mesh"));
+        }
+        let mesh = (0..MESH_POINTS)
+            .map(|i| map.apply(points[3 * i], points[3 * i + 1]))
+            .collect();
+        Ok((mesh, sigmoid(flag[0])))
+    }
+}
+
+/// The face region a mesh gives: turned with its eye line (33 to 263), centred on the mesh's
+/// box in that orientation, 1.5 times the box's longer side (MediaPipe's landmarks-to-region
+/// rule); `None` for a degenerate mesh.
+fn mesh_region(mesh: &[(f32, f32)]) -> Option<Region> {
+    let (r, l) = (*mesh.get(33)?, *mesh.get(263)?);
+    let angle = (l.1 - r.1).atan2(l.0 - r.0);
+    let (c, s) = (angle.cos(), angle.sin());
+    // Box of the points turned by -angle.
+    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+    for &(x, y) in mesh {
+        let (u, v) = (c * x + s * y, -s * x + c * y);
+        x0 = x0.min(u);
+        x1 = x1.max(u);
+        y0 = y0.min(v);
+        y1 = y1.max(v);
+    }
+    let (u, v) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let centre = (c * u - s * v, s * u + c * v);
+    let size = 1.5 * (x1 - x0).max(y1 - y0);
+    (size.is_finite() && size > 8.0 && centre.0.is_finite() && centre.1.is_finite()).then_some(
+        Region {
+            centre,
+            size,
+            angle,
+        },
+    )
+}
+
 #[cfg(test)]
+
 mod tests {
     use super::*;
 

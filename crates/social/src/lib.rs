@@ -6,6 +6,8 @@
 //! - [`teacher`]: on-line teacher recognition from face embeddings, and teacher tracking by the
 //!   MidHip keypoint while the face is not visible.
 //! - [`gaze`]: the mutual-gaze classifier at run time (3-frame vote, the eye-contact event).
+//! - [`gaze_ray`]: eye contact from the face's geometry (head pose and pupils), for real
+//!   cameras.
 //! - [`hand`]: hand selection from the teacher's gaze.
 //! - [`cue_model`]: the calibrated RBF-SVM behind mutual gaze and hand selection, its training
 //!   and its file.
@@ -13,12 +15,14 @@
 //! - [`shipped`]: the cue models built into every binary.
 //! - [`session`]: cue datasets and per-frame observations read from recorded sessions.
 
+mod canonical_face;
 pub mod cue_model;
 pub mod cues;
 pub mod enrol;
 pub mod face;
 pub mod features;
 pub mod gaze;
+pub mod gaze_ray;
 pub mod hand;
 pub mod session;
 pub mod shipped;
@@ -28,6 +32,7 @@ pub use cue_model::{CueKind, CueModel, CueTraining};
 pub use cues::{FrameCues, SocialCues};
 pub use enrol::{enrol_from_session, Enrolment};
 pub use gaze::{EyeContact, EyeContactParams, MutualGaze};
+pub use gaze_ray::{GazeRay, GazeRayParams};
 pub use hand::HandSelector;
 pub use teacher::{
     Recognition, RecognizerParams, TeacherRecognizer, TeacherTracker, TrackerParams,
