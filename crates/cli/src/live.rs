@@ -113,7 +113,13 @@ fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
 pub fn run(a: RunArgs) -> Result<(), Failure> {
     let ns = a.yarp.name_server("run")?;
     let method: Method = a.method.parse().map_err(bad)?;
-    let (mut cues, _) = a.cues.load()?;
+    // Perceived people are real faces: the gaze ray judges their eye contact by default.
+    let default = if a.perceive {
+        crate::social::EyeContactBy::Ray
+    } else {
+        crate::social::EyeContactBy::Svm
+    };
+    let (mut cues, _) = a.cues.load_with(default)?;
     let config = LiveConfig {
         prefix: a.prefix,
         method,

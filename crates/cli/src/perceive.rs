@@ -19,8 +19,10 @@ pub struct PerceiveArgs {
     #[arg(long)]
     session: Option<PathBuf>,
     /// With `--images`: folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25 and
-    /// face-70, one per image) and the face embeddings (`NAME_faces.json`, 128-D per person,
-    /// in the same order). With `--session`: the new session folder.
+    /// face-70, one per image), the face embeddings (`NAME_faces.json`, 128-D per person, in
+    /// the same order) and the social cues (`NAME_cues.json`: each person's eye-contact
+    /// probability by the geometric gaze ray, the estimator `run --perceive` uses, with the
+    /// ray's angles). With `--session`: the new session folder.
     #[arg(long)]
     out: PathBuf,
     /// Also draw the keypoints on each image into DIR (PNG).
@@ -109,6 +111,22 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     let mut summary = match (&a.images, &a.session) {
         (Some(images), _) => {
             let rows = perceive_images(&mut p, images, &a.out, draw).map_err(failure)?;
+            // The estimator the loop uses on perceived people.
+            let estimator = socialteach_social::GazeEstimator::Ray(Default::default());
+            for r in &rows {
+                let stem = r
+                    .image
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("image");
+                let cues = socialteach_social::cues_file::image_cues(&r.skeletons, &estimator)
+                    .map_err(|e| Failure::other(e.to_string()))?;
+                socialteach_social::cues_file::write_cues(
+                    &a.out.join(format!("{stem}_cues.json")),
+                    &cues,
+                )
+                .map_err(|e| Failure::other(e.to_string()))?;
+            }
             serde_json::json!({
                 "images": rows.len(),
                 "people": rows.iter().map(|r| r.people).sum::<usize>(),

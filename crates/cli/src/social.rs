@@ -227,17 +227,50 @@ pub struct CueArgs {
     /// Hand-selection model (default: the shipped models/hand-selection.json).
     #[arg(long)]
     pub hand_selection: Option<PathBuf>,
+    /// What judges eye contact: `svm`, the paper's classifier on the 19 face keypoints (the
+    /// `--mutual-gaze` model; the shipped one is trained on the simulator's keypoints), or
+    /// `ray`, the geometric gaze ray (head pose and pupils; no training, for real cameras).
+    /// Default: `ray` with `run --perceive`, else `svm`.
+    #[arg(long, value_enum)]
+    pub eye_contact: Option<EyeContactBy>,
+}
+
+/// The eye-contact estimators a command can use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EyeContactBy {
+    Svm,
+    Ray,
 }
 
 impl CueArgs {
-    /// The cues with the teacher enrolled, and the enrolment's rounds.
-    pub fn load(&self) -> Result<(SocialCues, serde_json::Value), Failure> {
-        load_cues(
+    /// The cues with the teacher enrolled, and the enrolment's rounds; eye contact by
+    /// `--eye-contact`, else by `default`.
+    pub fn load_with(
+        &self,
+        default: EyeContactBy,
+    ) -> Result<(SocialCues, serde_json::Value), Failure> {
+        let (mut cues, rounds) = load_cues(
             "teacher",
             &self.enrol,
             self.mutual_gaze.as_deref(),
             self.hand_selection.as_deref(),
-        )
+        )?;
+        if self.eye_contact.unwrap_or(default) == EyeContactBy::Ray {
+            if self.mutual_gaze.is_some() {
+                return Err(Failure::bad_input(
+                    "--mutual-gaze is a model for --eye-contact svm; the gaze ray takes none"
+                        .into(),
+                ));
+            }
+            cues.gaze = MutualGaze::with_ray(Default::default(), EyeContactParams::default())
+                .map_err(bad)?;
+        }
+        Ok((cues, rounds))
+    }
+
+    /// [`CueArgs::load_with`] with the SVM by default.
+    pub fn load(&self) -> Result<(SocialCues, serde_json::Value), Failure> {
+        self.load_with(EyeContactBy::Svm)
     }
 }
 

@@ -19,6 +19,8 @@ pub struct ImageResult {
     pub people: usize,
     /// Every detected person, kept or not.
     pub reports: Vec<PersonReport>,
+    /// The people kept, in the keypoint file's order.
+    pub skeletons: Vec<Skeleton>,
 }
 
 /// What perception found in a session.
@@ -104,6 +106,7 @@ pub fn perceive_images(
             people: found.skeletons.len(),
             reports: found.reports,
             image: path,
+            skeletons: found.skeletons,
         });
     }
     Ok(rows)

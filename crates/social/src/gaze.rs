@@ -17,6 +17,7 @@ use socialteach_types::Skeleton;
 
 use crate::cue_model::{CueKind, CueModel};
 use crate::features::face_feature;
+use crate::gaze_ray::{skeleton_contact, GazeRayParams};
 use crate::{Result, SocialError};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -94,11 +95,41 @@ enum Seen {
     Unknown,
 }
 
-/// Mutual gaze for one person (the recognised teacher): the classifier and the eye-contact
+/// What gives the per-frame eye-contact probability.
+#[derive(Clone, Debug)]
+pub enum GazeEstimator {
+    /// The paper's RBF-SVM on the 19 face keypoints (a model file records what it was trained
+    /// on; the shipped one on our simulator's keypoints).
+    Svm(Box<CueModel>),
+    /// The geometric gaze ray ([`crate::gaze_ray`]), for real cameras: no training.
+    Ray(GazeRayParams),
+}
+
+impl GazeEstimator {
+    /// The name reports and cue files give the estimator.
+    pub fn name(&self) -> &'static str {
+        match self {
+            GazeEstimator::Svm(_) => "svm",
+            GazeEstimator::Ray(_) => "gaze-ray",
+        }
+    }
+
+    /// The probability of eye contact for one skeleton; `None` without a usable face.
+    pub fn probability(&self, sk: &Skeleton) -> Result<Option<f64>> {
+        match self {
+            GazeEstimator::Svm(model) => face_feature(sk)
+                .map(|f| model.probability_one(&f))
+                .transpose(),
+            GazeEstimator::Ray(params) => Ok(skeleton_contact(sk, params).map(|(p, _)| p)),
+        }
+    }
+}
+
+/// Mutual gaze for one person (the recognised teacher): the estimator and the eye-contact
 /// state.
 #[derive(Clone, Debug)]
 pub struct MutualGaze {
-    model: CueModel,
+    estimator: GazeEstimator,
     contact: EyeContact,
 }
 
@@ -125,9 +156,22 @@ impl MutualGaze {
             )));
         }
         Ok(Self {
-            model,
+            estimator: GazeEstimator::Svm(Box::new(model)),
             contact: EyeContact::new(params)?,
         })
+    }
+
+    /// Mutual gaze by the geometric gaze ray instead of the SVM.
+    pub fn with_ray(ray: GazeRayParams, params: EyeContactParams) -> Result<Self> {
+        Ok(Self {
+            estimator: GazeEstimator::Ray(ray.check()?),
+            contact: EyeContact::new(params)?,
+        })
+    }
+
+    /// What gives the per-frame probability.
+    pub fn estimator(&self) -> &GazeEstimator {
+        &self.estimator
     }
 
     pub fn params(&self) -> &EyeContactParams {
@@ -141,9 +185,7 @@ impl MutualGaze {
 
     /// The probability of eye contact for one skeleton; `None` without a usable face.
     pub fn probability(&self, sk: &Skeleton) -> Result<Option<f64>> {
-        face_feature(sk)
-            .map(|f| self.model.probability_one(&f))
-            .transpose()
+        self.estimator.probability(sk)
     }
 
     /// One frame at time `t_s` with the teacher's skeleton (`None` when the teacher is not

@@ -124,7 +124,7 @@ fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
     };
     let d = det(a);
-    if !(d.abs() > 1e-12) {
+    if d.abs() <= 1e-12 || d.is_nan() {
         return None;
     }
     let mut x = [0.0; 3];
@@ -181,7 +181,7 @@ fn fit_pose(face: &[Keypoint]) -> Option<Pose> {
     let dot = |u: &[f64; 3], v: &[f64; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
     let (g00, g01, g11) = (dot(&m[0], &m[0]), dot(&m[0], &m[1]), dot(&m[1], &m[1]));
     let det = g00 * g11 - g01 * g01;
-    if !(det > 0.0) {
+    if det <= 0.0 || det.is_nan() {
         return None;
     }
     let sd = det.sqrt();
@@ -222,8 +222,8 @@ pub fn gaze_ray(face: &[Keypoint], params: &GazeRayParams) -> Option<GazeRay> {
             continue;
         }
         let centre = [
-            f64::from(ka.x + kb.x) / 2.0 + back[0],
-            f64::from(ka.y + kb.y) / 2.0 + back[1],
+            (f64::from(ka.x) + f64::from(kb.x)) / 2.0 + back[0],
+            (f64::from(ka.y) + f64::from(kb.y)) / 2.0 + back[1],
         ];
         w[0] += (f64::from(kp.x) - centre[0]) / radius;
         w[1] += (f64::from(kp.y) - centre[1]) / radius;

@@ -18,6 +18,7 @@
 mod canonical_face;
 pub mod cue_model;
 pub mod cues;
+pub mod cues_file;
 pub mod enrol;
 pub mod face;
 pub mod features;
@@ -31,7 +32,7 @@ pub mod teacher;
 pub use cue_model::{CueKind, CueModel, CueTraining};
 pub use cues::{FrameCues, SocialCues};
 pub use enrol::{enrol_from_session, Enrolment};
-pub use gaze::{EyeContact, EyeContactParams, MutualGaze};
+pub use gaze::{EyeContact, EyeContactParams, GazeEstimator, MutualGaze};
 pub use gaze_ray::{GazeRay, GazeRayParams};
 pub use hand::HandSelector;
 pub use teacher::{
