@@ -317,12 +317,34 @@ mod tests {
         // A head turned 30 degrees whose eyes turn back by 30 looks at the camera (the head's
         // turn takes its forward direction to -x, the eyes' to +x); one whose eyes stay in the
         // head looks 30 degrees away, and one whose eyes turn on with the head 60.
-        let back = gaze_ray(&render(0.5236, 10.0, (0.5236, 0.0), &p), &p).unwrap();
+        let back = gaze_ray(
+            &render(
+                std::f64::consts::FRAC_PI_6,
+                10.0,
+                (std::f64::consts::FRAC_PI_6, 0.0),
+                &p,
+            ),
+            &p,
+        )
+        .unwrap();
         assert!(back.angle_deg < 2.0, "{back:?}");
         assert!((back.head_deg - 30.0).abs() < 2.0, "{back:?}");
-        let away = gaze_ray(&render(0.5236, 10.0, (0.0, 0.0), &p), &p).unwrap();
+        let away = gaze_ray(
+            &render(std::f64::consts::FRAC_PI_6, 10.0, (0.0, 0.0), &p),
+            &p,
+        )
+        .unwrap();
         assert!((away.angle_deg - 30.0).abs() < 2.0, "{away:?}");
-        let further = gaze_ray(&render(0.5236, 10.0, (-0.5236, 0.0), &p), &p).unwrap();
+        let further = gaze_ray(
+            &render(
+                std::f64::consts::FRAC_PI_6,
+                10.0,
+                (-std::f64::consts::FRAC_PI_6, 0.0),
+                &p,
+            ),
+            &p,
+        )
+        .unwrap();
         assert!((further.angle_deg - 60.0).abs() < 2.0, "{further:?}");
         // Eyes turned up 20 degrees in a frontal head.
         let up = gaze_ray(&render(0.0, 10.0, (0.0, 0.349), &p), &p).unwrap();
