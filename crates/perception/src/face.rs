@@ -212,7 +212,6 @@ fn mesh_region(mesh: &[(f32, f32)]) -> Option<Region> {
 }
 
 #[cfg(test)]
-
 mod tests {
     use super::*;
 
