@@ -16,8 +16,8 @@ use socialteach_social::session::{cue_samples, frame_faces, read_truth};
 use socialteach_social::shipped::cue_model_or;
 use socialteach_social::teacher::Found;
 use socialteach_social::{
-    enrol_from_session, CueKind, CueModel, CueTraining, EyeContactParams, HandSelector, MutualGaze,
-    RecognizerParams, SocialCues, TeacherRecognizer, TeacherTracker, TrackerParams,
+    enrol_from_session, CueKind, CueModel, CueTraining, EyeContactParams, FaceBank, HandSelector,
+    MutualGaze, RecognizerParams, SocialCues, TeacherRecognizer, TeacherTracker, TrackerParams,
 };
 
 use crate::Failure;
@@ -282,9 +282,23 @@ pub fn load_cues(
 ) -> Result<(SocialCues, serde_json::Value), Failure> {
     let gaze_model = cue_model_or(mutual_gaze, CueKind::MutualGaze).map_err(bad)?;
     let hand_model = cue_model_or(hand_selection, CueKind::HandSelection).map_err(bad)?;
-    let bank = socialteach_sim::faces::recogniser_negatives();
-    let mut recognizer = TeacherRecognizer::new(RecognizerParams::default(), &bank).map_err(bad)?;
     let es = Session::open(enrol_session).map_err(bad)?;
+    // The negatives of the enrolment's embedding space: real people's dlib faces for faces
+    // files by our perception, the simulator's bank for simulated sessions.
+    let real = match es.manifest.frames.first() {
+        Some(f) if f.faces.is_some() => es
+            .faces_embedder(0)
+            .map_err(bad)?
+            .is_some_and(|e| e == socialteach_perception::FACE_EMBEDDER),
+        _ => false,
+    };
+    let bank = if real {
+        FaceBank::real().map_err(bad)?
+    } else {
+        FaceBank::simulator(socialteach_sim::faces::recogniser_negatives())
+    };
+    let mut recognizer =
+        TeacherRecognizer::with_bank(RecognizerParams::default(), &bank).map_err(bad)?;
     let rounds = enrol_from_session(&mut recognizer, name, &es)
         .map_err(bad)?
         .rounds;

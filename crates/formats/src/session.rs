@@ -304,12 +304,7 @@ impl Session {
         };
         let path = self.path(rel);
         let text = std::fs::read_to_string(&path).map_err(|e| FormatError::io(&path, &e))?;
-        #[derive(Deserialize)]
-        #[serde(deny_unknown_fields)]
-        struct Faces {
-            embeddings: Vec<Option<Vec<f32>>>,
-        }
-        let f: Faces = parse_json(&text, &path)?;
+        let f: FacesFile = parse_json(&text, &path)?;
         let people = self.read_skeletons(index)?.len();
         if f.embeddings.len() != people {
             return Err(FormatError::new(
@@ -334,6 +329,18 @@ impl Session {
             ));
         }
         Ok(Some(f.embeddings))
+    }
+
+    /// The embedder named in frame `index`'s faces file (`None`: no faces file, or a file that
+    /// names none, as those written before embedders were recorded).
+    pub fn faces_embedder(&self, index: usize) -> Result<Option<String>> {
+        let Some(rel) = &self.entry(index)?.faces else {
+            return Ok(None);
+        };
+        let path = self.path(rel);
+        let text = std::fs::read_to_string(&path).map_err(|e| FormatError::io(&path, &e))?;
+        let f: FacesFile = parse_json(&text, &path)?;
+        Ok(f.embedder)
     }
 
     /// The COCO ground truth, checked against the frames: every image id must be a frame id.
@@ -394,9 +401,32 @@ pub struct SessionWriter {
 /// Writes a faces file: `{"embeddings": [[128 values] or null, ...]}`, one entry per skeleton
 /// of the frame's keypoint file, in its order (`null`: no face seen).
 pub fn write_faces(path: &Path, embeddings: &[Option<Vec<f32>>]) -> Result<()> {
-    let text = serde_json::to_string(&serde_json::json!({ "embeddings": embeddings }))
-        .map_err(|e| FormatError::new(path, "(json)", e.to_string()))?;
+    write_faces_by(path, embeddings, None)
+}
+
+/// [`write_faces`], naming the network that made the embeddings (`"embedder"`), so that a
+/// teacher model can refuse embeddings of another embedding space.
+pub fn write_faces_by(
+    path: &Path,
+    embeddings: &[Option<Vec<f32>>],
+    embedder: Option<&str>,
+) -> Result<()> {
+    let v = match embedder {
+        Some(e) => serde_json::json!({ "embedder": e, "embeddings": embeddings }),
+        None => serde_json::json!({ "embeddings": embeddings }),
+    };
+    let text =
+        serde_json::to_string(&v).map_err(|e| FormatError::new(path, "(json)", e.to_string()))?;
     write_atomic(path, text.as_bytes())
+}
+
+/// A faces file: one embedding per skeleton, and optionally the embedder that made them.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FacesFile {
+    embeddings: Vec<Option<Vec<f32>>>,
+    #[serde(default)]
+    embedder: Option<String>,
 }
 
 impl SessionWriter {
@@ -500,6 +530,15 @@ impl SessionWriter {
 
     /// Writes the face embeddings of the last added frame (one per skeleton, in order).
     pub fn set_faces(&mut self, embeddings: &[Option<Vec<f32>>]) -> Result<()> {
+        self.set_faces_by(embeddings, None)
+    }
+
+    /// [`set_faces`](Self::set_faces), naming the embedder that made them.
+    pub fn set_faces_by(
+        &mut self,
+        embeddings: &[Option<Vec<f32>>],
+        embedder: Option<&str>,
+    ) -> Result<()> {
         let root = self.root.join(MANIFEST);
         let Some(entry) = self.manifest.frames.last_mut() else {
             return Err(FormatError::new(
@@ -511,7 +550,7 @@ impl SessionWriter {
         let rel = format!("faces/{:06}.json", entry.id);
         let path = self.root.join(&rel);
         create_parent(&path)?;
-        write_faces(&path, embeddings)?;
+        write_faces_by(&path, embeddings, embedder)?;
         entry.faces = Some(rel);
         Ok(())
     }

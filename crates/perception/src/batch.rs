@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use socialteach_formats::session::{write_faces, Session, SessionWriter};
+use socialteach_formats::session::{write_faces_by, Session, SessionWriter};
 use socialteach_types::{Rgb8Image, Skeleton};
 
 use crate::draw::draw_people;
@@ -99,8 +99,12 @@ pub fn perceive_images(
             &found.skeletons,
         )
         .map_err(write_err)?;
-        write_faces(&out.join(format!("{stem}_faces.json")), &found.embeddings)
-            .map_err(write_err)?;
+        write_faces_by(
+            &out.join(format!("{stem}_faces.json")),
+            &found.embeddings,
+            Some(crate::embed::EMBEDDER),
+        )
+        .map_err(write_err)?;
         draw_into(draw, stem, &rgb, &found.skeletons)?;
         rows.push(ImageResult {
             people: found.skeletons.len(),
@@ -159,7 +163,8 @@ pub fn perceive_session(
         };
         w.add_frame_with_truth(&f, Some(&found.skeletons), truth.as_ref(), mask.as_ref())
             .map_err(write_err)?;
-        w.set_faces(&found.embeddings).map_err(write_err)?;
+        w.set_faces_by(&found.embeddings, Some(crate::embed::EMBEDDER))
+            .map_err(write_err)?;
         draw_into(draw, &format!("{:06}", f.id), &f.rgb, &found.skeletons)?;
     }
     if let Some(gt) = s.read_ground_truth()? {

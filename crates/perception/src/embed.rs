@@ -16,6 +16,10 @@ use crate::crop::{crop, Region};
 use crate::runtime::{self, Plan};
 use crate::{PerceptionError, Result};
 
+/// The name faces files and teacher models give this embedder's embedding space: dlib's
+/// face-recognition ResNet as ported by face-api.js 1.7.15 (`face_recognition.onnx`).
+pub const EMBEDDER: &str = crate::FACE_EMBEDDER;
+
 /// Length of an embedding.
 pub const DIM: usize = 128;
 const SIDE: u32 = 150;

@@ -20,6 +20,10 @@
 //!   thread per person, per-stage timings), the loop's [`PeoplePerceiver`]; [`batch`]: it over
 //!   an image folder or a session; [`draw`]: skeletons drawn on their image.
 
+/// The name faces files and teacher models give the embedding space of this crate's face
+/// embedder (dlib's ResNet as ported by face-api.js 1.7.15, `face_recognition.onnx`).
+pub const FACE_EMBEDDER: &str = "dlib-resnet/face-api-1.7.15";
+
 #[cfg(feature = "onnx")]
 pub mod batch;
 pub mod blazepose;

@@ -29,6 +29,18 @@ pub fn enrol_from_session(
         faces: 0,
         frames: 0,
     };
+    // The session's faces must come from the recogniser's embedding space: a faces file names
+    // its embedder (older ones name none and are taken as they are); a session without faces
+    // files has the simulator's (its truth).
+    if let Some(first) = session.manifest.frames.first() {
+        let by = match first.faces {
+            Some(_) => session.faces_embedder(0)?,
+            None => Some(crate::bank::SIMULATOR_EMBEDDER.into()),
+        };
+        if let Some(by) = by {
+            recognizer.check_embedder(&by, &session.root().display().to_string())?;
+        }
+    }
     for i in 0..session.len() {
         let people = session.read_skeletons(i)?.len();
         if people > 1 {

@@ -15,6 +15,7 @@
 //! - [`shipped`]: the cue models built into every binary.
 //! - [`session`]: cue datasets and per-frame observations read from recorded sessions.
 
+pub mod bank;
 mod canonical_face;
 pub mod cue_model;
 pub mod cues;
@@ -29,6 +30,7 @@ pub mod session;
 pub mod shipped;
 pub mod teacher;
 
+pub use bank::FaceBank;
 pub use cue_model::{CueKind, CueModel, CueTraining};
 pub use cues::{FrameCues, SocialCues};
 pub use enrol::{enrol_from_session, Enrolment};

@@ -137,6 +137,8 @@ pub struct TeacherRecognizer {
     bank: Vec<Vec<f64>>,
     teachers: Vec<Teacher>,
     rng: rand::rngs::SmallRng,
+    /// The embedding space of the bank (and so of every face this recogniser takes).
+    embedder: Option<String>,
 }
 
 fn check_embedding(e: &[f32], dim: usize, what: &str) -> Result<Vec<f64>> {
@@ -173,7 +175,30 @@ impl TeacherRecognizer {
             dim,
             bank,
             teachers: Vec::new(),
+            embedder: None,
         })
+    }
+
+    /// A recognizer whose negatives are `bank`'s, which names its embedder.
+    pub fn with_bank(params: RecognizerParams, bank: &crate::bank::FaceBank) -> Result<Self> {
+        let mut r = Self::new(params, &bank.embeddings)?;
+        r.embedder = Some(bank.embedder.clone());
+        Ok(r)
+    }
+
+    /// The embedder of the faces this recogniser takes (`None`: not recorded).
+    pub fn embedder(&self) -> Option<&str> {
+        self.embedder.as_deref()
+    }
+
+    /// Refuses faces of another embedding space than the bank's, naming both.
+    pub fn check_embedder(&self, faces_by: &str, what: &str) -> Result<()> {
+        match &self.embedder {
+            Some(mine) if mine != faces_by => Err(SocialError::Data(format!(
+                "{what}: face embeddings by {faces_by}, but this teacher model's negatives are by {mine}: the two embedding spaces cannot be compared"
+            ))),
+            _ => Ok(()),
+        }
     }
 
     pub fn params(&self) -> &RecognizerParams {
