@@ -120,6 +120,13 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         crate::social::EyeContactBy::Svm
     };
     let (mut cues, _) = a.cues.load_with(default)?;
+    if a.perceive && cues.recognizer.embedder() != Some(socialteach_perception::FACE_EMBEDDER) {
+        log::warn!(
+            "the teacher was enrolled from faces by {}, but --perceive embeds faces by {}: the two embedding spaces differ and the teacher will not be recognised; enrol from a session perceived by `socialteach perceive --session`",
+            cues.recognizer.embedder().unwrap_or("an unnamed embedder"),
+            socialteach_perception::FACE_EMBEDDER
+        );
+    }
     let config = LiveConfig {
         prefix: a.prefix,
         method,
