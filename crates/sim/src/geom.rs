@@ -1,65 +1,10 @@
 //! Small 3-D vector and rotation types, in metres, camera frame (x right, y down, z forward).
 
-use std::ops::{Add, Mul, Neg, Sub};
-
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct V3 {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-}
+/// The simulator's vectors are the project's camera-frame points.
+pub use socialteach_types::Point3 as V3;
 
 pub const fn v3(x: f64, y: f64, z: f64) -> V3 {
     V3 { x, y, z }
-}
-
-impl V3 {
-    pub fn dot(self, o: V3) -> f64 {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
-    pub fn cross(self, o: V3) -> V3 {
-        v3(
-            self.y * o.z - self.z * o.y,
-            self.z * o.x - self.x * o.z,
-            self.x * o.y - self.y * o.x,
-        )
-    }
-    pub fn norm(self) -> f64 {
-        self.dot(self).sqrt()
-    }
-    pub fn normalized(self) -> V3 {
-        let n = self.norm();
-        if n > 0.0 {
-            self * (1.0 / n)
-        } else {
-            self
-        }
-    }
-}
-
-impl Add for V3 {
-    type Output = V3;
-    fn add(self, o: V3) -> V3 {
-        v3(self.x + o.x, self.y + o.y, self.z + o.z)
-    }
-}
-impl Sub for V3 {
-    type Output = V3;
-    fn sub(self, o: V3) -> V3 {
-        v3(self.x - o.x, self.y - o.y, self.z - o.z)
-    }
-}
-impl Mul<f64> for V3 {
-    type Output = V3;
-    fn mul(self, s: f64) -> V3 {
-        v3(self.x * s, self.y * s, self.z * s)
-    }
-}
-impl Neg for V3 {
-    type Output = V3;
-    fn neg(self) -> V3 {
-        v3(-self.x, -self.y, -self.z)
-    }
 }
 
 /// A rotation as its three column vectors (the rotated x, y, z axes).

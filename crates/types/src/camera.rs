@@ -2,9 +2,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, TypesError};
 
-/// A 3-D point in metres in the camera frame (x right, y down, z forward: the pinhole /
-/// OpenCV / RealSense convention).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// A 3-D point (or vector) in metres in the camera frame (x right, y down, z forward: the
+/// pinhole / OpenCV / RealSense convention), with the vector arithmetic the simulator's
+/// geometry uses.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct Point3 {
     pub x: f64,
     pub y: f64,
@@ -20,6 +21,61 @@ impl Point3 {
     pub fn distance(&self, other: &Point3) -> f64 {
         ((self.x - other.x).powi(2) + (self.y - other.y).powi(2) + (self.z - other.z).powi(2))
             .sqrt()
+    }
+
+    pub fn dot(self, o: Point3) -> f64 {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    pub fn cross(self, o: Point3) -> Point3 {
+        Point3::new(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
+    }
+
+    /// Length of the vector.
+    pub fn norm(self) -> f64 {
+        self.dot(self).sqrt()
+    }
+
+    /// The unit vector along this one (the zero vector stays zero).
+    pub fn normalized(self) -> Point3 {
+        let n = self.norm();
+        if n > 0.0 {
+            self * (1.0 / n)
+        } else {
+            self
+        }
+    }
+}
+
+impl std::ops::Add for Point3 {
+    type Output = Point3;
+    fn add(self, o: Point3) -> Point3 {
+        Point3::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+
+impl std::ops::Sub for Point3 {
+    type Output = Point3;
+    fn sub(self, o: Point3) -> Point3 {
+        Point3::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+
+impl std::ops::Mul<f64> for Point3 {
+    type Output = Point3;
+    fn mul(self, s: f64) -> Point3 {
+        Point3::new(self.x * s, self.y * s, self.z * s)
+    }
+}
+
+impl std::ops::Neg for Point3 {
+    type Output = Point3;
+    fn neg(self) -> Point3 {
+        Point3::new(-self.x, -self.y, -self.z)
     }
 }
 
