@@ -230,7 +230,8 @@ pub struct CueArgs {
     /// What judges eye contact: `svm`, the paper's classifier on the 19 face keypoints (the
     /// `--mutual-gaze` model; the shipped one is trained on the simulator's keypoints), or
     /// `ray`, the geometric gaze ray (head pose and pupils; no training, for real cameras).
-    /// Default: `ray` with `run --perceive`, else `svm`.
+    /// Default: `svm` when `--mutual-gaze` is given, else `ray` with `run --perceive` and `svm`
+    /// otherwise.
     #[arg(long, value_enum)]
     pub eye_contact: Option<EyeContactBy>,
 }
@@ -255,7 +256,13 @@ impl CueArgs {
             self.mutual_gaze.as_deref(),
             self.hand_selection.as_deref(),
         )?;
-        if self.eye_contact.unwrap_or(default) == EyeContactBy::Ray {
+        // A model given by path asks for the SVM; the default applies when neither is given.
+        let by = self.eye_contact.unwrap_or(if self.mutual_gaze.is_some() {
+            EyeContactBy::Svm
+        } else {
+            default
+        });
+        if by == EyeContactBy::Ray {
             if self.mutual_gaze.is_some() {
                 return Err(Failure::bad_input(
                     "--mutual-gaze is a model for --eye-contact svm; the gaze ray takes none"
