@@ -40,7 +40,8 @@ pub fn face_joints(sk: &Skeleton) -> [Keypoint; N_JOINTS] {
     out
 }
 
-fn valid(k: &Keypoint) -> bool {
+/// A keypoint counts: not at (0, 0), finite, confidence above [`MIN_CONFIDENCE`].
+pub(crate) fn valid(k: &Keypoint) -> bool {
     !(k.x == 0.0 && k.y == 0.0) && k.c > MIN_CONFIDENCE && k.x.is_finite() && k.y.is_finite()
 }
 

@@ -23,12 +23,12 @@ use socialteach_types::params::{ParamError, ParamGuard};
 use socialteach_types::{Keypoint, Skeleton};
 
 pub use crate::canonical_face::CANONICAL_68;
+// A point counts as the 19-keypoint feature's do (not at (0, 0), finite, confidence > 0.1).
+use crate::features::valid as ok;
 
 /// The face points the head-pose fit uses: rigid on the skull (the nose, the eye and mouth
 /// corners), unlike the jaw line, brows and lips.
 pub const RIGID_POINTS: [usize; 15] = [27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 39, 42, 45, 48, 54];
-/// A point counts when its confidence is above this (as the 19-keypoint feature).
-pub const MIN_CONFIDENCE: f32 = 0.1;
 /// At least this many rigid points are needed for the head pose.
 pub const MIN_RIGID_POINTS: usize = 8;
 
@@ -98,10 +98,6 @@ pub struct GazeRay {
     pub head_deg: f64,
     /// How many eyes the ray is made of (1 or 2).
     pub eyes: usize,
-}
-
-fn ok(k: &Keypoint) -> bool {
-    !(k.x == 0.0 && k.y == 0.0) && k.c > MIN_CONFIDENCE && k.x.is_finite() && k.y.is_finite()
 }
 
 /// The canonical point `i` in the camera's axes (x right, y down, z away from the camera).
