@@ -17,7 +17,7 @@ pub use detector::{ClassData, DetectorParams, OnlineDetector, Runtime, TrainImag
 pub use features::{ClassicalFeatures, FeatureExtractor};
 pub use proposals::{DepthProposals, ProposalSource};
 
-use socialteach_types::{DepthImage, Intrinsics, Rgb8Image};
+use socialteach_types::{DepthImage, Frame, Intrinsics, Rgb8Image};
 
 /// What the detector looks at: a colour image and, when there is one, the aligned depth.
 #[derive(Clone, Copy, Debug)]
@@ -25,6 +25,17 @@ pub struct View<'a> {
     pub rgb: &'a Rgb8Image,
     pub depth: Option<&'a DepthImage>,
     pub intrinsics: &'a Intrinsics,
+}
+
+impl<'a> View<'a> {
+    /// A camera frame's colour image, depth and intrinsics.
+    pub fn of(frame: &'a Frame) -> Self {
+        Self {
+            rgb: &frame.rgb,
+            depth: Some(&frame.depth),
+            intrinsics: &frame.intrinsics,
+        }
+    }
 }
 
 #[derive(Debug, thiserror::Error)]

@@ -527,11 +527,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 let mut data = ClassData::default();
                 for a in &r.annotations {
                     let f = session.read_frame(a.frame_index)?;
-                    let view = View {
-                        rgb: &f.rgb,
-                        depth: Some(&f.depth),
-                        intrinsics: &f.intrinsics,
-                    };
+                    let view = View::of(&f);
                     let mut rt = Runtime {
                         proposals: &mut props,
                         features: &mut fe,

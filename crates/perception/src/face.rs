@@ -158,9 +158,7 @@ impl FaceModel {
             mesh,
         })
     }
-}
 
-impl FaceModel {
     /// The 468 mesh points (image pixels) in `region` and the face-presence probability.
     fn mesh(&self, rgb: &Rgb8Image, region: &Region) -> Result<(Vec<(f32, f32)>, f32)> {
         let map = region.map(MESH_SIDE, false);

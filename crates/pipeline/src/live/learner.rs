@@ -23,11 +23,7 @@ pub(super) struct LiveLearner {
 
 impl Learner for LiveLearner {
     fn collected(&mut self, frame: &Frame, a: &Annotation) -> Result<()> {
-        let view = View {
-            rgb: &frame.rgb,
-            depth: Some(&frame.depth),
-            intrinsics: &frame.intrinsics,
-        };
+        let view = View::of(frame);
         let mut rt = Runtime {
             proposals: &mut self.proposals,
             features: &mut self.features,
@@ -98,11 +94,7 @@ impl LiveLearner {
 
     /// The detections in `frame`.
     pub(super) fn detect(&mut self, frame: &Frame) -> Result<Vec<Detection>> {
-        let view = View {
-            rgb: &frame.rgb,
-            depth: Some(&frame.depth),
-            intrinsics: &frame.intrinsics,
-        };
+        let view = View::of(frame);
         let mut rt = Runtime {
             proposals: &mut self.proposals,
             features: &mut self.features,
