@@ -134,6 +134,12 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         sinks: pairs(&a.sinks, "to")?,
         max_frames: a.max_frames,
         idle_stop_s: a.idle_stop,
+        // Teachers enrolled on line are kept in --teachers, else beside the run's outputs.
+        teachers: a
+            .cues
+            .teachers
+            .clone()
+            .or_else(|| a.out.as_ref().map(|d| d.join("teachers.json"))),
         out: a.out,
         model: a.model,
         ..LiveConfig::default()

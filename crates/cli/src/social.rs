@@ -17,7 +17,7 @@ use socialteach_social::shipped::cue_model_or;
 use socialteach_social::teacher::Found;
 use socialteach_social::{
     enrol_from_session, CueKind, CueModel, CueTraining, EyeContactParams, FaceBank, HandSelector,
-    MutualGaze, RecognizerParams, SocialCues, TeacherRecognizer, TeacherTracker, TrackerParams,
+    MutualGaze, RecognizerParams, SocialCues, TeacherRecognizer,
 };
 
 use crate::Failure;
@@ -217,9 +217,19 @@ fn faces_of(session: &Session, i: usize, n: usize) -> Result<Vec<Option<Vec<f32>
 /// The teacher's enrolment and the cue models, as every command running the cues takes them.
 #[derive(Args)]
 pub struct CueArgs {
-    /// A session of the teacher alone in front of the robot: their visible faces enrol them.
+    /// A session of the teacher alone in front of the robot: their visible faces enrol them
+    /// (as "teacher").
     #[arg(long)]
-    pub enrol: PathBuf,
+    pub enrol: Option<PathBuf>,
+    /// A teachers file (written by `socialteach run` as teachers enrol on line): the teachers
+    /// it holds are known from the start; `run` rewrites it after each enrolment.
+    #[arg(long, value_name = "FILE")]
+    pub teachers: Option<PathBuf>,
+    /// The negatives of teacher recognition: `real` (dlib embeddings of real people, for faces
+    /// by `socialteach perceive`) or `simulator` (for simulated sessions). Default: the
+    /// embedding space of the --enrol session, else of the --teachers file, else `real`.
+    #[arg(long, value_enum)]
+    pub face_bank: Option<BankKind>,
     /// Mutual-gaze model (`socialteach train-social mutual-gaze`; default: the shipped
     /// models/mutual-gaze.json, built into the binary).
     #[arg(long)]
@@ -234,6 +244,13 @@ pub struct CueArgs {
     /// otherwise.
     #[arg(long, value_enum)]
     pub eye_contact: Option<EyeContactBy>,
+}
+
+/// The negative face banks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BankKind {
+    Real,
+    Simulator,
 }
 
 /// The eye-contact estimators a command can use.
@@ -252,7 +269,9 @@ impl CueArgs {
     ) -> Result<(SocialCues, serde_json::Value), Failure> {
         let (mut cues, rounds) = load_cues(
             "teacher",
-            &self.enrol,
+            self.enrol.as_deref(),
+            self.teachers.as_deref(),
+            self.face_bank,
             self.mutual_gaze.as_deref(),
             self.hand_selection.as_deref(),
         )?;
@@ -275,47 +294,81 @@ impl CueArgs {
         Ok((cues, rounds))
     }
 
-    /// [`CueArgs::load_with`] with the SVM by default.
+    /// [`CueArgs::load_with`] with the SVM by default, for commands that need a teacher known
+    /// from the start (`--enrol` or `--teachers`).
     pub fn load(&self) -> Result<(SocialCues, serde_json::Value), Failure> {
+        if self.enrol.is_none() && self.teachers.is_none() {
+            return Err(bad(
+                "no teacher: give --enrol SESSION (a recording of the teacher alone) or --teachers FILE",
+            ));
+        }
         self.load_with(EyeContactBy::Svm)
     }
 }
 
+/// The embedder named by a teachers file (`None`: not recorded, or no file yet).
+fn teachers_embedder(path: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v.get("embedder")?.as_str().map(String::from)
+}
+
+/// The cues: the teacher enrolled from `enrol_session` as `name` and those of the `teachers`
+/// file (a missing file is a new one), with the negatives of their embedding space.
 pub fn load_cues(
     name: &str,
-    enrol_session: &Path,
+    enrol_session: Option<&Path>,
+    teachers: Option<&Path>,
+    bank: Option<BankKind>,
     mutual_gaze: Option<&Path>,
     hand_selection: Option<&Path>,
 ) -> Result<(SocialCues, serde_json::Value), Failure> {
     let gaze_model = cue_model_or(mutual_gaze, CueKind::MutualGaze).map_err(bad)?;
     let hand_model = cue_model_or(hand_selection, CueKind::HandSelection).map_err(bad)?;
-    let es = Session::open(enrol_session).map_err(bad)?;
+    let es = enrol_session
+        .map(|p| Session::open(p).map_err(bad))
+        .transpose()?;
     // The negatives of the enrolment's embedding space: real people's dlib faces for faces
     // files by our perception, the simulator's bank for simulated sessions.
-    let real = match es.manifest.frames.first() {
-        Some(f) if f.faces.is_some() => es
-            .faces_embedder(0)
-            .map_err(bad)?
-            .is_some_and(|e| e == socialteach_perception::FACE_EMBEDDER),
-        _ => false,
+    let embedder = match &es {
+        Some(es) => match es.manifest.frames.first() {
+            Some(f) if f.faces.is_some() => es.faces_embedder(0).map_err(bad)?,
+            _ => Some(socialteach_social::bank::SIMULATOR_EMBEDDER.into()),
+        },
+        None => teachers.and_then(teachers_embedder),
     };
-    let bank = if real {
-        FaceBank::real().map_err(bad)?
-    } else {
-        FaceBank::simulator(socialteach_sim::faces::recogniser_negatives())
+    let kind = bank.unwrap_or(match embedder.as_deref() {
+        Some(socialteach_social::bank::SIMULATOR_EMBEDDER) => BankKind::Simulator,
+        Some(e) if e == socialteach_perception::FACE_EMBEDDER => BankKind::Real,
+        // Older faces files name no embedder: they came from the simulator's sessions.
+        _ if es.is_some() => BankKind::Simulator,
+        _ => BankKind::Real,
+    });
+    let bank = match kind {
+        BankKind::Real => FaceBank::real().map_err(bad)?,
+        BankKind::Simulator => FaceBank::simulator(socialteach_sim::faces::recogniser_negatives()),
     };
     let mut recognizer =
         TeacherRecognizer::with_bank(RecognizerParams::default(), &bank).map_err(bad)?;
-    let rounds = enrol_from_session(&mut recognizer, name, &es)
-        .map_err(bad)?
-        .rounds;
-    let cues = SocialCues {
-        teacher_name: name.into(),
-        recognizer,
-        tracker: TeacherTracker::new(TrackerParams::default()),
-        gaze: MutualGaze::new(gaze_model, EyeContactParams::default()).map_err(bad)?,
-        hands: HandSelector::new(hand_model).map_err(bad)?,
+    if let Some(path) = teachers.filter(|p| p.exists()) {
+        socialteach_social::teachers::load(&mut recognizer, path).map_err(bad)?;
+    }
+    let rounds = match &es {
+        Some(es) => {
+            enrol_from_session(&mut recognizer, name, es)
+                .map_err(bad)?
+                .rounds
+        }
+        None => Vec::new(),
     };
+    // The session's teacher is followed from the start; else whoever is recognised first.
+    let cues = SocialCues::new(
+        es.is_some().then(|| name.to_string()),
+        recognizer,
+        MutualGaze::new(gaze_model, EyeContactParams::default()).map_err(bad)?,
+        HandSelector::new(hand_model).map_err(bad)?,
+    )
+    .map_err(bad)?;
     Ok((cues, json!(rounds)))
 }
 

@@ -25,7 +25,7 @@ use socialteach_sim::objects::{ObjectModel, Size, OBJECTS};
 use socialteach_sim::{simulate, Scenario, SimConfig};
 use socialteach_social::{
     CueKind, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
-    TeacherRecognizer, TeacherTracker, TrackerParams,
+    TeacherRecognizer,
 };
 use socialteach_types::{BBox, Hand, Label};
 
@@ -365,13 +365,12 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 config.seed
             ),
         )?;
-        let mut cues = SocialCues {
-            teacher_name: "teacher".into(),
-            recognizer: recognizer.clone(),
-            tracker: TeacherTracker::new(TrackerParams::default()),
-            gaze: MutualGaze::new(gaze_model.clone(), EyeContactParams::default())?,
-            hands: HandSelector::new(hand_model.clone())?,
-        };
+        let mut cues = SocialCues::new(
+            Some("teacher".into()),
+            recognizer.clone(),
+            MutualGaze::new(gaze_model.clone(), EyeContactParams::default())?,
+            HandSelector::new(hand_model.clone())?,
+        )?;
         // The teacher knows which hand holds the object, to answer "is it in your left hand?".
         let holding = scene.holding_hand().parse::<Hand>().ok();
         let mut teacher = ScriptedTeacher::new(o.name, 0.5).holding(holding);

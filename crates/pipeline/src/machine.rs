@@ -12,6 +12,12 @@
 //! confidence but above `confirm_hand_min` makes it ask "Is the X in your left hand?" instead
 //! of asking the teacher to look again ("no" means the other hand). An unanswered question
 //! times out back to where it was asked.
+//!
+//! Enrolment (paper Sec. III B, on line): "I am NAME" (from the teacher, or unlocalised with
+//! someone in view) starts Enrolling: each frame the face of the person in eye contact (or the
+//! only face in view) goes to the recogniser, which retrains after each batch; the robot says
+//! when it knows them and goes back to Idle. A person the robot does not know who keeps eye
+//! contact with it while it is idle is asked who they are. "Forget teacher NAME" removes one.
 
 use serde::{Deserialize, Serialize};
 use socialteach_social::FrameCues;
@@ -25,10 +31,13 @@ pub use socialteach_speech::Command;
 
 /// Parses the iCub demos' phrases with the grammar every channel shares
 /// (`socialteach_speech::command`; case and punctuation ignored, labels may be spoken with
-/// spaces for underscores). "I am NAME" is not acted on by the loop: it gives `None` here.
+/// spaces for underscores).
 pub fn parse_command(text: &str) -> Option<Command> {
-    socialteach_speech::parse(text).filter(|c| !matches!(c, Command::IAm(_)))
+    socialteach_speech::parse(text)
 }
+
+/// What the robot says to a person it does not know who keeps eye contact with it.
+pub const WHO_ARE_YOU: &str = "Hello! I do not know you yet. Who are you?";
 
 /// Who spoke.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -100,6 +109,17 @@ pub struct MachineParams {
     pub confirm_hand_min: f64,
     /// An unanswered confirmation question times out after this long, seconds.
     pub confirm_timeout_s: f64,
+    /// Give up enrolling a teacher after this long, seconds (a batch of 300 faces takes 10 s
+    /// at 30 frames per second).
+    #[serde(default = "enrol_timeout_s")]
+    pub enrol_timeout_s: f64,
+    /// Ask a person the robot does not know who they are after an eye-contact episode.
+    #[serde(default = "sure")]
+    pub ask_strangers: bool,
+}
+
+fn enrol_timeout_s() -> f64 {
+    60.0
 }
 
 impl Default for MachineParams {
@@ -121,6 +141,8 @@ impl Default for MachineParams {
             aversion_s: 1.0,
             confirm_hand_min: 0.55,
             confirm_timeout_s: 6.0,
+            enrol_timeout_s: enrol_timeout_s(),
+            ask_strangers: true,
         }
     }
 }
@@ -167,6 +189,13 @@ pub enum State {
         question: Question,
         since_s: f64,
     },
+    /// Collecting the faces of `name` (after "I am NAME").
+    Enrolling {
+        name: String,
+        since_s: f64,
+        /// Training rounds so far.
+        rounds: usize,
+    },
 }
 
 impl State {
@@ -178,6 +207,7 @@ impl State {
             State::Acquiring { .. } => "acquiring",
             State::Training { .. } => "training",
             State::Confirming { .. } => "confirming",
+            State::Enrolling { .. } => "enrolling",
         }
     }
 }
@@ -209,6 +239,33 @@ pub enum Action {
         label: String,
     },
     ForgetAll,
+    /// Give the recogniser this frame's face of the person being enrolled as `name`.
+    EnrolFace {
+        name: String,
+    },
+    /// Enrolment of `name` stopped before it ended: drop the faces collected.
+    AbandonEnrolment {
+        name: String,
+    },
+    /// Remove teacher `name` (their faces and model).
+    ForgetTeacher {
+        name: String,
+    },
+}
+
+/// How enrolment went on a frame, as the recogniser reports it to the machine.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "progress", rename_all = "snake_case")]
+pub enum EnrolProgress {
+    /// The name is a teacher the recogniser knows already.
+    AlreadyKnown,
+    /// A batch was complete and the recogniser trained on it.
+    Round {
+        /// The round's validation accuracy.
+        validation_accuracy: f64,
+        /// Whether it reached the target (enrolment ends).
+        enrolled: bool,
+    },
 }
 
 /// One line of the trace.
@@ -348,6 +405,49 @@ impl Machine {
         Vec::new()
     }
 
+    /// The recogniser's answer to `EnrolFace`: a round trained, or the name already known.
+    pub fn enrol_progress(&mut self, t_s: f64, progress: EnrolProgress) -> Vec<Action> {
+        let State::Enrolling { name, rounds, .. } = &mut self.state else {
+            return Vec::new();
+        };
+        let name = name.clone();
+        match progress {
+            EnrolProgress::AlreadyKnown => {
+                self.go(t_s, State::Idle, format!("{name} is already a teacher"));
+                vec![Action::Say {
+                    text: format!("I know you already, {name}."),
+                }]
+            }
+            EnrolProgress::Round {
+                validation_accuracy,
+                enrolled,
+            } => {
+                *rounds += 1;
+                let round = *rounds;
+                if enrolled {
+                    self.go(
+                        t_s,
+                        State::Idle,
+                        format!(
+                            "enrolled {name}: validation accuracy {validation_accuracy:.3} after {round} round(s)"
+                        ),
+                    );
+                    vec![Action::Say {
+                        text: format!("Nice to meet you, {name}. Now I know you."),
+                    }]
+                } else {
+                    self.note(
+                        t_s,
+                        format!(
+                            "{name}: round {round}, validation accuracy {validation_accuracy:.3}: more faces"
+                        ),
+                    );
+                    Vec::new()
+                }
+            }
+        }
+    }
+
     /// One frame: the social cues and, possibly, an utterance. Robot reactions come out after
     /// `reaction_delay_s`; collection and training requests at once.
     pub fn step(&mut self, cues: &FrameCues, said: Option<&Utterance>) -> Vec<Action> {
@@ -422,7 +522,10 @@ impl Machine {
                 self.note(t, "teacher found again: resume");
             }
             self.lost_since = None;
-        } else if !matches!(self.state, State::Idle | State::Training { .. }) {
+        } else if !matches!(
+            self.state,
+            State::Idle | State::Training { .. } | State::Enrolling { .. }
+        ) {
             let since = *self.lost_since.get_or_insert(t);
             if t - since >= p.abort_s {
                 self.paused = false;
@@ -445,10 +548,16 @@ impl Machine {
         if self.paused {
             return out;
         }
-        // Speech counts only from the teacher (or unlocalised while engaged with them).
-        let command = said.and_then(|u| match u.speaker {
-            Speaker::Teacher => Some(u.command.clone()),
-            Speaker::Unknown if teacher_seen && !matches!(self.state, State::Idle) => {
+        // Speech counts only from the teacher (or unlocalised while engaged with them); a
+        // person introducing themselves, or asking to forget a teacher, needs only to be in
+        // view.
+        let someone_in_view = cues.scores.iter().any(Option::is_some);
+        let command = said.and_then(|u| match (u.speaker, &u.command) {
+            (Speaker::Teacher, _) => Some(u.command.clone()),
+            (Speaker::Unknown, Command::IAm(_) | Command::ForgetTeacher(_)) if someone_in_view => {
+                Some(u.command.clone())
+            }
+            (Speaker::Unknown, _) if teacher_seen && !matches!(self.state, State::Idle) => {
                 Some(u.command.clone())
             }
             _ => None,
@@ -458,8 +567,26 @@ impl Machine {
         }
         match self.state.clone() {
             State::Idle => {
+                match command {
+                    Some(Command::IAm(name)) => {
+                        self.start_enrolling(t, name, &mut out);
+                        return out;
+                    }
+                    Some(Command::ForgetTeacher(name)) => {
+                        self.forget_teacher(t, name, &mut out);
+                        return out;
+                    }
+                    _ => {}
+                }
                 if cues.gaze.event && !teacher_seen {
                     self.note(t, "eye contact without a recognised teacher: ignored");
+                }
+                let stranger_event = cues.stranger.is_some_and(|s| s.gaze.event);
+                if stranger_event && p.ask_strangers && !teacher_seen {
+                    self.note(t, "eye contact with someone unknown: ask who they are");
+                    out.push(Action::Say {
+                        text: WHO_ARE_YOU.into(),
+                    });
                 }
                 if cues.gaze.event && teacher_seen {
                     self.go(
@@ -482,12 +609,8 @@ impl Machine {
                 Some(Command::Yes | Command::No) => {
                     self.note(t, "yes / no with no question asked: ignored");
                 }
-                Some(Command::IAm(_)) => {
-                    self.note(
-                        t,
-                        "\"I am NAME\": the loop does not enrol by speech: ignored",
-                    );
-                }
+                Some(Command::IAm(name)) => self.start_enrolling(t, name, &mut out),
+                Some(Command::ForgetTeacher(name)) => self.forget_teacher(t, name, &mut out),
                 None => {
                     if t - since_s >= p.engaged_timeout_s {
                         self.go(t, State::Idle, "no command: timeout");
@@ -587,8 +710,44 @@ impl Machine {
             State::Confirming { question, since_s } => {
                 self.confirming(t, question, since_s, command, said, &mut out);
             }
+            State::Enrolling { name, since_s, .. } => {
+                if t - since_s >= p.enrol_timeout_s {
+                    self.go(t, State::Idle, format!("enrolment of {name}: timeout"));
+                    out.push(Action::AbandonEnrolment { name: name.clone() });
+                    out.push(Action::Say {
+                        text: format!("Sorry, {name}, I could not see your face well enough."),
+                    });
+                } else {
+                    out.push(Action::EnrolFace { name });
+                }
+            }
         }
         out
+    }
+
+    /// "I am NAME": collect their faces from the next frame on.
+    fn start_enrolling(&mut self, t: f64, name: String, out: &mut Vec<Action>) {
+        self.go(
+            t,
+            State::Enrolling {
+                name: name.clone(),
+                since_s: t,
+                rounds: 0,
+            },
+            format!("told: I am {name}"),
+        );
+        out.push(Action::Say {
+            text: format!("Hello, {name}! Please look at me while I learn your face."),
+        });
+    }
+
+    /// "Forget teacher NAME".
+    fn forget_teacher(&mut self, t: f64, name: String, out: &mut Vec<Action>) {
+        self.note(t, format!("told: forget teacher {name}"));
+        out.push(Action::ForgetTeacher { name: name.clone() });
+        out.push(Action::Say {
+            text: format!("I will not recognise {name} any more."),
+        });
     }
 
     /// "This is the X": asked back when the recogniser was unsure, else teaching starts.
@@ -763,6 +922,10 @@ mod tests {
         assert_eq!(
             parse_command("where is the 025_mug"),
             Some(Command::WhereIs("025_mug".into()))
+        );
+        assert_eq!(
+            parse_command("I am Giulia"),
+            Some(Command::IAm("giulia".into()))
         );
         assert_eq!(parse_command("this is the "), None);
         assert_eq!(parse_command("hello robot"), None);

@@ -12,7 +12,8 @@ use socialteach_types::{BBox, Frame, Hand, Skeleton};
 
 use crate::gaze_ctrl::{GazeController, GazeParams};
 use crate::machine::{
-    Action, Command, Machine, MachineParams, Question, Speaker, State, Transition, Utterance,
+    Action, Command, EnrolProgress, Machine, MachineParams, Question, Speaker, State, Transition,
+    Utterance,
 };
 use crate::{PipelineError, Result};
 
@@ -276,6 +277,8 @@ pub struct StepOut {
     pub annotation: Option<Annotation>,
     pub rejected: Option<Rejected>,
     pub events: Vec<LogEvent>,
+    /// A teacher was enrolled or forgotten: the teachers file is out of date.
+    pub teachers_changed: bool,
 }
 
 /// What learns from the loop's annotations: features of each accepted frame, then a class
@@ -489,11 +492,65 @@ impl Stepper {
                     learner.train(&label)?;
                     actions.extend(self.machine.trained(t));
                 }
+                Action::EnrolFace { name } => {
+                    if cues.recognizer.is_enrolled(&name) {
+                        actions.extend(self.machine.enrol_progress(t, EnrolProgress::AlreadyKnown));
+                    } else if let Some((i, face)) = enrol_target(&c, faces) {
+                        if let Some(r) = cues.recognizer.add_sample(&name, face)? {
+                            log(
+                                "enrol_round",
+                                serde_json::json!({ "skeleton": i, "round": r }),
+                            );
+                            out.teachers_changed |= r.enrolled;
+                            actions.extend(self.machine.enrol_progress(
+                                t,
+                                EnrolProgress::Round {
+                                    validation_accuracy: r.validation_accuracy,
+                                    enrolled: r.enrolled,
+                                },
+                            ));
+                        }
+                    }
+                }
+                Action::AbandonEnrolment { name } => {
+                    if !cues.recognizer.is_enrolled(&name) {
+                        cues.recognizer.forget(&name);
+                    }
+                }
+                Action::ForgetTeacher { name } => {
+                    if cues.forget_teacher(&name) {
+                        out.teachers_changed = true;
+                    } else {
+                        log(
+                            "forget_teacher_failed",
+                            serde_json::json!({ "name": name, "error": "no teacher of that name" }),
+                        );
+                    }
+                }
                 _ => {}
             }
         }
         out.actions = actions;
         Ok(out)
+    }
+}
+
+/// Whose face enrols a new teacher: the person the robot does not know who is in eye contact
+/// with it, else the only face in view.
+fn enrol_target<'a>(
+    c: &socialteach_social::FrameCues,
+    faces: &'a [Option<Vec<f32>>],
+) -> Option<(usize, &'a [f32])> {
+    let face = |i: usize| faces.get(i).and_then(|f| f.as_deref()).map(|f| (i, f));
+    if let Some(s) = c.stranger.filter(|s| s.gaze.eye_contact) {
+        if let Some(f) = face(s.skeleton) {
+            return Some(f);
+        }
+    }
+    let mut seen = (0..faces.len()).filter_map(face);
+    match (seen.next(), seen.next()) {
+        (Some(f), None) => Some(f),
+        _ => None,
     }
 }
 

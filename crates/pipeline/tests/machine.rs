@@ -2,11 +2,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
 
-use socialteach_pipeline::machine::{Action, Command, Machine, MachineParams, Speaker, Utterance};
+use socialteach_pipeline::machine::{
+    Action, Command, EnrolProgress, Machine, MachineParams, Speaker, Utterance, WHO_ARE_YOU,
+};
 use socialteach_social::gaze::GazeStep;
 use socialteach_social::hand::HandChoice;
 use socialteach_social::teacher::{Found, TeacherObs};
-use socialteach_social::FrameCues;
+use socialteach_social::{FrameCues, Stranger};
 use socialteach_types::Hand;
 
 const DT: f64 = 1.0 / 7.0;
@@ -17,12 +19,20 @@ struct F {
     teacher: bool,
     event: bool,
     hand: Option<(Hand, f64)>,
+    /// An unknown face in view: `Some(event)` (its eye-contact event on this frame).
+    stranger: Option<bool>,
 }
 
 fn cues(i: usize, f: F) -> FrameCues {
     FrameCues {
         t_s: i as f64 * DT,
-        scores: vec![Some(0.9)],
+        scores: vec![if f.teacher {
+            Some(0.9)
+        } else if f.stranger.is_some() {
+            Some(0.05)
+        } else {
+            None
+        }],
         teacher: f.teacher.then_some(TeacherObs {
             skeleton: 0,
             found: Found::Face,
@@ -38,6 +48,15 @@ fn cues(i: usize, f: F) -> FrameCues {
             .hand
             .map(|(hand, confidence)| HandChoice { hand, confidence }),
         ambiguous: false,
+        stranger: f.stranger.map(|event| Stranger {
+            skeleton: 0,
+            gaze: GazeStep {
+                probability: Some(0.9),
+                eye_contact: true,
+                episode_s: None,
+                event,
+            },
+        }),
     }
 }
 
@@ -101,7 +120,7 @@ fn engages_on_the_teacher_learns_and_goes_back_to_idle() {
         F {
             teacher: true,
             event: true,
-            hand: None,
+            ..F::default()
         },
         None,
     );
@@ -162,7 +181,7 @@ fn a_distractor_gaze_or_speech_does_not_engage() {
         F {
             teacher: false,
             event: true,
-            hand: None,
+            ..F::default()
         },
         Some((Command::ThisIs("011_banana".into()), Speaker::Other)),
     );
@@ -180,7 +199,7 @@ fn teacher_loss_pauses_resumes_and_aborts() {
         F {
             teacher: true,
             event: true,
-            hand: None,
+            ..F::default()
         },
         None,
     );
@@ -210,7 +229,7 @@ fn nothing_in_the_chosen_hand_sends_back_to_hand_selection() {
         F {
             teacher: true,
             event: true,
-            hand: None,
+            ..F::default()
         },
         None,
     );
@@ -254,7 +273,7 @@ fn reactions_wait_for_the_delay_and_gaze_is_averted() {
     let ev = F {
         teacher: true,
         event: true,
-        hand: None,
+        ..F::default()
     };
     for k in 0..60 {
         let f = if k == 0 { ev } else { seen() };
@@ -281,7 +300,7 @@ fn engaged() -> Script {
         F {
             teacher: true,
             event: true,
-            hand: None,
+            ..F::default()
         },
         None,
     );
@@ -389,4 +408,133 @@ fn an_unsure_hand_is_confirmed_and_no_means_the_other_hand() {
         .said
         .contains(&"Please look at the 004_sugar_box you are holding.".to_string()));
     insta::assert_json_snapshot!("confirm_hand_trace", (s.m.trace(), q.m.trace()));
+}
+
+fn stranger(event: bool) -> F {
+    F {
+        stranger: Some(event),
+        ..F::default()
+    }
+}
+
+#[test]
+fn a_stranger_is_asked_who_they_are_and_enrolled_by_i_am() {
+    let mut s = Script::new(MachineParams::default());
+    s.frames(3, stranger(false), None);
+    assert!(s.said.is_empty());
+    s.frames(1, stranger(true), None);
+    assert_eq!(s.said, [WHO_ARE_YOU]);
+    // A bystander's words do not enrol anyone; the stranger's (unlocalised) do.
+    s.frames(
+        1,
+        stranger(false),
+        Some((Command::IAm("giulia".into()), Speaker::Other)),
+    );
+    assert_eq!(s.m.state().name(), "idle");
+    s.frames(
+        1,
+        stranger(false),
+        Some((Command::IAm("giulia".into()), Speaker::Unknown)),
+    );
+    assert_eq!(s.m.state().name(), "enrolling");
+    // Every frame asks for the face; the teacher-loss rule does not apply to a stranger.
+    let a = s.frames(50, stranger(false), None);
+    assert_eq!(
+        a.iter()
+            .filter(|a| **a
+                == Action::EnrolFace {
+                    name: "giulia".into()
+                })
+            .count(),
+        50
+    );
+    let t = s.t();
+    let not_yet = EnrolProgress::Round {
+        validation_accuracy: 0.97,
+        enrolled: false,
+    };
+    assert!(s.m.enrol_progress(t, not_yet).is_empty());
+    assert_eq!(s.m.state().name(), "enrolling");
+    let done = EnrolProgress::Round {
+        validation_accuracy: 1.0,
+        enrolled: true,
+    };
+    let said = s.m.enrol_progress(t, done);
+    assert_eq!(
+        said,
+        [Action::Say {
+            text: "Nice to meet you, giulia. Now I know you.".into()
+        }]
+    );
+    assert_eq!(s.m.state().name(), "idle");
+    // The same name again: already known.
+    s.frames(
+        1,
+        stranger(false),
+        Some((Command::IAm("giulia".into()), Speaker::Teacher)),
+    );
+    let a = s.m.enrol_progress(s.t(), EnrolProgress::AlreadyKnown);
+    assert_eq!(
+        a,
+        [Action::Say {
+            text: "I know you already, giulia.".into()
+        }]
+    );
+    // Forgetting a teacher, typed.
+    let a = s.frames(
+        1,
+        seen(),
+        Some((Command::ForgetTeacher("giulia".into()), Speaker::Teacher)),
+    );
+    assert!(a.contains(&Action::ForgetTeacher {
+        name: "giulia".into()
+    }));
+    insta::assert_json_snapshot!("enrol_trace", s.m.trace());
+}
+
+#[test]
+fn enrolment_without_a_face_times_out_and_drops_what_it_collected() {
+    let mut s = Script::new(MachineParams {
+        enrol_timeout_s: 2.0,
+        ..MachineParams::default()
+    });
+    s.frames(
+        1,
+        stranger(false),
+        Some((Command::IAm("marco".into()), Speaker::Teacher)),
+    );
+    let a = s.frames(20, F::default(), None);
+    assert!(a.contains(&Action::AbandonEnrolment {
+        name: "marco".into()
+    }));
+    assert_eq!(s.m.state().name(), "idle");
+    // With no one in view an unlocalised "I am" is not taken.
+    s.frames(
+        1,
+        F::default(),
+        Some((Command::IAm("marco".into()), Speaker::Unknown)),
+    );
+    assert_eq!(s.m.state().name(), "idle");
+}
+
+#[test]
+fn the_teacher_seen_is_not_asked_who_they_are() {
+    let mut s = Script::new(MachineParams::default());
+    // A stranger's event while the teacher is in view: no question (the teacher comes first).
+    s.frames(
+        1,
+        F {
+            teacher: true,
+            stranger: Some(true),
+            ..F::default()
+        },
+        None,
+    );
+    assert!(s.said.is_empty());
+    let mut quiet = Script::new(MachineParams {
+        ask_strangers: false,
+        ..MachineParams::default()
+    });
+    quiet.frames(1, stranger(true), None);
+    assert!(quiet.said.is_empty());
 }

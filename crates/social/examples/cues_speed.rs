@@ -7,7 +7,7 @@ use rand::{Rng, SeedableRng};
 use socialteach_sim::faces::{identity_mean, observe, recogniser_negatives};
 use socialteach_social::{
     CueKind, CueModel, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
-    TeacherRecognizer, TeacherTracker, TrackerParams,
+    TeacherRecognizer,
 };
 use socialteach_types::skeleton::{body, FACE_70};
 use socialteach_types::{Keypoint, Skeleton};
@@ -55,13 +55,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let f = observe(&mu, 1.5, 0.2, &mut rng);
         rec.add_sample("teacher", &f)?;
     }
-    let mut cues = SocialCues {
-        teacher_name: "teacher".into(),
-        recognizer: rec,
-        tracker: TeacherTracker::new(TrackerParams::default()),
-        gaze: MutualGaze::new(gaze, EyeContactParams::default())?,
-        hands: HandSelector::new(hand)?,
-    };
+    let mut cues = SocialCues::new(
+        Some("teacher".into()),
+        rec,
+        MutualGaze::new(gaze, EyeContactParams::default())?,
+        HandSelector::new(hand)?,
+    )?;
     let people: Vec<Skeleton> = (0..5)
         .map(|i| person(80.0 + 120.0 * i as f32, &mut rng))
         .collect();

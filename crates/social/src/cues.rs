@@ -1,11 +1,15 @@
-//! All social cues of one frame for one teacher: recognition, tracking, mutual gaze and hand
-//! selection, in that order. This is a per-frame perception step; what to do with the cues is
-//! the state machine's business.
+//! All social cues of one frame: recognition, tracking, mutual gaze and hand selection of the
+//! teacher, in that order, and the eye contact of a person the robot does not know. This is a
+//! per-frame perception step; what to do with the cues is the state machine's business.
+//!
+//! Several teachers may be enrolled: the one followed is the one being tracked, else the known
+//! teacher whose face scores best above the threshold (the tracker and the gaze history start
+//! afresh when the followed teacher changes).
 
 use serde::{Deserialize, Serialize};
 use socialteach_types::Skeleton;
 
-use crate::gaze::{GazeStep, MutualGaze};
+use crate::gaze::{EyeContact, GazeStep, MutualGaze};
 use crate::hand::{HandChoice, HandSelector};
 use crate::teacher::{Recognition, TeacherObs, TeacherRecognizer, TeacherTracker};
 use crate::Result;
@@ -28,18 +32,70 @@ pub struct FrameCues {
     /// Several faces scored as the teacher within [`AMBIGUOUS_MARGIN`]: none was recognised.
     #[serde(default)]
     pub ambiguous: bool,
+    /// The person in view whom the robot does not know (their face scores at most the
+    /// threshold against every teacher) that looks most towards it, and their eye contact.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stranger: Option<Stranger>,
 }
 
+/// A face in view that is none of the known teachers.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stranger {
+    /// Index of the skeleton (in the frame's list).
+    pub skeleton: usize,
+    /// Their eye contact with the robot (the same estimator and episode rule as the
+    /// teacher's; an event after `min_episode_s` of contact).
+    pub gaze: GazeStep,
+}
+
+/// The social cues and what they remember between frames.
 #[derive(Debug)]
 pub struct SocialCues {
-    pub teacher_name: String,
+    /// The teacher followed now (`None` before any is recognised or enrolled).
+    pub teacher_name: Option<String>,
+    /// Recognition of every enrolled teacher.
     pub recognizer: TeacherRecognizer,
+    /// Follows the teacher while their face is not recognised.
     pub tracker: TeacherTracker,
+    /// The teacher's eye contact.
     pub gaze: MutualGaze,
+    /// Which hand the teacher looks at.
     pub hands: HandSelector,
+    /// Eye contact of the person the robot does not know.
+    stranger: EyeContact,
 }
 
 impl SocialCues {
+    /// Cues following `teacher_name` (or, with `None`, whichever known teacher is recognised
+    /// first), with the default tracker.
+    pub fn new(
+        teacher_name: Option<String>,
+        recognizer: TeacherRecognizer,
+        gaze: MutualGaze,
+        hands: HandSelector,
+    ) -> Result<Self> {
+        let stranger = EyeContact::new(*gaze.params())?;
+        Ok(Self {
+            teacher_name,
+            recognizer,
+            tracker: TeacherTracker::new(crate::teacher::TrackerParams::default()),
+            gaze,
+            hands,
+            stranger,
+        })
+    }
+
+    /// Forgets teacher `name` (their faces and model); whether there was one. When they are
+    /// the one followed, no one is followed any more.
+    pub fn forget_teacher(&mut self, name: &str) -> bool {
+        if self.teacher_name.as_deref() == Some(name) {
+            self.teacher_name = None;
+            self.tracker.reset();
+            self.gaze.reset();
+        }
+        self.recognizer.forget(name)
+    }
+
     /// One frame: the skeletons and the face embedding of each (`None` without a visible
     /// face). Times must not decrease.
     pub fn step(
@@ -48,8 +104,32 @@ impl SocialCues {
         skeletons: &[Skeleton],
         faces: &[Option<&[f32]>],
     ) -> Result<FrameCues> {
-        let scores = self.recognizer.scores(&self.teacher_name, faces)?;
         let threshold = self.recognizer.params().threshold;
+        let names: Vec<String> = self
+            .recognizer
+            .modelled()
+            .into_iter()
+            .map(String::from)
+            .collect();
+        let all = names
+            .iter()
+            .map(|n| self.recognizer.scores(n, faces))
+            .collect::<Result<Vec<_>>>()?;
+        let current = self
+            .teacher_name
+            .as_deref()
+            .and_then(|n| names.iter().position(|m| m == n));
+        let pick = match current {
+            Some(i) if self.tracker.is_tracking() => Some(i),
+            _ => best_teacher(&all, threshold).or(current),
+        };
+        if pick.is_some() && pick != current {
+            self.teacher_name = pick.map(|i| names[i].clone());
+            self.tracker.reset();
+            self.gaze.reset();
+        }
+        let scores = pick.map_or_else(|| vec![None; faces.len()], |i| all[i].clone());
+        let teacher_name = self.teacher_name.clone().unwrap_or_default();
         let mut above: Vec<(usize, f64)> = scores
             .iter()
             .enumerate()
@@ -65,7 +145,7 @@ impl SocialCues {
             .filter(|_| !ambiguous)
             .map(|&(skeleton, score)| Recognition {
                 skeleton,
-                teacher: self.teacher_name.clone(),
+                teacher: teacher_name.clone(),
                 score,
             });
         let rejected: Vec<bool> = scores
@@ -81,6 +161,7 @@ impl SocialCues {
             Some(sk) => self.hands.select(sk)?,
             None => None,
         };
+        let stranger = self.stranger(t_s, skeletons, faces, &all, threshold, teacher)?;
         Ok(FrameCues {
             t_s,
             scores,
@@ -88,12 +169,58 @@ impl SocialCues {
             gaze,
             hand,
             ambiguous,
+            stranger,
         })
     }
 
-    /// Forgets the tracked teacher and the gaze history.
+    /// The unknown face that looks most towards the robot, and its eye-contact state.
+    fn stranger(
+        &mut self,
+        t_s: f64,
+        skeletons: &[Skeleton],
+        faces: &[Option<&[f32]>],
+        all: &[Vec<Option<f64>>],
+        threshold: f64,
+        teacher: Option<TeacherObs>,
+    ) -> Result<Option<Stranger>> {
+        let mut best: Option<(usize, Option<f64>)> = None;
+        for (i, sk) in skeletons.iter().enumerate() {
+            let known = all
+                .iter()
+                .any(|s| s.get(i).copied().flatten().is_some_and(|v| v > threshold));
+            let face = faces.get(i).is_some_and(|f| f.is_some());
+            if !face || known || teacher.is_some_and(|o| o.skeleton == i) {
+                continue;
+            }
+            let p = self.gaze.probability(sk)?;
+            if best.is_none_or(|(_, b)| p.unwrap_or(-1.0) > b.unwrap_or(-1.0)) {
+                best = Some((i, p));
+            }
+        }
+        let gaze = self.stranger.update(t_s, best.and_then(|b| b.1))?;
+        Ok(best.map(|(skeleton, _)| Stranger { skeleton, gaze }))
+    }
+
+    /// Forgets the tracked teacher and the gaze histories.
     pub fn reset(&mut self) {
         self.tracker.reset();
         self.gaze.reset();
+        self.stranger.reset();
     }
+}
+
+/// The teacher whose best face scores highest above `threshold`, if any.
+fn best_teacher(all: &[Vec<Option<f64>>], threshold: f64) -> Option<usize> {
+    all.iter()
+        .enumerate()
+        .filter_map(|(i, s)| {
+            s.iter()
+                .flatten()
+                .copied()
+                .filter(|&v| v > threshold)
+                .max_by(f64::total_cmp)
+                .map(|v| (i, v))
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
 }

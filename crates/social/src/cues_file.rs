@@ -69,15 +69,24 @@ pub fn image_cues(skeletons: &[Skeleton], estimator: &GazeEstimator) -> Result<C
 
 /// Writes `cues` to `path` (atomically).
 pub fn write_cues(path: &Path, cues: &CuesFile) -> Result<()> {
-    let text = serde_json::to_string_pretty(cues)
-        .map_err(|e| SocialError::Data(format!("{}: {e}", path.display())))?;
-    socialteach_types::fs::write_atomic(path, text.as_bytes())
-        .map_err(|e| SocialError::Data(format!("{}: {e}", path.display())))
+    let text = serde_json::to_string_pretty(cues).map_err(|source| SocialError::Json {
+        path: path.into(),
+        source,
+    })?;
+    socialteach_types::fs::write_atomic(path, text.as_bytes()).map_err(|source| SocialError::Io {
+        path: path.into(),
+        source,
+    })
 }
 
 /// Reads a cues file.
 pub fn read_cues(path: &Path) -> Result<CuesFile> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SocialError::Data(format!("{}: {e}", path.display())))?;
-    serde_json::from_str(&text).map_err(|e| SocialError::Data(format!("{}: {e}", path.display())))
+    let text = std::fs::read_to_string(path).map_err(|source| SocialError::Io {
+        path: path.into(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| SocialError::Json {
+        path: path.into(),
+        source,
+    })
 }

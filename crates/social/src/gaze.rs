@@ -228,9 +228,7 @@ impl EyeContact {
     pub fn update(&mut self, t_s: f64, probability: Option<f64>) -> Result<GazeStep> {
         if let Some(last) = self.last_t {
             if t_s.is_nan() || t_s < last {
-                return Err(SocialError::Data(format!(
-                    "time went from {last} s to {t_s} s: frames must come in time order"
-                )));
+                return Err(SocialError::TimeOrder { last_s: last, t_s });
             }
         }
         self.last_dt = self.last_t.map_or(0.0, |l| t_s - l);

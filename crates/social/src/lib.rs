@@ -12,6 +12,7 @@
 //! - [`cue_model`]: the calibrated RBF-SVM behind mutual gaze and hand selection, its training
 //!   and its file.
 //! - [`enrol`]: enrolling a teacher from a recorded session.
+//! - [`teachers`]: the teachers file (every enrolled teacher, kept between runs).
 //! - [`shipped`]: the cue models built into every binary.
 //! - [`session`]: cue datasets and per-frame observations read from recorded sessions.
 
@@ -29,10 +30,11 @@ pub mod hand;
 pub mod session;
 pub mod shipped;
 pub mod teacher;
+pub mod teachers;
 
 pub use bank::FaceBank;
 pub use cue_model::{CueKind, CueModel, CueTraining};
-pub use cues::{FrameCues, SocialCues};
+pub use cues::{FrameCues, SocialCues, Stranger};
 pub use enrol::{enrol_from_session, Enrolment};
 pub use gaze::{EyeContact, EyeContactParams, GazeEstimator, MutualGaze};
 pub use gaze_ray::{GazeRay, GazeRayParams};
@@ -41,10 +43,13 @@ pub use teacher::{
     Recognition, RecognizerParams, TeacherRecognizer, TeacherTracker, TrackerParams,
 };
 
+/// What went wrong in the social cues.
 #[derive(Debug, thiserror::Error)]
 pub enum SocialError {
+    /// The learning library failed (a fit, a kernel, a shape).
     #[error(transparent)]
     Learn(#[from] socialteach_learn::LearnError),
+    /// A session file could not be read.
     #[error(transparent)]
     Format(#[from] socialteach_formats::FormatError),
     /// Training data that cannot be used.
@@ -56,6 +61,78 @@ pub enum SocialError {
     /// A parameter out of its range.
     #[error(transparent)]
     Param(#[from] socialteach_types::params::ParamError),
+    /// A file that could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A JSON file that does not parse (or a value that does not serialise).
+    #[error("{}: {source}", path.display())]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Where and why.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A file of another kind than the one expected.
+    #[error("{}: {problem}", path.display())]
+    File {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// Faces from one embedding space given to a model of another.
+    #[error("{what}: face embeddings by {got}, but {model} is by {expected}: the two embedding spaces cannot be compared")]
+    Embedder {
+        /// The faces (a session, a file).
+        what: String,
+        /// Their embedder.
+        got: String,
+        /// What holds the other space ("this teacher model's negatives").
+        model: &'static str,
+        /// The model's embedder.
+        expected: String,
+    },
+    /// A face embedding of the wrong length.
+    #[error("{what} has {got} values; the embeddings have {expected}")]
+    EmbeddingLength {
+        /// Which embedding.
+        what: String,
+        /// Its length.
+        got: usize,
+        /// The recogniser's.
+        expected: usize,
+    },
+    /// A face embedding with a value that is not a finite number.
+    #[error("{what}[{index}] is {value}")]
+    NotFinite {
+        /// Which embedding.
+        what: String,
+        /// The first bad value's index.
+        index: usize,
+        /// That value.
+        value: f32,
+    },
+    /// Recognition needs other people's faces and the bank has none.
+    #[error("the negative face bank is empty: recognition needs other people's faces")]
+    EmptyBank,
+    /// A teacher asked for that has no recognition model.
+    #[error("teacher {0:?} has no recognition model yet")]
+    NoModel(String),
+    /// Frames whose times go backwards.
+    #[error("time went from {last_s} s to {t_s} s: frames must come in time order")]
+    TimeOrder {
+        /// The previous frame's time.
+        last_s: f64,
+        /// This frame's.
+        t_s: f64,
+    },
 }
 
 pub type Result<T> = std::result::Result<T, SocialError>;

@@ -79,13 +79,13 @@ pub struct RoundReport {
 }
 
 #[derive(Clone, Debug)]
-struct Teacher {
-    name: String,
-    positives: Vec<Vec<f64>>,
-    pending: usize,
-    rounds: usize,
-    model: Option<(SvmModel, Platt)>,
-    enrolled: bool,
+pub(crate) struct Teacher {
+    pub(crate) name: String,
+    pub(crate) positives: Vec<Vec<f64>>,
+    pub(crate) pending: usize,
+    pub(crate) rounds: usize,
+    pub(crate) model: Option<(SvmModel, Platt)>,
+    pub(crate) enrolled: bool,
 }
 
 /// The recognised teacher in a frame.
@@ -133,23 +133,28 @@ impl ParamGuard for RecognizerParams {
 #[derive(Clone, Debug)]
 pub struct TeacherRecognizer {
     params: RecognizerParams,
-    dim: usize,
+    pub(crate) dim: usize,
     bank: Vec<Vec<f64>>,
-    teachers: Vec<Teacher>,
+    pub(crate) teachers: Vec<Teacher>,
     rng: rand::rngs::SmallRng,
     /// The embedding space of the bank (and so of every face this recogniser takes).
     embedder: Option<String>,
 }
 
-fn check_embedding(e: &[f32], dim: usize, what: &str) -> Result<Vec<f64>> {
+pub(crate) fn check_embedding(e: &[f32], dim: usize, what: &str) -> Result<Vec<f64>> {
     if e.len() != dim {
-        return Err(SocialError::Data(format!(
-            "{what} has {} values; the embeddings have {dim}",
-            e.len()
-        )));
+        return Err(SocialError::EmbeddingLength {
+            what: what.into(),
+            got: e.len(),
+            expected: dim,
+        });
     }
     if let Some(i) = e.iter().position(|v| !v.is_finite()) {
-        return Err(SocialError::Data(format!("{what}[{i}] is {}", e[i])));
+        return Err(SocialError::NotFinite {
+            what: what.into(),
+            index: i,
+            value: e[i],
+        });
     }
     Ok(e.iter().map(|&v| f64::from(v)).collect())
 }
@@ -158,9 +163,7 @@ impl TeacherRecognizer {
     /// A recognizer whose negatives come from `bank` (other people's face embeddings).
     pub fn new(params: RecognizerParams, bank: &[Vec<f32>]) -> Result<Self> {
         let Some(first) = bank.first() else {
-            return Err(SocialError::Data(
-                "the negative face bank is empty: recognition needs other people's faces".into(),
-            ));
+            return Err(SocialError::EmptyBank);
         };
         let dim = first.len();
         let params = params.check()?;
@@ -194,9 +197,12 @@ impl TeacherRecognizer {
     /// Refuses faces of another embedding space than the bank's, naming both.
     pub fn check_embedder(&self, faces_by: &str, what: &str) -> Result<()> {
         match &self.embedder {
-            Some(mine) if mine != faces_by => Err(SocialError::Data(format!(
-                "{what}: face embeddings by {faces_by}, but this teacher model's negatives are by {mine}: the two embedding spaces cannot be compared"
-            ))),
+            Some(mine) if mine != faces_by => Err(SocialError::Embedder {
+                what: what.into(),
+                got: faces_by.into(),
+                model: "this teacher model's negatives",
+                expected: mine.clone(),
+            }),
             _ => Ok(()),
         }
     }
@@ -219,9 +225,21 @@ impl TeacherRecognizer {
         self.teachers.iter().any(|t| t.name == name && t.enrolled)
     }
 
-    /// Removes a teacher.
-    pub fn forget(&mut self, name: &str) {
+    /// Teachers with a recognition model (enrolled, or with at least one round behind them),
+    /// in the order they were first seen.
+    pub fn modelled(&self) -> Vec<&str> {
+        self.teachers
+            .iter()
+            .filter(|t| t.model.is_some())
+            .map(|t| t.name.as_str())
+            .collect()
+    }
+
+    /// Removes a teacher (enrolled or not); whether there was one of that name.
+    pub fn forget(&mut self, name: &str) -> bool {
+        let before = self.teachers.len();
         self.teachers.retain(|t| t.name != name);
+        self.teachers.len() != before
     }
 
     /// Adds a face of teacher `name` seen during enrolment; trains when a batch is complete
@@ -336,9 +354,7 @@ impl TeacherRecognizer {
             .find(|t| t.name == name)
             .and_then(|t| t.model.as_ref())
         else {
-            return Err(SocialError::Data(format!(
-                "teacher {name:?} has no recognition model yet"
-            )));
+            return Err(SocialError::NoModel(name.into()));
         };
         let mut out = vec![None; faces.len()];
         let rows: Vec<(usize, Vec<f64>)> = faces

@@ -19,6 +19,8 @@ pub enum Command {
     WhereIs(String),
     /// "I am NAME": enrol a teacher.
     IAm(String),
+    /// "forget teacher NAME", "forget the teacher NAME": remove an enrolled teacher.
+    ForgetTeacher(String),
     /// "yes" (confirmation).
     Yes,
     /// "no".
@@ -29,9 +31,11 @@ impl Command {
     /// The object or person the command names.
     pub fn argument(&self) -> Option<&str> {
         match self {
-            Command::ThisIs(a) | Command::Forget(a) | Command::WhereIs(a) | Command::IAm(a) => {
-                Some(a)
-            }
+            Command::ThisIs(a)
+            | Command::Forget(a)
+            | Command::WhereIs(a)
+            | Command::IAm(a)
+            | Command::ForgetTeacher(a) => Some(a),
             _ => None,
         }
     }
@@ -43,6 +47,7 @@ impl Command {
             Command::Forget(_) => Command::Forget(a.into()),
             Command::WhereIs(_) => Command::WhereIs(a.into()),
             Command::IAm(_) => Command::IAm(a.into()),
+            Command::ForgetTeacher(_) => Command::ForgetTeacher(a.into()),
             other => other.clone(),
         }
     }
@@ -57,6 +62,7 @@ impl Command {
             Command::ForgetAll => "forget all objects".into(),
             Command::WhereIs(l) => format!("where is the {}", s(l)),
             Command::IAm(n) => format!("i am {n}"),
+            Command::ForgetTeacher(n) => format!("forget teacher {n}"),
             Command::Yes => "yes".into(),
             Command::No => "no".into(),
         }
@@ -82,6 +88,9 @@ pub const TEMPLATES: &[Template] = &[
     ("look at this", Slot::Object, Command::ThisIs),
     ("what is this", Slot::None, |_| Command::WhatIsThis),
     ("forget all objects", Slot::None, |_| Command::ForgetAll),
+    // Before "forget the X": "forget the teacher NAME" names a person, not an object.
+    ("forget the teacher", Slot::Name, Command::ForgetTeacher),
+    ("forget teacher", Slot::Name, Command::ForgetTeacher),
     ("forget the", Slot::Object, Command::Forget),
     ("forget a", Slot::Object, Command::Forget),
     ("where is the", Slot::Object, Command::WhereIs),
@@ -167,6 +176,14 @@ mod tests {
             ),
             ("Where is the mug?", Command::WhereIs("mug".into())),
             ("I am Giulia", Command::IAm("giulia".into())),
+            (
+                "Forget the teacher Giulia.",
+                Command::ForgetTeacher("giulia".into()),
+            ),
+            (
+                "forget teacher marco",
+                Command::ForgetTeacher("marco".into()),
+            ),
             ("yes", Command::Yes),
             ("No.", Command::No),
         ];
@@ -175,7 +192,14 @@ mod tests {
             // The canonical phrase parses back to the command.
             assert_eq!(parse(&want.phrase()), Some(want), "{text}");
         }
-        for bad in ["this is the", "hello robot", "", "forget", "yes please"] {
+        for bad in [
+            "this is the",
+            "hello robot",
+            "",
+            "forget",
+            "yes please",
+            "forget the teacher",
+        ] {
             assert_eq!(parse(bad), None, "{bad}");
         }
     }

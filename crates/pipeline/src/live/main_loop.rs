@@ -75,7 +75,7 @@ pub(super) fn run(
         annotations: Vec::new(),
     };
     while !stop.load(Ordering::SeqCst) && !lp.quit {
-        lp.serve(requests);
+        lp.serve(requests, cues);
         let Some(msg) = inputs
             .rgb
             .read(Duration::from_millis(100))
@@ -104,25 +104,32 @@ pub(super) fn run(
         )?;
         lp.sum.frames += 1;
         lp.send(outputs, &frame, &out)?;
+        if out.teachers_changed {
+            lp.save_teachers(cues, &frame)?;
+        }
         if config.max_frames.is_some_and(|m| lp.sum.frames >= m) {
             break;
         }
     }
-    lp.finish(inputs)
+    lp.finish(inputs, cues)
 }
 
 impl Loop<'_> {
     /// Answers the rpc requests that came since the last frame.
-    fn serve(&mut self, requests: &Receiver<Rpc>) {
+    fn serve(&mut self, requests: &Receiver<Rpc>, cues: &SocialCues) {
         while let Ok(r) = requests.try_recv() {
+            let teachers = cues.recognizer.enrolled();
             let reply = rpc::command(
                 &r.request,
-                &mut self.learner,
-                &self.stepper,
-                &self.sum,
-                &mut self.pending,
-                &mut self.quit,
-                self.config,
+                rpc::Context {
+                    learner: &mut self.learner,
+                    stepper: &self.stepper,
+                    sum: &self.sum,
+                    pending: &mut self.pending,
+                    quit: &mut self.quit,
+                    config: self.config,
+                    teachers: &teachers,
+                },
             );
             if r.reply.send(reply).is_err() {
                 // The rpc connection closed before its reply: there is no one to tell.
@@ -273,6 +280,29 @@ impl Loop<'_> {
         Ok(())
     }
 
+    /// Rewrites the teachers file (when there is one) after an enrolment or a "forget
+    /// teacher"; a file that cannot be written is logged (`teachers_not_saved`) and the loop
+    /// goes on with the teachers in memory.
+    fn save_teachers(&mut self, cues: &SocialCues, frame: &Frame) -> Result<()> {
+        let Some(path) = &self.config.teachers else {
+            return Ok(());
+        };
+        let (kind, detail) = match socialteach_social::teachers::save(&cues.recognizer, path) {
+            Ok(n) => (
+                "teachers_saved",
+                serde_json::json!({ "path": path.display().to_string(), "teachers": n }),
+            ),
+            Err(e) => {
+                log::warn!("{e}");
+                (
+                    "teachers_not_saved",
+                    serde_json::json!({ "path": path.display().to_string(), "error": e.to_string() }),
+                )
+            }
+        };
+        self.log.event(frame.timestamp_s, frame.id, kind, detail)
+    }
+
     /// Forgets `label`; "forget the X" for an X the detector does not know is said in the log.
     fn forget(&mut self, t: f64, id: u64, label: &str) -> Result<()> {
         if let Err(e) = self.learner.forget(label) {
@@ -288,7 +318,7 @@ impl Loop<'_> {
 
     /// The summary, and the trace, annotations, summary and model written to the output
     /// folder.
-    fn finish(mut self, inputs: &Inputs) -> Result<LiveSummary> {
+    fn finish(mut self, inputs: &Inputs, cues: &SocialCues) -> Result<LiveSummary> {
         let st = inputs.rgb.stats();
         let sum = &mut self.sum;
         sum.rgb_received = st.received;
@@ -302,6 +332,12 @@ impl Loop<'_> {
             sum.perceive_ms_median = Some(v[v.len() / 2]);
         }
         sum.train_s = self.learner.trained.clone();
+        sum.teachers = cues
+            .recognizer
+            .enrolled()
+            .into_iter()
+            .map(String::from)
+            .collect();
         if let Some(dir) = &self.config.out {
             let write =
                 |name: &str, v: std::result::Result<serde_json::Value, serde_json::Error>| {

@@ -14,7 +14,7 @@
 //! | `gaze/angles:o` | out | iKinGazeCtrl `angles:i`: `abs azimuth elevation vergence` |
 //! | `gaze/mono:o` | out | iKinGazeCtrl `mono:i`: `left u v z` |
 //! | `speech:o` | out | text for iSpeak |
-//! | `rpc` | rpc | `help`, `status`, `train <label>`, `forget <label>`, `forget all`, `save [path]`, `load [path]`, `quit` |
+//! | `rpc` | rpc | `help`, `status`, `train <label>`, `forget <label>`, `forget all`, `teachers`, `enrol <name>`, `forget teacher <name>`, `save [path]`, `load [path]`, `quit` |
 //!
 //! Frames pair by Stamp sequence number when the inputs carry Stamps (as a replay and iCub's
 //! grabbers do), else by arrival. Skeletons and face embeddings come on `skeleton:i` and
@@ -22,6 +22,10 @@
 //! [`PeoplePerceiver`] given to [`run_with`] (`socialteach run --perceive`), from the camera
 //! image itself, and the two ports are then not read; without embeddings the teacher is never
 //! recognised, which `status` reports.
+//!
+//! Teachers are enrolled on line ("I am NAME" on `speech:i`, or rpc `enrol NAME`) and, with
+//! [`LiveConfig::teachers`], kept in a teachers file ([`socialteach_social::teachers`])
+//! rewritten after each enrolment and each "forget teacher NAME".
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -71,6 +75,8 @@ pub struct LiveConfig {
     pub out: Option<PathBuf>,
     /// A detector model to start from (`load` with no path loads it again).
     pub model: Option<PathBuf>,
+    /// The teachers file, rewritten whenever a teacher is enrolled or forgotten.
+    pub teachers: Option<PathBuf>,
 }
 
 impl Default for LiveConfig {
@@ -87,6 +93,7 @@ impl Default for LiveConfig {
             idle_stop_s: None,
             out: None,
             model: None,
+            teachers: None,
         }
     }
 }
@@ -118,6 +125,8 @@ pub struct LiveSummary {
     pub perceive_ms_median: Option<f64>,
     #[serde(skip)]
     pub perceive_ms: Vec<f64>,
+    /// The teachers known at the end (enrolled before or during the run).
+    pub teachers: Vec<String>,
 }
 
 /// Opens the ports, runs until `stop` is set (or a configured limit), writes what it did.

@@ -70,22 +70,40 @@ fn fail(msg: &str) -> Vec<Value> {
 const HELP: &[&str] = &[
     "help: this list",
     "status: state, frames, labels",
+    "teachers: the enrolled teachers",
     "train <label>: learn the object the teacher shows (as if they said \"this is the <label>\")",
     "forget <label> | forget all: remove one or every learnt object",
+    "enrol <name>: learn the face of the person in view (as if they said \"I am <name>\")",
+    "forget teacher <name>: remove an enrolled teacher",
     "save [path]: write the detector model",
     "load [path]: read a detector model",
     "quit: stop the loop (the trace and model are written)",
 ];
 
-pub(super) fn command(
-    req: &[Value],
-    learner: &mut LiveLearner,
-    stepper: &Stepper,
-    sum: &LiveSummary,
-    pending: &mut VecDeque<Utterance>,
-    quit: &mut bool,
-    config: &LiveConfig,
-) -> Vec<Value> {
+/// What an rpc request may read and change of the loop.
+pub(super) struct Context<'a> {
+    pub(super) learner: &'a mut LiveLearner,
+    pub(super) stepper: &'a Stepper,
+    pub(super) sum: &'a LiveSummary,
+    /// Commands for the machine, taken one per frame.
+    pub(super) pending: &'a mut VecDeque<Utterance>,
+    pub(super) quit: &'a mut bool,
+    pub(super) config: &'a LiveConfig,
+    /// The enrolled teachers.
+    pub(super) teachers: &'a [&'a str],
+}
+
+/// Answers one request.
+pub(super) fn command(req: &[Value], cx: Context<'_>) -> Vec<Value> {
+    let Context {
+        learner,
+        stepper,
+        sum,
+        pending,
+        quit,
+        config,
+        teachers,
+    } = cx;
     let words: Vec<String> = req
         .iter()
         .map(|v| match v {
@@ -134,7 +152,26 @@ pub(super) fn command(
             Some(l) => fail(&format!("{l:?} is not a valid label")),
             None => fail("train needs a label"),
         },
+        Some("teachers") => ok(teachers.iter().map(|t| Value::Str(t.to_string())).collect()),
+        Some("enrol") => match arg {
+            Some(n) if !n.trim().is_empty() => {
+                pending.push_back(Utterance::sure(Command::IAm(n.clone()), Speaker::Teacher));
+                ok(vec![Value::Str(n)])
+            }
+            _ => fail("enrol needs a name"),
+        },
         Some("forget") => match arg.as_deref() {
+            Some("teacher") => match words.get(2) {
+                Some(n) if teachers.contains(&n.as_str()) => {
+                    pending.push_back(Utterance::sure(
+                        Command::ForgetTeacher(n.clone()),
+                        Speaker::Teacher,
+                    ));
+                    ok(vec![Value::Str(n.clone())])
+                }
+                Some(n) => fail(&format!("{n} is not a known teacher")),
+                None => fail("forget teacher needs a name"),
+            },
             Some("all") => {
                 pending.push_back(Utterance::sure(Command::ForgetAll, Speaker::Teacher));
                 ok(vec![])

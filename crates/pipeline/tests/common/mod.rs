@@ -5,7 +5,7 @@ use socialteach_formats::session::Session;
 use socialteach_social::session::read_truth;
 use socialteach_social::{
     CueKind, CueModel, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
-    TeacherRecognizer, TeacherTracker, TrackerParams,
+    TeacherRecognizer,
 };
 use std::path::Path;
 
@@ -38,20 +38,20 @@ pub fn cues_enrolled_by(enrol: &Session, batch: usize) -> SocialCues {
         }
     }
     assert!(r.is_enrolled("teacher"));
-    SocialCues {
-        teacher_name: "teacher".into(),
-        recognizer: r,
-        tracker: TeacherTracker::new(TrackerParams::default()),
-        gaze: MutualGaze::new(
+    SocialCues::new(
+        Some("teacher".into()),
+        r,
+        MutualGaze::new(
             CueModel::load(&models.join("mutual-gaze.json"), CueKind::MutualGaze).unwrap(),
             EyeContactParams::default(),
         )
         .unwrap(),
-        hands: HandSelector::new(
+        HandSelector::new(
             CueModel::load(&models.join("hand-selection.json"), CueKind::HandSelection).unwrap(),
         )
         .unwrap(),
-    }
+    )
+    .unwrap()
 }
 
 /// A simulated mug sequence written to `dir` (still camera).
