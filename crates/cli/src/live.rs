@@ -190,7 +190,8 @@ pub struct ReplayArgs {
     #[arg(long)]
     connect: Option<String>,
     /// What the scripted teacher says after the robot greets them; default "this is the
-    /// LABEL" when the session's ground truth has one category, else silent.
+    /// LABEL" when the session's ground truth has one category, else silent (as with
+    /// `--say ""`).
     #[arg(long)]
     say: Option<String>,
     /// Seconds between the greeting and the teacher's words.
@@ -202,6 +203,7 @@ pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
     let ns = a.yarp.name_server("replay")?;
     let session = Session::open(&a.session).map_err(bad)?;
     let say = match a.say {
+        Some(s) if s.trim().is_empty() => None,
         Some(s) => Some(s),
         None => session.read_ground_truth().map_err(bad)?.and_then(|gt| {
             (gt.categories.len() == 1).then(|| format!("this is the {}", gt.categories[0].name))

@@ -289,3 +289,239 @@ fn run_perceives_the_people_in_the_camera_images() {
         assert!(sum["perceive_ms_median"].as_f64().unwrap() > 0.0, "{sum}");
     });
 }
+
+/// A recording of real photos: each frame one of `photos` (from the perception test data),
+/// scaled to 55-95 % of the frame's height, mirrored every other frame and placed at a
+/// position that moves from frame to frame on a grey background (so no two frames are the
+/// same image), flat depth at 1.2 m, `fps` frames per second.
+#[cfg(feature = "perception")]
+fn photo_session(dir: &Path, photos: &[(&str, usize)], fps: f64) {
+    use socialteach_formats::session::SessionWriter;
+    use socialteach_types::{DepthImage, Frame, Intrinsics, Rgb8Image};
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../perception/tests/data");
+    let mut w = SessionWriter::create(dir, "person", Some("test"), Intrinsics::default()).unwrap();
+    let mut i = 0u64;
+    for (name, n) in photos {
+        let photo = image::open(data.join(name)).unwrap().into_rgb8();
+        for k in 0..*n {
+            // A deterministic walk over scales and positions.
+            let s = 0.55 + 0.4 * ((k * 37 % 101) as f64 / 100.0);
+            let h = (480.0 * s) as u32;
+            let wd = (f64::from(photo.width()) * f64::from(h) / f64::from(photo.height())) as u32;
+            let mut p =
+                image::imageops::resize(&photo, wd, h, image::imageops::FilterType::Triangle);
+            if k % 2 == 1 {
+                image::imageops::flip_horizontal_in_place(&mut p);
+            }
+            let mut canvas = image::RgbImage::from_pixel(640, 480, image::Rgb([120, 120, 120]));
+            let x = ((640 - wd.min(640)) as usize * (k * 53 % 97) / 96) as i64;
+            let y = ((480 - h) as usize * (k * 29 % 89) / 88) as i64;
+            image::imageops::overlay(&mut canvas, &p, x, y);
+            let rgb = Rgb8Image::from_raw(640, 480, canvas.into_raw()).unwrap();
+            let depth = DepthImage::from_metres(640, 480, vec![1.2; 640 * 480]).unwrap();
+            let f = Frame::new(i, i as f64 / fps, rgb, depth, Intrinsics::default()).unwrap();
+            w.add_frame(&f, None).unwrap();
+            i += 1;
+        }
+    }
+    w.finish().unwrap();
+}
+
+/// The people of `rec` perceived into `out` (skeletons, face-70 with pupils, dlib embeddings).
+#[cfg(feature = "perception")]
+fn perceive(rec: &Path, out: &Path) {
+    let o = Command::new(BIN)
+        .args(["perceive", "--session"])
+        .arg(rec)
+        .arg("--out")
+        .arg(out)
+        .env("RUST_LOG", "error")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Starts `socialteach run` with no enrolled teacher, the teachers file `teachers` and the
+/// gaze ray, output in `out`; waits for its rpc port.
+#[cfg(feature = "perception")]
+fn start_run_without_teacher(
+    y: &Yarp,
+    teachers: &Path,
+    out: &Path,
+    err: &Path,
+) -> std::process::Child {
+    let mut run = Command::new(BIN)
+        .args(["run", "--yarp", "--name-server", "127.0.0.1:10000"])
+        .args(["--idle-stop", "3", "--eye-contact", "ray"])
+        .arg("--teachers")
+        .arg(teachers)
+        .arg("--out")
+        .arg(out)
+        .env("RUST_LOG", "error")
+        .stdout(Stdio::piped())
+        .stderr(std::fs::File::create(err).unwrap())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    while !y.wait_name("/socialteach/rpc", Duration::from_millis(200)) {
+        if run.try_wait().unwrap().is_some() || t.elapsed() > 60 * SEC {
+            panic!(
+                "run did not open its ports: {}",
+                std::fs::read_to_string(err).unwrap_or_default()
+            );
+        }
+    }
+    run
+}
+
+#[cfg(feature = "perception")]
+fn replay(session: &Path) -> serde_json::Value {
+    let o = Command::new(BIN)
+        .args(["replay", "--yarp", "--name-server", "127.0.0.1:10000"])
+        .args(["--connect", "/socialteach", "--say", ""])
+        .arg("--session")
+        .arg(session)
+        .env("RUST_LOG", "error")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[cfg(feature = "perception")]
+fn wait_exit(run: &mut std::process::Child, err: &Path) {
+    let t = Instant::now();
+    let st = loop {
+        if let Some(st) = run.try_wait().unwrap() {
+            break st;
+        }
+        assert!(t.elapsed() < 60 * SEC, "run did not stop");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(
+        st.success(),
+        "{}",
+        std::fs::read_to_string(err).unwrap_or_default()
+    );
+}
+
+/// Enrolment on line from real faces (paper Sec. III B): `run` starts knowing no one; rpc
+/// `enrol barack` while a recording of two real photos of one man (Barack Obama, jittered in
+/// scale, position and mirror image) plays makes it collect his perceived faces, train after
+/// 300 (one batch) and say that it knows him; the teachers file keeps him. A second `run`
+/// started from that file recognises him in a third photo it never saw (obama2.jpg) and does
+/// not take another man (Joe Biden) for him.
+#[cfg(feature = "perception")]
+#[test]
+fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
+    in_netns(
+        "a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart",
+        || {
+            let dir = tempfile::tempdir().unwrap();
+            let d = dir.path();
+            photo_session(
+                &d.join("enrol-rec"),
+                &[("obama.jpg", 170), ("obama3.jpg", 170)],
+                15.0,
+            );
+            photo_session(
+                &d.join("test-rec"),
+                &[("obama2.jpg", 15), ("biden.jpg", 15)],
+                15.0,
+            );
+            perceive(&d.join("enrol-rec"), &d.join("enrol"));
+            perceive(&d.join("test-rec"), &d.join("test"));
+            let mut y = Yarp::start();
+            let teachers = d.join("teachers.json");
+            let err = d.join("run.err");
+            let mut run = start_run_without_teacher(&y, &teachers, &d.join("run"), &err);
+            let rpc = |y: &mut Yarp, cmd: &str| -> String {
+                let mut c = y
+                    .command("yarp")
+                    .args(["rpc", "/socialteach/rpc"])
+                    .stdin(Stdio::piped())
+                    .stdout(Stdio::piped())
+                    .stderr(Stdio::null())
+                    .spawn()
+                    .unwrap();
+                use std::io::Write;
+                writeln!(c.stdin.take().unwrap(), "{cmd}").unwrap();
+                let o = c.wait_with_output().unwrap();
+                String::from_utf8_lossy(&o.stdout)
+                    .lines()
+                    .find(|l| l.starts_with("Response"))
+                    .unwrap_or_default()
+                    .to_string()
+            };
+            assert_eq!(rpc(&mut y, "teachers"), "Response: [ok]");
+            assert_eq!(rpc(&mut y, "enrol barack"), "Response: [ok] \"barack\"");
+            let rsum = replay(&d.join("enrol"));
+            let heard: Vec<&str> = rsum["heard"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter_map(|v| v.as_str())
+                .collect();
+            assert!(
+                heard.contains(&"Nice to meet you, barack. Now I know you."),
+                "{heard:?}"
+            );
+            assert_eq!(rpc(&mut y, "teachers"), "Response: [ok] \"barack\"");
+            wait_exit(&mut run, &err);
+            let sum: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(d.join("run/summary.json")).unwrap(),
+            )
+            .unwrap();
+            assert_eq!(sum["teachers"], serde_json::json!(["barack"]), "{sum}");
+            let events = std::fs::read_to_string(d.join("run/events.jsonl")).unwrap();
+            let round = events
+                .lines()
+                .find(|l| l.contains("\"enrol_round\""))
+                .expect("an enrolment round");
+            eprintln!("{round}");
+            assert!(events.contains("\"teachers_saved\""));
+            let file: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&teachers).unwrap()).unwrap();
+            assert_eq!(file["embedder"], "dlib-resnet/face-api-1.7.15");
+            assert_eq!(file["teachers"][0]["name"], "barack");
+            assert_eq!(file["teachers"][0]["faces"].as_array().unwrap().len(), 300);
+
+            // A restart: the teacher comes from the file.
+            let err2 = d.join("run2.err");
+            let mut run2 = start_run_without_teacher(&y, &teachers, &d.join("run2"), &err2);
+            assert_eq!(rpc(&mut y, "teachers"), "Response: [ok] \"barack\"");
+            replay(&d.join("test"));
+            wait_exit(&mut run2, &err2);
+            let events = std::fs::read_to_string(d.join("run2/events.jsonl")).unwrap();
+            let (mut obama, mut obama_seen, mut biden, mut biden_seen) = (0, 0, 0, 0);
+            for l in events.lines() {
+                let e: serde_json::Value = serde_json::from_str(l).unwrap();
+                if e["kind"] != "cues" {
+                    continue;
+                }
+                let found = !e["detail"]["teacher"].is_null();
+                if e["frame"].as_u64().unwrap() < 15 {
+                    obama += 1;
+                    obama_seen += usize::from(found);
+                } else {
+                    biden += 1;
+                    biden_seen += usize::from(found);
+                }
+            }
+            eprintln!(
+                "recognised in {obama_seen}/{obama} frames of obama2.jpg, {biden_seen}/{biden} of biden.jpg"
+            );
+            assert!(obama >= 10 && biden >= 10, "{obama} {biden}");
+            assert!(obama_seen * 10 >= obama * 8, "{obama_seen}/{obama}");
+            // Biden is never taken for him by his face; tracking may carry the teacher over
+            // for the first frames after the cut.
+            let first_biden: Vec<bool> = events
+                .lines()
+                .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+                .filter(|e| e["kind"] == "cues" && e["frame"].as_u64().unwrap() >= 15)
+                .map(|e| e["detail"]["teacher"]["found"] == "face")
+                .collect();
+            assert!(first_biden.iter().all(|f| !f), "{first_biden:?}");
+        },
+    );
+}

@@ -224,3 +224,75 @@ fn best_teacher(all: &[Vec<Option<f64>>], threshold: f64) -> Option<usize> {
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(i, _)| i)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::teacher::RecognizerParams;
+    use crate::{shipped, CueKind, EyeContactParams};
+    use rand::{Rng, SeedableRng};
+
+    /// Faces of one person: `centre` in every dimension, jittered.
+    fn faces(centre: f32, n: usize, rng: &mut rand::rngs::SmallRng) -> Vec<Vec<f32>> {
+        (0..n)
+            .map(|_| (0..8).map(|_| centre + rng.random_range(-0.1..0.1)).collect())
+            .collect()
+    }
+
+    fn cues(teachers: &[(&str, f32)]) -> SocialCues {
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(3);
+        let params = RecognizerParams {
+            batch: 30,
+            ..RecognizerParams::default()
+        };
+        let mut r = TeacherRecognizer::new(params, &faces(0.0, 60, &mut rng)).unwrap();
+        for (name, centre) in teachers {
+            for f in faces(*centre, 30, &mut rng) {
+                r.add_sample(name, &f).unwrap();
+            }
+            assert!(r.is_enrolled(name));
+        }
+        SocialCues::new(
+            None,
+            r,
+            MutualGaze::with_ray(Default::default(), EyeContactParams::default()).unwrap(),
+            HandSelector::new(shipped::cue_model(CueKind::HandSelection).unwrap()).unwrap(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn follows_whichever_known_teacher_is_recognised_and_marks_the_stranger() {
+        let mut c = cues(&[("giulia", 1.0), ("marco", -1.0)]);
+        let people = vec![Skeleton::default(), Skeleton::default()];
+        let (marco, stranger) = (vec![-1.0f32; 8], vec![0.02f32; 8]);
+        let f = c
+            .step(0.0, &people, &[Some(&stranger), Some(&marco)])
+            .unwrap();
+        assert_eq!(c.teacher_name.as_deref(), Some("marco"));
+        assert_eq!(f.teacher.map(|o| o.skeleton), Some(1));
+        assert_eq!(f.stranger.map(|s| s.skeleton), Some(0));
+        // Forgetting the followed teacher: no one is followed, and marco's face is a
+        // stranger's now.
+        assert!(c.forget_teacher("marco"));
+        assert!(!c.forget_teacher("marco"));
+        let f = c.step(0.1, &people, &[None, Some(&marco)]).unwrap();
+        assert_eq!(c.teacher_name, None);
+        assert_eq!(f.teacher, None);
+        assert_eq!(f.stranger.map(|s| s.skeleton), Some(1));
+    }
+
+    #[test]
+    fn with_no_teacher_known_every_face_is_a_stranger() {
+        let mut c = cues(&[]);
+        let people = vec![Skeleton::default()];
+        let face = vec![0.5f32; 8];
+        let f = c.step(0.0, &people, &[Some(&face)]).unwrap();
+        assert_eq!(f.teacher, None);
+        assert_eq!(f.scores, vec![None]);
+        assert_eq!(f.stranger.map(|s| s.skeleton), Some(0));
+        // No face, no stranger.
+        let f = c.step(0.1, &people, &[None]).unwrap();
+        assert_eq!(f.stranger, None);
+    }
+}

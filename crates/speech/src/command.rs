@@ -128,6 +128,11 @@ pub fn parse_with(text: &str, map: &dyn Fn(Slot, &str) -> Option<String>) -> Opt
                 }
             }
             _ => {
+                // The words of a template with nothing in its slot ("forget the teacher"):
+                // not another template's argument.
+                if t == *prefix {
+                    return None;
+                }
                 if let Some(rest) = t.strip_prefix(prefix).and_then(|r| r.strip_prefix(' ')) {
                     let rest = rest.trim();
                     if rest.is_empty() {
