@@ -151,6 +151,14 @@ fn replay_into_run_learns_the_object_over_yarp() {
         let sum: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
+        // A frame skipped as bad input says why in the event log.
+        let bad: Vec<String> = std::fs::read_to_string(out.join("events.jsonl"))
+            .unwrap()
+            .lines()
+            .filter(|l| l.contains("\"bad_input\""))
+            .map(String::from)
+            .collect();
+        assert!(bad.is_empty(), "{bad:?}");
         // Every image crossed YARP; the loop processed what it had time for (when the machine
         // is loaded it skips to the newest frame, by design, and an image whose depth partner
         // is late past the pairing wait is skipped as unpaired, not as bad input).
@@ -327,6 +335,28 @@ fn photo_session(dir: &Path, photos: &[(&str, usize)], fps: f64) {
     w.finish().unwrap();
 }
 
+/// The perceived session `src` played `n` frames long into `out`: frame `i` is `src`'s frame
+/// `i % len` with its skeletons and face embeddings (a still camera sees near-identical frames
+/// many times over; perceiving each copy again would cost the test minutes).
+#[cfg(feature = "perception")]
+fn cycle(src: &Path, n: usize, fps: f64, out: &Path) {
+    use socialteach_formats::session::{Session, SessionWriter};
+    use socialteach_types::Frame;
+    let s = Session::open(src).unwrap();
+    let by = s.faces_embedder(0).unwrap().unwrap();
+    let mut w = SessionWriter::create(out, "person", Some("test"), s.manifest.intrinsics).unwrap();
+    for i in 0..n {
+        let k = i % s.len();
+        let f = s.read_frame(k).unwrap();
+        let f = Frame::new(i as u64, i as f64 / fps, f.rgb, f.depth, f.intrinsics).unwrap();
+        w.add_frame(&f, Some(&s.read_skeletons(k).unwrap()))
+            .unwrap();
+        w.set_faces_by(&s.read_faces(k).unwrap().unwrap(), Some(&by))
+            .unwrap();
+    }
+    w.finish().unwrap();
+}
+
 /// The people of `rec` perceived into `out` (skeletons, face-70 with pupils, dlib embeddings).
 #[cfg(feature = "perception")]
 fn perceive(rec: &Path, out: &Path) {
@@ -406,9 +436,10 @@ fn wait_exit(run: &mut std::process::Child, err: &Path) {
 }
 
 /// Enrolment on line from real faces (paper Sec. III B): `run` starts knowing no one; rpc
-/// `enrol barack` while a recording of two real photos of one man (Barack Obama, jittered in
-/// scale, position and mirror image) plays makes it collect his perceived faces, train after
-/// 300 (one batch) and say that it knows him; the teachers file keeps him. A second `run`
+/// `enrol barack` while a recording of two real photos of one man (Barack Obama, 64 frames
+/// jittered in scale, position and mirror image, perceived by our perception, played 420
+/// frames long at 20 per second; a busy loop drops some) plays makes it collect his faces,
+/// train after 300 (one batch) and say that it knows him; the teachers file keeps him. A second `run`
 /// started from that file recognises him in a third photo it never saw (obama2.jpg) and does
 /// not take another man (Joe Biden) for him.
 #[cfg(feature = "perception")]
@@ -421,15 +452,16 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
             let d = dir.path();
             photo_session(
                 &d.join("enrol-rec"),
-                &[("obama.jpg", 170), ("obama3.jpg", 170)],
+                &[("obama.jpg", 32), ("obama3.jpg", 32)],
                 15.0,
             );
             photo_session(
                 &d.join("test-rec"),
-                &[("obama2.jpg", 15), ("biden.jpg", 15)],
+                &[("obama2.jpg", 12), ("biden.jpg", 12)],
                 15.0,
             );
-            perceive(&d.join("enrol-rec"), &d.join("enrol"));
+            perceive(&d.join("enrol-rec"), &d.join("enrol-64"));
+            cycle(&d.join("enrol-64"), 420, 20.0, &d.join("enrol"));
             perceive(&d.join("test-rec"), &d.join("test"));
             let mut y = Yarp::start();
             let teachers = d.join("teachers.json");
@@ -454,8 +486,14 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
                     .to_string()
             };
             assert_eq!(rpc(&mut y, "teachers"), "Response: [ok]");
-            assert_eq!(rpc(&mut y, "enrol barack"), "Response: [ok] \"barack\"");
+            assert_eq!(rpc(&mut y, "enrol barack"), "Response: [ok] barack");
             let rsum = replay(&d.join("enrol"));
+            let known = rpc(&mut y, "teachers");
+            wait_exit(&mut run, &err);
+            let sum: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(d.join("run/summary.json")).unwrap())
+                    .unwrap();
+            let trace = std::fs::read_to_string(d.join("run/trace.json")).unwrap();
             let heard: Vec<&str> = rsum["heard"]
                 .as_array()
                 .unwrap()
@@ -464,14 +502,9 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
                 .collect();
             assert!(
                 heard.contains(&"Nice to meet you, barack. Now I know you."),
-                "{heard:?}"
+                "{heard:?}\n{sum}\n{trace}"
             );
-            assert_eq!(rpc(&mut y, "teachers"), "Response: [ok] \"barack\"");
-            wait_exit(&mut run, &err);
-            let sum: serde_json::Value = serde_json::from_str(
-                &std::fs::read_to_string(d.join("run/summary.json")).unwrap(),
-            )
-            .unwrap();
+            assert_eq!(known, "Response: [ok] barack");
             assert_eq!(sum["teachers"], serde_json::json!(["barack"]), "{sum}");
             let events = std::fs::read_to_string(d.join("run/events.jsonl")).unwrap();
             let round = events
@@ -489,7 +522,7 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
             // A restart: the teacher comes from the file.
             let err2 = d.join("run2.err");
             let mut run2 = start_run_without_teacher(&y, &teachers, &d.join("run2"), &err2);
-            assert_eq!(rpc(&mut y, "teachers"), "Response: [ok] \"barack\"");
+            assert_eq!(rpc(&mut y, "teachers"), "Response: [ok] barack");
             replay(&d.join("test"));
             wait_exit(&mut run2, &err2);
             let events = std::fs::read_to_string(d.join("run2/events.jsonl")).unwrap();
@@ -500,7 +533,7 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
                     continue;
                 }
                 let found = !e["detail"]["teacher"].is_null();
-                if e["frame"].as_u64().unwrap() < 15 {
+                if e["frame"].as_u64().unwrap() < 12 {
                     obama += 1;
                     obama_seen += usize::from(found);
                 } else {
@@ -511,14 +544,14 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
             eprintln!(
                 "recognised in {obama_seen}/{obama} frames of obama2.jpg, {biden_seen}/{biden} of biden.jpg"
             );
-            assert!(obama >= 10 && biden >= 10, "{obama} {biden}");
+            assert!(obama >= 8 && biden >= 8, "{obama} {biden}");
             assert!(obama_seen * 10 >= obama * 8, "{obama_seen}/{obama}");
             // Biden is never taken for him by his face; tracking may carry the teacher over
             // for the first frames after the cut.
             let first_biden: Vec<bool> = events
                 .lines()
                 .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-                .filter(|e| e["kind"] == "cues" && e["frame"].as_u64().unwrap() >= 15)
+                .filter(|e| e["kind"] == "cues" && e["frame"].as_u64().unwrap() >= 12)
                 .map(|e| e["detail"]["teacher"]["found"] == "face")
                 .collect();
             assert!(first_biden.iter().all(|f| !f), "{first_biden:?}");

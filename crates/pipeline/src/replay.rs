@@ -3,7 +3,7 @@
 //!
 //! Ports (prefix `/replay` by default): `rgb:o` (rgb image), `depth:o` (float image in metres),
 //! `skeleton:o` (yarpOpenPose `target:o` bottles), `faces:o` (one embedding per skeleton, from
-//! the session's truth files), `speech:o` (the teacher's words), `hear:i` (the robot's speech).
+//! the session's faces files, else its truth files), `speech:o` (the teacher's words), `hear:i` (the robot's speech).
 //! Every message of frame `i` carries the Stamp `(frame id, capture time)`.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use socialteach_formats::session::Session;
-use socialteach_social::session::read_truth;
+use socialteach_social::session::frame_faces;
 use socialteach_yarp::{NameServer, Port, PortOptions, Stamp, Value};
 
 use crate::live::faces_bottle;
@@ -124,7 +124,8 @@ pub fn replay(
         }
         let frame = session.read_frame(i)?;
         let people = session.read_skeletons(i)?;
-        let face_list = read_truth(session, i)?.map(|t| t.faces(people.len()));
+        // The session's faces file (a perceived or recorded session), else its truth.
+        let face_list = frame_faces(session, i, people.len())?;
         let due =
             start + Duration::from_secs_f64(((frame.timestamp_s - t0) / config.rate).max(0.0));
         let now = Instant::now();

@@ -235,7 +235,11 @@ mod tests {
     /// Faces of one person: `centre` in every dimension, jittered.
     fn faces(centre: f32, n: usize, rng: &mut rand::rngs::SmallRng) -> Vec<Vec<f32>> {
         (0..n)
-            .map(|_| (0..8).map(|_| centre + rng.random_range(-0.1..0.1)).collect())
+            .map(|_| {
+                (0..8)
+                    .map(|_| centre + rng.random_range(-0.1..0.1))
+                    .collect()
+            })
             .collect()
     }
 

@@ -145,7 +145,7 @@ impl Loop<'_> {
     }
 
     /// Waits (briefly) for the depth, skeletons and faces of image `msg`; `None` (logged as
-    /// `unpaired`) when depth streams but not this image's.
+    /// `unpaired`) when depth or skeletons stream but not this image's.
     fn pair(&mut self, inputs: &Inputs, msg: Received, people: bool) -> Result<Option<Incoming>> {
         self.last_frame = Instant::now();
         let stamp = msg.stamp();
@@ -157,15 +157,23 @@ impl Loop<'_> {
         self.last_t = t;
         self.counter += 1;
         let id = seq.map_or(self.counter, |s| s.max(0) as u64);
-        if partners.0.is_none() && self.partners.depth.ever {
-            // depth:i streams, but not this frame's image: skip it without calling it bad.
+        // depth:i (or skeleton:i) streams, but not this frame's message: skip the image
+        // without calling it bad (its faces without its skeletons would not match up).
+        let missing = if partners.0.is_none() && self.partners.depth.ever {
+            Some("depth:i")
+        } else if people && partners.1.is_none() && self.partners.skeleton.ever {
+            Some("skeleton:i")
+        } else {
+            None
+        };
+        if let Some(missing) = missing {
             self.sum.unpaired_frames += 1;
             self.log.event(
                 t,
                 id,
                 "unpaired",
                 serde_json::json!({
-                    "missing": "depth:i",
+                    "missing": missing,
                     "waited_ms": PAIRING_WAIT.as_millis() as u64,
                 }),
             )?;

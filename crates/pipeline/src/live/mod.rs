@@ -104,9 +104,9 @@ pub struct LiveSummary {
     pub frames: usize,
     /// Frames skipped for bad input (each logged with the reason).
     pub bad_frames: usize,
-    /// Images skipped because their depth partner (same Stamp) did not arrive within the
-    /// pairing wait while depth:i was otherwise streaming: a message lost or late in transit,
-    /// not bad input. Each is logged as `unpaired`.
+    /// Images skipped because their depth or skeleton partner (same Stamp) did not arrive
+    /// within the pairing wait while that port was otherwise streaming: a message lost or late
+    /// in transit, not bad input. Each is logged as `unpaired`, naming the port.
     pub unpaired_frames: usize,
     pub annotations: usize,
     pub labels: Vec<String>,

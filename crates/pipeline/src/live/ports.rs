@@ -204,7 +204,7 @@ impl Latest {
 #[derive(Default)]
 pub(super) struct Partners {
     pub(super) depth: Latest,
-    skeleton: Latest,
+    pub(super) skeleton: Latest,
     faces: Latest,
 }
 
