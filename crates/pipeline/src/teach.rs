@@ -512,10 +512,8 @@ impl Stepper {
                         }
                     }
                 }
-                Action::AbandonEnrolment { name } => {
-                    if !cues.recognizer.is_enrolled(&name) {
-                        cues.recognizer.forget(&name);
-                    }
+                Action::AbandonEnrolment { name } if !cues.recognizer.is_enrolled(&name) => {
+                    cues.recognizer.forget(&name);
                 }
                 Action::ForgetTeacher { name } => {
                     if cues.forget_teacher(&name) {
