@@ -127,6 +127,9 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
             socialteach_perception::FACE_EMBEDDER
         );
     }
+    if a.perceive {
+        crate::social::warn_keypoints(&cues, socialteach_perception::KEYPOINTS);
+    }
     let config = LiveConfig {
         prefix: a.prefix,
         method,

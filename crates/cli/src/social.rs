@@ -66,6 +66,46 @@ pub struct TrainSocialArgs {
     protocol_test: usize,
     #[arg(long, default_value_t = 5)]
     protocol_trials: usize,
+    /// The source of the training keypoints, recorded in the model (`socialteach-sim`,
+    /// `socialteach-perception`, or any name). Default: `socialteach-perception` when the
+    /// sessions' faces were embedded by `socialteach perceive`, `socialteach-sim` for other
+    /// sessions, none for --data and --calibration alone.
+    #[arg(long)]
+    keypoints: Option<String>,
+}
+
+/// The keypoint source of a session: our perception's when its faces are by our embedder
+/// (a session perceived by `socialteach perceive --session`), else the simulator's.
+pub fn session_keypoints(s: &Session) -> Result<&'static str, Failure> {
+    let perceived = match s.manifest.frames.first() {
+        Some(f) if f.faces.is_some() => s
+            .faces_embedder(0)
+            .map_err(bad)?
+            .is_some_and(|e| e == socialteach_perception::FACE_EMBEDDER),
+        _ => false,
+    };
+    Ok(if perceived {
+        socialteach_perception::KEYPOINTS
+    } else {
+        socialteach_social::cue_model::SIMULATOR_KEYPOINTS
+    })
+}
+
+/// Warns (once per model) when a cue model runs on keypoints of another source than the one it
+/// was trained on.
+pub fn warn_keypoints(cues: &SocialCues, source: &str) {
+    let models = [
+        match cues.gaze.estimator() {
+            socialteach_social::GazeEstimator::Svm(m) => Some(&**m),
+            socialteach_social::GazeEstimator::Ray(_) => None,
+        },
+        Some(cues.hands.model()),
+    ];
+    for m in models.into_iter().flatten() {
+        if let Some(w) = m.keypoint_mismatch(source) {
+            log::warn!("{w}");
+        }
+    }
 }
 
 fn kind(c: Cue) -> CueKind {
@@ -128,7 +168,14 @@ pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
         ..CueTraining::coarse(a.grid)
     };
     let start = std::time::Instant::now();
-    let (model, _) = CueModel::train(kind, &x, &y, &training).map_err(bad)?;
+    let (mut model, _) = CueModel::train(kind, &x, &y, &training).map_err(bad)?;
+    model.keypoints = match &a.keypoints {
+        Some(k) => Some(k.clone()),
+        None => match a.sessions.first() {
+            Some(dir) => Some(session_keypoints(&Session::open(dir).map_err(bad)?)?.to_string()),
+            None => None,
+        },
+    };
     let fit_s = start.elapsed().as_secs_f64();
     model
         .save(&a.out)
@@ -139,6 +186,7 @@ pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
         "frames_skipped_without_face": skipped,
         "cross_validation": model.report,
         "support_vectors": model.svm.support.len(),
+        "keypoints": model.keypoints,
         "train_s": fit_s,
     });
     let n_groups = a.sessions.len();
@@ -389,6 +437,7 @@ struct Tally {
 pub fn run(a: SocialArgs) -> Result<(), Failure> {
     let (mut cues, enrolment) = a.cues.load()?;
     let session = Session::open(&a.session).map_err(bad)?;
+    warn_keypoints(&cues, session_keypoints(&session)?);
     let mut out = match &a.out {
         Some(p) => Some(std::io::BufWriter::new(
             std::fs::File::create(p)

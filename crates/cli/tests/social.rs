@@ -132,6 +132,11 @@ fn train_social_from_sessions_and_bad_inputs() {
         "{r:#}"
     );
     assert!(std::path::Path::new(&p("mg.json")).is_file());
+    // The model records the keypoints it learnt: simulated sessions' are the simulator's.
+    assert_eq!(r["keypoints"], "socialteach-sim");
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("mg.json")).unwrap()).unwrap();
+    assert_eq!(saved["keypoints"], "socialteach-sim");
 
     // The calibration routine: the first 3 s labelled eye contact, after 5 s looking around
     // (1 s margin); no truth needed. A recording with several people is refused.
@@ -151,6 +156,8 @@ fn train_social_from_sessions_and_bad_inputs() {
     let r: serde_json::Value = serde_json::from_str(&out).unwrap();
     let n = r["cross_validation"]["samples"].as_u64().unwrap();
     let pos = r["cross_validation"]["positives"].as_u64().unwrap();
+    // A calibration recording does not say whose keypoints it holds.
+    assert!(r["keypoints"].is_null(), "{r:#}");
     // 60 frames at 7 fps: t < 2 s is 14 frames, t > 4 s is 32 frames (minus faceless ones).
     assert!(pos <= 14 && n - pos <= 32 && n >= 40, "{r:#}");
     let wd = sim("with-distractors", "025_mug", "40", "7", &p("c"));

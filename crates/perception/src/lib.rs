@@ -24,6 +24,10 @@
 /// embedder (dlib's ResNet as ported by face-api.js 1.7.15, `face_recognition.onnx`).
 pub const FACE_EMBEDDER: &str = "dlib-resnet/face-api-1.7.15";
 
+/// The name cue models give the keypoints this crate's pipeline produces (BlazePose's BODY_25
+/// mapping, FaceMesh V1's face-68 and the iris model's pupils), as against the simulator's.
+pub const KEYPOINTS: &str = "socialteach-perception";
+
 #[cfg(feature = "onnx")]
 pub mod batch;
 pub mod blazepose;

@@ -87,10 +87,22 @@ pub struct CueReport {
 /// A trained, calibrated cue classifier.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CueModel {
+    /// What it decides.
     pub kind: CueKind,
+    /// The calibrated SVM.
     pub svm: SvmModel,
+    /// Its cross-validation.
     pub report: CueReport,
+    /// Where the keypoints it was trained on came from ([`SIMULATOR_KEYPOINTS`], or a
+    /// perception's name such as `socialteach-perception`); `None`: not recorded. A model used
+    /// on keypoints of another source is warned about: the 38-D feature is only as good as the
+    /// keypoints' agreement with the training ones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub keypoints: Option<String>,
 }
+
+/// The keypoint source of simulated sessions (the simulator's projected joints).
+pub const SIMULATOR_KEYPOINTS: &str = "socialteach-sim";
 
 #[derive(Serialize, Deserialize)]
 struct Envelope {
@@ -159,7 +171,15 @@ impl CueModel {
             grid_points: grid.points.len(),
             folds: training.folds,
         };
-        Ok((CueModel { kind, svm, report }, grid))
+        Ok((
+            CueModel {
+                kind,
+                svm,
+                report,
+                keypoints: None,
+            },
+            grid,
+        ))
     }
 
     /// Calibrated probability of the positive class for each feature row.
@@ -202,6 +222,18 @@ impl CueModel {
             )));
         }
         Ok(env.model)
+    }
+
+    /// A warning when this model is used on keypoints from `source` but was trained on
+    /// another source's (`None` when they agree or the model does not say).
+    pub fn keypoint_mismatch(&self, source: &str) -> Option<String> {
+        let trained = self.keypoints.as_deref()?;
+        (trained != source).then(|| {
+            format!(
+                "the {} model was trained on keypoints by {trained}, but runs on keypoints by {source}: its decisions are not validated there",
+                self.kind.name()
+            )
+        })
     }
 
     /// Reads a model file, checking that it is of `kind`.

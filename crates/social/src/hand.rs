@@ -22,6 +22,11 @@ pub struct HandSelector {
 }
 
 impl HandSelector {
+    /// The cue model behind the choice.
+    pub fn model(&self) -> &CueModel {
+        &self.model
+    }
+
     pub fn new(model: CueModel) -> Result<Self> {
         if model.kind != CueKind::HandSelection {
             return Err(SocialError::ModelFile(format!(

@@ -42,4 +42,25 @@ mod tests {
         }
         Ok(())
     }
+
+    #[test]
+    fn the_shipped_models_say_they_learnt_the_simulators_keypoints() -> Result<()> {
+        for kind in [CueKind::MutualGaze, CueKind::HandSelection] {
+            let m = cue_model(kind)?;
+            assert_eq!(
+                m.keypoints.as_deref(),
+                Some(crate::cue_model::SIMULATOR_KEYPOINTS)
+            );
+            assert_eq!(m.keypoint_mismatch("socialteach-sim"), None);
+            let w = m.keypoint_mismatch("socialteach-perception").unwrap();
+            assert!(w.contains("trained on keypoints by socialteach-sim"), "{w}");
+            // A model that does not say is not warned about.
+            let unnamed = CueModel {
+                keypoints: None,
+                ..m
+            };
+            assert_eq!(unnamed.keypoint_mismatch("socialteach-perception"), None);
+        }
+        Ok(())
+    }
 }
