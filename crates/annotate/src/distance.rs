@@ -22,7 +22,12 @@ use socialteach_types::{BBox, DepthImage, Mask};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum DepthToGray {
     /// `255 (far - z) / (far - near)`, clamped; missing depth is 0 (black).
-    Linear { near_m: f32, far_m: f32 },
+    Linear {
+        /// Depth that maps to 255, metres.
+        near_m: f32,
+        /// Depth that maps to 0, metres.
+        far_m: f32,
+    },
 }
 
 impl Default for DepthToGray {
@@ -36,14 +41,22 @@ impl Default for DepthToGray {
     }
 }
 
+/// dispBlobber's parameters (the iCub application's defaults).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DispBlobberParams {
+    /// How depth becomes the 8-bit image.
     pub to_gray: DepthToGray,
+    /// Smallest blob, pixels (smaller fills are painted black and the next brightest pixel tried).
     pub min_blob_size: usize,
+    /// Largest blob, pixels.
     pub max_blob_size: usize,
+    /// Gray levels below this (far) are background.
     pub background_thresh: u8,
+    /// The flood fill takes gray levels down to `seed - max / ratio_low`.
     pub ratio_low: f64,
+    /// ... and up to `seed + max / ratio_high`.
     pub ratio_high: f64,
+    /// Pixels the box grows by on each side.
     pub margin: u32,
 }
 
@@ -65,14 +78,18 @@ impl Default for DispBlobberParams {
 /// The blob and its box.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Blob {
+    /// The blob's box (grown by the margin).
     pub bbox: BBox,
+    /// Its pixels.
     pub mask: Mask,
+    /// Its area, pixels.
     pub area: usize,
 }
 
 /// Reusable buffers, so a frame allocates nothing after the first.
 #[derive(Debug, Default)]
 pub struct DispBlobber {
+    /// The parameters.
     pub params: DispBlobberParams,
     a: Vec<u8>,
     b: Vec<u8>,
@@ -241,6 +258,7 @@ fn brightest(img: &[u8]) -> (usize, u8) {
 const SCAN_RETRIES: usize = 16;
 
 impl DispBlobber {
+    /// A blobber with `params`; buffers grow on the first frame.
     pub fn new(params: DispBlobberParams) -> Self {
         Self {
             params,

@@ -20,6 +20,7 @@ use socialteach_types::{BBox, DepthImage, Intrinsics, Mask, Point3, Rgb8Image, S
 /// Which hand holds the object.
 pub use socialteach_types::Hand;
 
+/// The hand-seeded extractor's parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HandParams {
     /// Wrist and elbow confidence needed.
@@ -28,6 +29,7 @@ pub struct HandParams {
     pub max_extent_m: f64,
     /// Depth step allowed between neighbours: `base + per_m2 * z^2` metres.
     pub step_base_m: f64,
+    /// Growth of the allowed step with depth, metres per square metre.
     pub step_per_m2: f64,
     /// Hand radius around the wrist for the skin cut, metres.
     pub hand_radius_m: f64,
@@ -54,16 +56,24 @@ impl Default for HandParams {
 /// Why a frame got no annotation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Skip {
+    /// The wrist or elbow is not confident enough.
     LowConfidence,
+    /// No depth at or around the hand.
     NoDepth,
+    /// The object region is smaller than `min_area`.
     TooSmall,
 }
 
+/// The object found in the hand.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Extraction {
+    /// Its box.
     pub bbox: BBox,
+    /// Its pixels.
     pub mask: Mask,
+    /// Its area, pixels.
     pub area: usize,
+    /// The hand's position in the camera frame, metres.
     pub hand_m: Point3,
 }
 

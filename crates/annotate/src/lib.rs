@@ -5,6 +5,8 @@
 //! selected hand.
 //! [`quality`]: the filter that rejects implausible annotations before they become training data.
 
+#![warn(missing_docs)]
+
 pub mod distance;
 pub mod hand;
 pub mod quality;

@@ -16,18 +16,23 @@
 use serde::{Deserialize, Serialize};
 use socialteach_types::{BBox, DepthImage, Intrinsics, Mask};
 
+/// The quality filter's limits.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct QualityParams {
+    /// Smallest mask area, pixels.
     pub min_area_px: f64,
+    /// Largest box area, as a fraction of the image.
     pub max_area_frac: f64,
     /// The box's longer side at its depth, metres: the held objects' range (YCB objects are
     /// 5-33 cm; the margin admits a hand's width and segmentation slack).
     pub min_size_m: f64,
+    /// Largest longer side at its depth, metres.
     pub max_size_m: f64,
     /// Interquartile range of the mask's depths, metres.
     pub max_depth_iqr_m: f64,
     /// Largest centre jump from the last accepted box, in its diagonals, within `recent_s`.
     pub max_jump: f64,
+    /// How long the last accepted box counts for the jump test, seconds.
     pub recent_s: f64,
 }
 
@@ -49,16 +54,22 @@ impl Default for QualityParams {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Implausible {
+    /// The mask is smaller than `min_area_px`.
     TooSmall,
+    /// The box covers more of the image than `max_area_frac`.
     TooBig,
     /// No pixel of the mask has a depth, so its size cannot be judged.
     NoDepth,
+    /// Its size at its depth is outside the held objects' range.
     SizeAtDepth,
+    /// Its depths spread over more than `max_depth_iqr_m`.
     DepthSpread,
+    /// Its centre jumped from the last accepted box.
     Jump,
 }
 
 impl Implausible {
+    /// Every reason, in report order.
     pub const ALL: [Implausible; 6] = [
         Implausible::TooSmall,
         Implausible::TooBig,
@@ -68,6 +79,7 @@ impl Implausible {
         Implausible::Jump,
     ];
 
+    /// The reason's name in reports (`too_small`, ...).
     pub fn name(self) -> &'static str {
         match self {
             Implausible::TooSmall => "too_small",
@@ -125,12 +137,14 @@ fn quantile(sorted: &[f32], q: f64) -> f64 {
 /// Reusable state: the last accepted box, and a buffer for depths.
 #[derive(Clone, Debug, Default)]
 pub struct QualityFilter {
+    /// The limits.
     pub params: QualityParams,
     last: Option<(f64, BBox)>,
     depths: Vec<f32>,
 }
 
 impl QualityFilter {
+    /// A filter with `params` and no box accepted yet.
     pub fn new(params: QualityParams) -> Self {
         Self {
             params,

@@ -4,6 +4,8 @@
 //! ids only warn, a missing `area` is filled from the box) and a bad file must fail with the
 //! field named instead of giving a silently different score.
 
+#![warn(missing_docs)]
+
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
@@ -28,6 +30,7 @@ pub const STAT_NAMES: [&str; 12] = [
     "AR large",
 ];
 
+/// What went wrong in an evaluation.
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
     /// A malformed input file, with the field named.
@@ -38,6 +41,7 @@ pub enum EvalError {
     Evaluator(String),
 }
 
+/// The crate's result.
 pub type Result<T> = std::result::Result<T, EvalError>;
 
 /// What `socialteach eval` prints.
@@ -50,7 +54,9 @@ pub struct EvalReport {
     pub ap50_per_class: BTreeMap<String, f64>,
     /// `stats[1]`.
     pub map50: f64,
+    /// Images of the ground truth.
     pub images: usize,
+    /// Boxes of the ground truth (crowd boxes included).
     pub ground_truth_boxes: usize,
     /// Detections evaluated (those of the ground truth's categories).
     pub detections: usize,

@@ -72,8 +72,11 @@ impl Command {
 /// Argument slots of the templates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Slot {
+    /// An object label ("the mustard bottle").
     Object,
+    /// A person's name ("I am Giulia").
     Name,
+    /// No argument ("what is this").
     None,
 }
 

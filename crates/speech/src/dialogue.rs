@@ -5,6 +5,7 @@ use std::collections::VecDeque;
 
 use crate::{Command, Hypothesis, Vocabulary};
 
+/// When the robot accepts what it heard and when it asks.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConfirmParams {
     /// Accept without asking when the best reading beats every other meaning by at least
@@ -26,19 +27,24 @@ impl Default for ConfirmParams {
 /// What the robot does next.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Turn {
+    /// Act on the command.
     Accept(Command),
     /// Say `question` and wait for yes / no.
     Ask {
+        /// What the robot says ("Is this the mug?").
         question: String,
+        /// The command a "yes" confirms.
         candidate: Command,
     },
     /// Ask which object it is and listen for an object name alone
     /// ([`Confirmation::object`] takes the answer).
     AskObject {
+        /// What the robot says ("Which object is it?").
         question: String,
     },
     /// Say `say`; the teacher should repeat the command.
     GiveUp {
+        /// What the robot says before giving up on the utterance.
         say: String,
     },
 }

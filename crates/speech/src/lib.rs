@@ -9,6 +9,8 @@
 //! - `sphinx` (feature `pocketsphinx`): offline recognition with Debian's pocketsphinx.
 //! - [`dialogue`]: the confirmation turn ("did you say ...?") when the recogniser is unsure.
 
+#![warn(missing_docs)]
+
 pub mod command;
 pub mod dialogue;
 pub mod sphinx;
@@ -20,6 +22,7 @@ use serde::Serialize;
 pub use command::{parse, Command};
 pub use vocabulary::{ObjectWord, Vocabulary};
 
+/// What went wrong in speech recognition.
 #[derive(Debug, thiserror::Error)]
 pub enum SpeechError {
     /// Bad input: a file, a vocabulary, audio in the wrong format.
@@ -33,13 +36,17 @@ pub enum SpeechError {
     Engine(String),
 }
 
+/// The crate's result.
 pub type Result<T> = std::result::Result<T, SpeechError>;
 
 /// Another reading of the same audio.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Alternative {
+    /// The word sequence.
     pub text: String,
+    /// The command it parses to (`None`: not a command).
     pub command: Option<Command>,
+    /// Path score (log domain, pocketsphinx units).
     pub score: i32,
 }
 
@@ -48,6 +55,7 @@ pub struct Alternative {
 pub struct Hypothesis {
     /// The best word sequence ("" when nothing matched the grammar).
     pub text: String,
+    /// The command the text parses to (`None`: not a command).
     pub command: Option<Command>,
     /// Path score (log domain, pocketsphinx units).
     pub score: i32,

@@ -130,7 +130,9 @@ pub fn library_available() -> Result<()> {
 /// Where the acoustic model and the dictionary are (Debian's `pocketsphinx-en-us`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ModelPaths {
+    /// The acoustic model folder (`en-us`).
     pub hmm: PathBuf,
+    /// The pronouncing dictionary (`cmudict-en-us.dict`).
     pub dict: PathBuf,
 }
 
@@ -215,6 +217,8 @@ fn text(p: *const c_char) -> String {
 }
 
 impl Recognizer {
+    /// A decoder for the commands of `vocab` (its JSGF grammar), with the models at `paths`;
+    /// fails naming what is missing when pocketsphinx or its model is not installed.
     pub fn new(paths: &ModelPaths, vocab: &Vocabulary) -> Result<Self> {
         let api = api()?;
         paths.check()?;
@@ -316,6 +320,7 @@ impl Recognizer {
         Ok(self.vocab.parse_object(&h?.text))
     }
 
+    /// The vocabulary the grammar was made from.
     pub fn vocabulary(&self) -> &Vocabulary {
         &self.vocab
     }

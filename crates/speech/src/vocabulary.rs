@@ -10,6 +10,7 @@ use std::path::Path;
 
 use crate::{Result, SpeechError};
 
+/// One object the robot can be told about: how it is said and which label it is.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ObjectWord {
     /// Lower-case words as spoken ("cracker box").
@@ -18,10 +19,13 @@ pub struct ObjectWord {
     pub label: String,
 }
 
+/// The words the recogniser listens for: object names and teachers' names.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Vocabulary {
+    /// The objects, as spoken and as labels.
     pub objects: Vec<ObjectWord>,
+    /// Teachers' names ("I am NAME" is in the grammar only when there are some).
     #[serde(default)]
     pub names: Vec<String>,
 }
@@ -85,6 +89,7 @@ impl Default for Vocabulary {
 }
 
 impl Vocabulary {
+    /// Reads a vocabulary file (JSON: `objects` and optional `names`).
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))?;

@@ -4,6 +4,7 @@ use std::path::Path;
 
 use crate::{Result, SpeechError};
 
+/// The sample rate the recogniser takes, Hz.
 pub const RATE: u32 = 16_000;
 
 /// Reads a WAV file's samples; stereo is averaged to mono. Other rates or formats are refused
