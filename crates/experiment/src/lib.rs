@@ -8,6 +8,8 @@
 //! - [`report`]: the tables beside the paper's, strips of annotated frames, bar charts, the
 //!   Markdown and HTML reports.
 
+#![warn(missing_docs)]
+
 pub mod demo;
 pub mod report;
 pub mod sim_scene;
@@ -18,14 +20,19 @@ pub enum ExperimentError {
     /// The teaching loop failed.
     #[error(transparent)]
     Pipeline(#[from] socialteach_pipeline::PipelineError),
+    /// A session or ground-truth file could not be read or written.
     #[error(transparent)]
     Format(#[from] socialteach_formats::FormatError),
+    /// The social cues failed.
     #[error(transparent)]
     Social(#[from] socialteach_social::SocialError),
+    /// The detector failed.
     #[error(transparent)]
     Detect(#[from] socialteach_detect::DetectError),
+    /// The evaluation failed.
     #[error(transparent)]
     Eval(#[from] socialteach_eval::EvalError),
+    /// The simulator failed.
     #[error(transparent)]
     Sim(#[from] socialteach_sim::SimError),
     /// A configuration or an intermediate result that cannot be used.
@@ -33,10 +40,16 @@ pub enum ExperimentError {
     Input(String),
     /// A file or folder of the output that cannot be written.
     #[error("{path}: {message}")]
-    Io { path: String, message: String },
+    Io {
+        /// The file or folder.
+        path: String,
+        /// Why.
+        message: String,
+    },
 }
 
 impl ExperimentError {
+    /// An output that cannot be written: `path` and why.
     pub fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
         ExperimentError::Io {
             path: path.display().to_string(),
@@ -45,4 +58,5 @@ impl ExperimentError {
     }
 }
 
+/// The crate's result.
 pub type Result<T> = std::result::Result<T, ExperimentError>;

@@ -73,12 +73,14 @@ fn paper_detection(test: &str, scenario: &str, m: Method) -> Option<[f64; 3]> {
 pub struct GapCell {
     /// e.g. `Table I, constrained` or `test, from-afar, big`.
     pub cell: String,
+    /// (distance-based, ours) in the paper.
     pub paper: (f64, f64),
     /// (distance-based, ours) this run; `None` where the run has no such cell.
     pub run: Option<(f64, f64)>,
 }
 
 impl GapCell {
+    /// Whether this run has ours ahead too.
     pub fn ours_ahead(&self) -> bool {
         self.run.is_some_and(|(d, o)| o > d)
     }
@@ -182,8 +184,11 @@ fn fmt(v: Option<f64>) -> String {
 /// A table: header and rows of cells.
 #[derive(Clone, Debug)]
 pub struct Table {
+    /// The caption.
     pub title: String,
+    /// Column names.
     pub header: Vec<String>,
+    /// The rows.
     pub rows: Vec<Vec<String>>,
 }
 

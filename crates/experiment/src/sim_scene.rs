@@ -13,6 +13,8 @@ use socialteach_pipeline::machine::Command;
 use socialteach_pipeline::teach::{FrameData, Scene};
 use socialteach_pipeline::{PipelineError, Result};
 
+/// A simulated teaching sequence as a [`Scene`]: the camera follows the robot's gaze, the
+/// teacher hears what the robot said, and every frame seen is written as a session.
 #[derive(Debug)]
 pub struct SimScene {
     teaching: Teaching,

@@ -19,9 +19,12 @@ const REAL: &str = include_str!("../../../models/face-negatives-dlib.json");
 /// Other people's face embeddings and the network that made them.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 pub struct FaceBank {
+    /// The embedder the embeddings came from (its name in faces files).
     pub embedder: String,
+    /// Where the faces came from, and their licence.
     #[serde(default)]
     pub provenance: String,
+    /// One embedding per face.
     pub embeddings: Vec<Vec<f32>>,
 }
 

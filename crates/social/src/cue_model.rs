@@ -17,7 +17,9 @@ use socialteach_learn::{Fit, Kernel, Predict};
 use crate::features::N_FEATURES;
 use crate::{Result, SocialError};
 
+/// The `format` field of a cue model file.
 pub const FORMAT_NAME: &str = "socialteach-social-model";
+/// The version this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
 
 /// What a cue model decides.
@@ -31,6 +33,7 @@ pub enum CueKind {
 }
 
 impl CueKind {
+    /// The cue's name in files and reports.
     pub fn name(self) -> &'static str {
         match self {
             CueKind::MutualGaze => "mutual-gaze",
@@ -42,9 +45,13 @@ impl CueKind {
 /// The hyperparameter grid and folds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CueTraining {
+    /// C values of the grid.
     pub cs: Vec<f64>,
+    /// Gamma values of the grid.
     pub gammas: Vec<f64>,
+    /// Cross-validation folds.
     pub folds: usize,
+    /// Threads of the grid search.
     pub threads: usize,
 }
 
@@ -74,13 +81,21 @@ impl CueTraining {
 /// Cross-validation summary stored with the model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CueReport {
+    /// Training samples.
     pub samples: usize,
+    /// Positive samples among them.
     pub positives: usize,
+    /// The chosen C.
     pub c: f64,
+    /// The chosen gamma.
     pub gamma: f64,
+    /// Mean cross-validation accuracy at the chosen point.
     pub cv_accuracy_mean: f64,
+    /// Its standard deviation over the folds.
     pub cv_accuracy_std: f64,
+    /// Grid points tried.
     pub grid_points: usize,
+    /// Folds.
     pub folds: usize,
 }
 
@@ -201,6 +216,7 @@ impl CueModel {
         Ok(self.probability(m)?[0])
     }
 
+    /// The model as a versioned JSON file's text.
     pub fn to_json(&self) -> Result<String> {
         serde_json::to_string(&Envelope {
             format: FORMAT_NAME.into(),
@@ -210,6 +226,7 @@ impl CueModel {
         .map_err(|e| SocialError::ModelFile(e.to_string()))
     }
 
+    /// A model from a file's text, checking its format, version and feature count.
     pub fn from_json(text: &str) -> Result<CueModel> {
         model_file::check_header(text, "social-cue model", FORMAT_NAME, FORMAT_VERSION)
             .map_err(SocialError::ModelFile)?;

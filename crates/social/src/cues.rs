@@ -22,10 +22,13 @@ pub const AMBIGUOUS_MARGIN: f64 = 0.05;
 /// What the social cues say about one frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FrameCues {
+    /// The frame's time, seconds.
     pub t_s: f64,
     /// Face-recognition scores per skeleton (`None`: no face).
     pub scores: Vec<Option<f64>>,
+    /// The teacher, recognised or tracked (`None`: not found).
     pub teacher: Option<TeacherObs>,
+    /// The teacher's eye contact.
     pub gaze: GazeStep,
     /// The hand the teacher looks towards (only with the teacher's face seen).
     pub hand: Option<HandChoice>,

@@ -38,6 +38,7 @@ pub struct PersonCues {
 pub struct CuesFile {
     /// `gaze-ray` or `svm`.
     pub estimator: String,
+    /// One entry per person, in the keypoint file's order.
     pub people: Vec<PersonCues>,
 }
 

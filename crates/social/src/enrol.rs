@@ -11,8 +11,11 @@ use crate::{Result, SocialError};
 /// How an enrolment went: the recogniser's rounds and how many faces it took.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Enrolment {
+    /// The recogniser's training rounds.
     pub rounds: Vec<RoundReport>,
+    /// Faces given to the recogniser.
     pub faces: usize,
+    /// Frames read.
     pub frames: usize,
 }
 

@@ -20,6 +20,7 @@ use crate::features::face_feature;
 use crate::gaze_ray::{skeleton_contact, GazeRayParams};
 use crate::{Result, SocialError};
 
+/// How per-frame probabilities become eye contact and its event.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EyeContactParams {
     /// Frames in the majority vote (odd).
@@ -148,6 +149,7 @@ pub struct EyeContact {
 }
 
 impl MutualGaze {
+    /// Mutual gaze judged by the SVM `model` (checked to be a mutual-gaze model).
     pub fn new(model: CueModel, params: EyeContactParams) -> Result<Self> {
         if model.kind != CueKind::MutualGaze {
             return Err(SocialError::ModelFile(format!(
@@ -174,6 +176,7 @@ impl MutualGaze {
         &self.estimator
     }
 
+    /// The eye-contact parameters.
     pub fn params(&self) -> &EyeContactParams {
         &self.contact.params
     }
@@ -200,6 +203,7 @@ impl MutualGaze {
 }
 
 impl EyeContact {
+    /// An eye-contact state with no history.
     pub fn new(params: EyeContactParams) -> Result<Self> {
         let params = params.check()?;
         Ok(Self {

@@ -12,10 +12,13 @@ use crate::{Result, SocialError};
 /// The selected hand and the confidence in it, in [0.5, 1].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HandChoice {
+    /// The hand.
     pub hand: Hand,
+    /// The calibrated probability of that hand.
     pub confidence: f64,
 }
 
+/// Hand selection: the SVM on the teacher's face feature (right hand positive).
 #[derive(Clone, Debug)]
 pub struct HandSelector {
     model: CueModel,
@@ -27,6 +30,7 @@ impl HandSelector {
         &self.model
     }
 
+    /// A selector with `model` (checked to be a hand-selection model).
     pub fn new(model: CueModel) -> Result<Self> {
         if model.kind != CueKind::HandSelection {
             return Err(SocialError::ModelFile(format!(

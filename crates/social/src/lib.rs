@@ -16,6 +16,8 @@
 //! - [`shipped`]: the cue models built into every binary.
 //! - [`session`]: cue datasets and per-frame observations read from recorded sessions.
 
+#![warn(missing_docs)]
+
 pub mod bank;
 mod canonical_face;
 pub mod cue_model;
@@ -135,4 +137,5 @@ pub enum SocialError {
     },
 }
 
+/// The crate's result.
 pub type Result<T> = std::result::Result<T, SocialError>;

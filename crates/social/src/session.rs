@@ -18,8 +18,11 @@ use crate::{Result, SocialError};
 /// One person in a frame's truth.
 #[derive(Clone, Debug, Deserialize)]
 pub struct TruthPerson {
+    /// The person's name in the simulation.
     pub name: String,
+    /// Their skeleton in the frame's list (`None`: not detected).
     pub skeleton_index: Option<usize>,
+    /// Their face embedding as the simulator's embedder gives it (`None`: face not visible).
     #[serde(default)]
     pub face_embedding: Option<Vec<f32>>,
 }
@@ -27,14 +30,20 @@ pub struct TruthPerson {
 /// The fields of a frame's truth JSON that the social cues use.
 #[derive(Clone, Debug, Deserialize)]
 pub struct FrameTruth {
+    /// The frame's time, seconds.
     pub timestamp_s: f64,
+    /// The teacher's skeleton in the frame's list.
     pub teacher_skeleton_index: Option<usize>,
+    /// Whether the teacher looks at the camera.
     pub eye_contact: bool,
+    /// The hand that holds the object.
     pub holding_hand: Hand,
+    /// The hand the teacher looks at, if any.
     pub looked_at_hand: Option<Hand>,
     /// `camera`, `object` or `away`.
     #[serde(default)]
     pub gaze_target: Option<String>,
+    /// Every person in view.
     #[serde(default)]
     pub people: Vec<TruthPerson>,
 }
@@ -98,7 +107,9 @@ pub fn frame_faces(
 /// Labelled face features of one session's teacher for a cue.
 #[derive(Clone, Debug, Default)]
 pub struct CueSamples {
+    /// The 38-D face features.
     pub x: Vec<[f64; N_FEATURES]>,
+    /// Their labels.
     pub y: Vec<bool>,
     /// Frames skipped: no teacher skeleton, or too few face keypoints.
     pub skipped: usize,

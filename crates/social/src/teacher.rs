@@ -28,6 +28,7 @@ use socialteach_types::Skeleton;
 
 use crate::{Result, SocialError};
 
+/// The on-line recogniser's parameters (the paper's numbers by default).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RecognizerParams {
     /// New positives per training round (and negatives added with them).
@@ -38,10 +39,13 @@ pub struct RecognizerParams {
     pub target_accuracy: f64,
     /// Grid points tried per round (randomised search).
     pub search_points: usize,
+    /// C values of the grid.
     pub cs: Vec<f64>,
+    /// Gamma values of the grid.
     pub gammas: Vec<f64>,
     /// Score (calibrated probability) above which a face is the teacher.
     pub threshold: f64,
+    /// Seed of the negatives' draw, the split and the grid sample.
     pub seed: u64,
 }
 
@@ -68,13 +72,21 @@ impl Default for RecognizerParams {
 /// How one training round went.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RoundReport {
+    /// The teacher's name.
     pub teacher: String,
+    /// The round (1 for the first batch).
     pub round: usize,
+    /// Positives trained on (all faces so far).
     pub positives: usize,
+    /// Negatives drawn for them.
     pub negatives: usize,
+    /// The chosen C.
     pub c: f64,
+    /// The chosen gamma.
     pub gamma: f64,
+    /// Validation accuracy of the chosen point.
     pub validation_accuracy: f64,
+    /// Whether it reached the target (enrolment over).
     pub enrolled: bool,
 }
 
@@ -93,7 +105,9 @@ pub(crate) struct Teacher {
 pub struct Recognition {
     /// Index of the skeleton (in the frame's list).
     pub skeleton: usize,
+    /// The teacher's name.
     pub teacher: String,
+    /// The calibrated score of the face.
     pub score: f64,
 }
 
@@ -130,6 +144,7 @@ impl ParamGuard for RecognizerParams {
     }
 }
 
+/// Teacher recognition for every enrolled teacher, trained on line.
 #[derive(Clone, Debug)]
 pub struct TeacherRecognizer {
     params: RecognizerParams,
@@ -207,6 +222,7 @@ impl TeacherRecognizer {
         }
     }
 
+    /// The parameters.
     pub fn params(&self) -> &RecognizerParams {
         &self.params
     }
@@ -390,6 +406,7 @@ impl TeacherRecognizer {
     }
 }
 
+/// How the teacher is followed while their face is not recognised.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrackerParams {
     /// Largest hip displacement between matches, in torso lengths.
@@ -417,14 +434,18 @@ impl Default for TrackerParams {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Found {
+    /// By a recognised face.
     Face,
+    /// By the body, since the last recognised face.
     Tracking,
 }
 
 /// The teacher in one frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TeacherObs {
+    /// Index of the skeleton (in the frame's list).
     pub skeleton: usize,
+    /// How they were found.
     pub found: Found,
     /// The recognition score of the last recognised face.
     pub score: f64,
@@ -490,6 +511,7 @@ fn learn_offsets(sk: &Skeleton, torso: f64, offsets: &mut Offsets) {
     }
 }
 
+/// Follows the teacher's body between recognised faces.
 #[derive(Clone, Debug)]
 pub struct TeacherTracker {
     params: TrackerParams,
@@ -502,6 +524,7 @@ pub struct TeacherTracker {
 }
 
 impl TeacherTracker {
+    /// A tracker following no one yet.
     pub fn new(params: TrackerParams) -> Self {
         Self {
             params,
