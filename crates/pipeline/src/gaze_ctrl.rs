@@ -7,9 +7,12 @@ use serde::{Deserialize, Serialize};
 use socialteach_types::Intrinsics;
 use socialteach_yarp::Value;
 
+/// The controller's time constants.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GazeParams {
+    /// Neck time constant, seconds.
     pub neck_tau_s: f64,
+    /// Eyes time constant, seconds.
     pub eyes_tau_s: f64,
 }
 
@@ -26,9 +29,13 @@ impl Default for GazeParams {
 /// positive up.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct GazeState {
+    /// Neck azimuth.
     pub neck_azi: f64,
+    /// Neck elevation.
     pub neck_ele: f64,
+    /// Eyes azimuth (relative to the neck).
     pub eyes_azi: f64,
+    /// Eyes elevation (relative to the neck).
     pub eyes_ele: f64,
 }
 
@@ -39,14 +46,18 @@ impl GazeState {
     }
 }
 
+/// The gaze controller: where the robot looks, moving towards its last target.
 #[derive(Clone, Debug)]
 pub struct GazeController {
+    /// The time constants.
     pub params: GazeParams,
+    /// Where the head and eyes are now.
     pub state: GazeState,
     target: Option<(f64, f64)>,
 }
 
 impl GazeController {
+    /// A controller looking straight ahead with no target.
     pub fn new(params: GazeParams) -> Self {
         Self {
             params,

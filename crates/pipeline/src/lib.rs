@@ -9,6 +9,8 @@
 //!   as camera, yarpOpenPose and face embeddings over YARP.
 //! - [`record`]: a session acquired through the loop into the crash-safe store.
 
+#![warn(missing_docs)]
+
 pub mod gaze_ctrl;
 pub mod live;
 pub mod machine;
@@ -16,21 +18,33 @@ pub mod record;
 pub mod replay;
 pub mod teach;
 
+/// What went wrong in the runtime.
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
+    /// A session or message format could not be read or written.
     #[error(transparent)]
     Format(#[from] socialteach_formats::FormatError),
+    /// The social cues failed.
     #[error(transparent)]
     Social(#[from] socialteach_social::SocialError),
+    /// The detector failed.
     #[error(transparent)]
     Detect(#[from] socialteach_detect::DetectError),
     /// A scene (a simulator, a camera) failed to give a frame.
     #[error("scene: {0}")]
     Scene(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// Input that cannot be used (a frame, a port's message, a configuration), said with
+    /// where it came from.
     #[error("{0}")]
     Input(String),
+    /// A file or folder that cannot be read or written.
     #[error("{path}: {message}")]
-    Io { path: String, message: String },
+    Io {
+        /// The file or folder.
+        path: String,
+        /// Why.
+        message: String,
+    },
 }
 
 impl PipelineError {
@@ -39,6 +53,7 @@ impl PipelineError {
         PipelineError::Scene(Box::new(e))
     }
 
+    /// A file that cannot be read or written: `path` and why.
     pub fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
         PipelineError::Io {
             path: path.display().to_string(),
@@ -59,4 +74,5 @@ pub fn write_json_atomic(path: &std::path::Path, v: &serde_json::Value) -> Resul
         .map_err(|e| PipelineError::io(path, e))
 }
 
+/// The crate's result.
 pub type Result<T> = std::result::Result<T, PipelineError>;

@@ -43,15 +43,20 @@ pub const WHO_ARE_YOU: &str = "Hello! I do not know you yet. Who are you?";
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Speaker {
+    /// The teacher (localised, or the channel speaks for them: typed, rpc).
     Teacher,
+    /// Someone else.
     Other,
     /// No localisation: accepted only while engaged with the teacher.
     Unknown,
 }
 
+/// Something said, by whom, and how sure the recogniser was.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Utterance {
+    /// The command.
     pub command: Command,
+    /// Who said it.
     pub speaker: Speaker,
     /// Whether the recogniser was sure of it (typed commands are); an unsure "this is the X"
     /// is confirmed before the robot acts on it.
@@ -74,6 +79,7 @@ impl Utterance {
     }
 }
 
+/// The state machine's thresholds and timeouts.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MachineParams {
     /// Hand-selection confidence needed.
@@ -82,6 +88,7 @@ pub struct MachineParams {
     pub hand_frames: usize,
     /// Ask again after this long without a confident hand, seconds; give up after `asks`.
     pub hand_timeout_s: f64,
+    /// Times to ask before giving up.
     pub asks: usize,
     /// Accepted frames to collect per object.
     pub target_frames: usize,
@@ -94,6 +101,7 @@ pub struct MachineParams {
     pub engaged_timeout_s: f64,
     /// Pause after the teacher is lost this long; abort after `abort_s`.
     pub pause_s: f64,
+    /// Abort what is under way after the teacher is lost this long, seconds.
     pub abort_s: f64,
     /// Skip hand selection (the distance-based baseline segments the closest blob).
     pub select_hand: bool,
@@ -103,6 +111,7 @@ pub struct MachineParams {
     /// Gaze aversion: while engaged, look away for `aversion_s` after this long of looking
     /// at the teacher (people break eye contact after 3-4 s), seconds; `None`: never.
     pub aversion_after_s: Option<f64>,
+    /// How long the robot looks away, seconds.
     pub aversion_s: f64,
     /// A hand choice at least this confident (but under `hand_confidence`) at the hand
     /// timeout is confirmed by asking ("Is the X in your left hand?").
@@ -152,46 +161,75 @@ impl Default for MachineParams {
 #[serde(tag = "question", rename_all = "snake_case")]
 pub enum Question {
     /// "Did you say the X?"
-    Label { label: String },
+    Label {
+        /// The object heard.
+        label: String,
+    },
     /// "Is the X in your left hand?"; `asked` carries over from hand selection.
     Hand {
+        /// The object.
         label: String,
+        /// The hand asked about.
         hand: Hand,
+        /// Questions asked so far in this hand selection.
         asked: usize,
     },
 }
 
+/// Where the interaction is.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "state", rename_all = "snake_case")]
 pub enum State {
+    /// Waiting for the teacher's eye contact (or someone's "I am NAME").
     Idle,
+    /// Engaged with the teacher, listening.
     Engaged {
+        /// Since when.
         since_s: f64,
     },
+    /// Told "this is the X": waiting for a confident hand choice.
     SelectingHand {
+        /// The object.
         label: String,
+        /// Since when.
         since_s: f64,
+        /// Times asked to look again.
         asked: usize,
+        /// Consecutive confident, agreeing choices.
         streak: usize,
+        /// The last confident choice.
         last: Option<Hand>,
     },
+    /// Collecting annotated frames of the object.
     Acquiring {
+        /// The object.
         label: String,
+        /// The hand that holds it (`None`: the baseline's closest blob).
         hand: Option<Hand>,
+        /// Since when.
         since_s: f64,
+        /// Frames accepted so far.
         collected: usize,
+        /// Frames in a row without an annotation.
         misses: usize,
     },
+    /// The detector learns the object.
     Training {
+        /// The object.
         label: String,
     },
+    /// Waiting for the answer to a question.
     Confirming {
+        /// The question.
         question: Question,
+        /// When it was asked.
         since_s: f64,
     },
     /// Collecting the faces of `name` (after "I am NAME").
     Enrolling {
+        /// The name given.
         name: String,
+        /// Since when.
         since_s: f64,
         /// Training rounds so far.
         rounds: usize,
@@ -199,6 +237,7 @@ pub enum State {
 }
 
 impl State {
+    /// The state's name in traces (`idle`, `engaged`, ...).
     pub fn name(&self) -> &'static str {
         match self {
             State::Idle => "idle",
@@ -216,7 +255,9 @@ impl State {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "action", rename_all = "snake_case")]
 pub enum Action {
+    /// Say something (iSpeak).
     Say {
+        /// The words.
         text: String,
     },
     /// Look at the teacher's face.
@@ -225,30 +266,43 @@ pub enum Action {
     LookAway,
     /// Annotate this frame: the object in `hand` (or the closest blob when `None`).
     Collect {
+        /// The object.
         label: String,
+        /// Its hand.
         hand: Option<Hand>,
     },
+    /// Learn the object from its collected frames.
     Train {
+        /// The object.
         label: String,
     },
+    /// Say what is in view ("what is this?").
     Detect,
+    /// Look for an object ("where is the X?").
     Locate {
+        /// The object.
         label: String,
     },
+    /// Remove an object from the detector.
     Forget {
+        /// The object.
         label: String,
     },
+    /// Remove every object.
     ForgetAll,
     /// Give the recogniser this frame's face of the person being enrolled as `name`.
     EnrolFace {
+        /// The person.
         name: String,
     },
     /// Enrolment of `name` stopped before it ended: drop the faces collected.
     AbandonEnrolment {
+        /// The person.
         name: String,
     },
     /// Remove teacher `name` (their faces and model).
     ForgetTeacher {
+        /// The teacher.
         name: String,
     },
 }
@@ -271,14 +325,20 @@ pub enum EnrolProgress {
 /// One line of the trace.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Transition {
+    /// When, seconds.
     pub t_s: f64,
+    /// The state before.
     pub from: String,
+    /// The state after (the same for a note).
     pub to: String,
+    /// Why.
     pub why: String,
 }
 
+/// The state machine (paper Fig. 2), with its trace.
 #[derive(Clone, Debug)]
 pub struct Machine {
+    /// Its parameters.
     pub params: MachineParams,
     state: State,
     lost_since: Option<f64>,
@@ -292,6 +352,7 @@ pub struct Machine {
 }
 
 impl Machine {
+    /// A machine in Idle.
     pub fn new(params: MachineParams) -> Self {
         Self {
             params,
@@ -305,14 +366,17 @@ impl Machine {
         }
     }
 
+    /// The current state.
     pub fn state(&self) -> &State {
         &self.state
     }
 
+    /// Every transition and note so far.
     pub fn trace(&self) -> &[Transition] {
         &self.trace
     }
 
+    /// Whether the teacher is lost and the current step paused.
     pub fn is_paused(&self) -> bool {
         self.paused
     }

@@ -12,20 +12,25 @@ use crate::machine::MachineParams;
 use crate::teach::{FrameSource, Method, ScriptedTeacher, Stepper};
 use crate::{PipelineError, Result};
 
+/// What a recording run did.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct RecordSummary {
     /// Frames already in the store when this run began (replayed, not written).
     pub resumed_after: usize,
     /// Frames this run committed.
     pub committed: usize,
+    /// Annotations collected.
     pub annotations: usize,
+    /// Frames in the store at the end.
     pub frames_in_store: usize,
 }
 
 /// How the loop runs while recording.
 #[derive(Clone, Copy, Debug)]
 pub struct RecordConfig {
+    /// How the robot segments the shown object.
     pub method: Method,
+    /// The state machine's parameters.
     pub machine: MachineParams,
     /// Stop after this many source frames (counting those already stored).
     pub max_frames: Option<usize>,

@@ -18,8 +18,10 @@ use crate::live::faces_bottle;
 use crate::machine::GREETING;
 use crate::{yarp_err, PipelineError, Result};
 
+/// How a session is played.
 #[derive(Clone, Debug)]
 pub struct ReplayConfig {
+    /// Port name prefix.
     pub prefix: String,
     /// Playback speed (1 = the recorded rate).
     pub rate: f64,
@@ -46,14 +48,18 @@ impl Default for ReplayConfig {
     }
 }
 
+/// What a replay did.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct ReplaySummary {
+    /// Frames sent.
     pub frames: usize,
     /// Seconds of playback.
     pub wall_s: f64,
     /// Frames sent later than their due time by more than one frame period.
     pub late_frames: usize,
+    /// What the robot said (on hear:i).
     pub heard: Vec<String>,
+    /// What the scripted teacher said.
     pub said: Vec<String>,
 }
 

@@ -41,6 +41,7 @@ impl std::str::FromStr for Method {
 }
 
 impl Method {
+    /// The method's name in reports.
     pub fn name(self) -> &'static str {
         match self {
             Method::Ours => "ours",
@@ -53,7 +54,9 @@ impl Method {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Rejected {
+    /// The teacher was not found.
     NoTeacher,
+    /// No object was segmented.
     NoSegment,
     /// The quality filter found the mask implausible ([`socialteach_annotate::quality`]).
     #[serde(untagged)]
@@ -63,32 +66,51 @@ pub enum Rejected {
 /// One line of the event log.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LogEvent {
+    /// When, milliseconds.
     pub t_ms: i64,
+    /// The frame's id.
     pub frame: u64,
+    /// What happened (`cues`, `action`, `annotation`, ...).
     pub kind: String,
+    /// Its details.
     pub detail: serde_json::Value,
 }
 
 /// A collected annotation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Annotation {
+    /// The frame's index in the sequence.
     pub frame_index: usize,
+    /// The frame's id.
     pub frame_id: u64,
+    /// The object.
     pub label: String,
+    /// Its box.
     pub bbox: BBox,
 }
 
+/// What one teaching sequence gave.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TeachResult {
+    /// How the object was segmented.
     pub method: Method,
+    /// The object taught.
     pub label: String,
+    /// Frames in the sequence.
     pub frames: usize,
+    /// When the robot engaged, seconds.
     pub engaged_at_s: Option<f64>,
+    /// When the teacher first spoke, seconds.
     pub command_at_s: Option<f64>,
+    /// When collecting began, seconds.
     pub acquiring_from_s: Option<f64>,
+    /// The annotations kept.
     pub annotations: Vec<Annotation>,
+    /// Frames not annotated, by reason.
     pub rejected: std::collections::BTreeMap<String, usize>,
+    /// The machine's trace.
     pub trace: Vec<Transition>,
+    /// The event log.
     pub events: Vec<LogEvent>,
     /// Seconds spent in cues, machine and annotation (not reading frames).
     pub compute_s: f64,
@@ -100,8 +122,11 @@ pub struct TeachResult {
 /// the hand that really holds it (`holding`; no answer when it is not known).
 #[derive(Clone, Debug)]
 pub struct ScriptedTeacher {
+    /// The object they show.
     pub label: String,
+    /// How long they take to answer, seconds.
     pub delay_s: f64,
+    /// The hand that holds the object, if known.
     pub holding: Option<Hand>,
     due: Option<f64>,
     answer: Option<(f64, Command)>,
@@ -110,6 +135,7 @@ pub struct ScriptedTeacher {
 }
 
 impl ScriptedTeacher {
+    /// A teacher showing `label`, answering after `delay_s`.
     pub fn new(label: &str, delay_s: f64) -> Self {
         Self {
             label: label.into(),
@@ -185,10 +211,13 @@ pub type FrameData = (Frame, Vec<Skeleton>, Vec<Option<Vec<f32>>>);
 
 /// The frames of a sequence with their skeletons and face embeddings.
 pub trait FrameSource {
+    /// Frames in the sequence.
     fn len(&self) -> usize;
+    /// Whether there are none.
     fn is_empty(&self) -> bool {
         self.len() == 0
     }
+    /// Frame `i` with its people.
     fn frame(&self, i: usize) -> Result<FrameData>;
 }
 
@@ -216,7 +245,9 @@ impl FrameSource for socialteach_formats::session::Session {
 /// frame's time, and the scene hears what the teacher said. A recorded sequence ignores both
 /// ([`Recorded`]); the simulator turns its camera and its teacher reacts.
 pub trait Scene {
+    /// Frames in the sequence.
     fn len(&self) -> usize;
+    /// Whether there are none.
     fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -259,9 +290,13 @@ impl Scene for Recorded<'_> {
 /// gaze controller made of it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GazeTarget {
+    /// Pixel column.
     pub u: f64,
+    /// Pixel row.
     pub v: f64,
+    /// Depth, metres.
     pub z_m: f64,
+    /// The `angles:i` bottle.
     pub angles: socialteach_yarp::Value,
 }
 
@@ -273,9 +308,13 @@ pub struct StepOut {
     pub actions: Vec<Action>,
     /// How many of `actions` came from the frame's own step.
     pub first: usize,
+    /// Where the robot looked.
     pub gaze: Vec<GazeTarget>,
+    /// The frame's annotation, if it was collected and passed.
     pub annotation: Option<Annotation>,
+    /// Why a collected frame gave none.
     pub rejected: Option<Rejected>,
+    /// The frame's events.
     pub events: Vec<LogEvent>,
     /// A teacher was enrolled or forgotten: the teachers file is out of date.
     pub teachers_changed: bool,
@@ -284,7 +323,9 @@ pub struct StepOut {
 /// What learns from the loop's annotations: features of each accepted frame, then a class
 /// on `Action::Train`.
 pub trait Learner {
+    /// An annotation passed the filter: learn from its frame.
     fn collected(&mut self, frame: &Frame, annotation: &Annotation) -> Result<()>;
+    /// Train class `label` on what was collected.
     fn train(&mut self, label: &str) -> Result<()>;
 }
 
@@ -315,6 +356,7 @@ pub struct Stepper {
 }
 
 impl Stepper {
+    /// A stepper for `method` (hand selection only for ours).
     pub fn new(method: Method, machine_params: MachineParams) -> Self {
         Self {
             machine: Machine::new(MachineParams {
@@ -330,6 +372,7 @@ impl Stepper {
         }
     }
 
+    /// The state machine.
     pub fn machine(&self) -> &Machine {
         &self.machine
     }

@@ -57,8 +57,11 @@ pub use socialteach_perception::{People, PeoplePerceiver};
 pub struct LiveConfig {
     /// Port name prefix.
     pub prefix: String,
+    /// How the robot segments the shown object.
     pub method: Method,
+    /// The state machine's parameters.
     pub machine: MachineParams,
+    /// The detector's parameters.
     pub detector: DetectorParams,
     /// Camera intrinsics; default: the D435 at the image's size.
     pub intrinsics: Option<Intrinsics>,
@@ -101,6 +104,7 @@ impl Default for LiveConfig {
 /// What a live run did.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct LiveSummary {
+    /// Frames stepped.
     pub frames: usize,
     /// Frames skipped for bad input (each logged with the reason).
     pub bad_frames: usize,
@@ -108,21 +112,31 @@ pub struct LiveSummary {
     /// within the pairing wait while that port was otherwise streaming: a message lost or late
     /// in transit, not bad input. Each is logged as `unpaired`, naming the port.
     pub unpaired_frames: usize,
+    /// Annotations collected.
     pub annotations: usize,
+    /// Objects the detector knows at the end.
     pub labels: Vec<String>,
+    /// Text heard on speech:i.
     pub heard: Vec<String>,
+    /// Text said on speech:o.
     pub said: Vec<String>,
+    /// Frames whose detections were sent.
     pub detections_sent: usize,
+    /// The machine's state at the end.
     pub final_state: String,
+    /// Seconds each training took, per object.
     pub train_s: Vec<(String, f64)>,
     /// Images that arrived on rgb:i, and those replaced by a newer one before the loop took
     /// them (the loop was busy: latest-frame semantics).
     pub rgb_received: u64,
+    /// See `rgb_received`.
     pub rgb_dropped: u64,
     /// With a perceiver: the people it found over all frames, and its median time per frame.
     pub perceived_people: usize,
+    /// The perceiver's median time per frame, milliseconds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub perceive_ms_median: Option<f64>,
+    /// The perceiver's time per frame, milliseconds.
     #[serde(skip)]
     pub perceive_ms: Vec<f64>,
     /// The teachers known at the end (enrolled before or during the run).
