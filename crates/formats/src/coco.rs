@@ -12,37 +12,55 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{read_text, FormatError, Result};
 
+/// An image of a COCO file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CocoImage {
+    /// Its id (annotations refer to it).
     pub id: u64,
+    /// The image file, relative to the COCO file.
     pub file_name: String,
+    /// Width, pixels.
     pub width: u32,
+    /// Height, pixels.
     pub height: u32,
 }
 
+/// A ground-truth box of a COCO file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CocoAnnotation {
+    /// Its id.
     pub id: u64,
+    /// The image it is on.
     pub image_id: u64,
+    /// Its category.
     pub category_id: u64,
     /// `[x, y, width, height]` in pixels.
     pub bbox: [f64; 4],
+    /// Area, pixels (`None`: the box's).
     #[serde(default)]
     pub area: Option<f64>,
+    /// 1 for a crowd region (ignored by the evaluation), else 0.
     #[serde(default)]
     pub iscrowd: u8,
 }
 
+/// A category of a COCO file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CocoCategory {
+    /// Its id.
     pub id: u64,
+    /// Its name (the detector's label).
     pub name: String,
 }
 
+/// A COCO ground-truth file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CocoGroundTruth {
+    /// The images.
     pub images: Vec<CocoImage>,
+    /// The boxes.
     pub annotations: Vec<CocoAnnotation>,
+    /// The categories.
     pub categories: Vec<CocoCategory>,
 }
 
@@ -53,6 +71,7 @@ impl CocoGroundTruth {
         Self::parse(&text, path)
     }
 
+    /// Parses and checks a ground-truth file's text (`file` names it in errors).
     pub fn parse(text: &str, file: &Path) -> Result<Self> {
         let gt: Self = parse_json(text, file)?;
         gt.validate(file)?;
@@ -217,10 +236,13 @@ mod tests {
 /// One detection in the COCO results format.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CocoDetection {
+    /// The image it is on.
     pub image_id: u64,
+    /// Its category.
     pub category_id: u64,
     /// `[x, y, width, height]`.
     pub bbox: [f64; 4],
+    /// Confidence.
     pub score: f64,
 }
 

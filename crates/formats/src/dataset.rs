@@ -19,7 +19,9 @@ pub enum ImageSource {
     /// A folder of images, named by a COCO `images` list (no depth; the intrinsics are a
     /// default pinhole centred on the image).
     Folder {
+        /// The folder.
         dir: PathBuf,
+        /// Its images by id.
         images: BTreeMap<u64, CocoImage>,
     },
 }
@@ -27,9 +29,11 @@ pub enum ImageSource {
 /// One image of a source.
 #[derive(Debug)]
 pub struct SourceImage {
+    /// The colour image.
     pub rgb: Rgb8Image,
     /// Sessions only.
     pub depth: Option<DepthImage>,
+    /// The camera.
     pub intrinsics: Intrinsics,
 }
 

@@ -6,12 +6,16 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{file}: {field}: {problem}")]
 pub struct FormatError {
+    /// The file.
     pub file: String,
+    /// The field (a JSON path, a column, `(image)`).
     pub field: String,
+    /// What is wrong with it.
     pub problem: String,
 }
 
 impl FormatError {
+    /// An error in `file` at `field`: `problem`.
     pub fn new(
         file: impl AsRef<Path>,
         field: impl Into<String>,

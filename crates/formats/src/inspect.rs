@@ -15,7 +15,9 @@ use crate::{openpose, yarp_openpose};
 pub struct Summary {
     /// `openpose_json`, `openpose_folder`, `yarp_bottle`, `session` or `sessions_folder`.
     pub kind: &'static str,
+    /// What was inspected.
     pub path: String,
+    /// Frames (files, bottles, session frames).
     pub frames: usize,
     /// People in each frame.
     pub people_per_frame: Vec<usize>,
@@ -29,13 +31,20 @@ pub struct Summary {
     pub sessions: Option<Vec<Summary>>,
 }
 
+/// One session in a summary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SessionSummary {
+    /// Its name.
     pub name: String,
+    /// Where its frames come from.
     pub source: Option<String>,
+    /// Its camera.
     pub intrinsics: socialteach_types::Intrinsics,
+    /// How its depth is stored.
     pub depth_encoding: DepthEncoding,
+    /// From first to last frame, seconds.
     pub duration_s: f64,
+    /// Frames with a skeletons file.
     pub frames_with_skeletons: usize,
     /// Ground-truth annotations per category, when the session has ground truth.
     pub ground_truth: Option<std::collections::BTreeMap<String, usize>>,

@@ -12,6 +12,8 @@
 //! - [`session`]: the on-disk session folder (see `docs/session-format.md`).
 //! - [`inspect`]: validation summaries behind `socialteach inspect`.
 
+#![warn(missing_docs)]
+
 pub mod coco;
 pub mod dataset;
 mod error;

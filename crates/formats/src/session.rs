@@ -34,7 +34,9 @@ pub const MANIFEST: &str = "manifest.json";
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
+    /// `socialteach-session`.
     pub format: String,
+    /// The format version.
     pub version: u32,
     /// Free text: who, what, where.
     pub name: String,
@@ -43,7 +45,9 @@ pub struct Manifest {
     pub source: Option<String>,
     /// Intrinsics shared by the RGB and the (aligned) depth images.
     pub intrinsics: Intrinsics,
+    /// How depth images are stored.
     pub depth_encoding: DepthEncoding,
+    /// The frames, in time order.
     pub frames: Vec<FrameEntry>,
     /// COCO ground truth, relative path.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -58,8 +62,11 @@ pub struct FrameEntry {
     pub id: u64,
     /// Capture time in seconds, non-decreasing.
     pub timestamp_s: f64,
+    /// The colour image, relative path.
     pub rgb: String,
+    /// The depth image, relative path.
     pub depth: String,
+    /// The OpenPose JSON of its people, relative path.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub skeletons: Option<String>,
     /// Optional per-frame JSON with exact ground truth and simulated observations (simulator).
@@ -198,6 +205,7 @@ fn check_relative(path: &str) -> std::result::Result<(), String> {
 #[derive(Debug, Clone)]
 pub struct Session {
     root: PathBuf,
+    /// The manifest.
     pub manifest: Manifest,
 }
 
@@ -241,14 +249,17 @@ impl Session {
         Ok(session)
     }
 
+    /// The session folder.
     pub fn root(&self) -> &Path {
         &self.root
     }
 
+    /// Frames.
     pub fn len(&self) -> usize {
         self.manifest.frames.len()
     }
 
+    /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.manifest.frames.is_empty()
     }

@@ -25,6 +25,7 @@ use crate::session::{
     check_append, FrameEntry, Manifest, Session, FORMAT_NAME, FORMAT_VERSION, MANIFEST,
 };
 
+/// The journal's file name: one committed frame per line.
 pub const JOURNAL: &str = "journal.jsonl";
 /// The automatic annotations, as the loop writes them (`socialteach export` reads this).
 pub const ANNOTATIONS: &str = "annotations.json";
@@ -32,8 +33,11 @@ pub const ANNOTATIONS: &str = "annotations.json";
 /// An automatically collected box.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StoredAnnotation {
+    /// The frame.
     pub frame_id: u64,
+    /// The object.
     pub label: String,
+    /// Its box.
     pub bbox: BBox,
 }
 
@@ -41,9 +45,12 @@ pub struct StoredAnnotation {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Record {
+    /// The frame's manifest entry.
     pub frame: FrameEntry,
+    /// Its annotation, if one was collected.
     #[serde(default)]
     pub annotation: Option<StoredAnnotation>,
+    /// The loop's events of that frame.
     #[serde(default)]
     pub events: Vec<serde_json::Value>,
 }
@@ -51,6 +58,7 @@ pub struct Record {
 /// What opening found.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Recovery {
+    /// Frames committed before.
     pub committed: usize,
     /// Bytes of a torn journal line that were cut off.
     pub torn_bytes: u64,
@@ -58,6 +66,7 @@ pub struct Recovery {
     pub orphans_removed: Vec<String>,
 }
 
+/// A crash-safe session store: frames are committed one by one to a journal.
 #[derive(Debug)]
 pub struct Store {
     root: PathBuf,
@@ -208,10 +217,12 @@ impl Store {
         Ok((store, rec))
     }
 
+    /// The store's folder.
     pub fn root(&self) -> &Path {
         &self.root
     }
 
+    /// Every committed frame.
     pub fn records(&self) -> &[Record] {
         &self.records
     }

@@ -14,6 +14,7 @@ use crate::{PerceptionError, Result};
 /// What perception found in one image of a folder.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImageResult {
+    /// The image file.
     pub image: PathBuf,
     /// People kept (skeletons written).
     pub people: usize,
@@ -26,7 +27,9 @@ pub struct ImageResult {
 /// What perception found in a session.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SessionResult {
+    /// Frames read.
     pub frames: usize,
+    /// People kept in each frame.
     pub people_per_frame: Vec<usize>,
 }
 

@@ -27,38 +27,65 @@ use socialteach_types::{Keypoint, Skeleton};
 /// Landmarks BlazePose outputs for the body (it also outputs 6 auxiliary ones, not kept).
 pub const LANDMARKS: usize = 33;
 
+/// BlazePose landmark: nose.
 pub const NOSE: usize = 0;
+/// BlazePose landmark: left eye.
 pub const LEFT_EYE: usize = 2;
+/// BlazePose landmark: right eye.
 pub const RIGHT_EYE: usize = 5;
+/// BlazePose landmark: left ear.
 pub const LEFT_EAR: usize = 7;
+/// BlazePose landmark: right ear.
 pub const RIGHT_EAR: usize = 8;
+/// BlazePose landmark: left corner of the mouth.
 pub const MOUTH_LEFT: usize = 9;
+/// BlazePose landmark: right corner of the mouth.
 pub const MOUTH_RIGHT: usize = 10;
+/// BlazePose landmark: left shoulder.
 pub const LEFT_SHOULDER: usize = 11;
+/// BlazePose landmark: right shoulder.
 pub const RIGHT_SHOULDER: usize = 12;
+/// BlazePose landmark: left elbow.
 pub const LEFT_ELBOW: usize = 13;
+/// BlazePose landmark: right elbow.
 pub const RIGHT_ELBOW: usize = 14;
+/// BlazePose landmark: left wrist.
 pub const LEFT_WRIST: usize = 15;
+/// BlazePose landmark: right wrist.
 pub const RIGHT_WRIST: usize = 16;
+/// BlazePose landmark: left hip.
 pub const LEFT_HIP: usize = 23;
+/// BlazePose landmark: right hip.
 pub const RIGHT_HIP: usize = 24;
+/// BlazePose landmark: left knee.
 pub const LEFT_KNEE: usize = 25;
+/// BlazePose landmark: right knee.
 pub const RIGHT_KNEE: usize = 26;
+/// BlazePose landmark: left ankle.
 pub const LEFT_ANKLE: usize = 27;
+/// BlazePose landmark: right ankle.
 pub const RIGHT_ANKLE: usize = 28;
+/// BlazePose landmark: left heel.
 pub const LEFT_HEEL: usize = 29;
+/// BlazePose landmark: right heel.
 pub const RIGHT_HEEL: usize = 30;
+/// BlazePose landmark: left foot index.
 pub const LEFT_FOOT_INDEX: usize = 31;
+/// BlazePose landmark: right foot index.
 pub const RIGHT_FOOT_INDEX: usize = 32;
 
 /// One BlazePose landmark in image pixels; `visibility` and `presence` are probabilities.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Landmark {
+    /// Column, pixels.
     pub x: f32,
+    /// Row, pixels.
     pub y: f32,
     /// Depth relative to the hips, in the same scale as x (BlazePose's convention).
     pub z: f32,
+    /// Probability that the landmark is visible (not occluded).
     pub visibility: f32,
+    /// Probability that it is in the image.
     pub presence: f32,
 }
 

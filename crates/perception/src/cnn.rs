@@ -108,6 +108,7 @@ impl Cnn {
         *self.shared.runs.borrow()
     }
 
+    /// The network's object boxes as region proposals for the detector.
     pub fn proposals(&self, params: CnnProposalParams) -> CnnProposals {
         CnnProposals {
             cnn: self.clone(),
@@ -115,6 +116,7 @@ impl Cnn {
         }
     }
 
+    /// The network's RoI features for the detector.
     pub fn features(&self) -> CnnFeatures {
         CnnFeatures { cnn: self.clone() }
     }

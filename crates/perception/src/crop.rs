@@ -8,7 +8,9 @@ use socialteach_types::Rgb8Image;
 /// image at `a * (u, v) + t` with `a = size / n * R(angle)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Region {
+    /// Centre, pixels.
     pub centre: (f32, f32),
+    /// Side, pixels.
     pub size: f32,
     /// Radians, image x towards image y.
     pub angle: f32,

@@ -24,6 +24,7 @@ pub const EMBEDDER: &str = crate::FACE_EMBEDDER;
 pub const DIM: usize = 128;
 const SIDE: u32 = 150;
 
+/// The face embedder (dlib's ResNet, 128-D) on aligned face crops.
 pub struct FaceEmbedder {
     plan: Plan,
 }

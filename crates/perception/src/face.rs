@@ -81,6 +81,7 @@ pub struct Face {
     pub mesh: Vec<(f32, f32)>,
 }
 
+/// FaceMesh V1 and the iris model: face-70 keypoints with pupils.
 pub struct FaceModel {
     mesh: Plan,
     iris: Plan,

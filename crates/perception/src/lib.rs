@@ -20,6 +20,8 @@
 //!   thread per person, per-stage timings), the loop's [`PeoplePerceiver`]; [`batch`]: it over
 //!   an image folder or a session; [`draw`]: skeletons drawn on their image.
 
+#![warn(missing_docs)]
+
 /// The name faces files and teacher models give the embedding space of this crate's face
 /// embedder (dlib's ResNet as ported by face-api.js 1.7.15, `face_recognition.onnx`).
 pub const FACE_EMBEDDER: &str = "dlib-resnet/face-api-1.7.15";
@@ -58,11 +60,17 @@ use std::path::PathBuf;
 
 use socialteach_types::{Rgb8Image, Skeleton};
 
+/// What went wrong in perception.
 #[derive(Debug, thiserror::Error)]
 pub enum PerceptionError {
     /// A model file that is missing or cannot be run.
     #[error("{path}: {message}")]
-    Model { path: String, message: String },
+    Model {
+        /// The model file.
+        path: String,
+        /// Why.
+        message: String,
+    },
     /// An input image or folder that cannot be used.
     #[error("{0}")]
     Input(String),
@@ -77,7 +85,12 @@ pub enum PerceptionError {
     Write(#[source] socialteach_formats::FormatError),
     /// An output file or folder that cannot be written.
     #[error("{path}: {message}")]
-    Io { path: String, message: String },
+    Io {
+        /// The file or folder.
+        path: String,
+        /// Why.
+        message: String,
+    },
 }
 
 impl PerceptionError {
@@ -88,6 +101,7 @@ impl PerceptionError {
     }
 }
 
+/// The crate's result.
 pub type Result<T> = std::result::Result<T, PerceptionError>;
 
 /// Skeletons (BODY_25 with face-70) and their face embeddings (`None` without a face).
@@ -97,6 +111,7 @@ pub type People = (Vec<Skeleton>, Vec<Option<Vec<f32>>>);
 /// camera images only (`socialteach run --perceive`). [`people::PeoplePipeline`] is the
 /// implementation of the pretrained models.
 pub trait PeoplePerceiver {
+    /// The people in `rgb`: skeletons and, per skeleton, its face embedding.
     fn people(&mut self, rgb: &Rgb8Image) -> Result<People>;
 }
 

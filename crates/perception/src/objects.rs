@@ -31,6 +31,7 @@ pub const GRID: usize = 128;
 pub const CLASSES: usize = 80;
 /// Channels and cells per side of the feature map (stride 16).
 pub const FEATURE_CHANNELS: usize = 256;
+/// Cells per side of the feature map.
 pub const FEATURE_GRID: usize = 32;
 /// RoIAlign bins per side.
 pub const ROI_BINS: usize = 2;
@@ -144,13 +145,16 @@ pub struct ObjectMaps {
     pub features: Vec<f32>,
     /// The image's size.
     pub width: u32,
+    /// The image's height.
     pub height: u32,
 }
 
 /// A decoded box.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObjectBox {
+    /// The box, pixels.
     pub bbox: BBox,
+    /// Its score.
     pub score: f32,
     /// Index into [`COCO_LABELS`].
     pub class: usize,

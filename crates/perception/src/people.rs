@@ -81,9 +81,13 @@ pub struct PeopleFound {
 /// Median milliseconds per stage over every image run so far (`None`: the stage never ran).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StageMedians {
+    /// Person detector.
     pub detector_ms: Option<f64>,
+    /// Pose, per person.
     pub pose_ms: Option<f64>,
+    /// Face mesh and iris, per person.
     pub face_ms: Option<f64>,
+    /// Face embedding, per person.
     pub embed_ms: Option<f64>,
 }
 
@@ -133,6 +137,7 @@ impl PeoplePipeline {
         })
     }
 
+    /// The parameters.
     pub fn params(&self) -> PeopleParams {
         self.params
     }

@@ -25,6 +25,7 @@ const COORDS: usize = 12;
 /// One person found: the face box and alignment points in image pixels, and the body region.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Person {
+    /// Detection score.
     pub score: f32,
     /// Face box `(x0, y0, x1, y1)`.
     pub face_box: (f32, f32, f32, f32),
@@ -34,6 +35,7 @@ pub struct Person {
     pub region: Region,
 }
 
+/// BlazePose's person detector (face-based, short range).
 pub struct PersonDetector {
     plan: Plan,
     anchors: Vec<(f32, f32)>,

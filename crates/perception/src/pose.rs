@@ -20,10 +20,13 @@ const SIDE: u32 = 256;
 /// One person's landmarks and how sure the model is that a person is there.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pose {
+    /// The 33 landmarks.
     pub landmarks: [Landmark; LANDMARKS],
+    /// Probability that a person is there.
     pub presence: f32,
 }
 
+/// BlazePose's landmark model.
 pub struct PoseModel {
     plan: Plan,
 }
