@@ -29,13 +29,17 @@ use crate::features::FeatureExtractor;
 use crate::proposals::{Proposal, ProposalSource};
 use crate::{DetectError, Result, View};
 
+/// The `format` field of a detector model file.
 pub const FORMAT_NAME: &str = "socialteach-detector";
+/// The version this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
 
 /// Minibootstrap (hard-negative mining over negative batches).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Bootstrap {
+    /// Negatives per batch.
     pub batch: usize,
+    /// Batches.
     pub iterations: usize,
     /// Negatives scoring above this are added to the cache.
     pub hard: f64,
@@ -54,30 +58,42 @@ impl Default for Bootstrap {
     }
 }
 
+/// The detector's parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DetectorParams {
     /// FALKON Gaussian kernel width, regulariser, centres, CG iterations.
     pub sigma: f64,
+    /// FALKON regulariser.
     pub lambda: f64,
+    /// FALKON centres.
     pub centres: usize,
+    /// FALKON conjugate-gradient iterations.
     pub maxiter: usize,
     /// FALKON working precision (f32 halves kernel time; decisions within ~1e-5).
     pub precision: Precision,
     /// `None`: all negatives in one fit (for comparison).
     pub bootstrap: Option<Bootstrap>,
+    /// Proposals overlapping a box at most this much (IoU) are negatives.
     pub neg_max_iou: f64,
+    /// Proposals overlapping a box at least this much are positives.
     pub pos_min_iou: f64,
     /// Jittered copies of each box added as positives.
     pub pos_jitter: usize,
     /// Negatives sampled per image (from its proposals).
     pub negatives_per_image: usize,
+    /// Proposals overlapping a box at least this much train the box refinement.
     pub reg_min_iou: f64,
+    /// Regulariser of the box refinement (RLS).
     pub reg_lambda: f64,
+    /// Non-maximum suppression overlap.
     pub nms_iou: f64,
+    /// Detections kept per image.
     pub max_detections: usize,
     /// Detections scoring below this are dropped before NMS.
     pub min_score: f64,
+    /// Threads of the FALKON fit.
     pub threads: usize,
+    /// Seed of the centres and negative sampling.
     pub seed: u64,
 }
 
@@ -159,18 +175,26 @@ impl ParamGuard for DetectorParams {
 /// One training image of a class: the view and the class's boxes in it.
 #[derive(Clone, Debug)]
 pub struct TrainImage<'a> {
+    /// The image.
     pub view: View<'a>,
+    /// The class's boxes in it.
     pub boxes: Vec<BBox>,
 }
 
 /// The features of one class's training set (the expensive, cacheable part).
 #[derive(Clone, Debug, Default)]
 pub struct ClassData {
+    /// Feature length.
     pub dim: usize,
+    /// Positive features, row-major.
     pub positives: Vec<f64>,
+    /// Negative features, row-major.
     pub negatives: Vec<f64>,
+    /// Features of the proposals that train the box refinement.
     pub reg_features: Vec<f64>,
+    /// Their targets (box deltas).
     pub reg_targets: Vec<[f64; 4]>,
+    /// Images the data came from.
     pub images: usize,
 }
 
@@ -187,9 +211,11 @@ impl ClassData {
         self.images += other.images;
     }
 
+    /// Positive features.
     pub fn n_positives(&self) -> usize {
         self.positives.len() / self.dim.max(1)
     }
+    /// Negative features.
     pub fn n_negatives(&self) -> usize {
         self.negatives.len() / self.dim.max(1)
     }
@@ -244,7 +270,9 @@ fn jitter(b: &BBox, rng: &mut impl Rng, min_iou: f64, w: u32, h: u32) -> Option<
 
 /// Proposals and features for training and detection.
 pub struct Runtime<'s> {
+    /// The region proposals.
     pub proposals: &'s mut dyn ProposalSource,
+    /// The features of the proposals.
     pub features: &'s mut dyn FeatureExtractor,
 }
 
@@ -354,7 +382,9 @@ impl Runtime<'_> {
 /// Feature normalisation `(f - mean) * 20 / mean_norm`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Normaliser {
+    /// Mean feature.
     pub mean: Vec<f64>,
+    /// Scale (20 over the mean norm).
     pub scale: f64,
 }
 
@@ -420,31 +450,49 @@ impl Normaliser {
 /// How a class was trained.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainReport {
+    /// The class.
     pub label: String,
+    /// Training images.
     pub images: usize,
+    /// Positive features.
     pub positives: usize,
+    /// Negative features available.
     pub negatives_available: usize,
+    /// Negatives the minibootstrap kept.
     pub negatives_used: usize,
+    /// FALKON fits.
     pub fits: usize,
+    /// Box-refinement samples.
     pub regression_samples: usize,
+    /// Training time, seconds.
     pub train_s: f64,
 }
 
+/// One learnt class.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClassModel {
+    /// Its label.
     pub label: Label,
+    /// The FALKON classifier.
     pub classifier: FalkonModel,
+    /// The box refinement.
     pub regressor: Option<BoxRegressor>,
+    /// How it was trained.
     pub report: TrainReport,
 }
 
+/// The on-line detector: one FALKON classifier and box refinement per class.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OnlineDetector {
+    /// Its parameters.
     pub params: DetectorParams,
     /// Name and length of the features the classes were trained on.
     pub features: String,
+    /// Feature length.
     pub dim: usize,
+    /// Feature normalisation (from the first class's data).
     pub normaliser: Option<Normaliser>,
+    /// The classes.
     pub classes: Vec<ClassModel>,
 }
 
@@ -457,6 +505,7 @@ struct Envelope {
 }
 
 impl OnlineDetector {
+    /// A detector knowing no class, for `features`.
     pub fn new(params: DetectorParams, features: &dyn FeatureExtractor) -> Result<Self> {
         params.check()?;
         Ok(Self {
@@ -468,6 +517,7 @@ impl OnlineDetector {
         })
     }
 
+    /// The classes' labels.
     pub fn labels(&self) -> Vec<&str> {
         self.classes.iter().map(|c| c.label.as_str()).collect()
     }
@@ -830,6 +880,7 @@ impl OnlineDetector {
         Ok(())
     }
 
+    /// The model as a versioned JSON file's text.
     pub fn to_json(&self) -> Result<String> {
         serde_json::to_string(&Envelope {
             format: FORMAT_NAME.into(),
@@ -839,6 +890,7 @@ impl OnlineDetector {
         .map_err(|e| DetectError::ModelFile(e.to_string()))
     }
 
+    /// A model from a file's text, checking format and version.
     pub fn from_json(text: &str) -> Result<Self> {
         model_file::check_header(text, "detector model", FORMAT_NAME, FORMAT_VERSION)
             .map_err(DetectError::ModelFile)?;
@@ -847,6 +899,7 @@ impl OnlineDetector {
         Ok(env.model)
     }
 
+    /// Reads a model file.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| DetectError::ModelFile(format!("{}: {e}", path.display())))?;

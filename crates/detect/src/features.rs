@@ -18,7 +18,9 @@ use crate::{DetectError, Result, View};
 
 /// Anything that turns boxes of an image into fixed-length features.
 pub trait FeatureExtractor {
+    /// The extractor's name (recorded in models).
     fn name(&self) -> &'static str;
+    /// Feature length.
     fn dim(&self) -> usize;
     /// Appends `boxes.len() * dim()` values (row-major) to `out`.
     fn extract(&mut self, view: &View<'_>, boxes: &[BBox], out: &mut Vec<f64>) -> Result<()>;
@@ -46,6 +48,7 @@ pub struct ClassicalFeatures {
 }
 
 impl ClassicalFeatures {
+    /// An extractor with empty buffers.
     pub fn new() -> Self {
         Self::default()
     }

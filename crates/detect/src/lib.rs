@@ -9,6 +9,8 @@
 //! - [`detector`]: training (minibootstrap, box refinement), inference (scores, refined boxes,
 //!   per-class NMS), adding and forgetting classes, the model file.
 
+#![warn(missing_docs)]
+
 pub mod detector;
 pub mod features;
 pub mod proposals;
@@ -22,8 +24,11 @@ use socialteach_types::{DepthImage, Frame, Intrinsics, Rgb8Image};
 /// What the detector looks at: a colour image and, when there is one, the aligned depth.
 #[derive(Clone, Copy, Debug)]
 pub struct View<'a> {
+    /// The colour image.
     pub rgb: &'a Rgb8Image,
+    /// The aligned depth, if any.
     pub depth: Option<&'a DepthImage>,
+    /// The camera.
     pub intrinsics: &'a Intrinsics,
 }
 
@@ -38,8 +43,10 @@ impl<'a> View<'a> {
     }
 }
 
+/// What went wrong in the detector.
 #[derive(Debug, thiserror::Error)]
 pub enum DetectError {
+    /// The learning library failed.
     #[error(transparent)]
     Learn(#[from] socialteach_learn::LearnError),
     /// Training data that cannot be used.
@@ -53,4 +60,5 @@ pub enum DetectError {
     ModelFile(String),
 }
 
+/// The crate's result.
 pub type Result<T> = std::result::Result<T, DetectError>;

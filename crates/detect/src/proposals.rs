@@ -17,16 +17,21 @@ use crate::{DetectError, Result, View};
 /// A candidate box with an objectness score (higher first).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Proposal {
+    /// The box.
     pub bbox: BBox,
+    /// Objectness.
     pub score: f64,
 }
 
 /// Anything that proposes boxes for an image.
 pub trait ProposalSource {
+    /// The source's name.
     fn name(&self) -> &'static str;
+    /// Proposals for `view`, best first.
     fn propose(&mut self, view: &View<'_>) -> Result<Vec<Proposal>>;
 }
 
+/// Depth-contrast windows' parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DepthProposalParams {
     /// Window sizes (geometric mean of width and height), pixels.
@@ -94,12 +99,14 @@ impl ParamGuard for DepthProposalParams {
 /// Depth-contrast windows (see the module docs).
 #[derive(Clone, Debug)]
 pub struct DepthProposals {
+    /// The parameters.
     pub params: DepthProposalParams,
     sum: Vec<f64>,
     count: Vec<u32>,
 }
 
 impl DepthProposals {
+    /// Proposals with `params` (checked).
     pub fn new(params: DepthProposalParams) -> Result<Self> {
         params.check()?;
         Ok(Self {
@@ -232,7 +239,9 @@ impl ProposalSource for DepthProposals {
 /// folders alike.
 #[derive(Clone, Debug)]
 pub struct DepthOrGrid {
+    /// For views with depth.
     pub depth: DepthProposals,
+    /// For views without.
     pub grid: GridWindows,
 }
 
@@ -263,8 +272,11 @@ impl ProposalSource for DepthOrGrid {
 /// Plain multi-scale windows (for images without depth), all with score 0.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GridWindows {
+    /// Window sizes, pixels.
     pub scales_px: Vec<f64>,
+    /// Width / height ratios.
     pub aspects: Vec<f64>,
+    /// Step between windows, as a fraction of their size.
     pub stride: f64,
 }
 

@@ -9,9 +9,13 @@ use crate::label::Label;
 /// Areas and IoU use the continuous convention of COCO / pycocotools (`w = x1 - x0`, no `+1`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BBox {
+    /// Left edge, pixels.
     pub x0: f64,
+    /// Top edge, pixels.
     pub y0: f64,
+    /// Right edge, pixels.
     pub x1: f64,
+    /// Bottom edge, pixels.
     pub y1: f64,
 }
 
@@ -73,18 +77,22 @@ impl BBox {
         [self.x0, self.y0, self.width(), self.height()]
     }
 
+    /// `x1 - x0`.
     pub fn width(&self) -> f64 {
         self.x1 - self.x0
     }
 
+    /// `y1 - y0`.
     pub fn height(&self) -> f64 {
         self.y1 - self.y0
     }
 
+    /// Width times height.
     pub fn area(&self) -> f64 {
         self.width() * self.height()
     }
 
+    /// The centre `(x, y)`.
     pub fn centre(&self) -> (f64, f64) {
         ((self.x0 + self.x1) * 0.5, (self.y0 + self.y1) * 0.5)
     }
@@ -135,8 +143,11 @@ impl BBox {
 /// One detection: a box, its class and a score (higher = more confident).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Detection {
+    /// The box.
     pub bbox: BBox,
+    /// The class.
     pub label: Label,
+    /// The score.
     pub score: f64,
 }
 

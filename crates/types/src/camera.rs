@@ -7,12 +7,16 @@ use crate::error::{Result, TypesError};
 /// geometry uses.
 #[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct Point3 {
+    /// Metres, image right.
     pub x: f64,
+    /// Metres, image down.
     pub y: f64,
+    /// Metres, forward (depth).
     pub z: f64,
 }
 
 impl Point3 {
+    /// The point `(x, y, z)`.
     pub fn new(x: f64, y: f64, z: f64) -> Self {
         Self { x, y, z }
     }
@@ -23,10 +27,12 @@ impl Point3 {
             .sqrt()
     }
 
+    /// Dot product.
     pub fn dot(self, o: Point3) -> f64 {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
 
+    /// Cross product.
     pub fn cross(self, o: Point3) -> Point3 {
         Point3::new(
             self.y * o.z - self.z * o.y,
@@ -82,13 +88,17 @@ impl std::ops::Neg for Point3 {
 /// Pinhole intrinsics of an undistorted (rectified) image.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
     /// Focal lengths in pixels.
     pub fx: f64,
+    /// Vertical focal length, pixels.
     pub fy: f64,
     /// Principal point in pixels.
     pub cx: f64,
+    /// Principal point row, pixels.
     pub cy: f64,
 }
 

@@ -10,8 +10,11 @@ pub struct Frame {
     pub id: u64,
     /// Capture time in seconds (session-relative or epoch; monotonic within a session).
     pub timestamp_s: f64,
+    /// The colour image.
     pub rgb: Rgb8Image,
+    /// The depth image, aligned with the colour image.
     pub depth: DepthImage,
+    /// The camera.
     pub intrinsics: Intrinsics,
 }
 

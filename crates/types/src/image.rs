@@ -43,10 +43,12 @@ impl Rgb8Image {
         })
     }
 
+    /// Width, pixels.
     pub fn width(&self) -> u32 {
         self.width
     }
 
+    /// Height, pixels.
     pub fn height(&self) -> u32 {
         self.height
     }
@@ -56,10 +58,12 @@ impl Rgb8Image {
         &self.data
     }
 
+    /// The interleaved bytes, to write.
     pub fn as_raw_mut(&mut self) -> &mut [u8] {
         &mut self.data
     }
 
+    /// The interleaved bytes, owned.
     pub fn into_raw(self) -> Vec<u8> {
         self.data
     }
@@ -171,14 +175,17 @@ impl DepthImage {
             .collect()
     }
 
+    /// Width, pixels.
     pub fn width(&self) -> u32 {
         self.width
     }
 
+    /// Height, pixels.
     pub fn height(&self) -> u32 {
         self.height
     }
 
+    /// Depths in metres, row-major (0 = invalid).
     pub fn as_metres(&self) -> &[f32] {
         &self.depth_m
     }

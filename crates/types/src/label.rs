@@ -11,6 +11,7 @@ use crate::error::{Result, TypesError};
 pub struct Label(String);
 
 impl Label {
+    /// A label: 1-64 letters, digits, '_', '-' or single inner spaces.
     pub fn new(name: &str) -> Result<Self> {
         let ok_chars = name
             .chars()
@@ -22,6 +23,7 @@ impl Label {
         Ok(Self(name.to_string()))
     }
 
+    /// The label's text.
     pub fn as_str(&self) -> &str {
         &self.0
     }

@@ -3,6 +3,8 @@
 //! Nothing here depends on an image library, and the only I/O is [`fs::write_atomic`], the
 //! project's one durable file replacement: readers and writers live in `socialteach-formats`. Units are in the names: `_px` pixels, `_m` metres, `_s` seconds.
 
+#![warn(missing_docs)]
+
 mod bbox;
 mod camera;
 mod error;

@@ -50,10 +50,12 @@ impl Mask {
         })
     }
 
+    /// Width, pixels.
     pub fn width(&self) -> u32 {
         self.width
     }
 
+    /// Height, pixels.
     pub fn height(&self) -> u32 {
         self.height
     }
@@ -63,6 +65,7 @@ impl Mask {
         &self.bits
     }
 
+    /// Whether pixel `(x, y)` is set (false outside the mask).
     pub fn get(&self, x: u32, y: u32) -> bool {
         x < self.width && y < self.height && self.bits[self.index(x, y)] != 0
     }

@@ -18,6 +18,7 @@ pub struct ParamError {
 }
 
 impl ParamError {
+    /// A parameter `name` whose `value` is not what it `needs`.
     pub fn new(name: impl Into<String>, value: impl Display, needs: impl Into<String>) -> Self {
         Self {
             name: name.into(),

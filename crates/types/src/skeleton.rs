@@ -66,21 +66,37 @@ pub const BODY_25_LIMBS: [(usize, usize); 18] = [
     (16, 18),
 ];
 
+/// BODY_25 indices used across the project.
 pub mod body {
+    /// Nose.
     pub const NOSE: usize = 0;
+    /// Neck.
     pub const NECK: usize = 1;
+    /// Right shoulder.
     pub const R_SHOULDER: usize = 2;
+    /// Right elbow.
     pub const R_ELBOW: usize = 3;
+    /// Right wrist.
     pub const R_WRIST: usize = 4;
+    /// Left shoulder.
     pub const L_SHOULDER: usize = 5;
+    /// Left elbow.
     pub const L_ELBOW: usize = 6;
+    /// Left wrist.
     pub const L_WRIST: usize = 7;
+    /// Mid hip.
     pub const MID_HIP: usize = 8;
+    /// Right hip.
     pub const R_HIP: usize = 9;
+    /// Left hip.
     pub const L_HIP: usize = 12;
+    /// Right eye.
     pub const R_EYE: usize = 15;
+    /// Left eye.
     pub const L_EYE: usize = 16;
+    /// Right ear.
     pub const R_EAR: usize = 17;
+    /// Left ear.
     pub const L_EAR: usize = 18;
 }
 
@@ -90,15 +106,20 @@ pub mod face {
     pub const R_EYE_CONTOUR: std::ops::RangeInclusive<usize> = 36..=41;
     /// First and last index of the left eye contour (iBUG 42..=47).
     pub const L_EYE_CONTOUR: std::ops::RangeInclusive<usize> = 42..=47;
+    /// Right pupil.
     pub const R_PUPIL: usize = 68;
+    /// Left pupil.
     pub const L_PUPIL: usize = 69;
 }
 
 /// One keypoint: pixel coordinates and OpenPose confidence (`0` = not detected).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Keypoint {
+    /// Column, pixels.
     pub x: f32,
+    /// Row, pixels.
     pub y: f32,
+    /// Confidence (0: not detected).
     pub c: f32,
 }
 
@@ -110,6 +131,7 @@ impl Keypoint {
         c: 0.0,
     };
 
+    /// A keypoint at `(x, y)` with confidence `c`.
     pub const fn new(x: f32, y: f32, c: f32) -> Self {
         Self { x, y, c }
     }
@@ -124,7 +146,9 @@ impl Keypoint {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Hand {
+    /// The left hand.
     Left,
+    /// The right hand.
     Right,
 }
 
@@ -160,9 +184,13 @@ impl std::str::FromStr for Hand {
 /// One person's keypoints.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skeleton {
+    /// The 25 body keypoints.
     pub body: [Keypoint; BODY_25],
+    /// The 70 face keypoints, when the face was detected.
     pub face: Option<Box<[Keypoint; FACE_70]>>,
+    /// The 21 left-hand keypoints, when detected.
     pub hand_left: Option<Box<[Keypoint; HAND_21]>>,
+    /// The 21 right-hand keypoints, when detected.
     pub hand_right: Option<Box<[Keypoint; HAND_21]>>,
 }
 

@@ -11,16 +11,27 @@
 use crate::bottle::{Value, MAX_DEPTH};
 use std::io::Read;
 
+/// Bottle tag: 8-bit integer.
 pub const TAG_INT8: i32 = 32;
+/// Bottle tag: 16-bit integer.
 pub const TAG_INT16: i32 = 64;
+/// Bottle tag: 32-bit integer.
 pub const TAG_INT32: i32 = 1;
+/// Bottle tag: 64-bit integer.
 pub const TAG_INT64: i32 = 17;
+/// Bottle tag: vocab.
 pub const TAG_VOCAB32: i32 = 9;
+/// Bottle tag: 32-bit float.
 pub const TAG_FLOAT32: i32 = 128;
+/// Bottle tag: 64-bit float.
 pub const TAG_FLOAT64: i32 = 10;
+/// Bottle tag: string.
 pub const TAG_STRING: i32 = 4;
+/// Bottle tag: blob.
 pub const TAG_BLOB: i32 = 12;
+/// Bottle tag: list (ORed with the element tag for homogeneous lists).
 pub const TAG_LIST: i32 = 256;
+/// Bottle tag: dictionary.
 pub const TAG_DICT: i32 = 512;
 const UNIT_MASK: i32 = !(TAG_LIST | TAG_DICT);
 
@@ -30,6 +41,7 @@ const UNIT_MASK: i32 = !(TAG_LIST | TAG_DICT);
 pub struct DecodeError {
     /// Offset of the first byte that could not be read (from the start of the Bottle).
     pub offset: usize,
+    /// What is wrong.
     pub message: String,
 }
 

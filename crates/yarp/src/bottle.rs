@@ -10,14 +10,18 @@ pub enum Value {
     Int(i64),
     /// float32 or float64.
     Float(f64),
+    /// A string.
     Str(String),
     /// A vocab: up to 4 ASCII characters packed in an i32 (`[ok]`, `[rgb]`).
     Vocab(String),
+    /// Raw bytes.
     Blob(Vec<u8>),
+    /// A nested list.
     List(Vec<Value>),
 }
 
 impl Value {
+    /// The list, if this is one.
     pub fn as_list(&self) -> Option<&[Value]> {
         match self {
             Value::List(v) => Some(v),
@@ -25,6 +29,7 @@ impl Value {
         }
     }
 
+    /// The string, if this is one.
     pub fn as_str(&self) -> Option<&str> {
         match self {
             Value::Str(s) => Some(s),
@@ -58,8 +63,11 @@ impl Value {
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
 #[error("line {line}, column {column}: {message}")]
 pub struct BottleError {
+    /// Line of the problem (from 1).
     pub line: usize,
+    /// Column of the problem (from 1).
     pub column: usize,
+    /// What is wrong.
     pub message: String,
 }
 

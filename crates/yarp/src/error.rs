@@ -6,7 +6,9 @@ pub enum Error {
     /// A socket call failed while doing `what`.
     #[error("{what}: {source}")]
     Io {
+        /// What was being done.
         what: String,
+        /// The socket error.
         #[source]
         source: std::io::Error,
     },
@@ -22,10 +24,13 @@ pub enum Error {
     /// Nothing arrived in time.
     #[error("timed out {0}")]
     Timeout(String),
+    /// A binary Bottle that cannot be read.
     #[error(transparent)]
     Decode(#[from] crate::binary::DecodeError),
+    /// An image that cannot be read.
     #[error(transparent)]
     Image(#[from] crate::image::ImageError),
+    /// A text Bottle that cannot be read.
     #[error("text bottle: {0}")]
     Text(#[from] crate::bottle::BottleError),
     /// The port was closed.

@@ -30,6 +30,7 @@ pub enum PixelType {
 }
 
 impl PixelType {
+    /// The vocab YARP sends for this pixel type.
     pub fn vocab(self) -> &'static str {
         match self {
             PixelType::Mono => "mono",
@@ -41,6 +42,7 @@ impl PixelType {
         }
     }
 
+    /// Bytes per pixel.
     pub fn bytes_per_pixel(self) -> usize {
         match self {
             PixelType::Mono => 1,
@@ -50,6 +52,7 @@ impl PixelType {
         }
     }
 
+    /// The pixel type of a vocab (`None`: not one we read).
     pub fn from_vocab(v: &str) -> Option<PixelType> {
         Some(match v {
             "mono" => PixelType::Mono,
@@ -66,9 +69,13 @@ impl PixelType {
 /// An image with rows packed tightly (no padding), top row first.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Width, pixels.
     pub width: usize,
+    /// Height, pixels.
     pub height: usize,
+    /// Pixel type.
     pub pixel: PixelType,
+    /// The pixels, rows packed.
     pub data: Vec<u8>,
 }
 
@@ -141,6 +148,7 @@ impl Image {
         row_stride(self.width * self.pixel.bytes_per_pixel(), quantum) * self.height
     }
 
+    /// Appends the image as YARP sends it (header and pixels) to `out`.
     pub fn encode_into(&self, out: &mut Vec<u8>) {
         // The length was checked when the image was made.
         let _ = encode_pixels(self.width, self.height, self.pixel, &self.data, out);

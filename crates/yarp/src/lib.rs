@@ -11,6 +11,8 @@
 //!
 //! The protocol, with bytes captured from real YARP 3.5.0, is in `shared/yarp/PROTOCOL.md`.
 
+#![warn(missing_docs)]
+
 pub mod binary;
 mod bottle;
 mod error;

@@ -15,13 +15,18 @@ pub const NAME_TIMEOUT: Duration = Duration::from_secs(2);
 /// Where a port listens.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Contact {
+    /// The port's name.
     pub name: String,
+    /// Its host (an IP address).
     pub host: String,
+    /// Its TCP port.
     pub port: u16,
+    /// The carrier it accepts (`tcp`).
     pub carrier: String,
 }
 
 impl Contact {
+    /// The socket address of the host and port.
     pub fn addr(&self) -> Result<SocketAddr> {
         (self.host.as_str(), self.port)
             .to_socket_addrs()
@@ -34,6 +39,7 @@ impl Contact {
 /// A name server at a known address.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct NameServer {
+    /// Its socket address.
     pub addr: SocketAddr,
 }
 
@@ -49,6 +55,7 @@ pub fn conf_path() -> Option<PathBuf> {
 }
 
 impl NameServer {
+    /// The name server at `addr`.
     pub fn at(addr: SocketAddr) -> NameServer {
         NameServer { addr }
     }
@@ -63,6 +70,7 @@ impl NameServer {
         NameServer::from_conf_file(&path)
     }
 
+    /// The name server named by the conf file at `path`.
     pub fn from_conf_file(path: &Path) -> Result<NameServer> {
         let text = std::fs::read_to_string(path).map_err(|e| {
             Error::NameServer(format!(
@@ -147,6 +155,7 @@ impl NameServer {
         Ok(c)
     }
 
+    /// Removes the registration of `name`.
     pub fn unregister(&self, name: &str) -> Result<()> {
         check_name(name)?;
         self.command(&format!("unregister {name}")).map(|_| ())

@@ -41,6 +41,7 @@ pub const ACK_TIMEOUT: Duration = Duration::from_secs(5);
 pub struct Request<'a> {
     /// The sender's name (`/port`, or `anon_rpc`, `admin` for tools).
     pub from: &'a str,
+    /// The request.
     pub values: &'a [Value],
 }
 
@@ -126,6 +127,7 @@ pub struct Received {
     pub from: String,
     /// The envelope (`D <env>`), e.g. a Stamp `seq time`.
     pub envelope: Option<String>,
+    /// The payload.
     pub body: Body,
 }
 
@@ -135,13 +137,17 @@ pub enum Body {
     /// The message as it arrived and where the payload starts in it (after the port command;
     /// kept this way so that a frame is never copied on arrival).
     Binary {
+        /// The whole message.
         message: Vec<u8>,
+        /// Where the payload starts.
         start: usize,
     },
+    /// A Bottle read from a text carrier.
     Text(Vec<Value>),
 }
 
 impl Received {
+    /// The payload as a Bottle.
     pub fn bottle(&self) -> Result<Vec<Value>> {
         match &self.body {
             Body::Binary { message, start } => Ok(binary::decode(&message[*start..])?),
@@ -149,6 +155,7 @@ impl Received {
         }
     }
 
+    /// The payload as an image.
     pub fn image(&self) -> Result<Image> {
         match &self.body {
             Body::Binary { message, start } => Ok(Image::decode(&message[*start..])?),
@@ -159,6 +166,7 @@ impl Received {
         }
     }
 
+    /// The envelope as a Stamp, if it is one.
     pub fn stamp(&self) -> Option<Stamp> {
         self.envelope.as_deref().and_then(Stamp::parse)
     }
@@ -167,11 +175,14 @@ impl Received {
 /// YARP's `Stamp` envelope: a sequence number and a time in seconds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stamp {
+    /// Sequence number.
     pub seq: i64,
+    /// Time, seconds.
     pub time: f64,
 }
 
 impl Stamp {
+    /// A Stamp from its envelope text (`seq time`).
     pub fn parse(text: &str) -> Option<Stamp> {
         let v = bottle::parse_text(text).ok()?;
         match v.as_slice() {
@@ -183,6 +194,7 @@ impl Stamp {
         }
     }
 
+    /// The envelope text.
     pub fn text(&self) -> String {
         bottle::to_text(&[Value::Int(self.seq), Value::Float(self.time)])
     }
@@ -324,6 +336,7 @@ impl Port {
         })
     }
 
+    /// The port's name.
     pub fn name(&self) -> &str {
         &self.inner.name
     }
@@ -496,6 +509,7 @@ impl Port {
         false
     }
 
+    /// Messages counted so far.
     pub fn stats(&self) -> Stats {
         let i = &self.inner;
         Stats {
@@ -1262,6 +1276,7 @@ impl RpcClient {
         })
     }
 
+    /// Sends `values` and waits for the reply (reconnecting once if the server went away).
     pub fn call(&mut self, values: &[Value]) -> Result<Vec<Value>> {
         match self.try_call(values) {
             Ok(v) => Ok(v),

@@ -36,7 +36,10 @@ pub fn tcp_header() -> [u8; 8] {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Carrier {
     /// tcp (or fast_tcp when `acks` is false).
-    Tcp { acks: bool },
+    Tcp {
+        /// Whether every message is acknowledged.
+        acks: bool,
+    },
     /// `CONNECT `: text, no acks.
     Text,
     /// `CONNACK `: text with `<ACK>` after every message.
@@ -45,6 +48,7 @@ pub enum Carrier {
     NameServer,
 }
 
+/// The carrier of a connection from its first 8 bytes.
 pub fn identify(header: &[u8; 8]) -> Result<Carrier> {
     match header {
         b"CONNECT " => return Ok(Carrier::Text),
@@ -77,6 +81,7 @@ pub fn write_name<W: Write>(w: &mut W, name: &str) -> Result<()> {
         .map_err(Error::io("sending the sender name"))
 }
 
+/// Reads the sender's name (length-prefixed).
 pub fn read_name<R: Read>(r: &mut R) -> Result<String> {
     let n = read_i32(r, "the sender name length")?;
     if n < 0 || n as usize > MAX_NAME {
@@ -93,6 +98,7 @@ pub fn read_name<R: Read>(r: &mut R) -> Result<String> {
     String::from_utf8(b).map_err(|_| Error::Protocol("sender name is not UTF-8".into()))
 }
 
+/// Reads a little-endian i32 (`what` names it in errors).
 pub fn read_i32<R: Read>(r: &mut R, what: &str) -> Result<i32> {
     let mut b = [0u8; 4];
     r.read_exact(&mut b)
@@ -100,6 +106,7 @@ pub fn read_i32<R: Read>(r: &mut R, what: &str) -> Result<i32> {
     Ok(i32::from_le_bytes(b))
 }
 
+/// Reads 8 bytes (`what` names them in errors).
 pub fn read8<R: Read>(r: &mut R, what: &str) -> Result<[u8; 8]> {
     let mut b = [0u8; 8];
     r.read_exact(&mut b)
@@ -112,7 +119,9 @@ pub fn read8<R: Read>(r: &mut R, what: &str) -> Result<[u8; 8]> {
 pub enum Command {
     /// User data; `reply` for `d` (the sender waits for a reply), `envelope` from `D <env>`.
     Data {
+        /// Whether the sender waits for a reply.
         reply: bool,
+        /// The envelope text, if any.
         envelope: Option<String>,
     },
     /// An admin Bottle follows; a reply is expected.
@@ -289,6 +298,7 @@ pub fn read_message<R: Read>(r: &mut R) -> Result<Option<Vec<u8>>> {
     Ok(Some(body))
 }
 
+/// Writes an empty acknowledgement.
 pub fn write_ack<W: Write>(w: &mut W) -> Result<()> {
     w.write_all(&yarp_number(0))
         .and_then(|_| w.flush())
