@@ -133,9 +133,13 @@ pub fn leave_groups_out(
 /// Accuracy, precision, recall and F1 of the positive class.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BinaryMetrics {
+    /// Share of right decisions.
     pub accuracy: f64,
+    /// Share of positive decisions that are right.
     pub precision: f64,
+    /// Share of positives found.
     pub recall: f64,
+    /// Harmonic mean of precision and recall.
     pub f1: f64,
 }
 
@@ -166,11 +170,14 @@ impl BinaryMetrics {
 /// Mean and population standard deviation (numpy's default, as scikit-learn's `cv_results_`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MeanStd {
+    /// Mean.
     pub mean: f64,
+    /// Population standard deviation.
     pub std: f64,
 }
 
 impl MeanStd {
+    /// Of `values`.
     pub fn of(values: &[f64]) -> Self {
         let n = values.len().max(1) as f64;
         let mean = values.iter().sum::<f64>() / n;
@@ -185,13 +192,18 @@ impl MeanStd {
 /// Mean and std of each metric over folds or trials.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MetricsSummary {
+    /// Accuracy.
     pub accuracy: MeanStd,
+    /// Precision.
     pub precision: MeanStd,
+    /// Recall.
     pub recall: MeanStd,
+    /// F1.
     pub f1: MeanStd,
 }
 
 impl MetricsSummary {
+    /// Over `per_split`.
     pub fn of(per_split: &[BinaryMetrics]) -> Self {
         let pick = |f: fn(&BinaryMetrics) -> f64| {
             MeanStd::of(&per_split.iter().map(f).collect::<Vec<_>>())

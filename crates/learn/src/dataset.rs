@@ -17,6 +17,7 @@ pub enum LabelCoding {
 }
 
 impl LabelCoding {
+    /// How `positive` is written in this coding.
     pub fn write(&self, positive: bool) -> &'static str {
         match (self, positive) {
             (_, true) => "1",
@@ -29,9 +30,13 @@ impl LabelCoding {
 /// A feature table, with labels when the file has them.
 #[derive(Clone, Debug)]
 pub struct Table {
+    /// Features, one row per sample.
     pub x: Mat<f64>,
+    /// Labels, when the file has a label column.
     pub y: Option<Vec<bool>>,
+    /// How the labels were written.
     pub coding: Option<LabelCoding>,
+    /// Column names, when the file has a header.
     pub header: Option<Vec<String>>,
 }
 

@@ -32,33 +32,49 @@ use socialteach_types::params::{positive, ParamError, ParamGuard};
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Centres {
     /// `m` distinct training samples drawn uniformly with a seeded generator.
-    Uniform { m: usize, seed: u64 },
+    Uniform {
+        /// How many.
+        m: usize,
+        /// Seed of the draw.
+        seed: u64,
+    },
     /// These training-set indices.
-    Given { indices: Vec<usize> },
+    Given {
+        /// The indices.
+        indices: Vec<usize>,
+    },
 }
 
 /// Working precision.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Precision {
+    /// Single precision.
     F32,
+    /// Double precision.
     F64,
 }
 
+/// FALKON's hyperparameters. Validate with [`ParamGuard::check`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FalkonParams {
     /// Gaussian kernel length-scale: `exp(-|x - y|^2 / (2 sigma^2))`.
     pub sigma: f64,
+    /// Regulariser.
     pub lambda: f64,
+    /// The Nystrom centres.
     pub centres: Centres,
+    /// Conjugate-gradient iterations at most.
     pub maxiter: usize,
     /// CG stops when every column's residual norm is below this.
     pub tol: f64,
     /// Jitter added to `K_MM` is `jitter * M`; `None` = 1e-13 (f64) or 1e-5 (f32).
     pub jitter: Option<f64>,
+    /// Working precision.
     pub precision: Precision,
     /// Keep `K_nM` in memory up to this size.
     pub knm_cache_mb: f64,
+    /// Threads.
     pub threads: usize,
 }
 
@@ -78,6 +94,7 @@ impl Default for FalkonParams {
     }
 }
 
+/// Checked [`FalkonParams`], ready to fit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ValidFalkonParams(FalkonParams);
 
@@ -116,18 +133,24 @@ impl ParamGuard for FalkonParams {
 /// A trained FALKON model: `f(x) = K(x, centres) alpha` (one column of `alpha` per output).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FalkonModel {
+    /// The kernel.
     pub kernel: Kernel,
+    /// The working precision it was trained in.
     pub precision: Precision,
+    /// The centres, one per row.
     #[serde(with = "crate::model_file::mat_serde")]
     pub centres: Mat<f64>,
+    /// The coefficients, one column per output.
     #[serde(with = "crate::model_file::mat_serde")]
     pub alpha: Mat<f64>,
     /// Indices of the centres in the training set.
     pub centre_indices: Vec<usize>,
+    /// Conjugate-gradient iterations run.
     pub iterations: usize,
 }
 
 impl ValidFalkonParams {
+    /// The parameters.
     pub fn params(&self) -> &FalkonParams {
         &self.0
     }
@@ -992,7 +1015,9 @@ fn conjugate_gradient<T: Scalar>(
 /// with those centres.
 #[derive(Clone, Debug)]
 pub struct FixedCentres<T: Scalar> {
+    /// The kernel.
     pub kernel: Kernel,
+    /// The centres, one per row.
     pub centres: Mat<T>,
     pre: Preconditioner<T>,
     par: Par,

@@ -17,11 +17,15 @@ use socialteach_types::params::ParamError;
 /// Grid search over `C` x `gamma` for the RBF C-SVC, scored by accuracy on each fold.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GridSearch {
+    /// C values.
     pub cs: Vec<f64>,
+    /// Gamma values.
     pub gammas: Vec<f64>,
     /// Test fold of every sample (from [`crate::cv::stratified_kfold`] or your own grouping).
     pub test_fold: Vec<usize>,
+    /// The SVM's stopping tolerance.
     pub tol: f64,
+    /// The SVM's class weights.
     pub class_weight: ClassWeight,
     /// Worker threads (1 = sequential).
     pub threads: usize,
@@ -30,21 +34,29 @@ pub struct GridSearch {
 /// One grid point's scores.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GridPoint {
+    /// C.
     pub c: f64,
+    /// Gamma.
     pub gamma: f64,
+    /// Accuracy on each test fold.
     pub fold_accuracy: Vec<f64>,
+    /// Their mean.
     pub mean_accuracy: f64,
+    /// Their population standard deviation.
     pub std_accuracy: f64,
 }
 
+/// Every grid point's scores and the best one.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GridReport {
     /// In scikit-learn's `ParameterGrid` order: `C` outer, `gamma` inner.
     pub points: Vec<GridPoint>,
+    /// The best point (highest mean accuracy, first on ties, as scikit-learn).
     pub best_index: usize,
 }
 
 impl GridReport {
+    /// The best point.
     pub fn best(&self) -> &GridPoint {
         &self.points[self.best_index]
     }

@@ -14,13 +14,17 @@ use serde::{Deserialize, Serialize};
 use crate::error::Result;
 use crate::Scalar;
 
+/// A kernel function.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Kernel {
     /// `k(x, y) = x . y`
     Linear,
     /// `k(x, y) = exp(-gamma |x - y|^2)`
-    Rbf { gamma: f64 },
+    Rbf {
+        /// The width `gamma`.
+        gamma: f64,
+    },
 }
 
 impl Kernel {

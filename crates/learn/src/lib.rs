@@ -6,6 +6,8 @@
 //! Conventions: samples are the rows of a [`faer::MatRef`]; binary labels are `bool`
 //! (`true` = positive class); decision values are positive for the positive class.
 
+#![warn(missing_docs)]
+
 mod buffer;
 pub mod cv;
 pub mod dataset;
@@ -36,7 +38,9 @@ pub trait Scalar:
     + bytemuck::Pod
     + 'static
 {
+    /// The value from an f64 (rounded for f32).
     fn from_f64(v: f64) -> Self;
+    /// The value as an f64.
     fn to_f64(self) -> f64;
 }
 
@@ -60,7 +64,9 @@ impl Scalar for f32 {
 
 /// A binary classifier that can be trained.
 pub trait Fit {
+    /// What training gives.
     type Model;
+    /// Trains on rows `x` with labels `y`.
     fn fit(&self, x: MatRef<'_, f64>, y: &[bool]) -> Result<Self::Model>;
 }
 

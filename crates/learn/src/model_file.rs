@@ -13,15 +13,20 @@ use crate::falkon::FalkonModel;
 use crate::rls::BoxRegressor;
 use crate::svm::SvmModel;
 
+/// The `format` field of a model file.
 pub const FORMAT_NAME: &str = "socialteach-model";
+/// The version this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
 
 /// Any model the learning core trains.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum AnyModel {
+    /// A C-SVC.
     Svm(SvmModel),
+    /// A FALKON model.
     Falkon(FalkonModel),
+    /// An RLS box regressor.
     BoxRegressor(BoxRegressor),
 }
 
@@ -29,9 +34,12 @@ pub enum AnyModel {
 /// record of how it was trained (parameters, grid-search scores, timings).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelFile {
+    /// The model.
     pub model: AnyModel,
+    /// How its training labels were written (CSV training).
     #[serde(default)]
     pub label_coding: Option<LabelCoding>,
+    /// How it was trained.
     #[serde(default)]
     pub training: Option<serde_json::Value>,
 }
@@ -124,6 +132,7 @@ pub mod mat_serde {
         data: Vec<T>,
     }
 
+    /// Writes a matrix as `{rows, cols, data}` (row-major).
     pub fn serialize<T: Copy + Serialize, S: Serializer>(
         m: &Mat<T>,
         s: S,
@@ -142,6 +151,7 @@ pub mod mat_serde {
         .serialize(s)
     }
 
+    /// Reads a matrix written by [`serialize`], checking its size.
     pub fn deserialize<'de, T: Copy + Deserialize<'de>, D: Deserializer<'de>>(
         d: D,
     ) -> Result<Mat<T>, D::Error> {

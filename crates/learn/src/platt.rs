@@ -5,9 +5,12 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Platt's sigmoid: `P(positive | f) = 1 / (1 + exp(a f + b))`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Platt {
+    /// Slope.
     pub a: f64,
+    /// Offset.
     pub b: f64,
 }
 

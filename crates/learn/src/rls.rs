@@ -16,12 +16,15 @@ use socialteach_types::params::ParamError;
 /// Added to the target-covariance eigenvalues before whitening.
 pub const WHITENING_EPS: f64 = 0.001;
 
+/// Box refinement by regularised least squares on whitened targets (R-CNN's).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BoxRegressor {
+    /// Regulariser.
     pub lambda: f64,
     /// `(d + 1) x t`, last row the bias.
     #[serde(with = "crate::model_file::mat_serde")]
     pub weights: Mat<f64>,
+    /// Mean of the targets.
     pub mu: Vec<f64>,
     /// Un-whitening matrix `V diag(sqrt(D + eps)) V'`.
     #[serde(with = "crate::model_file::mat_serde")]
@@ -121,6 +124,7 @@ impl BoxRegressor {
         })
     }
 
+    /// Feature length.
     pub fn n_features(&self) -> usize {
         self.weights.nrows() - 1
     }

@@ -31,7 +31,12 @@ pub enum ClassWeight {
     /// scikit-learn's `"balanced"`: `w(c) = n / (2 n_c)`.
     Balanced,
     /// Explicit weights.
-    Manual { positive: f64, negative: f64 },
+    Manual {
+        /// Weight of the positive class.
+        positive: f64,
+        /// Weight of the negative class.
+        negative: f64,
+    },
 }
 
 impl ClassWeight {
@@ -58,11 +63,15 @@ impl ClassWeight {
 /// Hyperparameters of a C-SVC. Validate with [`SvmParams::check`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SvmParams {
+    /// Penalty.
     pub c: f64,
+    /// Kernel.
     pub kernel: Kernel,
     /// Stopping tolerance on the maximal KKT violation (libsvm `eps`, scikit-learn `tol`).
     pub tol: f64,
+    /// libsvm's shrinking heuristic.
     pub shrinking: bool,
+    /// Class weights.
     pub class_weight: ClassWeight,
     /// Kernel column cache in MiB, used when the full kernel matrix would not fit.
     pub cache_mb: f64,
@@ -122,6 +131,7 @@ impl ParamGuard for SvmParams {
 }
 
 impl ValidSvmParams {
+    /// The parameters.
     pub fn params(&self) -> &SvmParams {
         &self.0
     }
@@ -130,22 +140,27 @@ impl ValidSvmParams {
 /// A trained C-SVC: `f(x) = sum_i dual_coef_i k(sv_i, x) - rho`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SvmModel {
+    /// Kernel.
     pub kernel: Kernel,
     /// Support vectors, one per row.
     #[serde(with = "crate::model_file::mat_serde")]
     pub support_vectors: Mat<f64>,
     /// `alpha_i * y_i` per support vector.
     pub dual_coef: Vec<f64>,
+    /// Offset.
     pub rho: f64,
     /// Indices of the support vectors in the training set.
     pub support: Vec<usize>,
+    /// Platt scaling of the decisions, when trained with probabilities.
     pub platt: Option<Platt>,
     /// Solver report.
     pub iterations: usize,
+    /// Whether the solver met its tolerance.
     pub converged: bool,
 }
 
 impl SvmModel {
+    /// Feature length.
     pub fn n_features(&self) -> usize {
         self.support_vectors.ncols()
     }

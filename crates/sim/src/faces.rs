@@ -11,6 +11,7 @@
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
+/// Length of the simulator's face embeddings.
 pub const DIM: usize = 128;
 
 fn unit(v: &mut [f64]) {

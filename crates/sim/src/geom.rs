@@ -3,6 +3,7 @@
 /// The simulator's vectors are the project's camera-frame points.
 pub use socialteach_types::Point3 as V3;
 
+/// The vector `(x, y, z)`, in constant contexts.
 pub const fn v3(x: f64, y: f64, z: f64) -> V3 {
     V3 { x, y, z }
 }
@@ -10,10 +11,12 @@ pub const fn v3(x: f64, y: f64, z: f64) -> V3 {
 /// A rotation as its three column vectors (the rotated x, y, z axes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rot {
+    /// The rotated x, y and z axes.
     pub cols: [V3; 3],
 }
 
 impl Rot {
+    /// No rotation.
     pub const IDENTITY: Rot = Rot {
         cols: [v3(1.0, 0.0, 0.0), v3(0.0, 1.0, 0.0), v3(0.0, 0.0, 1.0)],
     };
@@ -48,6 +51,7 @@ impl Rot {
         Rot::yaw_pitch(yaw, pitch).then(&rz)
     }
 
+    /// The rotated vector.
     pub fn apply(&self, v: V3) -> V3 {
         self.cols[0] * v.x + self.cols[1] * v.y + self.cols[2] * v.z
     }

@@ -8,6 +8,8 @@
 //! embeddings drawn from a per-identity model calibrated to a 128-D face embedding (see
 //! [`faces`]), because no real face network can run on rendered heads.
 
+#![warn(missing_docs)]
+
 pub mod faces;
 pub mod geom;
 pub mod objects;
@@ -23,14 +25,19 @@ pub use scene::{
 /// Errors of the simulator.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// A scenario name that is not one of the five.
     #[error("unknown scenario {0:?}; use constrained, from-afar, with-distractors, test or test-shifted")]
     Scenario(String),
+    /// An object name that is not one of the nine.
     #[error("unknown object {0:?}; use one of the nine YCB names (e.g. 025_mug) or all")]
     Object(String),
+    /// A configuration that cannot be simulated.
     #[error("{0}")]
     Config(String),
+    /// The session could not be written.
     #[error(transparent)]
     Write(#[from] socialteach_formats::FormatError),
 }
 
+/// The crate's result.
 pub type Result<T> = std::result::Result<T, SimError>;

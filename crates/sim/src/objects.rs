@@ -7,17 +7,24 @@ use crate::render::{Material, Pattern, Primitive, Shape, SurfaceId};
 /// Size class used by the scenarios.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Size {
+    /// Small objects (mug, banana, ...).
     Small,
+    /// Medium objects.
     Medium,
+    /// Big objects (boxes, the bleach bottle).
     Big,
 }
 
+/// A YCB object the simulator can show.
 #[derive(Clone, Copy, Debug)]
 pub struct ObjectModel {
+    /// Its YCB name (`025_mug`).
     pub name: &'static str,
+    /// Its size class in Tables II-IV.
     pub size: Size,
 }
 
+/// The nine objects of the experiment.
 pub const OBJECTS: [ObjectModel; 9] = [
     ObjectModel {
         name: "025_mug",
@@ -57,6 +64,7 @@ pub const OBJECTS: [ObjectModel; 9] = [
     },
 ];
 
+/// The object of that name.
 pub fn by_name(name: &str) -> Option<ObjectModel> {
     OBJECTS.iter().copied().find(|o| o.name == name)
 }

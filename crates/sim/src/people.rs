@@ -12,13 +12,19 @@ use crate::render::{Buffers, Material, Pattern, Primitive, Shape, SurfaceId};
 /// Appearance and size of one person.
 #[derive(Clone, Debug)]
 pub struct Person {
+    /// Their name in the truth files.
     pub name: String,
+    /// The surface id of their body (masks, truth).
     pub surface: SurfaceId,
     /// Body scale (1 = 1.75 m).
     pub scale: f64,
+    /// Skin colour, linear RGB.
     pub skin: [f32; 3],
+    /// Hair colour.
     pub hair: [f32; 3],
+    /// Shirt colour.
     pub shirt: [f32; 3],
+    /// Trousers colour.
     pub trousers: [f32; 3],
 }
 
@@ -35,6 +41,7 @@ pub struct Pose {
     pub gaze_dir: V3,
     /// Wrist targets; `None` = arm hanging.
     pub right_wrist: Option<V3>,
+    /// Left wrist target.
     pub left_wrist: Option<V3>,
     /// Leg swing phase for walking (0 = standing).
     pub stride: f64,
@@ -43,13 +50,19 @@ pub struct Pose {
 /// 3-D joints of a posed person.
 #[derive(Clone, Debug)]
 pub struct Joints {
+    /// BODY_25 joints.
     pub body: [V3; BODY_25],
+    /// Face-70 points.
     pub face: [V3; FACE_70],
     /// Outward normal of each face point (for visibility).
     pub face_normal: [V3; FACE_70],
+    /// Centre of the head.
     pub head_centre: V3,
+    /// Orientation of the head.
     pub head_rot: Rot,
+    /// Centre of the right hand.
     pub right_hand: V3,
+    /// Centre of the left hand.
     pub left_hand: V3,
 }
 
@@ -123,6 +136,7 @@ fn arm(shoulder: V3, target: V3, l1: f64, l2: f64, outward: V3) -> (V3, V3) {
 }
 
 impl Person {
+    /// The 3-D joints of this person in `pose`, standing on the floor at `floor_y`.
     pub fn joints(&self, pose: &Pose, floor_y: f64) -> Joints {
         let s = self.scale;
         let fwd = v3(pose.facing.x, 0.0, pose.facing.z).normalized();

@@ -9,60 +9,86 @@ use crate::geom::{v3, Rot, V3};
 
 /// What a pixel's surface belongs to (for masks and ground truth).
 pub type SurfaceId = u16;
+/// The surface id of the wall and floor.
 pub const ID_BACKGROUND: SurfaceId = 0;
 
 /// Surface appearance.
 #[derive(Clone, Copy, Debug)]
 pub struct Material {
+    /// Base colour, linear RGB.
     pub colour: [f32; 3],
+    /// Its pattern.
     pub pattern: Pattern,
+    /// What it belongs to.
     pub id: SurfaceId,
 }
 
+/// How a surface's colour varies.
 #[derive(Clone, Copy, Debug)]
 pub enum Pattern {
+    /// One colour.
     Plain,
     /// Stripes along a local axis with a second colour and a period in metres.
     Stripes {
+        /// The second colour.
         other: [f32; 3],
+        /// Stripe width, metres.
         period: f64,
     },
     /// A checkerboard in local coordinates.
     Checker {
+        /// The second colour.
         other: [f32; 3],
+        /// Square side, metres.
         period: f64,
     },
 }
 
+/// A primitive's geometry, metres.
 #[derive(Clone, Copy, Debug)]
 pub enum Shape {
+    /// A sphere.
     Sphere {
+        /// Centre.
         c: V3,
+        /// Radius.
         r: f64,
     },
     /// Segment `a`-`b` with radius `r` and hemispherical ends.
     Capsule {
+        /// One end.
         a: V3,
+        /// The other end.
         b: V3,
+        /// Radius.
         r: f64,
     },
     /// Flat-ended cylinder from `a` to `b`.
     Cylinder {
+        /// One end.
         a: V3,
+        /// The other end.
         b: V3,
+        /// Radius.
         r: f64,
     },
     /// Oriented box: centre, rotation, half-extents along its local axes.
     Box {
+        /// Centre.
         c: V3,
+        /// Orientation.
         rot: Rot,
+        /// Half-extents.
         half: V3,
     },
 }
 
+/// A shape with a material.
 #[derive(Clone, Copy, Debug)]
 pub struct Primitive {
+    /// Its geometry.
     pub shape: Shape,
+    /// Its appearance.
     pub material: Material,
 }
 
@@ -323,12 +349,15 @@ fn floor_i(x: f64) -> i64 {
 /// Render targets.
 #[derive(Debug)]
 pub struct Buffers {
+    /// Width, pixels.
     pub width: u32,
+    /// Height, pixels.
     pub height: u32,
     /// Linear RGB in [0, 1].
     pub colour: Vec<[f32; 3]>,
     /// Depth along the optical axis, metres; `f32::INFINITY` where nothing was hit.
     pub depth: Vec<f32>,
+    /// Surface id per pixel.
     pub id: Vec<SurfaceId>,
     /// |cos| of the angle between the view ray and the surface normal.
     pub incidence: Vec<f32>,
@@ -337,13 +366,19 @@ pub struct Buffers {
 /// Scene lighting and background.
 #[derive(Clone, Copy, Debug)]
 pub struct Environment {
+    /// Depth of the back wall, metres.
     pub wall_z: f64,
+    /// Its colour.
     pub wall_colour: [f32; 3],
+    /// Height of the floor (y), metres.
     pub floor_y: f64,
+    /// Its colour.
     pub floor_colour: [f32; 3],
     /// Direction the light travels (unit).
     pub light: V3,
+    /// Ambient light.
     pub ambient: f32,
+    /// Scale of the direct light.
     pub brightness: f32,
 }
 

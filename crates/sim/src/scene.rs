@@ -26,6 +26,7 @@ const ID_OBJECT: SurfaceId = 1;
 const ID_PROP: SurfaceId = 2;
 const ID_TEACHER: SurfaceId = 10;
 
+/// The simulated scenarios (the paper's three, and the two test sets).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Scenario {
@@ -57,6 +58,7 @@ impl std::str::FromStr for Scenario {
 }
 
 impl Scenario {
+    /// The scenario's name on the command line and in reports.
     pub fn name(&self) -> &'static str {
         match self {
             Scenario::Constrained => "constrained",
@@ -85,22 +87,33 @@ impl Scenario {
     }
 }
 
+/// One sequence to simulate.
 #[derive(Clone, Debug)]
 pub struct SimConfig {
+    /// Its scenario.
     pub scenario: Scenario,
+    /// The object the teacher holds.
     pub object: ObjectModel,
+    /// Frames.
     pub frames: usize,
+    /// Seed.
     pub seed: u64,
 }
 
 /// What a written sequence contains.
 #[derive(Clone, Debug, Serialize)]
 pub struct SimSummary {
+    /// Its scenario.
     pub scenario: Scenario,
+    /// The object.
     pub object: String,
+    /// Frames.
     pub frames: usize,
+    /// Frames where the object is in view.
     pub frames_with_object: usize,
+    /// Frames where the teacher looks at the camera.
     pub eye_contact_frames: usize,
+    /// Frames where something other than the teacher is nearer than the object.
     pub frames_distractor_closer: usize,
 }
 
@@ -286,7 +299,9 @@ fn sensor_rgb(b: &Buffers, rng: &mut impl Rng) -> Vec<u8> {
 /// positive up (the gaze controller's convention). The camera turns about its optical centre.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Look {
+    /// Azimuth.
     pub azimuth_deg: f64,
+    /// Elevation.
     pub elevation_deg: f64,
 }
 
@@ -306,10 +321,13 @@ impl Look {
 /// One simulated frame: what the camera saw, the OpenPose view of it, and the exact truth.
 #[derive(Clone, Debug)]
 pub struct SimFrame {
+    /// The camera frame.
     pub frame: Frame,
+    /// The people as OpenPose would give them.
     pub skeletons: Vec<Skeleton>,
     /// The truth file's JSON (gaze phase, holding hand, people, face embeddings, object box).
     pub truth: serde_json::Value,
+    /// The object's pixels.
     pub mask: Mask,
     /// The object's box and pixel area, when at least 30 pixels of it are in view.
     pub object: Option<(socialteach_types::BBox, usize)>,
@@ -355,6 +373,7 @@ impl std::fmt::Debug for Teaching {
 }
 
 impl Teaching {
+    /// A teaching sequence of `config` (checked).
     pub fn new(config: &SimConfig) -> Result<Self> {
         if config.frames == 0 {
             return Err(SimError::Config("--frames must be at least 1".into()));
@@ -416,14 +435,17 @@ impl Teaching {
         })
     }
 
+    /// Frames.
     pub fn len(&self) -> usize {
         self.frames
     }
 
+    /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.frames == 0
     }
 
+    /// The camera.
     pub fn intrinsics(&self) -> Intrinsics {
         self.k
     }
@@ -437,6 +459,7 @@ impl Teaching {
         }
     }
 
+    /// What the sequence holds (counted as the frames are made).
     pub fn summary(&self) -> &SimSummary {
         &self.summary
     }
@@ -707,6 +730,7 @@ pub struct GroundTruthBuilder {
 }
 
 impl GroundTruthBuilder {
+    /// A builder for one object, `label`.
     pub fn new(label: &str) -> Self {
         Self {
             gt: CocoGroundTruth {
@@ -720,6 +744,7 @@ impl GroundTruthBuilder {
         }
     }
 
+    /// Adds a frame and its object box.
     pub fn add(&mut self, f: &SimFrame) {
         let id = f.frame.id;
         let k = f.frame.intrinsics;
@@ -742,6 +767,7 @@ impl GroundTruthBuilder {
         }
     }
 
+    /// The ground truth.
     pub fn finish(self) -> CocoGroundTruth {
         self.gt
     }
