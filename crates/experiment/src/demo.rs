@@ -34,14 +34,18 @@ use crate::{ExperimentError, Result};
 use socialteach_pipeline::machine::MachineParams;
 use socialteach_pipeline::teach::{teach_in, Method, ScriptedTeacher, TeachResult};
 
+/// The scenarios the robot is taught in (the paper's three).
 pub const TRAIN_SCENARIOS: [Scenario; 3] = [
     Scenario::Constrained,
     Scenario::FromAfar,
     Scenario::WithDistractors,
 ];
+/// The two robots: the baseline and ours.
 pub const METHODS: [Method; 2] = [Method::Distance, Method::Ours];
+/// The object sizes of Tables II-IV.
 pub const SIZES: [Size; 3] = [Size::Small, Size::Medium, Size::Big];
 
+/// A size's name in the tables.
 pub fn size_name(s: Size) -> &'static str {
     match s {
         Size::Small => "small",
@@ -50,11 +54,16 @@ pub fn size_name(s: Size) -> &'static str {
     }
 }
 
+/// What the demo runs.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct DemoConfig {
+    /// The output folder.
     pub out: PathBuf,
+    /// The quick run: fewer frames and objects, smaller enrolment batches.
     pub quick: bool,
+    /// Seed of the simulation.
     pub seed: u64,
+    /// Worker threads.
     pub threads: usize,
     /// The mutual-gaze model file (`None`: the shipped one).
     pub mutual_gaze_model: Option<PathBuf>,
@@ -104,8 +113,11 @@ impl DemoConfig {
 
 /// Progress callbacks: a stage name and its size, then one tick per item.
 pub trait Progress: Sync {
+    /// A stage starts with `len` items.
     fn stage(&self, name: &str, len: usize);
+    /// One item is done.
     fn tick(&self);
+    /// The stage is done.
     fn done(&self);
 }
 
@@ -115,6 +127,7 @@ pub type DetectionMap = BTreeMap<String, BTreeMap<String, BTreeMap<String, BTree
 /// Everything the demo measured.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct DemoResults {
+    /// What was run.
     pub config: DemoConfig,
     /// Table I: scenario -> method -> annotation mAP@0.5 (%).
     pub annotation_map: BTreeMap<String, BTreeMap<String, f64>>,
@@ -122,17 +135,26 @@ pub struct DemoResults {
     pub detection_map: DetectionMap,
     /// Per sequence: scenario, object, method, engagement time, annotations kept, rejected.
     pub sequences: Vec<SequenceSummary>,
+    /// Seconds per stage.
     pub timings_s: BTreeMap<String, f64>,
 }
 
+/// One teaching sequence, as the report lists it.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SequenceSummary {
+    /// Its scenario.
     pub scenario: String,
+    /// Its object.
     pub object: String,
+    /// Its robot (`distance-based` or `ours`).
     pub method: String,
+    /// When the robot engaged with the teacher, seconds.
     pub engaged_at_s: Option<f64>,
+    /// When it started collecting, seconds.
     pub acquiring_from_s: Option<f64>,
+    /// Annotations kept.
     pub annotations: usize,
+    /// Frames not annotated, by reason.
     pub rejected: BTreeMap<String, usize>,
 }
 
@@ -188,6 +210,67 @@ fn parallel<J: Sync, R: Send>(
 }
 
 /// A test sequence (seen by a still camera).
+/// Enrols "teacher" through the loop (the state machine in `enrolling`, the stepper handing
+/// it each frame's face) over the `test` sequences played one after the other; the recogniser
+/// and the machine's trace.
+fn enrol_on_line(
+    out: &Path,
+    objects: &[ObjectModel],
+    recognizer: TeacherRecognizer,
+    gaze_model: &socialteach_social::CueModel,
+    hand_model: &socialteach_social::CueModel,
+    machine: MachineParams,
+) -> Result<(
+    TeacherRecognizer,
+    Vec<socialteach_pipeline::machine::Transition>,
+)> {
+    use socialteach_pipeline::machine::{Command, Speaker, Utterance};
+    use socialteach_pipeline::teach::{FrameSource, NoLearner, Stepper};
+    let mut cues = SocialCues::new(
+        None,
+        recognizer,
+        MutualGaze::new(gaze_model.clone(), EyeContactParams::default())?,
+        HandSelector::new(hand_model.clone())?,
+    )?;
+    let mut stepper = Stepper::new(Method::Ours, machine);
+    let mut said = Some(Utterance::sure(
+        Command::IAm("teacher".into()),
+        Speaker::Teacher,
+    ));
+    // The sequences follow one another: each starts a frame after the last one ended.
+    let mut offset = 0.0;
+    'enrol: for o in objects {
+        let s = Session::open(&session_dir(out, Scenario::Test, o.name))?;
+        let mut last = 0.0;
+        for i in 0..s.len() {
+            let (mut frame, skeletons, faces) = FrameSource::frame(&s, i)?;
+            let dt = frame.timestamp_s - last;
+            last = frame.timestamp_s;
+            frame.timestamp_s += offset;
+            stepper.step(
+                &mut cues,
+                &frame,
+                &skeletons,
+                &faces,
+                said.take().as_ref(),
+                &mut NoLearner,
+            )?;
+            if cues.recognizer.is_enrolled("teacher") {
+                break 'enrol;
+            }
+            if i + 1 == s.len() {
+                offset += last + dt.max(0.0);
+            }
+        }
+    }
+    if !cues.recognizer.is_enrolled("teacher") {
+        return Err(ExperimentError::Input(
+            "the test sequences hold too few faces to enrol the teacher".into(),
+        ));
+    }
+    Ok((cues.recognizer, stepper.machine().trace().to_vec()))
+}
+
 fn session_dir(out: &Path, s: Scenario, object: &str) -> PathBuf {
     out.join("sessions").join(s.name()).join(object)
 }
@@ -245,6 +328,8 @@ fn gt_boxes(gt: &CocoGroundTruth, frame_id: u64) -> Vec<&CocoAnnotation> {
         .collect()
 }
 
+/// Runs the whole experiment into `config.out`: simulation, enrolment, the teaching loops,
+/// Table I, the detectors and Tables II-IV.
 pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> {
     let out = &config.out;
     std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
@@ -295,35 +380,35 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     )?;
     let bank = socialteach_sim::faces::recogniser_negatives();
     let batch = if config.quick { 40 } else { 300 };
-    let mut recognizer = TeacherRecognizer::new(
+    let recognizer = TeacherRecognizer::new(
         RecognizerParams {
             batch,
             ..RecognizerParams::default()
         },
         &bank,
     )?;
-    // The robot has met its teacher before the lessons: enrolment from the faces of the
-    // `test` sequences (the teacher alone, close; held out from the training sequences, which
-    // the recogniser then runs on, and unrelated to the detector's test).
-    'enrol: for o in &objects {
-        let s = Session::open(&session_dir(out, Scenario::Test, o.name))?;
-        for i in 0..s.len() {
-            let sk = s.read_skeletons(i)?;
-            if let Some(t) = socialteach_social::session::read_truth(&s, i)? {
-                for f in t.faces(sk.len()).into_iter().flatten() {
-                    recognizer.add_sample("teacher", &f)?;
-                }
-            }
-            if recognizer.is_enrolled("teacher") {
-                break 'enrol;
-            }
-        }
-    }
-    if recognizer.scores("teacher", &[]).is_err() {
-        return Err(ExperimentError::Input(
-            "the test sequences hold too few faces to enrol the teacher".into(),
-        ));
-    }
+    // The robot has met its teacher before the lessons: on line, as `run` enrols anyone who
+    // says "I am NAME". The teacher introduces themselves and stands alone in front of it in
+    // the `test` sequences (held out from the training sequences, which the recogniser then
+    // runs on, and unrelated to the detector's test); the loop collects their face frame by
+    // frame until the recogniser knows them.
+    let enrolment = enrol_on_line(
+        out,
+        &objects,
+        recognizer,
+        &gaze_model,
+        &hand_model,
+        // The simulated teacher stands there as long as it takes.
+        MachineParams {
+            enrol_timeout_s: 600.0,
+            ..MachineParams::default()
+        },
+    )?;
+    let recognizer = enrolment.0;
+    write_json(
+        &out.join("sequences").join("enrolment-trace.json"),
+        &enrolment.1,
+    )?;
     timings.insert("enrol".into(), clock.elapsed().as_secs_f64());
 
     // 3. The loop on every training sequence, both methods, each in its own simulation: the
