@@ -303,10 +303,12 @@ impl Runtime<'_> {
             let (w, h) = (im.view.rgb.width(), im.view.rgb.height());
             for b in &im.boxes {
                 if b.clip(w, h).is_none_or(|c| c.area() < 4.0) {
-                    return Err(DetectError::Data(format!(
-                        "training image {i}: box {:?} is outside the {w}x{h} image",
-                        b.to_xywh()
-                    )));
+                    return Err(DetectError::BoxOutside {
+                        image: Some(i),
+                        bbox: b.to_xywh(),
+                        width: w,
+                        height: h,
+                    });
                 }
             }
             let boxes: Vec<BBox> = im.boxes.iter().filter_map(|b| b.clip(w, h)).collect();
@@ -526,31 +528,37 @@ impl OnlineDetector {
     pub fn add_class(&mut self, label: &Label, data: &ClassData) -> Result<TrainReport> {
         let start = std::time::Instant::now();
         if data.dim != self.dim {
-            return Err(DetectError::Data(format!(
-                "class data has {} features per sample; the detector uses {}",
-                data.dim, self.dim
-            )));
+            return Err(DetectError::FeatureLength {
+                what: format!("class {label}'s data"),
+                got: data.dim,
+                expected: self.dim,
+            });
         }
         let (np, nn) = (data.n_positives(), data.n_negatives());
         if np == 0 {
-            return Err(DetectError::Data(format!(
-                "class {label}: no positive samples (no boxes in its {} images)",
-                data.images
-            )));
+            return Err(DetectError::NoSamples {
+                label: label.to_string(),
+                what: "positive samples (no boxes)",
+                images: data.images,
+            });
         }
         if nn == 0 {
-            return Err(DetectError::Data(format!(
-                "class {label}: no negative proposals in its {} images",
-                data.images
-            )));
+            return Err(DetectError::NoSamples {
+                label: label.to_string(),
+                what: "negative proposals",
+                images: data.images,
+            });
         }
-        if self.normaliser.is_none() {
-            let mut all = data.positives.clone();
-            all.extend_from_slice(&data.negatives);
-            self.normaliser = Some(Normaliser::fit(&all, self.dim));
-        }
-        let Some(norm) = self.normaliser.clone() else {
-            return Err(DetectError::Data("no feature normaliser".into()));
+        // The first class's data fixes the normalisation for every later one.
+        let norm = match &self.normaliser {
+            Some(n) => n.clone(),
+            None => {
+                let mut all = data.positives.clone();
+                all.extend_from_slice(&data.negatives);
+                let n = Normaliser::fit(&all, self.dim);
+                self.normaliser = Some(n.clone());
+                n
+            }
         };
         let pos = norm.apply(&data.positives);
         // Negatives stay raw: the minibootstrap normalises only the batches it scores.
@@ -743,10 +751,10 @@ impl OnlineDetector {
         let before = self.classes.len();
         self.classes.retain(|c| c.label.as_str() != label);
         if self.classes.len() == before {
-            return Err(DetectError::Data(format!(
-                "no class {label:?}; the model knows {:?}",
-                self.labels()
-            )));
+            return Err(DetectError::UnknownClass {
+                label: label.into(),
+                known: self.labels().into_iter().map(String::from).collect(),
+            });
         }
         Ok(())
     }
@@ -763,12 +771,11 @@ impl OnlineDetector {
             return Ok(Vec::new());
         }
         if feats.len() != boxes.len() * self.dim {
-            return Err(DetectError::Data(format!(
-                "{} feature values for {} boxes of {}",
-                feats.len(),
-                boxes.len(),
-                self.dim
-            )));
+            return Err(DetectError::FeatureLength {
+                what: format!("the features of {} boxes", boxes.len()),
+                got: feats.len(),
+                expected: boxes.len() * self.dim,
+            });
         }
         let Some(norm) = &self.normaliser else {
             return Ok(Vec::new());
@@ -804,9 +811,8 @@ impl OnlineDetector {
                     .collect();
                 hs.into_iter()
                     .map(|h| {
-                        h.join().unwrap_or_else(|_| {
-                            Err(DetectError::Data("a scoring thread panicked".into()))
-                        })
+                        h.join()
+                            .unwrap_or_else(|_| Err(DetectError::Thread("scoring")))
                     })
                     .collect()
             });

@@ -85,21 +85,22 @@ impl FeatureExtractor for ClassicalFeatures {
         let (w, h) = (view.rgb.width() as usize, view.rgb.height() as usize);
         if let Some(d) = view.depth {
             if (d.width() as usize, d.height() as usize) != (w, h) {
-                return Err(DetectError::Data(format!(
-                    "rgb is {w}x{h} but depth is {}x{}",
-                    d.width(),
-                    d.height()
-                )));
+                return Err(DetectError::SizeMismatch {
+                    rgb: (w as u32, h as u32),
+                    depth: (d.width(), d.height()),
+                });
             }
         }
         let raw = view.rgb.as_raw();
         out.reserve(boxes.len() * CLASSICAL_DIM);
         for b in boxes {
             let Some(b) = b.clip(w as u32, h as u32) else {
-                return Err(DetectError::Data(format!(
-                    "box {:?} lies outside the {w}x{h} image",
-                    b.to_xywh()
-                )));
+                return Err(DetectError::BoxOutside {
+                    image: None,
+                    bbox: b.to_xywh(),
+                    width: w as u32,
+                    height: h as u32,
+                });
             };
             self.resample(raw, w, h, &b);
             let start = out.len();

@@ -49,9 +49,63 @@ pub enum DetectError {
     /// The learning library failed.
     #[error(transparent)]
     Learn(#[from] socialteach_learn::LearnError),
-    /// Training data that cannot be used.
+    /// A colour image and a depth image of different sizes.
+    #[error("rgb is {}x{} but depth is {}x{}", rgb.0, rgb.1, depth.0, depth.1)]
+    SizeMismatch {
+        /// The colour image's width and height.
+        rgb: (u32, u32),
+        /// The depth image's.
+        depth: (u32, u32),
+    },
+    /// A box that does not overlap its image (`image`: the training image's index).
+    #[error("{}box {bbox:?} is outside the {width}x{height} image", image.map(|i| format!("training image {i}: ")).unwrap_or_default())]
+    BoxOutside {
+        /// The training image, when the box is a training box.
+        image: Option<usize>,
+        /// The box as `[x, y, width, height]`.
+        bbox: [f64; 4],
+        /// The image's width.
+        width: u32,
+        /// Its height.
+        height: u32,
+    },
+    /// Features of another length than the detector's.
+    #[error("{what}: {got} values; the detector expects {expected}")]
+    FeatureLength {
+        /// Which features.
+        what: String,
+        /// Their length.
+        got: usize,
+        /// The detector's.
+        expected: usize,
+    },
+    /// A class with nothing to learn from.
+    #[error("class {label}: no {what} in its {images} images")]
+    NoSamples {
+        /// The class.
+        label: String,
+        /// What is missing ("positive samples (no boxes)", "negative proposals").
+        what: &'static str,
+        /// Its training images.
+        images: usize,
+    },
+    /// A class the model does not know.
+    #[error("no class {label:?}; the model knows {known:?}")]
+    UnknownClass {
+        /// The class asked for.
+        label: String,
+        /// The classes it knows.
+        known: Vec<String>,
+    },
+    /// Depth-contrast proposals asked for a view without depth.
+    #[error("depth-contrast proposals need a depth image")]
+    NoDepth,
+    /// A worker thread panicked.
+    #[error("a {0} thread panicked")]
+    Thread(&'static str),
+    /// A proposal source or feature extractor of another crate failed.
     #[error("{0}")]
-    Data(String),
+    External(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// A parameter out of its range.
     #[error(transparent)]
     Param(#[from] socialteach_types::params::ParamError),

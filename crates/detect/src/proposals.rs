@@ -139,17 +139,14 @@ impl ProposalSource for DepthProposals {
 
     fn propose(&mut self, view: &View<'_>) -> Result<Vec<Proposal>> {
         let Some(depth) = view.depth else {
-            return Err(DetectError::Data(
-                "depth-contrast proposals need a depth image".into(),
-            ));
+            return Err(DetectError::NoDepth);
         };
         let (w, h) = (depth.width() as usize, depth.height() as usize);
         if (view.rgb.width() as usize, view.rgb.height() as usize) != (w, h) {
-            return Err(DetectError::Data(format!(
-                "rgb is {}x{} but depth is {w}x{h}",
-                view.rgb.width(),
-                view.rgb.height()
-            )));
+            return Err(DetectError::SizeMismatch {
+                rgb: (view.rgb.width(), view.rgb.height()),
+                depth: (w as u32, h as u32),
+            });
         }
         let p = &self.params;
         let w1 = w + 1;

@@ -69,7 +69,7 @@ fn key(view: &View<'_>) -> u64 {
 }
 
 fn detect_err(e: crate::PerceptionError) -> DetectError {
-    DetectError::Data(e.to_string())
+    DetectError::External(Box::new(e))
 }
 
 impl Cnn {
