@@ -422,6 +422,12 @@ impl Stepper {
         }
         self.last_t = Some(t);
         let refs: Vec<Option<&[f32]>> = faces.iter().map(|f| f.as_deref()).collect();
+        // While enrolling, the newcomer is looked for even with a teacher in view.
+        cues.watch = if matches!(self.machine.state(), State::Enrolling { .. }) {
+            socialteach_social::StrangerWatch::Always
+        } else {
+            socialteach_social::StrangerWatch::WhenNoTeacher
+        };
         let c = cues.step(t, skeletons, &refs)?;
         let mut detail = serde_json::json!({
             "teacher": c.teacher,

@@ -51,6 +51,18 @@ pub struct Stranger {
     pub gaze: GazeStep,
 }
 
+/// When the cues look for the eye contact of a person the robot does not know (it costs one
+/// eye-contact estimate per unknown face).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StrangerWatch {
+    /// Only in frames where no teacher is found (the robot may ask who they are).
+    #[default]
+    WhenNoTeacher,
+    /// In every frame (while a new teacher is being enrolled, with others in view).
+    Always,
+}
+
 /// The social cues and what they remember between frames.
 #[derive(Debug)]
 pub struct SocialCues {
@@ -64,6 +76,8 @@ pub struct SocialCues {
     pub gaze: MutualGaze,
     /// Which hand the teacher looks at.
     pub hands: HandSelector,
+    /// When to look for a stranger's eye contact.
+    pub watch: StrangerWatch,
     /// Eye contact of the person the robot does not know.
     stranger: EyeContact,
 }
@@ -84,6 +98,7 @@ impl SocialCues {
             tracker: TeacherTracker::new(crate::teacher::TrackerParams::default()),
             gaze,
             hands,
+            watch: StrangerWatch::default(),
             stranger,
         })
     }
@@ -164,7 +179,13 @@ impl SocialCues {
             Some(sk) => self.hands.select(sk)?,
             None => None,
         };
-        let stranger = self.stranger(t_s, skeletons, faces, &all, threshold, teacher)?;
+        let stranger = if teacher.is_none() || self.watch == StrangerWatch::Always {
+            self.stranger(t_s, skeletons, faces, &all, threshold, teacher)?
+        } else {
+            // Not looked for: the episode's clock runs on without evidence.
+            self.stranger.update(t_s, None)?;
+            None
+        };
         Ok(FrameCues {
             t_s,
             scores,
@@ -271,6 +292,7 @@ mod tests {
     #[test]
     fn follows_whichever_known_teacher_is_recognised_and_marks_the_stranger() {
         let mut c = cues(&[("giulia", 1.0), ("marco", -1.0)]);
+        c.watch = StrangerWatch::Always;
         let people = vec![Skeleton::default(), Skeleton::default()];
         let (marco, stranger) = (vec![-1.0f32; 8], vec![0.02f32; 8]);
         let f = c
@@ -287,6 +309,23 @@ mod tests {
         assert_eq!(c.teacher_name, None);
         assert_eq!(f.teacher, None);
         assert_eq!(f.stranger.map(|s| s.skeleton), Some(1));
+    }
+
+    #[test]
+    fn a_stranger_beside_the_teacher_is_looked_for_only_when_asked() {
+        let mut c = cues(&[("marco", -1.0)]);
+        let people = vec![Skeleton::default(), Skeleton::default()];
+        let (marco, stranger) = (vec![-1.0f32; 8], vec![0.02f32; 8]);
+        let f = c
+            .step(0.0, &people, &[Some(&stranger), Some(&marco)])
+            .unwrap();
+        assert_eq!(f.teacher.map(|o| o.skeleton), Some(1));
+        assert_eq!(f.stranger, None);
+        c.watch = StrangerWatch::Always;
+        let f = c
+            .step(0.1, &people, &[Some(&stranger), Some(&marco)])
+            .unwrap();
+        assert_eq!(f.stranger.map(|s| s.skeleton), Some(0));
     }
 
     #[test]

@@ -36,7 +36,7 @@ pub mod teachers;
 
 pub use bank::FaceBank;
 pub use cue_model::{CueKind, CueModel, CueTraining};
-pub use cues::{FrameCues, SocialCues, Stranger};
+pub use cues::{FrameCues, SocialCues, Stranger, StrangerWatch};
 pub use enrol::{enrol_from_session, Enrolment};
 pub use gaze::{EyeContact, EyeContactParams, GazeEstimator, MutualGaze};
 pub use gaze_ray::{GazeRay, GazeRayParams};
