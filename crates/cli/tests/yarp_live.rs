@@ -61,6 +61,26 @@ fn start_run(y: &Yarp, d: &Path, extra: &[&str]) -> std::process::Child {
     run
 }
 
+/// Sends `cmd` to `/socialteach/rpc` with C++ `yarp rpc`; the reply's `Response:` line.
+fn rpc(y: &Yarp, cmd: &str) -> String {
+    let mut c = y
+        .command("yarp")
+        .args(["rpc", "/socialteach/rpc"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    writeln!(c.stdin.take().unwrap(), "{cmd}").unwrap();
+    let o = c.wait_with_output().unwrap();
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find(|l| l.starts_with("Response"))
+        .unwrap_or_default()
+        .to_string()
+}
+
 #[test]
 fn replay_into_run_learns_the_object_over_yarp() {
     in_netns("replay_into_run_learns_the_object_over_yarp", || {
@@ -73,26 +93,8 @@ fn replay_into_run_learns_the_object_over_yarp() {
         let out = d.join("run");
         let mut run = start_run(&y, d, &["--idle-stop", "2"]);
         let dets = y.spawn("yarp", &["read", "/dets", "/socialteach/detections:o"]);
-        let rpc = |cmd: &str| -> String {
-            let mut c = y
-                .command("yarp")
-                .args(["rpc", "/socialteach/rpc"])
-                .stdin(Stdio::piped())
-                .stdout(Stdio::piped())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap();
-            use std::io::Write;
-            writeln!(c.stdin.take().unwrap(), "{cmd}").unwrap();
-            let o = c.wait_with_output().unwrap();
-            String::from_utf8_lossy(&o.stdout)
-                .lines()
-                .find(|l| l.starts_with("Response"))
-                .unwrap_or_default()
-                .to_string()
-        };
         assert_eq!(
-            rpc("status"),
+            rpc(&y, "status"),
             "Response: [ok] (state Idle) (frames 0) (labels)"
         );
         let replay = Command::new(BIN)
@@ -129,7 +131,7 @@ fn replay_into_run_learns_the_object_over_yarp() {
             .collect();
         assert!(heard.contains(&"Hello! I am listening."), "{heard:?}");
         assert!(heard.contains(&"Now I know the 025_mug."), "{heard:?}");
-        let status = rpc("status");
+        let status = rpc(&y, "status");
         assert!(status.contains("(labels \"025_mug\")"), "{status}");
         // A detection reached the C++ reader.
         let line = dets
@@ -463,32 +465,14 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
             perceive(&d.join("enrol-rec"), &d.join("enrol-64"));
             cycle(&d.join("enrol-64"), 420, 20.0, &d.join("enrol"));
             perceive(&d.join("test-rec"), &d.join("test"));
-            let mut y = Yarp::start();
+            let y = Yarp::start();
             let teachers = d.join("teachers.json");
             let err = d.join("run.err");
             let mut run = start_run_without_teacher(&y, &teachers, &d.join("run"), &err);
-            let rpc = |y: &mut Yarp, cmd: &str| -> String {
-                let mut c = y
-                    .command("yarp")
-                    .args(["rpc", "/socialteach/rpc"])
-                    .stdin(Stdio::piped())
-                    .stdout(Stdio::piped())
-                    .stderr(Stdio::null())
-                    .spawn()
-                    .unwrap();
-                use std::io::Write;
-                writeln!(c.stdin.take().unwrap(), "{cmd}").unwrap();
-                let o = c.wait_with_output().unwrap();
-                String::from_utf8_lossy(&o.stdout)
-                    .lines()
-                    .find(|l| l.starts_with("Response"))
-                    .unwrap_or_default()
-                    .to_string()
-            };
-            assert_eq!(rpc(&mut y, "teachers"), "Response: [ok]");
-            assert_eq!(rpc(&mut y, "enrol barack"), "Response: [ok] barack");
+            assert_eq!(rpc(&y, "teachers"), "Response: [ok]");
+            assert_eq!(rpc(&y, "enrol barack"), "Response: [ok] barack");
             let rsum = replay(&d.join("enrol"));
-            let known = rpc(&mut y, "teachers");
+            let known = rpc(&y, "teachers");
             wait_exit(&mut run, &err);
             let sum: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(d.join("run/summary.json")).unwrap())
@@ -522,7 +506,7 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
             // A restart: the teacher comes from the file.
             let err2 = d.join("run2.err");
             let mut run2 = start_run_without_teacher(&y, &teachers, &d.join("run2"), &err2);
-            assert_eq!(rpc(&mut y, "teachers"), "Response: [ok] barack");
+            assert_eq!(rpc(&y, "teachers"), "Response: [ok] barack");
             replay(&d.join("test"));
             wait_exit(&mut run2, &err2);
             let events = std::fs::read_to_string(d.join("run2/events.jsonl")).unwrap();
