@@ -267,19 +267,7 @@ fn run_perceives_the_people_in_the_camera_images() {
             "{}",
             String::from_utf8_lossy(&replay.stderr)
         );
-        let t = Instant::now();
-        let st = loop {
-            if let Some(st) = run.try_wait().unwrap() {
-                break st;
-            }
-            assert!(t.elapsed() < 30 * SEC, "run did not stop");
-            std::thread::sleep(Duration::from_millis(100));
-        };
-        assert!(
-            st.success(),
-            "{}",
-            std::fs::read_to_string(d.join("run.err")).unwrap_or_default()
-        );
+        wait_exit(&mut run, &d.join("run.err"), 30 * SEC);
         let sum: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
@@ -420,14 +408,15 @@ fn replay(session: &Path) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).unwrap()
 }
 
+/// Waits at most `limit` for `run` to exit, and checks that it succeeded (its stderr in `err`).
 #[cfg(feature = "perception")]
-fn wait_exit(run: &mut std::process::Child, err: &Path) {
+fn wait_exit(run: &mut std::process::Child, err: &Path, limit: Duration) {
     let t = Instant::now();
     let st = loop {
         if let Some(st) = run.try_wait().unwrap() {
             break st;
         }
-        assert!(t.elapsed() < 60 * SEC, "run did not stop");
+        assert!(t.elapsed() < limit, "run did not stop");
         std::thread::sleep(Duration::from_millis(100));
     };
     assert!(
@@ -473,7 +462,7 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
             assert_eq!(rpc(&y, "enrol barack"), "Response: [ok] barack");
             let rsum = replay(&d.join("enrol"));
             let known = rpc(&y, "teachers");
-            wait_exit(&mut run, &err);
+            wait_exit(&mut run, &err, 60 * SEC);
             let sum: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(d.join("run/summary.json")).unwrap())
                     .unwrap();
@@ -508,7 +497,7 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
             let mut run2 = start_run_without_teacher(&y, &teachers, &d.join("run2"), &err2);
             assert_eq!(rpc(&y, "teachers"), "Response: [ok] barack");
             replay(&d.join("test"));
-            wait_exit(&mut run2, &err2);
+            wait_exit(&mut run2, &err2, 60 * SEC);
             let events = std::fs::read_to_string(d.join("run2/events.jsonl")).unwrap();
             let (mut obama, mut obama_seen, mut biden, mut biden_seen) = (0, 0, 0, 0);
             for l in events.lines() {
