@@ -60,7 +60,7 @@ fn recognise(w: &std::path::Path, vocab: &Vocabulary) -> Result<serde_json::Valu
     let mut r = Recognizer::new(&ModelPaths::default(), vocab).map_err(|e| match e {
         socialteach_speech::SpeechError::Engine(m) => Failure::other(m),
         // Not installed here: the machine, not the input.
-        e @ socialteach_speech::SpeechError::Missing(_) => Failure::other(e.to_string()),
+        e if e.is_missing() => Failure::other(e.to_string()),
         other => bad(other),
     })?;
     let t = std::time::Instant::now();

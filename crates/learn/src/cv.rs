@@ -31,10 +31,11 @@ pub fn stratified_kfold(y: &[bool], k: usize, seed: Option<u64>) -> Result<Vec<u
         y.iter().filter(|&&b| code(b) == 1).count(),
     ];
     if counts.iter().any(|&c| c > 0 && c < k) || y.len() < k {
-        return Err(LearnError::Shape(format!(
-            "{k} folds need at least {k} samples of each class; have {} and {}",
-            counts[0], counts[1]
-        )));
+        return Err(LearnError::TooFewPerClass {
+            folds: k,
+            first: counts[0],
+            second: counts[1],
+        });
     }
     // Sorted codes: counts[0] zeros then counts[1] ones; fold i gets every k-th from i.
     let n = y.len();
@@ -75,11 +76,11 @@ pub fn out_of_fold_decisions(
             (0..test_fold.len()).partition(|&i| test_fold[i] != f);
         let d = fit_decide(&train, &test)?;
         if d.len() != test.len() {
-            return Err(LearnError::Shape(format!(
-                "fold {f}: {} decisions for {} samples",
-                d.len(),
-                test.len()
-            )));
+            return Err(LearnError::FoldDecisions {
+                fold: f,
+                decisions: d.len(),
+                samples: test.len(),
+            });
         }
         for (k, &i) in test.iter().enumerate() {
             dec[i] = d[k];
@@ -114,10 +115,10 @@ pub fn leave_groups_out(
     unique.sort_unstable();
     unique.dedup();
     if n_test_groups == 0 || n_test_groups >= unique.len() {
-        return Err(LearnError::Shape(format!(
-            "cannot hold out {n_test_groups} of {} groups",
-            unique.len()
-        )));
+        return Err(LearnError::Groups {
+            held_out: n_test_groups,
+            groups: unique.len(),
+        });
     }
     let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
     Ok((0..trials)

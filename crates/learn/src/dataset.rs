@@ -42,11 +42,11 @@ pub struct Table {
 
 /// Why a CSV could not be read: the 1-based line and column, and the problem.
 fn csv_err(line: u64, column: Option<usize>, problem: impl Into<String>) -> LearnError {
-    let at = match column {
-        Some(c) => format!("line {line}, column {}", c + 1),
-        None => format!("line {line}"),
-    };
-    LearnError::Data(format!("{at}: {}", problem.into()))
+    LearnError::Csv {
+        line,
+        column,
+        problem: problem.into(),
+    }
 }
 
 /// Parses a table. `n_features`: `None` for training (last column is the label); `Some(d)`
@@ -108,21 +108,25 @@ pub fn parse_csv(text: &str, n_features: Option<usize>) -> Result<Table> {
         rows.push((line, values));
     }
     let Some(w) = width.filter(|_| !rows.is_empty()) else {
-        return Err(LearnError::Data("no data rows".into()));
+        return Err(LearnError::NoRows);
     };
     let (d, has_label) = match n_features {
         None => {
             if w < 2 {
-                return Err(LearnError::Data(format!("rows have {w} column; need at least one feature and the label")));
+                return Err(LearnError::Columns {
+                    columns: w,
+                    features: None,
+                });
             }
             (w - 1, true)
         }
         Some(d) if w == d => (d, false),
         Some(d) if w == d + 1 => (d, true),
         Some(d) => {
-            return Err(LearnError::Data(format!(
-                "rows have {w} columns; the model expects {d} features (optionally followed by a label)"
-            )))
+            return Err(LearnError::Columns {
+                columns: w,
+                features: Some(d),
+            })
         }
     };
     let x = Mat::from_fn(rows.len(), d, |i, j| rows[i].1[j]);
@@ -152,9 +156,7 @@ pub fn parse_csv(text: &str, n_features: Option<usize>) -> Result<Table> {
             }
         }
         if seen_zero && seen_minus {
-            return Err(LearnError::Data(
-                "labels mix 0 and -1; use 0/1 or -1/1".into(),
-            ));
+            return Err(LearnError::MixedLabels);
         }
         (
             Some(y),

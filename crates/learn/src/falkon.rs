@@ -173,14 +173,16 @@ impl ValidFalkonParams {
         let p = &self.0;
         let n = x.nrows();
         if n == 0 || x.ncols() == 0 {
-            return Err(LearnError::Shape("the training set is empty".into()));
+            return Err(LearnError::Empty {
+                what: "the training set",
+            });
         }
         if y.nrows() != n || y.ncols() == 0 {
-            return Err(LearnError::Shape(format!(
-                "{n} samples but targets are {}x{}",
-                y.nrows(),
-                y.ncols()
-            )));
+            return Err(LearnError::Targets {
+                samples: n,
+                rows: y.nrows(),
+                cols: y.ncols(),
+            });
         }
         check_finite(x)?;
         check_finite(y)?;
@@ -292,12 +294,13 @@ pub fn pick_centres(centres: &Centres, n: usize) -> Result<Vec<usize>> {
             let mut seen = vec![false; n];
             for &i in indices {
                 if i >= n {
-                    return Err(LearnError::Shape(format!(
-                        "centre index {i} is past the {n} samples"
-                    )));
+                    return Err(LearnError::CentreIndex {
+                        index: i,
+                        samples: n,
+                    });
                 }
                 if std::mem::replace(&mut seen[i], true) {
-                    return Err(LearnError::Shape(format!("centre index {i} appears twice")));
+                    return Err(LearnError::DuplicateCentre { index: i });
                 }
             }
             Ok(indices.clone())
@@ -1030,7 +1033,9 @@ impl<T: Scalar> FixedCentres<T> {
         let p = &params.0;
         let m = centres.nrows();
         if m == 0 {
-            return Err(LearnError::Shape("no centres".into()));
+            return Err(LearnError::Empty {
+                what: "the set of centres",
+            });
         }
         check_finite(centres)?;
         let par = if p.threads > 1 {
@@ -1066,13 +1071,13 @@ impl<T: Scalar> FixedCentres<T> {
     ) -> Result<(Mat<T>, usize)> {
         let (n, m, k) = (knm.nrows(), self.centres.nrows(), y.ncols());
         if knm.ncols() != m || y.nrows() != n || n == 0 {
-            return Err(LearnError::Shape(format!(
-                "kernel rows {}x{} and targets {}x{} for {m} centres",
-                knm.nrows(),
-                knm.ncols(),
-                y.nrows(),
-                y.ncols()
-            )));
+            return Err(LearnError::KernelShape {
+                rows: knm.nrows(),
+                cols: knm.ncols(),
+                target_rows: y.nrows(),
+                target_cols: y.ncols(),
+                centres: m,
+            });
         }
         let par = self.par;
         let inv_n = T::one() / T::from_f64(n as f64);

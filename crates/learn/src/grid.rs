@@ -70,11 +70,12 @@ impl GridSearch {
     pub fn run(&self, x: MatRef<'_, f64>, y: &[bool]) -> Result<GridReport> {
         check_training_set(x, y)?;
         if self.test_fold.len() != y.len() {
-            return Err(LearnError::Shape(format!(
-                "{} fold labels for {} samples",
-                self.test_fold.len(),
-                y.len()
-            )));
+            return Err(LearnError::Sizes {
+                left: "samples",
+                left_len: y.len(),
+                right: "fold labels",
+                right_len: self.test_fold.len(),
+            });
         }
         for (name, v) in self
             .cs
@@ -91,7 +92,7 @@ impl GridSearch {
             }
         }
         if self.cs.is_empty() || self.gammas.is_empty() {
-            return Err(LearnError::Shape("the grid is empty".into()));
+            return Err(LearnError::Empty { what: "the grid" });
         }
         let n_folds = self.test_fold.iter().max().map_or(0, |m| m + 1);
         let dist = squared_distances(x, Par::Seq);
@@ -122,9 +123,9 @@ impl GridSearch {
             }
             worker();
         });
-        let acc = results
-            .into_inner()
-            .map_err(|_| LearnError::Shape("a grid-search worker failed".into()))?;
+        let acc = results.into_inner().map_err(|_| LearnError::Worker {
+            what: "grid-search",
+        })?;
 
         let mut points = Vec::with_capacity(self.cs.len() * self.gammas.len());
         for (ci, &c) in self.cs.iter().enumerate() {

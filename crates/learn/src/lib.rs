@@ -93,14 +93,17 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<()> {
 /// Checks a training set: sizes agree, values finite, both classes present.
 pub(crate) fn check_training_set(x: MatRef<'_, f64>, y: &[bool]) -> Result<()> {
     if x.nrows() != y.len() {
-        return Err(LearnError::Shape(format!(
-            "{} samples but {} labels",
-            x.nrows(),
-            y.len()
-        )));
+        return Err(LearnError::Sizes {
+            left: "samples",
+            left_len: x.nrows(),
+            right: "labels",
+            right_len: y.len(),
+        });
     }
     if x.nrows() == 0 || x.ncols() == 0 {
-        return Err(LearnError::Shape("the training set is empty".into()));
+        return Err(LearnError::Empty {
+            what: "the training set",
+        });
     }
     check_finite(x)?;
     let pos = y.iter().filter(|&&b| b).count();
@@ -133,10 +136,10 @@ pub(crate) fn check_finite<T: Scalar>(x: MatRef<'_, T>) -> Result<()> {
 /// Checks that `x` has the number of features a model was trained with.
 pub(crate) fn check_features(x: MatRef<'_, f64>, expected: usize) -> Result<()> {
     if x.ncols() != expected {
-        return Err(LearnError::Shape(format!(
-            "the model expects {expected} features per sample, got {}",
-            x.ncols()
-        )));
+        return Err(LearnError::FeatureCount {
+            expected,
+            got: x.ncols(),
+        });
     }
     check_finite(x)
 }

@@ -43,10 +43,11 @@ impl BoxRegressor {
         }
         let (n, d, t) = (x.nrows(), x.ncols(), targets.ncols());
         if n == 0 || targets.nrows() != n || t == 0 {
-            return Err(LearnError::Shape(format!(
-                "{n} samples but targets are {}x{t}",
-                targets.nrows()
-            )));
+            return Err(LearnError::Targets {
+                samples: n,
+                rows: targets.nrows(),
+                cols: t,
+            });
         }
         check_finite(x)?;
         check_finite(targets)?;
@@ -63,9 +64,11 @@ impl BoxRegressor {
             1.0 / n as f64,
             Par::Seq,
         );
-        let evd = cov.self_adjoint_eigen(Side::Lower).map_err(|_| {
-            LearnError::Shape("target covariance eigen-decomposition did not converge".into())
-        })?;
+        let evd = cov
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(|_| LearnError::NoConvergence {
+                what: "the target covariance's eigen-decomposition",
+            })?;
         let v = evd.U();
         let s = evd.S();
         let whiten = |f: &dyn Fn(f64) -> f64| {

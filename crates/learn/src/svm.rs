@@ -932,7 +932,7 @@ mod tests {
         ));
         assert!(matches!(
             p.fit(x.as_ref(), &y[..3]),
-            Err(LearnError::Shape(_))
+            Err(LearnError::Sizes { .. })
         ));
         let mut bad = x.clone();
         bad[(4, 1)] = f64::NAN;

@@ -127,7 +127,7 @@ impl socialteach_social::face::FaceEmbedder for FaceEmbedder {
         }
         FaceEmbedder::embed(self, rgb, &face[..])
             .map(Some)
-            .map_err(|e| socialteach_social::SocialError::Data(e.to_string()))
+            .map_err(|e| socialteach_social::SocialError::Embedding(Box::new(e)))
     }
 }
 

@@ -141,21 +141,20 @@ impl CueModel {
         training: &CueTraining,
     ) -> Result<(CueModel, GridReport)> {
         if x.len() != y.len() {
-            return Err(SocialError::Data(format!(
-                "{} features for {} labels",
-                x.len(),
-                y.len()
-            )));
+            return Err(SocialError::Samples {
+                features: x.len(),
+                labels: y.len(),
+            });
         }
         let positives = y.iter().filter(|&&b| b).count();
         let negatives = y.len() - positives;
         if positives < training.folds || negatives < training.folds {
-            return Err(SocialError::Data(format!(
-                "{} training samples with {positives} positive and {negatives} negative: {}-fold cross-validation needs at least {} of each class",
-                y.len(),
-                training.folds,
-                training.folds
-            )));
+            return Err(SocialError::TooFewPerClass {
+                samples: y.len(),
+                positives,
+                negatives,
+                folds: training.folds,
+            });
         }
         let xm = to_mat(x);
         let search = GridSearch {

@@ -47,16 +47,16 @@ pub fn enrol_from_session(
     for i in 0..session.len() {
         let people = session.read_skeletons(i)?.len();
         if people > 1 {
-            return Err(SocialError::Data(format!(
-                "{}: frame {i} has {people} people; enrolment needs the teacher alone",
-                session.root().display()
-            )));
+            return Err(SocialError::NotAlone {
+                session: session.root().to_path_buf(),
+                frame: i,
+                people,
+                task: "enrolment",
+            });
         }
-        let faces = frame_faces(session, i, people)?.ok_or_else(|| {
-            SocialError::Data(format!(
-                "{}: frame {i} has no face embeddings (no faces file and no truth file); run `socialteach perceive --session` on it",
-                session.root().display()
-            ))
+        let faces = frame_faces(session, i, people)?.ok_or_else(|| SocialError::NoFaces {
+            session: session.root().to_path_buf(),
+            frame: i,
         })?;
         out.frames += 1;
         for f in faces.into_iter().flatten() {
@@ -70,11 +70,10 @@ pub fn enrol_from_session(
         }
     }
     if out.rounds.is_empty() {
-        return Err(SocialError::Data(format!(
-            "{}: fewer than {} visible faces: not enough to enrol the teacher",
-            session.root().display(),
-            recognizer.params().batch
-        )));
+        return Err(SocialError::TooFewFaces {
+            session: session.root().to_path_buf(),
+            needed: recognizer.params().batch,
+        });
     }
     Ok(out)
 }

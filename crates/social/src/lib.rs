@@ -54,9 +54,73 @@ pub enum SocialError {
     /// A session file could not be read.
     #[error(transparent)]
     Format(#[from] socialteach_formats::FormatError),
-    /// Training data that cannot be used.
-    #[error("{0}")]
-    Data(String),
+    /// A frame a session does not have.
+    #[error("{}: no frame {frame}", session.display())]
+    NoFrame {
+        /// The session's folder.
+        session: std::path::PathBuf,
+        /// The frame asked for.
+        frame: usize,
+    },
+    /// A frame with several people where the teacher must be alone.
+    #[error("{}: frame {frame} has {people} people; {task} needs the teacher alone", session.display())]
+    NotAlone {
+        /// The session's folder.
+        session: std::path::PathBuf,
+        /// The frame.
+        frame: usize,
+        /// People in it.
+        people: usize,
+        /// What needs them alone (`enrolment`, `calibration`).
+        task: &'static str,
+    },
+    /// A frame without face embeddings.
+    #[error("{}: frame {frame} has no face embeddings (no faces file and no truth file); run `socialteach perceive --session` on it", session.display())]
+    NoFaces {
+        /// The session's folder.
+        session: std::path::PathBuf,
+        /// The frame.
+        frame: usize,
+    },
+    /// A frame without the truth file that training from a session needs.
+    #[error("{}: frame {frame} has no truth file; label real recordings with a CSV (--data) instead", session.display())]
+    NoTruth {
+        /// The session's folder.
+        session: std::path::PathBuf,
+        /// The frame.
+        frame: usize,
+    },
+    /// A session with too few faces to enrol its teacher.
+    #[error("{}: fewer than {needed} visible faces: not enough to enrol the teacher", session.display())]
+    TooFewFaces {
+        /// The session's folder.
+        session: std::path::PathBuf,
+        /// Faces one round needs.
+        needed: usize,
+    },
+    /// Features and labels of different counts.
+    #[error("{features} features for {labels} labels")]
+    Samples {
+        /// Feature vectors.
+        features: usize,
+        /// Labels.
+        labels: usize,
+    },
+    /// Too few samples of a class for the cross-validation.
+    #[error("{samples} training samples with {positives} positive and {negatives} negative: {folds}-fold cross-validation needs at least {folds} of each class")]
+    TooFewPerClass {
+        /// Samples.
+        samples: usize,
+        /// Positive ones.
+        positives: usize,
+        /// Negative ones.
+        negatives: usize,
+        /// Folds.
+        folds: usize,
+    },
+    /// A face embedder (a network outside this crate) failed.
+    #[error("face embedding: {0}")]
+    Embedding(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// A model file that cannot be used.
     #[error("social-cue model: {0}")]
     ModelFile(String),

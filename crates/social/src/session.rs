@@ -74,10 +74,10 @@ impl FrameTruth {
 /// Reads frame `index`'s truth; `None` when the session has no truth for it.
 pub fn read_truth(session: &Session, index: usize) -> Result<Option<FrameTruth>> {
     let Some(entry) = session.manifest.frames.get(index) else {
-        return Err(SocialError::Data(format!(
-            "{}: no frame {index}",
-            session.root().display()
-        )));
+        return Err(SocialError::NoFrame {
+            session: session.root().to_path_buf(),
+            frame: index,
+        });
     };
     let Some(rel) = &entry.truth else {
         return Ok(None);
@@ -121,10 +121,10 @@ pub fn cue_samples(session: &Session, kind: CueKind) -> Result<CueSamples> {
     let mut out = CueSamples::default();
     for i in 0..session.len() {
         let Some(truth) = read_truth(session, i)? else {
-            return Err(SocialError::Data(format!(
-                "{}: frame {i} has no truth file; label real recordings with a CSV (--data) instead",
-                session.root().display()
-            )));
+            return Err(SocialError::NoTruth {
+                session: session.root().to_path_buf(),
+                frame: i,
+            });
         };
         let label = match kind {
             CueKind::MutualGaze => truth.eye_contact,
@@ -177,11 +177,12 @@ pub fn calibration_samples(session: &Session, look_s: f64, margin_s: f64) -> Res
         };
         let skeletons = session.read_skeletons(i)?;
         if skeletons.len() > 1 {
-            return Err(SocialError::Data(format!(
-                "{}: frame {i} has {} people; calibration needs the teacher alone",
-                session.root().display(),
-                skeletons.len()
-            )));
+            return Err(SocialError::NotAlone {
+                session: session.root().to_path_buf(),
+                frame: i,
+                people: skeletons.len(),
+                task: "calibration",
+            });
         }
         match skeletons.first().and_then(face_feature) {
             Some(x) => {

@@ -18,22 +18,107 @@ mod vocabulary;
 pub mod wav;
 
 use serde::Serialize;
+use std::path::PathBuf;
 
 pub use command::{parse, Command};
-pub use vocabulary::{ObjectWord, Vocabulary};
+pub use vocabulary::{ObjectWord, Vocabulary, VocabularyError};
 
 /// What went wrong in speech recognition.
 #[derive(Debug, thiserror::Error)]
 pub enum SpeechError {
-    /// Bad input: a file, a vocabulary, audio in the wrong format.
-    #[error("{0}")]
-    Input(String),
-    /// Something the recogniser needs is not here (the feature, the model files).
-    #[error("{0}")]
-    Missing(String),
+    /// A file that cannot be read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A vocabulary file that is not the vocabulary's JSON.
+    #[error("{}{source}", path.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default())]
+    Json {
+        /// The file, when the text came from one.
+        path: Option<PathBuf>,
+        /// Why.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A vocabulary that cannot be heard.
+    #[error("{}{problem}", path.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default())]
+    Vocabulary {
+        /// The file, when the vocabulary came from one.
+        path: Option<PathBuf>,
+        /// What is wrong.
+        problem: VocabularyError,
+    },
+    /// Words of the grammar the pronunciation dictionary lacks.
+    #[error("the pronunciation dictionary {} lacks {}; choose other words", dict.display(), words.join(", "))]
+    UnknownWords {
+        /// The dictionary.
+        dict: PathBuf,
+        /// The words.
+        words: Vec<String>,
+    },
+    /// A WAV file that cannot be decoded.
+    #[error("{}: {source}", path.display())]
+    Wav {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: hound::Error,
+    },
+    /// A WAV file of another rate or sample format than the recogniser's.
+    #[error("{}: {rate} Hz, {channels} channel(s), {bits}-bit {format}: need 16000 Hz mono 16-bit PCM (sox IN -r 16000 -c 1 -b 16 OUT.wav)", path.display())]
+    WavFormat {
+        /// The file.
+        path: PathBuf,
+        /// Its sample rate, Hz.
+        rate: u32,
+        /// Its channels.
+        channels: u16,
+        /// Its bits per sample.
+        bits: u16,
+        /// Its sample format (`Int`, `Float`).
+        format: String,
+    },
+    /// A WAV file without samples.
+    #[error("{}: no samples", path.display())]
+    NoSamples {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Text for the engine that holds a NUL byte.
+    #[error("{text:?} holds a NUL byte")]
+    Nul {
+        /// The text.
+        text: String,
+    },
+    /// pocketsphinx's library is not installed here.
+    #[error("speech recognition needs pocketsphinx, which is not installed here ({why}): {hint}; typed commands work without it")]
+    NotInstalled {
+        /// What the loader said.
+        why: String,
+        /// What to install.
+        hint: &'static str,
+    },
+    /// A file of the acoustic model or the dictionary is not here.
+    #[error("{} is missing: install Debian's pocketsphinx-en-us (or set SOCIALTEACH_SPHINX_MODEL)", path.display())]
+    ModelMissing {
+        /// The file.
+        path: PathBuf,
+    },
     /// The engine failed.
     #[error("pocketsphinx: {0}")]
     Engine(String),
+}
+
+impl SpeechError {
+    /// Whether the error is this machine's (something not installed) rather than the input's.
+    pub fn is_missing(&self) -> bool {
+        matches!(self, Self::NotInstalled { .. } | Self::ModelMissing { .. })
+    }
 }
 
 /// The crate's result.

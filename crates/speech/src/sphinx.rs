@@ -115,11 +115,12 @@ impl Api {
 static API: OnceLock<std::result::Result<Api, String>> = OnceLock::new();
 
 fn api() -> Result<&'static Api> {
-    API.get_or_init(Api::load).as_ref().map_err(|why| {
-        SpeechError::Missing(format!(
-            "speech recognition needs pocketsphinx, which is not installed here ({why}): {INSTALL_HINT}; typed commands work without it"
-        ))
-    })
+    API.get_or_init(Api::load)
+        .as_ref()
+        .map_err(|why| SpeechError::NotInstalled {
+            why: why.clone(),
+            hint: INSTALL_HINT,
+        })
 }
 
 /// Whether pocketsphinx's libraries load (not its model files: [`ModelPaths::check`]).
@@ -153,10 +154,7 @@ impl ModelPaths {
     pub fn check(&self) -> Result<()> {
         for p in [self.hmm.join("mdef"), self.dict.clone()] {
             if !p.exists() {
-                return Err(SpeechError::Missing(format!(
-                    "{} is missing: install Debian's pocketsphinx-en-us (or set SOCIALTEACH_SPHINX_MODEL)",
-                    p.display()
-                )));
+                return Err(SpeechError::ModelMissing { path: p });
             }
         }
         Ok(())
@@ -165,8 +163,10 @@ impl ModelPaths {
 
 /// Words of the grammar that the dictionary lacks.
 pub fn missing_words(dict: &Path, vocab: &Vocabulary) -> Result<Vec<String>> {
-    let text = std::fs::read_to_string(dict)
-        .map_err(|e| SpeechError::Missing(format!("{}: {e}", dict.display())))?;
+    let text = std::fs::read_to_string(dict).map_err(|source| SpeechError::Io {
+        path: dict.to_path_buf(),
+        source,
+    })?;
     let known: std::collections::HashSet<&str> = text
         .lines()
         .filter_map(|l| l.split_whitespace().next())
@@ -204,7 +204,7 @@ impl std::fmt::Debug for Recognizer {
 }
 
 fn cstring(s: &str) -> Result<CString> {
-    CString::new(s).map_err(|_| SpeechError::Input(format!("{s:?} holds a NUL byte")))
+    CString::new(s).map_err(|_| SpeechError::Nul { text: s.into() })
 }
 
 fn text(p: *const c_char) -> String {
@@ -222,14 +222,16 @@ impl Recognizer {
     pub fn new(paths: &ModelPaths, vocab: &Vocabulary) -> Result<Self> {
         let api = api()?;
         paths.check()?;
-        vocab.check().map_err(SpeechError::Input)?;
+        vocab.check().map_err(|problem| SpeechError::Vocabulary {
+            path: None,
+            problem,
+        })?;
         let missing = missing_words(&paths.dict, vocab)?;
         if !missing.is_empty() {
-            return Err(SpeechError::Input(format!(
-                "the pronunciation dictionary {} lacks {}; choose other words",
-                paths.dict.display(),
-                missing.join(", ")
-            )));
+            return Err(SpeechError::UnknownWords {
+                dict: paths.dict.clone(),
+                words: missing,
+            });
         }
         let args = [
             "-hmm".to_string(),

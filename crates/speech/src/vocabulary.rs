@@ -8,6 +8,34 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::Path;
 
+/// Why a vocabulary cannot be heard.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum VocabularyError {
+    /// No object words.
+    #[error("the vocabulary has no objects")]
+    NoObjects,
+    /// A spoken form that is not lower-case words.
+    #[error("{spoken:?}: spoken words must be lower-case letters separated by spaces")]
+    NotWords {
+        /// The spoken form.
+        spoken: String,
+    },
+    /// A spoken form given twice (as objects, names or both).
+    #[error("{spoken:?} appears twice")]
+    Twice {
+        /// The spoken form.
+        spoken: String,
+    },
+    /// A label that is not one word.
+    #[error("label {label:?} of {spoken:?} must be one word")]
+    Label {
+        /// The label.
+        label: String,
+        /// Its spoken form.
+        spoken: String,
+    },
+}
+
 use crate::{Result, SpeechError};
 
 /// One object the robot can be told about: how it is said and which label it is.
@@ -91,23 +119,38 @@ impl Default for Vocabulary {
 impl Vocabulary {
     /// Reads a vocabulary file (JSON: `objects` and optional `names`).
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))?;
-        Self::from_json(&text).map_err(|e| SpeechError::Input(format!("{}: {e}", path.display())))
+        let text = std::fs::read_to_string(path).map_err(|source| SpeechError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json(&text).map_err(|e| match e {
+            SpeechError::Json { source, .. } => SpeechError::Json {
+                path: Some(path.to_path_buf()),
+                source,
+            },
+            SpeechError::Vocabulary { problem, .. } => SpeechError::Vocabulary {
+                path: Some(path.to_path_buf()),
+                problem,
+            },
+            other => other,
+        })
     }
 
     /// A vocabulary from its JSON text, checked.
     pub fn from_json(text: &str) -> Result<Self> {
-        let v: Vocabulary =
-            serde_json::from_str(text).map_err(|e| SpeechError::Input(e.to_string()))?;
-        v.check().map_err(SpeechError::Input)?;
+        let v: Vocabulary = serde_json::from_str(text)
+            .map_err(|source| SpeechError::Json { path: None, source })?;
+        v.check().map_err(|problem| SpeechError::Vocabulary {
+            path: None,
+            problem,
+        })?;
         Ok(v)
     }
 
     /// Words are lower-case letters (and apostrophes), spoken forms distinct.
-    pub fn check(&self) -> std::result::Result<(), String> {
+    pub fn check(&self) -> std::result::Result<(), VocabularyError> {
         if self.objects.is_empty() {
-            return Err("the vocabulary has no objects".into());
+            return Err(VocabularyError::NoObjects);
         }
         let mut seen = BTreeSet::new();
         for w in self.objects.iter().map(|o| &o.spoken).chain(&self.names) {
@@ -116,20 +159,18 @@ impl Vocabulary {
                     .chars()
                     .all(|c| c.is_ascii_lowercase() || c == ' ' || c == '\'')
             {
-                return Err(format!(
-                    "{w:?}: spoken words must be lower-case letters separated by spaces"
-                ));
+                return Err(VocabularyError::NotWords { spoken: w.clone() });
             }
             if !seen.insert(w.as_str()) {
-                return Err(format!("{w:?} appears twice"));
+                return Err(VocabularyError::Twice { spoken: w.clone() });
             }
         }
         for o in &self.objects {
             if o.label.is_empty() || o.label.chars().any(char::is_whitespace) {
-                return Err(format!(
-                    "label {:?} of {:?} must be one word",
-                    o.label, o.spoken
-                ));
+                return Err(VocabularyError::Label {
+                    label: o.label.clone(),
+                    spoken: o.spoken.clone(),
+                });
             }
         }
         Ok(())
@@ -270,10 +311,10 @@ mod tests {
             spoken: "Mug!".into(),
             label: "x".into(),
         });
-        assert!(v.check().unwrap_err().contains("Mug!"));
+        assert!(v.check().unwrap_err().to_string().contains("Mug!"));
         let mut v = Vocabulary::default();
         v.names.push("mug".into());
-        assert!(v.check().unwrap_err().contains("twice"));
+        assert!(v.check().unwrap_err().to_string().contains("twice"));
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join("v.json");
         std::fs::write(&p, r#"{"objects": [], "names": []}"#).unwrap();

@@ -10,25 +10,33 @@ pub const RATE: u32 = 16_000;
 /// Reads a WAV file's samples; stereo is averaged to mono. Other rates or formats are refused
 /// with the sox command that converts them.
 pub fn read(path: &Path) -> Result<Vec<i16>> {
-    let bad = |m: String| SpeechError::Input(format!("{}: {m}", path.display()));
-    let mut r = hound::WavReader::open(path).map_err(|e| bad(e.to_string()))?;
+    let bad = |source: hound::Error| SpeechError::Wav {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut r = hound::WavReader::open(path).map_err(bad)?;
     let spec = r.spec();
     if spec.sample_rate != RATE
         || spec.bits_per_sample != 16
         || spec.sample_format != hound::SampleFormat::Int
         || !(1..=2).contains(&spec.channels)
     {
-        return Err(bad(format!(
-            "{} Hz, {} channel(s), {}-bit {:?}: need 16000 Hz mono 16-bit PCM (sox IN -r 16000 -c 1 -b 16 OUT.wav)",
-            spec.sample_rate, spec.channels, spec.bits_per_sample, spec.sample_format
-        )));
+        return Err(SpeechError::WavFormat {
+            path: path.to_path_buf(),
+            rate: spec.sample_rate,
+            channels: spec.channels,
+            bits: spec.bits_per_sample,
+            format: format!("{:?}", spec.sample_format),
+        });
     }
     let samples: Vec<i16> = r
         .samples::<i16>()
         .collect::<std::result::Result<_, _>>()
-        .map_err(|e| bad(e.to_string()))?;
+        .map_err(bad)?;
     if samples.is_empty() {
-        return Err(bad("no samples".into()));
+        return Err(SpeechError::NoSamples {
+            path: path.to_path_buf(),
+        });
     }
     Ok(if spec.channels == 2 {
         samples
