@@ -192,18 +192,12 @@ fn parallel<J: Sync, R: Send>(
             });
         }
     });
-    let v = results
-        .into_inner()
-        .map_err(|_| ExperimentError::Input("a worker thread panicked".into()))?;
+    let v = results.into_inner().map_err(|_| ExperimentError::Worker)?;
     let mut out = Vec::with_capacity(v.len());
     for r in v {
         match r {
             Some(r) => out.push(r?),
-            None => {
-                return Err(ExperimentError::Input(
-                    "a job did not run because another failed".into(),
-                ))
-            }
+            None => return Err(ExperimentError::Skipped),
         }
     }
     Ok(out)
@@ -264,9 +258,7 @@ fn enrol_on_line(
         }
     }
     if !cues.recognizer.is_enrolled("teacher") {
-        return Err(ExperimentError::Input(
-            "the test sequences hold too few faces to enrol the teacher".into(),
-        ));
+        return Err(ExperimentError::TooFewFaces);
     }
     Ok((cues.recognizer, stepper.machine().trace().to_vec()))
 }
@@ -523,10 +515,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 let dir = seen_dir(out, s, o.name, m);
                 let session = Session::open(&dir)?;
                 let Some(gt) = session.read_ground_truth()? else {
-                    return Err(ExperimentError::Input(format!(
-                        "{}: no ground truth",
-                        dir.display()
-                    )));
+                    return Err(ExperimentError::NoGroundTruth { session: dir });
                 };
                 let rel =
                     |f: &str| format!("../../sessions/{}/{}/{}/{f}", s.name(), o.name, m.name());
@@ -624,8 +613,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                         &params,
                     )?);
                 }
-                let label =
-                    Label::new(o.name).map_err(|e| ExperimentError::Input(e.to_string()))?;
+                let label = Label::new(o.name)?;
                 secs += det.add_class(&label, &data)?.train_s;
             }
             Ok((det, secs))
@@ -700,11 +688,10 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             if tt != t || o.size != z {
                 continue;
             }
-            let session = Session::open(&session_dir(out, *t, o.name))?;
+            let dir = session_dir(out, *t, o.name);
+            let session = Session::open(&dir)?;
             let Some(gt) = session.read_ground_truth()? else {
-                return Err(ExperimentError::Input(
-                    "test session without ground truth".into(),
-                ));
+                return Err(ExperimentError::NoGroundTruth { session: dir });
             };
             let (w, h) = (
                 session.manifest.intrinsics.width,

@@ -35,9 +35,44 @@ pub enum ExperimentError {
     /// The simulator failed.
     #[error(transparent)]
     Sim(#[from] socialteach_sim::SimError),
-    /// A configuration or an intermediate result that cannot be used.
-    #[error("{0}")]
-    Input(String),
+    /// A worker thread of the experiment panicked.
+    #[error("a worker thread panicked")]
+    Worker,
+    /// A job not run because another one failed first.
+    #[error("a job did not run because another failed")]
+    Skipped,
+    /// Test sequences with too few faces for the on-line enrolment.
+    #[error("the test sequences hold too few faces to enrol the teacher")]
+    TooFewFaces,
+    /// A session the experiment wrote without its ground truth.
+    #[error("{}: no ground truth", session.display())]
+    NoGroundTruth {
+        /// The session's folder.
+        session: std::path::PathBuf,
+    },
+    /// A value the shared types refuse (a label).
+    #[error(transparent)]
+    Types(#[from] socialteach_types::TypesError),
+    /// The embedded chart font did not load.
+    #[error("charts: the embedded DejaVu Sans font did not load")]
+    Font,
+    /// The simulator's teaching scene asked for frames out of order or past its end.
+    #[error("simulated frame {asked} asked for, {next}")]
+    SceneOrder {
+        /// The frame asked for.
+        asked: usize,
+        /// What comes next (`frame 3 next`, `after the last`).
+        next: String,
+    },
+    /// A simulated frame's truth that does not parse.
+    #[error("simulated frame {frame}: truth: {source}")]
+    SceneTruth {
+        /// The frame.
+        frame: usize,
+        /// Why.
+        #[source]
+        source: serde_json::Error,
+    },
     /// A file or folder of the output that cannot be written.
     #[error("{path}: {message}")]
     Io {

@@ -534,9 +534,7 @@ fn register_fonts() -> Result<()> {
     if ok {
         Ok(())
     } else {
-        Err(ExperimentError::Input(
-            "charts: the embedded DejaVu Sans font did not load".into(),
-        ))
+        Err(ExperimentError::Font)
     }
 }
 

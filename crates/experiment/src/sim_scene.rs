@@ -9,6 +9,7 @@ use socialteach_formats::session::SessionWriter;
 use socialteach_sim::{GroundTruthBuilder, Look, SimConfig, Teaching, FPS};
 use socialteach_social::session::FrameTruth;
 
+use crate::ExperimentError;
 use socialteach_pipeline::machine::Command;
 use socialteach_pipeline::teach::{FrameData, Scene};
 use socialteach_pipeline::{PipelineError, Result};
@@ -76,13 +77,16 @@ impl Scene for SimScene {
             })
             .map_err(PipelineError::scene)?
             .ok_or_else(|| {
-                PipelineError::Input(format!("simulated frame {i} asked for after the last"))
+                PipelineError::scene(ExperimentError::SceneOrder {
+                    asked: i,
+                    next: "after the last".into(),
+                })
             })?;
         if f.frame.id != i as u64 {
-            return Err(PipelineError::Input(format!(
-                "simulated frames are taken in order: frame {i} asked for, {} next",
-                f.frame.id
-            )));
+            return Err(PipelineError::scene(ExperimentError::SceneOrder {
+                asked: i,
+                next: format!("frame {} next", f.frame.id),
+            }));
         }
         self.writer.add_frame_with_truth(
             &f.frame,
@@ -91,8 +95,9 @@ impl Scene for SimScene {
             Some(&f.mask),
         )?;
         self.gt.add(&f);
-        let truth: FrameTruth = serde_json::from_value(f.truth)
-            .map_err(|e| PipelineError::Input(format!("simulated frame {i}: truth: {e}")))?;
+        let truth: FrameTruth = serde_json::from_value(f.truth).map_err(|source| {
+            PipelineError::scene(ExperimentError::SceneTruth { frame: i, source })
+        })?;
         let faces = truth.faces(f.skeletons.len());
         Ok((f.frame, f.skeletons, faces))
     }

@@ -40,7 +40,10 @@ fn write_err(e: socialteach_formats::FormatError) -> PerceptionError {
 /// The PNG and JPEG files of `dir`, sorted by name.
 pub fn image_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| PerceptionError::Input(format!("{}: {e}", dir.display())))?
+        .map_err(|source| PerceptionError::Open {
+            path: dir.to_path_buf(),
+            source,
+        })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.extension()
@@ -50,10 +53,9 @@ pub fn image_files(dir: &Path) -> Result<Vec<PathBuf>> {
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(PerceptionError::Input(format!(
-            "{}: no PNG or JPEG images",
-            dir.display()
-        )));
+        return Err(PerceptionError::NoImages {
+            dir: dir.to_path_buf(),
+        });
     }
     Ok(files)
 }
@@ -148,11 +150,18 @@ pub fn perceive_session(
         let truth = match &entry.truth {
             Some(rel) => {
                 let path = s.path(rel);
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|e| PerceptionError::Input(format!("{}: {e}", path.display())))?;
+                let text =
+                    std::fs::read_to_string(&path).map_err(|source| PerceptionError::Open {
+                        path: path.clone(),
+                        source,
+                    })?;
                 Some(
-                    serde_json::from_str::<serde_json::Value>(&text)
-                        .map_err(|e| PerceptionError::Input(format!("{}: {e}", path.display())))?,
+                    serde_json::from_str::<serde_json::Value>(&text).map_err(|source| {
+                        PerceptionError::Json {
+                            path: path.clone(),
+                            source,
+                        }
+                    })?,
                 )
             }
             None => None,

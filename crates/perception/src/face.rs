@@ -112,10 +112,10 @@ impl FaceModel {
     /// landmarks), which corrects a region the body model placed off the face.
     pub fn run(&self, rgb: &Rgb8Image, region: &Region) -> Result<Face> {
         if !(region.size.is_finite() && region.size > 0.0) {
-            return Err(PerceptionError::Input(format!(
-                "face region of size {}",
-                region.size
-            )));
+            return Err(PerceptionError::Region {
+                what: "face",
+                size: region.size,
+            });
         }
         let (first, _) = self.mesh(rgb, region)?;
         let refined = mesh_region(&first).unwrap_or(*region);
@@ -146,9 +146,9 @@ impl FaceModel {
                 "iris",
             )?;
             let Some(iris) = out.get(1).filter(|v| v.len() >= 3) else {
-                return Err(PerceptionError::Input(
-                    "iris model: unexpected outputs".into(),
-                ));
+                return Err(PerceptionError::Outputs {
+                    model: "iris".into(),
+                });
             };
             let (x, y) = emap.apply(iris[0], iris[1]);
             keypoints[slot] = Keypoint::new(x, y, presence);

@@ -71,9 +71,88 @@ pub enum PerceptionError {
         /// Why.
         message: String,
     },
-    /// An input image or folder that cannot be used.
-    #[error("{0}")]
-    Input(String),
+    /// An input file or folder that cannot be read.
+    #[error("{}: {source}", path.display())]
+    Open {
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An input JSON file that does not parse.
+    #[error("{}: {source}", path.display())]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Where and why.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A folder without images.
+    #[error("{}: no PNG or JPEG images", dir.display())]
+    NoImages {
+        /// The folder.
+        dir: std::path::PathBuf,
+    },
+    /// An image with no pixels.
+    #[error("the image is empty")]
+    EmptyImage,
+    /// An image too small for a network.
+    #[error("{model} network: a {width} x {height} image is too small (at least {min} x {min})")]
+    TooSmall {
+        /// The network.
+        model: &'static str,
+        /// The image's width.
+        width: u32,
+        /// Its height.
+        height: u32,
+        /// The smallest side the network takes.
+        min: u32,
+    },
+    /// Tiling asked for with no tiles.
+    #[error("tiles must be at least 1")]
+    NoTiles,
+    /// A region of interest of no usable size.
+    #[error("{what} region of size {size}")]
+    Region {
+        /// The region (`face`, `body`).
+        what: &'static str,
+        /// Its side.
+        size: f32,
+    },
+    /// A face with too few keypoints to align it for the embedder.
+    #[error("too few face keypoints to align the face")]
+    FaceKeypoints,
+    /// A network that returned outputs of other shapes than expected.
+    #[error("{model} model: unexpected outputs")]
+    Outputs {
+        /// The network.
+        model: String,
+    },
+    /// A network that failed to run.
+    #[error("{model} model: {message}")]
+    Inference {
+        /// The network.
+        model: String,
+        /// The runtime's message.
+        message: String,
+    },
+    /// A perception thread that panicked.
+    #[error("{what}: a perception thread failed")]
+    Thread {
+        /// The image it worked on.
+        what: String,
+    },
+    /// An error on a named image.
+    #[error("{what}: {source}")]
+    On {
+        /// The image.
+        what: String,
+        /// What went wrong.
+        #[source]
+        source: Box<PerceptionError>,
+    },
     /// A parameter out of its range.
     #[error(transparent)]
     Param(#[from] socialteach_types::params::ParamError),

@@ -177,9 +177,12 @@ impl ObjectNet {
     pub fn run(&self, rgb: &Rgb8Image) -> Result<ObjectMaps> {
         let (w, h) = (rgb.width(), rgb.height());
         if w < 16 || h < 16 {
-            return Err(PerceptionError::Input(format!(
-                "object network: a {w} x {h} image is too small (at least 16 x 16)"
-            )));
+            return Err(PerceptionError::TooSmall {
+                model: "object",
+                width: w,
+                height: h,
+                min: 16,
+            });
         }
         let input = crop(rgb, &Affine::stretch(w, h, INPUT), INPUT, (0.0, 255.0));
         let mut out = runtime::run(&self.plan, input, INPUT, "object")?.into_iter();

@@ -145,7 +145,10 @@ impl PeoplePipeline {
     /// Every person in `rgb`: BODY_25 (with face-70 where the face is seen), their face
     /// embeddings and what each model said of them. `what` names the image in errors.
     pub fn people(&mut self, rgb: &Rgb8Image, what: &str) -> Result<PeopleFound> {
-        let named = |e: PerceptionError| PerceptionError::Input(format!("{what}: {e}"));
+        let named = |e: PerceptionError| PerceptionError::On {
+            what: what.to_string(),
+            source: Box::new(e),
+        };
         let t = Instant::now();
         let detected = self
             .detector
@@ -205,9 +208,9 @@ impl PeoplePipeline {
                 .into_iter()
                 .map(|h| {
                     h.join().unwrap_or_else(|_| {
-                        Err(PerceptionError::Input(format!(
-                            "{what}: a perception thread failed"
-                        )))
+                        Err(PerceptionError::Thread {
+                            what: what.to_string(),
+                        })
                     })
                 })
                 .collect()

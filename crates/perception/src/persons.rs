@@ -119,10 +119,10 @@ impl PersonDetector {
     pub fn run_tiled(&self, rgb: &Rgb8Image, tiles: u32) -> Result<Vec<Person>> {
         let (w, h) = (rgb.width(), rgb.height());
         if w == 0 || h == 0 {
-            return Err(PerceptionError::Input("the image is empty".into()));
+            return Err(PerceptionError::EmptyImage);
         }
         if tiles == 0 {
-            return Err(PerceptionError::Input("tiles must be at least 1".into()));
+            return Err(PerceptionError::NoTiles);
         }
         let (wf, hf) = (w as f32, h as f32);
         let mut squares = vec![Region {

@@ -57,7 +57,7 @@ impl PoseModel {
     pub fn run(&self, rgb: &Rgb8Image) -> Result<Pose> {
         let (w, h) = (rgb.width(), rgb.height());
         if w == 0 || h == 0 {
-            return Err(PerceptionError::Input("the image is empty".into()));
+            return Err(PerceptionError::EmptyImage);
         }
         self.run_region(
             rgb,
@@ -72,10 +72,10 @@ impl PoseModel {
     /// The pose of the person in `region` of `rgb`.
     pub fn run_region(&self, rgb: &Rgb8Image, region: &Region) -> Result<Pose> {
         if !(region.size.is_finite() && region.size > 1.0) {
-            return Err(PerceptionError::Input(format!(
-                "body region of size {}",
-                region.size
-            )));
+            return Err(PerceptionError::Region {
+                what: "body",
+                size: region.size,
+            });
         }
         let map = region.map(SIDE, false);
         let out = runtime::run(&self.plan, crop(rgb, &map, SIDE, (0.0, 1.0)), SIDE, "pose")?;

@@ -61,10 +61,16 @@ fn shipped_plan(name: &str) -> Result<Plan> {
 /// in errors.
 pub(crate) fn run(plan: &Plan, data: Vec<f32>, n: u32, what: &str) -> Result<Vec<Vec<f32>>> {
     let tensor = tract_ndarray::Array4::from_shape_vec((1, n as usize, n as usize, 3), data)
-        .map_err(|e| PerceptionError::Input(e.to_string()))?;
-    let out = plan
-        .run(tvec!(Tensor::from(tensor).into()))
-        .map_err(|e| PerceptionError::Input(format!("{what} model: {e:#}")))?;
+        .map_err(|e| PerceptionError::Inference {
+            model: what.into(),
+            message: e.to_string(),
+        })?;
+    let out =
+        plan.run(tvec!(Tensor::from(tensor).into()))
+            .map_err(|e| PerceptionError::Inference {
+                model: what.into(),
+                message: format!("{e:#}"),
+            })?;
     out.iter()
         .map(|t| {
             t.to_plain_array_view::<f32>()
@@ -75,7 +81,7 @@ pub(crate) fn run(plan: &Plan, data: Vec<f32>, n: u32, what: &str) -> Result<Vec
 }
 
 pub(crate) fn unexpected(what: &str) -> PerceptionError {
-    PerceptionError::Input(format!("{what} model: unexpected outputs"))
+    PerceptionError::Outputs { model: what.into() }
 }
 
 pub(crate) fn sigmoid(v: f32) -> f32 {

@@ -33,10 +33,144 @@ pub enum PipelineError {
     /// A scene (a simulator, a camera) failed to give a frame.
     #[error("scene: {0}")]
     Scene(#[source] Box<dyn std::error::Error + Send + Sync>),
-    /// Input that cannot be used (a frame, a port's message, a configuration), said with
-    /// where it came from.
-    #[error("{0}")]
-    Input(String),
+    /// The YARP transport failed (a port, the name server, a peer).
+    #[error("yarp: {0}")]
+    Yarp(#[from] socialteach_yarp::Error),
+    /// A port's message that cannot be decoded.
+    #[error("{port}: {source}")]
+    Message {
+        /// The port (`rgb:i`).
+        port: &'static str,
+        /// Why.
+        #[source]
+        source: socialteach_yarp::Error,
+    },
+    /// A port's image that does not make a valid image.
+    #[error("{port}: {source}")]
+    Image {
+        /// The port.
+        port: &'static str,
+        /// Why.
+        #[source]
+        source: socialteach_types::TypesError,
+    },
+    /// A port's image of a pixel type the loop does not take.
+    #[error("{port} got a [{got}] image; expected {expected}")]
+    Pixel {
+        /// The port.
+        port: &'static str,
+        /// The pixel type's vocab.
+        got: String,
+        /// What the port takes.
+        expected: &'static str,
+    },
+    /// A frame without a depth image.
+    #[error("no depth image on depth:i (is a depth source connected to it?)")]
+    NoDepth,
+    /// Images that do not make a frame (sizes, intrinsics, time).
+    #[error("frame {id}: {source}")]
+    Frame {
+        /// The frame's id.
+        id: u64,
+        /// Why.
+        #[source]
+        source: socialteach_types::TypesError,
+    },
+    /// Face embeddings that do not pair with the skeletons.
+    #[error("{from}: {embeddings} embeddings for {skeletons} skeletons")]
+    FaceCount {
+        /// Where they came from (`faces:i`, `perception`).
+        from: &'static str,
+        /// Embeddings.
+        embeddings: usize,
+        /// Skeletons.
+        skeletons: usize,
+    },
+    /// An item of a faces Bottle that is not a list of numbers.
+    #[error("faces:i item {index} is a {kind}, not a list")]
+    FaceItem {
+        /// The item.
+        index: usize,
+        /// What it is.
+        kind: &'static str,
+    },
+    /// A value of a face embedding that is not a finite number.
+    #[error("faces:i embedding {index} holds a {kind} that is not a finite number")]
+    FaceValue {
+        /// The embedding.
+        index: usize,
+        /// What the value is.
+        kind: &'static str,
+    },
+    /// The people perceiver failed.
+    #[error("perception: {0}")]
+    Perception(#[source] socialteach_perception::PerceptionError),
+    /// A port kind that the loop does not know.
+    #[error("unknown {role} kind {kind:?} ({known})")]
+    PortKind {
+        /// `source` or `sink`.
+        role: &'static str,
+        /// The kind asked for.
+        kind: String,
+        /// The kinds there are.
+        known: &'static str,
+    },
+    /// A label to train with no annotated frames.
+    #[error("no annotated frames of {label} to train on")]
+    NothingToTrain {
+        /// The label.
+        label: String,
+    },
+    /// A value the shared types refuse (a label, a box).
+    #[error(transparent)]
+    Types(#[from] socialteach_types::TypesError),
+    /// A store with more frames than the source it resumes.
+    #[error("the store holds {done} frames, the source only {source_len}")]
+    StoreAhead {
+        /// Frames in the store.
+        done: usize,
+        /// Frames in the source.
+        source_len: usize,
+    },
+    /// A resumed recording whose replay differs from what was recorded.
+    #[error("{}: frame {frame} (id {replayed}) replays differently from what was recorded (id {recorded}); the source or the settings changed", store.display())]
+    ReplayDiffers {
+        /// The store's folder.
+        store: std::path::PathBuf,
+        /// The frame.
+        frame: usize,
+        /// The replayed frame's id.
+        replayed: u64,
+        /// The recorded one's.
+        recorded: u64,
+    },
+    /// A replay rate that is not a positive number.
+    #[error("replay rate {rate} must be a positive number")]
+    Rate {
+        /// The rate.
+        rate: f64,
+    },
+    /// A port that found no peer in time.
+    #[error(
+        "{port} could not connect to {target} within {wait_s:.1} s (is the live loop running?)"
+    )]
+    NoPeer {
+        /// The port.
+        port: String,
+        /// The peer.
+        target: String,
+        /// How long it waited, s.
+        wait_s: f64,
+    },
+    /// A frame's people that do not make a skeleton Bottle.
+    #[error("skeleton bottle of frame {frame}: {source}")]
+    SkeletonBottle {
+        /// The frame.
+        frame: usize,
+        /// Why.
+        #[source]
+        source: socialteach_yarp::BottleError,
+    },
     /// A file or folder that cannot be read or written.
     #[error("{path}: {message}")]
     Io {
@@ -64,7 +198,7 @@ impl PipelineError {
 
 /// A YARP failure as a pipeline error.
 pub(crate) fn yarp_err(e: socialteach_yarp::Error) -> PipelineError {
-    PipelineError::Input(format!("yarp: {e}"))
+    PipelineError::Yarp(e)
 }
 
 /// Writes JSON atomically and durably ([`socialteach_types::fs::write_atomic`]).

@@ -51,10 +51,10 @@ pub fn record(
     let max_frames = config.max_frames;
     let done = store.records().len();
     if done > source.len() {
-        return Err(PipelineError::Input(format!(
-            "the store holds {done} frames, the source only {}",
-            source.len()
-        )));
+        return Err(PipelineError::StoreAhead {
+            done,
+            source_len: source.len(),
+        });
     }
     let mut sum = RecordSummary {
         resumed_after: done,
@@ -73,12 +73,12 @@ pub fn record(
             // Already committed: the replay must agree with what was stored.
             let r = &store.records()[i];
             if r.frame.id != frame.id || r.annotation != annotation {
-                return Err(PipelineError::Input(format!(
-                    "{}: frame {i} (id {}) replays differently from what was recorded (id {}); the source or the settings changed",
-                    store.root().display(),
-                    frame.id,
-                    r.frame.id
-                )));
+                return Err(PipelineError::ReplayDiffers {
+                    store: store.root().to_path_buf(),
+                    frame: i,
+                    replayed: frame.id,
+                    recorded: r.frame.id,
+                });
             }
             continue;
         }

@@ -71,10 +71,7 @@ pub fn replay(
     stop: &AtomicBool,
 ) -> Result<ReplaySummary> {
     if !(config.rate.is_finite() && config.rate > 0.0) {
-        return Err(PipelineError::Input(format!(
-            "replay rate {} must be a positive number",
-            config.rate
-        )));
+        return Err(PipelineError::Rate { rate: config.rate });
     }
     let p = |s: &str| format!("{}/{s}", config.prefix);
     let open = |name: &str, opts: PortOptions| Port::open(ns, &p(name), opts).map_err(yarp_err);
@@ -101,11 +98,11 @@ pub fn replay(
         for (port, input) in pairs {
             let target = format!("{live}/{input}");
             if !port.wait_connected(&target, wait) {
-                return Err(PipelineError::Input(format!(
-                    "{} could not connect to {target} within {:.1} s (is the live loop running?)",
-                    port.name(),
-                    config.wait_s
-                )));
+                return Err(PipelineError::NoPeer {
+                    port: port.name().to_string(),
+                    target: target.to_string(),
+                    wait_s: config.wait_s,
+                });
             }
         }
         hear.wait_input(&format!("{live}/speech:o"), wait);
@@ -182,7 +179,7 @@ pub fn replay(
             .map_err(yarp_err)?;
         let text = socialteach_formats::yarp_openpose::to_bottle_text(&people);
         let bottle = socialteach_yarp::parse_text(&text)
-            .map_err(|e| PipelineError::Input(format!("skeleton bottle of frame {i}: {e}")))?;
+            .map_err(|source| PipelineError::SkeletonBottle { frame: i, source })?;
         skel.write_stamped(&bottle, stamp);
         if let Some(f) = &face_list {
             faces.write_stamped(&faces_bottle(f), stamp);

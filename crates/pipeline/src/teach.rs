@@ -15,7 +15,7 @@ use crate::machine::{
     Action, Command, EnrolProgress, Machine, MachineParams, Question, Speaker, State, Transition,
     Utterance,
 };
-use crate::{PipelineError, Result};
+use crate::Result;
 
 /// How the robot segments the shown object.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -232,10 +232,11 @@ impl FrameSource for socialteach_formats::session::Session {
         // Embeddings from a faces file (`socialteach perceive --session`), else the simulator's
         // truth file.
         let Some(faces) = socialteach_social::session::frame_faces(self, i, sk.len())? else {
-            return Err(PipelineError::Input(format!(
-                "{}: frame {i} has no face embeddings (no faces file and no truth file); run `socialteach perceive --session` on it",
-                self.root().display()
-            )));
+            return Err(socialteach_social::SocialError::NoFaces {
+                session: self.root().to_path_buf(),
+                frame: i,
+            }
+            .into());
         };
         Ok((f, sk, faces))
     }

@@ -22,20 +22,27 @@ pub fn to_rgb(img: &Image) -> Result<Rgb8Image> {
             .collect(),
         PixelType::Mono => img.data.iter().flat_map(|&g| [g, g, g]).collect(),
         other => {
-            return Err(PipelineError::Input(format!(
-                "rgb:i got a [{}] image; expected rgb, bgr, rgba or mono",
-                other.vocab()
-            )))
+            return Err(PipelineError::Pixel {
+                port: "rgb:i",
+                got: other.vocab().to_string(),
+                expected: "rgb, bgr, rgba or mono",
+            })
         }
     };
-    Rgb8Image::from_raw(w, h, data).map_err(|e| PipelineError::Input(format!("rgb:i: {e}")))
+    Rgb8Image::from_raw(w, h, data).map_err(|source| PipelineError::Image {
+        port: "rgb:i",
+        source,
+    })
 }
 
 /// Converts a YARP depth image (float metres or mono16 millimetres); NaN, infinite and
 /// negative depths become invalid (0). Returns the map and how many pixels were replaced.
 pub fn to_depth(img: &Image) -> Result<(DepthImage, usize)> {
     let (w, h) = (img.width as u32, img.height as u32);
-    let bad = |e: socialteach_types::TypesError| PipelineError::Input(format!("depth:i: {e}"));
+    let bad = |source: socialteach_types::TypesError| PipelineError::Image {
+        port: "depth:i",
+        source,
+    };
     match img.pixel {
         PixelType::Float => {
             DepthImage::from_metres_sanitised(w, h, img.to_f32().unwrap_or_default()).map_err(bad)
@@ -43,10 +50,11 @@ pub fn to_depth(img: &Image) -> Result<(DepthImage, usize)> {
         PixelType::Mono16 => DepthImage::from_millimetres(w, h, &img.to_u16().unwrap_or_default())
             .map(|d| (d, 0))
             .map_err(bad),
-        other => Err(PipelineError::Input(format!(
-            "depth:i got a [{}] image; expected float metres [dec] or millimetres [mo16]",
-            other.vocab()
-        ))),
+        other => Err(PipelineError::Pixel {
+            port: "depth:i",
+            got: other.vocab().to_string(),
+            expected: "float metres [dec] or millimetres [mo16]",
+        }),
     }
 }
 
@@ -58,10 +66,11 @@ pub fn parse_faces(values: &[Value], people: usize) -> Result<Vec<Option<Vec<f32
         _ => values,
     };
     if list.len() != people {
-        return Err(PipelineError::Input(format!(
-            "faces:i has {} embeddings for {people} skeletons",
-            list.len()
-        )));
+        return Err(PipelineError::FaceCount {
+            from: "faces:i",
+            embeddings: list.len(),
+            skeletons: people,
+        });
     }
     list.iter()
         .enumerate()
@@ -73,19 +82,17 @@ pub fn parse_faces(values: &[Value], people: usize) -> Result<Vec<Option<Vec<f32
                     x.as_f64()
                         .filter(|f| f.is_finite())
                         .map(|f| f as f32)
-                        .ok_or_else(|| {
-                            PipelineError::Input(format!(
-                                "faces:i embedding {i} holds a {} that is not a finite number",
-                                x.kind()
-                            ))
+                        .ok_or_else(|| PipelineError::FaceValue {
+                            index: i,
+                            kind: x.kind(),
                         })
                 })
                 .collect::<Result<Vec<f32>>>()
                 .map(Some),
-            other => Err(PipelineError::Input(format!(
-                "faces:i item {i} is a {}, not a list",
-                other.kind()
-            ))),
+            other => Err(PipelineError::FaceItem {
+                index: i,
+                kind: other.kind(),
+            }),
         })
         .collect()
 }

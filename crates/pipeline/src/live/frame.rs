@@ -23,31 +23,29 @@ pub(super) fn build_frame(
     skel: Option<&Received>,
     faces: Option<&Received>,
 ) -> Result<Built> {
-    let rgb_img = to_rgb(
-        &rgb.image()
-            .map_err(|e| PipelineError::Input(format!("rgb:i: {e}")))?,
-    )?;
+    let rgb_img = to_rgb(&rgb.image().map_err(|source| PipelineError::Message {
+        port: "rgb:i",
+        source,
+    })?)?;
     let Some(depth) = depth else {
-        return Err(PipelineError::Input(
-            "no depth image on depth:i (is a depth source connected to it?)".into(),
-        ));
+        return Err(PipelineError::NoDepth);
     };
-    let (depth_img, _) = to_depth(
-        &depth
-            .image()
-            .map_err(|e| PipelineError::Input(format!("depth:i: {e}")))?,
-    )?;
+    let (depth_img, _) = to_depth(&depth.image().map_err(|source| PipelineError::Message {
+        port: "depth:i",
+        source,
+    })?)?;
     let intr = config
         .intrinsics
         .unwrap_or_default()
         .scaled(rgb_img.width(), rgb_img.height());
     let frame = Frame::new(id, t, rgb_img, depth_img, intr)
-        .map_err(|e| PipelineError::Input(format!("frame {id}: {e}")))?;
+        .map_err(|source| PipelineError::Frame { id, source })?;
     let skeletons = match skel {
         Some(m) => {
-            let v = m
-                .bottle()
-                .map_err(|e| PipelineError::Input(format!("skeleton:i: {e}")))?;
+            let v = m.bottle().map_err(|source| PipelineError::Message {
+                port: "skeleton:i",
+                source,
+            })?;
             socialteach_formats::yarp_openpose::parse_bottle(
                 &socialteach_yarp::to_text(&v),
                 Path::new("skeleton:i"),
@@ -57,8 +55,10 @@ pub(super) fn build_frame(
     };
     let face_list = match faces {
         Some(m) => parse_faces(
-            &m.bottle()
-                .map_err(|e| PipelineError::Input(format!("faces:i: {e}")))?,
+            &m.bottle().map_err(|source| PipelineError::Message {
+                port: "faces:i",
+                source,
+            })?,
             skeletons.len(),
         )?,
         None => vec![None; skeletons.len()],
@@ -76,13 +76,13 @@ pub(super) fn perceive(
     let t0 = Instant::now();
     let (sk, fs) = perceiver
         .people(&frame.rgb)
-        .map_err(|e| PipelineError::Input(format!("perception: {e}")))?;
+        .map_err(PipelineError::Perception)?;
     if sk.len() != fs.len() {
-        return Err(PipelineError::Input(format!(
-            "perception: {} embeddings for {} skeletons",
-            fs.len(),
-            sk.len()
-        )));
+        return Err(PipelineError::FaceCount {
+            from: "perception",
+            embeddings: fs.len(),
+            skeletons: sk.len(),
+        });
     }
     sum.perceived_people += sk.len();
     sum.perceive_ms.push(t0.elapsed().as_secs_f64() * 1e3);

@@ -41,11 +41,11 @@ impl Learner for LiveLearner {
 
     fn train(&mut self, label: &str) -> Result<()> {
         let Some(data) = self.data.get(label) else {
-            return Err(PipelineError::Input(format!(
-                "no annotated frames of {label} to train on"
-            )));
+            return Err(PipelineError::NothingToTrain {
+                label: label.to_string(),
+            });
         };
-        let l = Label::new(label).map_err(|e| PipelineError::Input(e.to_string()))?;
+        let l = Label::new(label)?;
         let r = self.detector.add_class(&l, data)?;
         self.trained.push((label.to_string(), r.train_s));
         Ok(())

@@ -57,9 +57,11 @@ impl Inputs {
                 "faces" => &inputs.faces,
                 "speech" => &inputs.speech,
                 other => {
-                    return Err(PipelineError::Input(format!(
-                        "unknown source kind {other:?} (rgb, depth, skeleton, faces, speech)"
-                    )))
+                    return Err(PipelineError::PortKind {
+                        role: "source",
+                        kind: other.to_string(),
+                        known: "rgb, depth, skeleton, faces, speech",
+                    })
                 }
             };
             port.subscribe(src).map_err(yarp_err)?;
@@ -86,9 +88,11 @@ impl Outputs {
                 "gaze/mono" => &outputs.mono,
                 "speech" => &outputs.speech,
                 other => {
-                    return Err(PipelineError::Input(format!(
-                        "unknown sink kind {other:?} (detections, annotations, gaze/angles, gaze/mono, speech)"
-                    )))
+                    return Err(PipelineError::PortKind {
+                        role: "sink",
+                        kind: other.to_string(),
+                        known: "detections, annotations, gaze/angles, gaze/mono, speech",
+                    })
                 }
             };
             port.connect(dst).map_err(yarp_err)?;
