@@ -74,7 +74,7 @@ impl FaceEmbedder {
 
     /// The embedding of the face whose face-70 keypoints are `face`.
     pub fn embed(&self, rgb: &Rgb8Image, face: &[Keypoint]) -> Result<Vec<f32>> {
-        let (x0, y0, x1, y1) = face_box(face).ok_or_else(|| PerceptionError::FaceKeypoints)?;
+        let (x0, y0, x1, y1) = face_box(face).ok_or(PerceptionError::FaceKeypoints)?;
         // Padded to a square around the box's centre; what lies outside the box is black.
         let (w, h) = (x1 - x0, y1 - y0);
         let side = w.max(h);
