@@ -5,7 +5,7 @@
 
 use crate::error::{Error, Result};
 use std::io::{BufReader, Write};
-use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
+use std::net::{IpAddr, SocketAddr, TcpStream, ToSocketAddrs};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -36,11 +36,60 @@ impl Contact {
     }
 }
 
-/// A name server at a known address.
+/// A name server at a known address, and the address this process's ports register with it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct NameServer {
     /// Its socket address.
     pub addr: SocketAddr,
+    /// The address ports listen on and register; `None`: chosen by [`NameServer::local_host`].
+    pub host: Option<IpAddr>,
+}
+
+/// The environment variable that names the address to register, as YARP's own `YARP_IP`.
+pub const YARP_IP: &str = "YARP_IP";
+
+/// The address ports register for a name server at `ns` (see [`NameServer::local_host`]):
+/// `given`, else `env` (the value of `YARP_IP`), else loopback for a name server on loopback,
+/// else `route(ns)`, the local address of the interface that routes to it.
+pub fn choose_host(
+    ns: SocketAddr,
+    given: Option<IpAddr>,
+    env: Option<&str>,
+    route: impl FnOnce(SocketAddr) -> std::io::Result<IpAddr>,
+) -> Result<IpAddr> {
+    if let Some(ip) = given {
+        return Ok(ip);
+    }
+    if let Some(v) = env.map(str::trim).filter(|v| !v.is_empty()) {
+        return v
+            .parse()
+            .map_err(|_| Error::NameServer(format!("{YARP_IP}={v:?} is not an IP address")));
+    }
+    if ns.ip().is_loopback() {
+        return Ok(ns.ip());
+    }
+    let ip = route(ns).map_err(Error::io(&format!(
+        "finding the interface that routes to the name server {ns} (set {YARP_IP} or --host)"
+    )))?;
+    if ip.is_unspecified() {
+        return Err(Error::NameServer(format!(
+            "no interface routes to the name server {ns}; set {YARP_IP} or --host"
+        )));
+    }
+    Ok(ip)
+}
+
+/// The local address of the interface the kernel would use to reach `to` (a UDP socket is
+/// connected, which sends nothing).
+pub fn route_to(to: SocketAddr) -> std::io::Result<IpAddr> {
+    let any: SocketAddr = if to.is_ipv4() {
+        (std::net::Ipv4Addr::UNSPECIFIED, 0).into()
+    } else {
+        (std::net::Ipv6Addr::UNSPECIFIED, 0).into()
+    };
+    let s = std::net::UdpSocket::bind(any)?;
+    s.connect(to)?;
+    Ok(s.local_addr()?.ip())
 }
 
 /// The conf file YARP 3.5 reads for the name server's address.
@@ -57,7 +106,26 @@ pub fn conf_path() -> Option<PathBuf> {
 impl NameServer {
     /// The name server at `addr`.
     pub fn at(addr: SocketAddr) -> NameServer {
-        NameServer { addr }
+        NameServer { addr, host: None }
+    }
+
+    /// The same name server, with the ports registering `host` (`--host`; `None`: chosen).
+    pub fn with_host(self, host: Option<IpAddr>) -> NameServer {
+        NameServer { host, ..self }
+    }
+
+    /// The address this process's ports listen on and register, so that peers on other
+    /// machines can reach them: the one given ([`NameServer::with_host`], `--host`), else
+    /// `$YARP_IP`, else loopback when the name server is on loopback, else the address of the
+    /// interface that routes to the name server (as YARP chooses when the name server is on
+    /// another machine).
+    pub fn local_host(&self) -> Result<IpAddr> {
+        choose_host(
+            self.addr,
+            self.host,
+            std::env::var(YARP_IP).ok().as_deref(),
+            route_to,
+        )
     }
 
     /// The name server named by `yarp.conf` (see the module documentation).
@@ -96,7 +164,7 @@ impl NameServer {
             .ok_or_else(|| {
                 Error::NameServer(format!("{}: {ip}:{port} is not an address", path.display()))
             })?;
-        Ok(NameServer { addr })
+        Ok(NameServer::at(addr))
     }
 
     /// Sends one text command; returns the reply lines before `*** end of message`.
@@ -201,6 +269,58 @@ pub fn parse_registration(line: &str) -> Option<Contact> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_registered_host_is_given_then_yarp_ip_then_the_route() {
+        let remote: SocketAddr = "10.77.0.1:10000".parse().unwrap();
+        let given: IpAddr = "10.77.0.9".parse().unwrap();
+        let routed: IpAddr = "10.77.0.2".parse().unwrap();
+        let no_route = |_: SocketAddr| -> std::io::Result<IpAddr> { panic!("route asked for") };
+        assert_eq!(
+            choose_host(remote, Some(given), Some("10.77.0.3"), no_route).unwrap(),
+            given
+        );
+        assert_eq!(
+            choose_host(remote, None, Some(" 10.77.0.3 "), no_route).unwrap(),
+            "10.77.0.3".parse::<IpAddr>().unwrap()
+        );
+        let e = choose_host(remote, None, Some("eth0"), no_route).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("YARP_IP=\"eth0\" is not an IP address"),
+            "{e}"
+        );
+        // A name server on loopback: the ports stay on loopback, whatever the routes.
+        let local: SocketAddr = "127.0.0.1:10000".parse().unwrap();
+        assert_eq!(
+            choose_host(local, None, None, no_route).unwrap(),
+            "127.0.0.1".parse::<IpAddr>().unwrap()
+        );
+        assert_eq!(
+            choose_host(remote, None, Some(""), |to| {
+                assert_eq!(to, remote);
+                Ok(routed)
+            })
+            .unwrap(),
+            routed
+        );
+        let e = choose_host(remote, None, None, |_| {
+            Err(std::io::Error::new(
+                std::io::ErrorKind::NetworkUnreachable,
+                "unreachable",
+            ))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("set YARP_IP or --host"), "{e}");
+    }
+
+    #[test]
+    fn the_route_to_loopback_is_loopback() {
+        assert_eq!(
+            route_to("127.0.0.1:10000".parse().unwrap()).unwrap(),
+            "127.0.0.1".parse::<IpAddr>().unwrap()
+        );
+    }
 
     #[test]
     fn parses_registrations() {

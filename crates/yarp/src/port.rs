@@ -50,8 +50,9 @@ pub type Handler = dyn Fn(&Request<'_>) -> Vec<Value> + Send + Sync;
 
 /// How a port is opened.
 pub struct PortOptions {
-    /// Host to listen on and to register (loopback unless the modules span machines).
-    pub host: String,
+    /// Address to listen on and to register; `None` (the default): the name server's
+    /// [`NameServer::local_host`].
+    pub host: Option<std::net::IpAddr>,
     /// Messages kept for [`Port::read`]; 0 = no input. 1 gives latest-frame semantics.
     pub queue: usize,
     /// Messages each output keeps for a reader that is slow or reconnecting: 1 (the default)
@@ -76,7 +77,7 @@ impl std::fmt::Debug for PortOptions {
 impl Default for PortOptions {
     fn default() -> Self {
         PortOptions {
-            host: "127.0.0.1".into(),
+            host: None,
             queue: 1,
             out_queue: 1,
             rpc: None,
@@ -289,16 +290,21 @@ impl Port {
     /// Binds a socket, registers `name` with the name server and starts serving.
     pub fn open(ns: &NameServer, name: &str, opts: PortOptions) -> Result<Port> {
         check_name(name)?;
-        let listener = TcpListener::bind((opts.host.as_str(), 0))
-            .map_err(Error::io(&format!("binding a socket for {name}")))?;
+        let ip = match opts.host {
+            Some(ip) => ip,
+            None => ns.local_host()?,
+        };
+        let listener = TcpListener::bind((ip, 0))
+            .map_err(Error::io(&format!("binding a socket for {name} on {ip}")))?;
         let addr = listener
             .local_addr()
             .map_err(Error::io("reading the bound address"))?;
-        ns.register(name, &opts.host, addr.port())?;
+        let host = ip.to_string();
+        ns.register(name, &host, addr.port())?;
         let inner = Arc::new(Inner {
             name: name.to_string(),
             ns: ns.clone(),
-            host: opts.host,
+            host,
             addr,
             closed: AtomicBool::new(false),
             queue: opts.queue,
