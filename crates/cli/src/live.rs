@@ -21,30 +21,46 @@ fn bad(e: impl std::fmt::Display) -> Failure {
 
 #[derive(Args)]
 pub struct YarpArgs {
-    /// Talk over YARP (the only transport of `run` and `replay`).
+    /// Talk over YARP (`run` and `replay` always do; `perceive --yarp` serves perception as a module).
     #[arg(long)]
     yarp: bool,
     /// The name server as IP:PORT; default: from yarp.conf ($YARP_CONFIG_HOME, then
     /// ~/.config/yarp), as every YARP tool finds it.
     #[arg(long, value_name = "IP:PORT")]
     name_server: Option<std::net::SocketAddr>,
+    /// The address this process's ports listen on and register with the name server, for
+    /// peers on other machines; default: $YARP_IP, else loopback when the name server is on
+    /// loopback, else the address of the interface that routes to the name server.
+    #[arg(long, value_name = "IP")]
+    host: Option<std::net::IpAddr>,
 }
 
 impl YarpArgs {
-    fn name_server(&self, cmd: &str) -> Result<NameServer, Failure> {
+    /// Whether `--yarp` was given.
+    #[cfg(feature = "perception")]
+    pub(crate) fn enabled(&self) -> bool {
+        self.yarp
+    }
+
+    pub(crate) fn name_server(&self, cmd: &str) -> Result<NameServer, Failure> {
         if !self.yarp {
             return Err(bad(format!(
                 "`socialteach {cmd}` talks to the robot over YARP: add --yarp (and start yarpserver)"
             )));
         }
-        match self.name_server {
-            Some(a) => Ok(NameServer::at(a)),
-            None => NameServer::from_conf().map_err(bad),
-        }
+        let ns = match self.name_server {
+            Some(a) => NameServer::at(a),
+            None => NameServer::from_conf().map_err(bad)?,
+        };
+        let ns = ns.with_host(self.host);
+        // Chosen once here, so that a bad $YARP_IP or a missing route stops the command
+        // before any port opens.
+        let host = ns.local_host().map_err(bad)?;
+        Ok(ns.with_host(Some(host)))
     }
 }
 
-fn stop_on_ctrl_c() -> Arc<AtomicBool> {
+pub(crate) fn stop_on_ctrl_c() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
     // Without a handler Ctrl-C would kill the process before the trace and model are saved.
@@ -80,6 +96,10 @@ pub struct RunArgs {
     /// Stop when no frame came for this many seconds (after the first).
     #[arg(long)]
     idle_stop: Option<f64>,
+    /// How long an image waits for the depth, skeletons and faces of its Stamp, seconds; with
+    /// people from a perception module (`perceive --yarp`), longer than it takes per image.
+    #[arg(long, value_name = "SECONDS", default_value_t = live::PAIRING_WAIT_S)]
+    pairing_wait: f64,
     /// Folder for events.jsonl (written as it goes), trace.json, annotations.json,
     /// summary.json and model.json (at the end).
     #[arg(long)]
@@ -91,9 +111,10 @@ pub struct RunArgs {
     /// perception models instead of reading skeleton:i and faces:i.
     #[arg(long)]
     perceive: bool,
-    /// With --perceive: the person detector's tiles (see `socialteach perceive --tiles`).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4))]
-    tiles: u32,
+    /// With --perceive: where the person detector looks, `auto` or 1 to 4 (see `socialteach
+    /// perceive --tiles`).
+    #[arg(long, default_value = "auto")]
+    tiles: crate::perceive::Tiles,
     /// With --perceive: a folder of converted models (default: $SOCIALTEACH_MODELS, else the
     /// models built into the binary).
     #[arg(long)]
@@ -113,6 +134,12 @@ fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
 pub fn run(a: RunArgs) -> Result<(), Failure> {
     let ns = a.yarp.name_server("run")?;
     let method: Method = a.method.parse().map_err(bad)?;
+    if !(a.pairing_wait.is_finite() && a.pairing_wait >= 0.0) {
+        return Err(bad(format!(
+            "--pairing-wait {}: give a number of seconds, 0 or more",
+            a.pairing_wait
+        )));
+    }
     // Perceived people are real faces: the gaze ray judges their eye contact by default.
     let default = if a.perceive {
         crate::social::EyeContactBy::Ray
@@ -137,6 +164,7 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         sinks: pairs(&a.sinks, "to")?,
         max_frames: a.max_frames,
         idle_stop_s: a.idle_stop,
+        pairing_wait_s: a.pairing_wait,
         // Teachers enrolled on line are kept in --teachers, else beside the run's outputs.
         teachers: a
             .cues
@@ -149,8 +177,11 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
     };
     let stop = stop_on_ctrl_c();
     eprintln!(
-        "socialteach: listening on {}/rgb:i, depth:i, skeleton:i, faces:i, speech:i; rpc {}/rpc (Ctrl-C stops)",
-        config.prefix, config.prefix
+        "socialteach: listening on {}/rgb:i, depth:i, skeleton:i, faces:i, speech:i; rpc {}/rpc; ports on {} registered with the name server at {} (Ctrl-C stops)",
+        config.prefix,
+        config.prefix,
+        ns.host.map_or_else(|| "?".to_string(), |h| h.to_string()),
+        ns.addr
     );
     #[cfg(feature = "perception")]
     let mut perceiver = if a.perceive {

@@ -8,34 +8,79 @@ use clap::Args;
 
 use crate::Failure;
 
+/// `--tiles`: `auto` or a grid of 1 to 4.
+#[derive(Clone, Copy, Debug)]
+// Read by the perception pipeline only, which the lean build lacks.
+#[cfg_attr(not(feature = "perception"), allow(dead_code))]
+pub struct Tiles(pub Option<u32>);
+
+impl std::str::FromStr for Tiles {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "auto" {
+            return Ok(Tiles(None));
+        }
+        match s.parse::<u32>() {
+            Ok(n @ 1..=4) => Ok(Tiles(Some(n))),
+            _ => Err(format!("{s:?}: give auto or 1 to 4")),
+        }
+    }
+}
+
 #[derive(Args)]
 pub struct PerceiveArgs {
     /// A folder of PNG / JPEG images.
-    #[arg(long, required_unless_present = "session", conflicts_with = "session")]
+    #[arg(long, required_unless_present_any = ["session", "yarp"], conflicts_with_all = ["session", "yarp"])]
     images: Option<PathBuf>,
     /// A recorded session (`socialteach record`, or any session folder): its frames' skeletons
     /// and face embeddings are perceived and a copy of the session with them is written to
     /// `--out`, ready for `social` and the teaching loop.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "yarp")]
     session: Option<PathBuf>,
+    /// With --yarp: serve perception as a YARP module: camera images in on PREFIX/rgb:i, the
+    /// people out on PREFIX/target:o (yarpOpenPose bottles) and PREFIX/faces:o (face
+    /// embeddings), both with the image's Stamp, for `socialteach run --from
+    /// skeleton=PREFIX/target:o --from faces=PREFIX/faces:o` on another machine.
+    #[command(flatten)]
+    yarp: crate::live::YarpArgs,
+    /// With --yarp: port name prefix.
+    #[arg(long, default_value = "/socialteach/perception")]
+    prefix: String,
+    /// With --yarp: a camera port to subscribe PREFIX/rgb:i to (repeatable).
+    #[arg(long = "from", value_name = "PORT")]
+    sources: Vec<String>,
+    /// With --yarp: reader ports to send PREFIX/target:o to (repeatable).
+    #[arg(long = "to-skeleton", value_name = "PORT")]
+    skeleton_sinks: Vec<String>,
+    /// With --yarp: reader ports to send PREFIX/faces:o to (repeatable).
+    #[arg(long = "to-faces", value_name = "PORT")]
+    faces_sinks: Vec<String>,
+    /// With --yarp: stop after this many images.
+    #[arg(long)]
+    max_frames: Option<usize>,
+    /// With --yarp: stop when no image came for this many seconds (after the first).
+    #[arg(long, value_name = "SECONDS")]
+    idle_stop: Option<f64>,
     /// With `--images`: folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25 and
     /// face-70, one per image), the face embeddings (`NAME_faces.json`, 128-D per person, in
     /// the same order) and the social cues (`NAME_cues.json`: each person's eye-contact
     /// probability by the geometric gaze ray, the estimator `run --perceive` uses, with the
     /// ray's angles). With `--session`: the new session folder.
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(long, required_unless_present = "yarp")]
+    out: Option<PathBuf>,
     /// Also draw the keypoints on each image into DIR (PNG).
     #[arg(long, value_name = "DIR")]
     draw: Option<PathBuf>,
     /// People whose body (or face) model is less sure than this are left out (or their face).
     #[arg(long, default_value_t = 0.5)]
     min_presence: f32,
-    /// Also run the person detector on a TILES x TILES grid of overlapping squares, for groups
-    /// whose faces are small in the whole image (1: the whole image only; each square costs a
-    /// detector run, ~35 ms).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4))]
-    tiles: u32,
+    /// Where the person detector looks: `auto` (the whole image, and, when it shows no one or
+    /// someone small, a grid of overlapping squares, 2 x 2 at 640 x 480: people 2-3 m away
+    /// are found), or N: the whole image and always an N x N grid (1: the whole image only,
+    /// fastest). Each square costs a detector run, ~35 ms.
+    #[arg(long, default_value = "auto")]
+    tiles: Tiles,
     /// Folder with converted models (default: $SOCIALTEACH_MODELS, else the models built into
     /// the binary).
     #[arg(long)]
@@ -68,7 +113,7 @@ pub(crate) fn failure(e: socialteach_perception::PerceptionError) -> Failure {
 pub(crate) fn pipeline(
     models: Option<PathBuf>,
     min_presence: f32,
-    tiles: u32,
+    tiles: Tiles,
 ) -> Result<PeoplePipeline, Failure> {
     let models = models.map_or_else(
         socialteach_perception::Models::from_env,
@@ -78,7 +123,8 @@ pub(crate) fn pipeline(
         &models,
         PeopleParams {
             min_presence,
-            tiles,
+            tiles: tiles.0,
+            person_boxes: false,
         },
     )
     .map_err(failure)
@@ -107,10 +153,16 @@ fn timings_json(t: StageMedians) -> serde_json::Map<String, serde_json::Value> {
 pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     use socialteach_perception::batch::{perceive_images, perceive_session};
     let mut p = pipeline(a.models.clone(), a.min_presence, a.tiles)?;
+    if a.yarp.enabled() {
+        return serve(a, p);
+    }
     let draw = a.draw.as_deref();
+    let Some(out) = a.out.clone() else {
+        return Err(Failure::bad_input("give --out".into()));
+    };
     let mut summary = match (&a.images, &a.session) {
         (Some(images), _) => {
-            let rows = perceive_images(&mut p, images, &a.out, draw).map_err(failure)?;
+            let rows = perceive_images(&mut p, images, &out, draw).map_err(failure)?;
             // The estimator the loop uses on perceived people.
             let estimator = socialteach_social::GazeEstimator::Ray(Default::default());
             for r in &rows {
@@ -122,7 +174,7 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
                 let cues = socialteach_social::cues_file::image_cues(&r.skeletons, &estimator)
                     .map_err(|e| Failure::other(e.to_string()))?;
                 socialteach_social::cues_file::write_cues(
-                    &a.out.join(format!("{stem}_cues.json")),
+                    &out.join(format!("{stem}_cues.json")),
                     &cues,
                 )
                 .map_err(|e| Failure::other(e.to_string()))?;
@@ -130,7 +182,7 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
             serde_json::json!({
                 "images": rows.len(),
                 "people": rows.iter().map(|r| r.people).sum::<usize>(),
-                "out": a.out.display().to_string(),
+                "out": out.display().to_string(),
                 "per_image": rows.iter().map(|r| serde_json::json!({
                     "image": r.image.display().to_string(),
                     "people": r.people,
@@ -139,13 +191,13 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
             })
         }
         (None, Some(session)) => {
-            let r = perceive_session(&mut p, session, &a.out, draw).map_err(failure)?;
+            let r = perceive_session(&mut p, session, &out, draw).map_err(failure)?;
             serde_json::json!({
                 "session": session.display().to_string(),
                 "frames": r.frames,
                 "people": r.people_per_frame.iter().sum::<usize>(),
                 "people_per_frame": r.people_per_frame,
-                "out": a.out.display().to_string(),
+                "out": out.display().to_string(),
             })
         }
         (None, None) => return Err(Failure::bad_input("give --images or --session".into())),
@@ -154,5 +206,36 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
         m.extend(timings_json(p.timings()));
     }
     outln!("{summary}");
+    Ok(())
+}
+
+/// `perceive --yarp`: the perception module on YARP until Ctrl-C, `--max-frames` or
+/// `--idle-stop`; prints its summary with the stage timings.
+#[cfg(feature = "perception")]
+fn serve(a: PerceiveArgs, mut p: PeoplePipeline) -> Result<(), Failure> {
+    use socialteach_pipeline::modules::{serve_perception, PerceptionModule};
+    let ns = a.yarp.name_server("perceive --yarp")?;
+    let config = PerceptionModule {
+        prefix: a.prefix,
+        sources: a.sources,
+        skeleton_sinks: a.skeleton_sinks,
+        faces_sinks: a.faces_sinks,
+        max_frames: a.max_frames,
+        idle_stop_s: a.idle_stop,
+    };
+    eprintln!(
+        "socialteach perceive: images in on {0}/rgb:i, people out on {0}/target:o and {0}/faces:o; ports on {1} registered with the name server at {2} (Ctrl-C stops)",
+        config.prefix,
+        ns.host.map_or_else(|| "?".to_string(), |h| h.to_string()),
+        ns.addr
+    );
+    let stop = crate::live::stop_on_ctrl_c();
+    let sum = serve_perception(&ns, &mut p, &config, &stop)
+        .map_err(|e| Failure::bad_input(e.to_string()))?;
+    let mut v = serde_json::to_value(&sum).map_err(|e| Failure::other(e.to_string()))?;
+    if let Some(m) = v.as_object_mut() {
+        m.extend(timings_json(p.timings()));
+    }
+    outln!("{v}");
     Ok(())
 }

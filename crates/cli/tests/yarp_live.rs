@@ -9,7 +9,7 @@ mod common;
 
 use common::{in_netns, Yarp};
 use socialteach_types::BBox;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -221,28 +221,10 @@ fn replay_into_run_learns_the_object_over_yarp() {
 #[test]
 fn run_perceives_the_people_in_the_camera_images() {
     in_netns("run_perceives_the_people_in_the_camera_images", || {
-        use socialteach_formats::session::SessionWriter;
-        use socialteach_types::{DepthImage, Frame, Intrinsics};
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         sim("constrained", 400, 1, &d.join("enrol"));
-        let rgb = socialteach_formats::images::read_rgb(
-            Path::new(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../perception/tests/data/two-people.png"
-            )),
-            None,
-        )
-        .unwrap();
-        let rec = d.join("rec");
-        let mut w =
-            SessionWriter::create(&rec, "photo", Some("test"), Intrinsics::default()).unwrap();
-        for i in 0..8u64 {
-            let depth = DepthImage::from_metres(640, 480, vec![1.5; 640 * 480]).unwrap();
-            let f = Frame::new(i, i as f64, rgb.clone(), depth, Intrinsics::default()).unwrap();
-            w.add_frame(&f, None).unwrap();
-        }
-        w.finish().unwrap();
+        let rec = two_people_session(d);
         let y = Yarp::start();
         let ns = "127.0.0.1:10000";
         let out = d.join("run");
@@ -285,6 +267,130 @@ fn run_perceives_the_people_in_the_camera_images() {
             "{sum}"
         );
         assert!(sum["perceive_ms_median"].as_f64().unwrap() > 0.0, "{sum}");
+    });
+}
+
+/// Eight frames of the two-people photo, one a second, flat depth at 1.5 m, no skeletons or
+/// faces: what a camera gives.
+#[cfg(feature = "perception")]
+fn two_people_session(d: &Path) -> PathBuf {
+    use socialteach_formats::session::SessionWriter;
+    use socialteach_types::{DepthImage, Frame, Intrinsics};
+    let rgb = socialteach_formats::images::read_rgb(
+        Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../perception/tests/data/two-people.png"
+        )),
+        None,
+    )
+    .unwrap();
+    let rec = d.join("rec");
+    let mut w = SessionWriter::create(&rec, "photo", Some("test"), Intrinsics::default()).unwrap();
+    for i in 0..8u64 {
+        let depth = DepthImage::from_metres(640, 480, vec![1.5; 640 * 480]).unwrap();
+        let f = Frame::new(i, i as f64, rgb.clone(), depth, Intrinsics::default()).unwrap();
+        w.add_frame(&f, None).unwrap();
+    }
+    w.finish().unwrap();
+    rec
+}
+
+/// `perceive --yarp`, perception as a module of its own: it takes the camera images that a
+/// replay sends and gives the people on `target:o` and `faces:o` with the images' Stamps;
+/// `run`, without `--perceive`, reads them on `skeleton:i` and `faces:i` and pairs them with
+/// the same images, as it does yarpOpenPose's. The same recording as the `run --perceive`
+/// test: two people in every frame the module perceived, and as many in the loop's frames.
+#[cfg(feature = "perception")]
+#[test]
+fn perception_as_a_yarp_module_feeds_the_loop() {
+    in_netns("perception_as_a_yarp_module_feeds_the_loop", || {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        sim("constrained", 400, 1, &d.join("enrol"));
+        let rec = two_people_session(d);
+        let y = Yarp::start();
+        let ns = "127.0.0.1:10000";
+        let mut run = start_run(
+            &y,
+            d,
+            &[
+                "--idle-stop",
+                "3",
+                "--from",
+                "skeleton=/socialteach/perception/target:o",
+                "--from",
+                "faces=/socialteach/perception/faces:o",
+                // Perception takes 0.3-0.9 s an image here, with the three programs on two
+                // cores; the replay sends one a second.
+                "--pairing-wait",
+                "1.5",
+            ],
+        );
+        let module_err = d.join("perceive.err");
+        let module = Command::new(BIN)
+            .args(["perceive", "--yarp", "--name-server", ns])
+            .args([
+                "--from",
+                "/replay/rgb:o",
+                "--idle-stop",
+                "3",
+                "--tiles",
+                "1",
+            ])
+            .env("RUST_LOG", "error")
+            .stdout(Stdio::piped())
+            .stderr(std::fs::File::create(&module_err).unwrap())
+            .spawn()
+            .unwrap();
+        assert!(
+            y.wait_name("/socialteach/perception/faces:o", 60 * SEC),
+            "the perception module did not open its ports: {}",
+            std::fs::read_to_string(&module_err).unwrap_or_default()
+        );
+        let replay = Command::new(BIN)
+            .args(["replay", "--yarp", "--name-server", ns])
+            .args(["--connect", "/socialteach", "--session"])
+            .arg(&rec)
+            .env("RUST_LOG", "error")
+            .output()
+            .unwrap();
+        assert!(
+            replay.status.success(),
+            "{}",
+            String::from_utf8_lossy(&replay.stderr)
+        );
+        let out = module.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            std::fs::read_to_string(&module_err).unwrap_or_default()
+        );
+        let served: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        eprintln!("module: {served}");
+        wait_exit(&mut run, &d.join("run.err"), 30 * SEC);
+        let sum: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("run/summary.json")).unwrap())
+                .unwrap();
+        eprintln!("run: {sum}");
+        // The module may miss the first image while it subscribes to the replay.
+        let perceived = served["frames"].as_u64().unwrap();
+        assert!(perceived >= 6, "{served}");
+        assert_eq!(
+            served["people"].as_u64().unwrap(),
+            2 * perceived,
+            "{served}"
+        );
+        assert_eq!(served["bad_frames"], 0, "{served}");
+        assert_eq!(served["unstamped"], 0, "{served}");
+        assert_eq!(sum["bad_frames"], 0, "{sum}");
+        assert_eq!(sum["perceived_people"], 0, "{sum}");
+        // Every frame the loop stepped with the module's skeletons has both people (a frame
+        // whose skeletons did not come in time is skipped as unpaired, not stepped without
+        // them; only frames before the first skeletons came are stepped with nobody).
+        let frames = sum["frames"].as_u64().unwrap();
+        let with_people = sum["port_people"].as_u64().unwrap();
+        assert_eq!(with_people % 2, 0, "{sum}");
+        assert!(with_people / 2 >= 4 && with_people / 2 <= frames, "{sum}");
     });
 }
 

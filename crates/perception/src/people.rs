@@ -11,7 +11,8 @@ use socialteach_types::{Rgb8Image, Skeleton};
 use crate::blazepose::to_body25;
 use crate::embed::FaceEmbedder;
 use crate::face::{face_region, FaceModel};
-use crate::persons::{Person, PersonDetector};
+use crate::objects::ObjectNet;
+use crate::persons::{auto_tiles, tile_squares, Person, PersonDetector};
 use crate::pose::PoseModel;
 use crate::{Models, PeoplePerceiver, PerceptionError, Result};
 
@@ -22,15 +23,28 @@ pub struct PeopleParams {
     /// less sure than this are left out of their skeleton (and get no embedding).
     pub min_presence: f32,
     /// The person detector also runs on a `tiles` x `tiles` grid of overlapping squares (1: the
-    /// whole image only); see [`PersonDetector::run_tiled`].
-    pub tiles: u32,
+    /// whole image only; see [`PersonDetector::run_tiled`]); `None` (the default): on the grid
+    /// of [`auto_tiles`] when the whole image shows no one or someone the models see poorly
+    /// ([`PeoplePipeline::people`]), which finds people 2-3 m from the camera.
+    pub tiles: Option<u32>,
+    /// The person detector also looks at the head of every "person" box of the object
+    /// network (CenterNet), which finds people far from the camera; see
+    /// [`PersonDetector::head_squares`]. Costs the object network and one detector run per
+    /// box.
+    pub person_boxes: bool,
 }
+
+/// Person boxes under this CenterNet score are not looked at.
+pub const PERSON_BOX_SCORE: f32 = 0.3;
+/// At most this many person boxes are looked at per image.
+pub const PERSON_BOXES_MAX: usize = 8;
 
 impl Default for PeopleParams {
     fn default() -> Self {
         Self {
             min_presence: 0.5,
-            tiles: 1,
+            tiles: None,
+            person_boxes: false,
         }
     }
 }
@@ -47,12 +61,24 @@ impl ParamGuard for PeopleParams {
                 "needs [0, 1]",
             ));
         }
-        if !(1..=4).contains(&self.tiles) {
-            return Err(ParamError::new("tiles", self.tiles, "needs 1 to 4"));
+        if let Some(t) = self.tiles.filter(|t| !(1..=4).contains(t)) {
+            return Err(ParamError::new("tiles", t, "needs 1 to 4"));
         }
         Ok(*self)
     }
 }
+
+/// Every COCO class but "person" (class 0), skipped when the object network's boxes are
+/// decoded for people.
+const NOT_PERSON: [usize; crate::objects::CLASSES - 1] = {
+    let mut v = [0; crate::objects::CLASSES - 1];
+    let mut i = 0;
+    while i < v.len() {
+        v[i] = i + 1;
+        i += 1;
+    }
+    v
+};
 
 /// What each model said of one detected person.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,8 +132,14 @@ pub struct PeoplePipeline {
     pose: PoseModel,
     faces: FaceModel,
     embedder: FaceEmbedder,
+    objects: Option<ObjectNet>,
     params: PeopleParams,
     times: StageTimes,
+}
+
+/// A face-70's width: its jaw's ends (points 0 and 16) apart.
+fn jaw(face: &[socialteach_types::Keypoint; 70]) -> f32 {
+    (face[16].x - face[0].x).hypot(face[16].y - face[0].y)
 }
 
 /// What one person's thread gives back.
@@ -132,6 +164,11 @@ impl PeoplePipeline {
             faces: FaceModel::from_models(models)?,
             embedder: FaceEmbedder::from_models(models)?,
             detector: PersonDetector::from_models(models)?,
+            objects: if params.person_boxes {
+                Some(ObjectNet::from_models(models)?)
+            } else {
+                None
+            },
             params,
             times: StageTimes::default(),
         })
@@ -144,17 +181,77 @@ impl PeoplePipeline {
 
     /// Every person in `rgb`: BODY_25 (with face-70 where the face is seen), their face
     /// embeddings and what each model said of them. `what` names the image in errors.
+    ///
+    /// With automatic tiles (`tiles: None`), people are first looked for in the whole image;
+    /// when it shows no one, or someone the models see poorly (no face-70, or a face narrower
+    /// than an eighth of the image's shorter side: 60 pixels at 640 x 480, someone about 2 m
+    /// away), the detector also runs on the grid of [`auto_tiles`], and the
+    /// people seen poorly are replaced by what the tiles find there (a tile shows them larger,
+    /// and its detection gives the body model a better region). A person seen well costs one
+    /// detector run.
     pub fn people(&mut self, rgb: &Rgb8Image, what: &str) -> Result<PeopleFound> {
         let named = |e: PerceptionError| PerceptionError::On {
             what: what.to_string(),
             source: Box::new(e),
         };
         let t = Instant::now();
-        let detected = self
-            .detector
-            .run_tiled(rgb, self.params.tiles)
-            .map_err(named)?;
-        self.times.detect_ms.push(ms(t));
+        let auto = self.params.tiles.is_none() && self.objects.is_none();
+        let detected = if auto {
+            self.detector.run_in(rgb, &[])
+        } else {
+            self.find(rgb)
+        }
+        .map_err(named)?;
+        let mut detect_ms = ms(t);
+        let mut results = self.each(rgb, &detected, what)?;
+        let small = rgb.width().min(rgb.height()) as f32 / 8.0;
+        let poor = |o: &One| match &o.found {
+            Some((s, _)) => s.face.as_deref().is_none_or(|f| jaw(f) < small),
+            None => true,
+        };
+        let tiles = auto_tiles(rgb.width(), rgb.height());
+        if auto && tiles > 1 && (results.is_empty() || results.iter().any(poor)) {
+            let t = Instant::now();
+            let seen_well: Vec<Person> = detected
+                .iter()
+                .zip(&results)
+                .filter(|(_, o)| !poor(o))
+                .map(|(p, _)| p.clone())
+                .collect();
+            let more = self
+                .detector
+                .run_squares(
+                    rgb,
+                    &tile_squares(rgb.width(), rgb.height(), tiles),
+                    &seen_well,
+                )
+                .map_err(named)?;
+            detect_ms += ms(t);
+            let again = self.each(rgb, &more, what)?;
+            results.retain(|o| !poor(o));
+            results.extend(again);
+        }
+        self.times.detect_ms.push(detect_ms);
+        let mut out = PeopleFound::default();
+        for one in results {
+            self.times.pose_ms.push(one.pose_ms);
+            self.times.face_ms.extend(one.face_ms);
+            self.times.embed_ms.extend(one.embed_ms);
+            if let Some((s, e)) = one.found {
+                out.skeletons.push(s);
+                out.embeddings.push(e);
+            }
+            out.reports.push(one.report);
+        }
+        Ok(out)
+    }
+
+    /// The body, face and embedding of each of `detected`, a thread each, in their order.
+    fn each(&self, rgb: &Rgb8Image, detected: &[Person], what: &str) -> Result<Vec<One>> {
+        let named = |e: PerceptionError| PerceptionError::On {
+            what: what.to_string(),
+            source: Box::new(e),
+        };
         let (pose_model, faces, embedder) = (&self.pose, &self.faces, &self.embedder);
         let min_presence = self.params.min_presence;
         let one = |person: &Person| -> Result<One> {
@@ -199,7 +296,7 @@ impl PeoplePipeline {
                 embed_ms,
             })
         };
-        let results: Vec<Result<One>> = std::thread::scope(|scope| {
+        std::thread::scope(|scope| {
             let handles: Vec<_> = detected
                 .iter()
                 .map(|person| scope.spawn(move || one(person)))
@@ -214,20 +311,40 @@ impl PeoplePipeline {
                     })
                 })
                 .collect()
-        });
-        let mut out = PeopleFound::default();
-        for r in results {
-            let one = r?;
-            self.times.pose_ms.push(one.pose_ms);
-            self.times.face_ms.extend(one.face_ms);
-            self.times.embed_ms.extend(one.embed_ms);
-            if let Some((s, e)) = one.found {
-                out.skeletons.push(s);
-                out.embeddings.push(e);
-            }
-            out.reports.push(one.report);
+        })
+    }
+
+    /// The people the person detector finds in `rgb` in one pass, with the tiles (for
+    /// automatic tiles, always the grid of [`auto_tiles`]) and person boxes of the parameters.
+    /// [`PeoplePipeline::people`] with automatic tiles decides on the grid by what the body
+    /// and face models make of the whole image's people instead.
+    pub fn find(&self, rgb: &Rgb8Image) -> Result<Vec<Person>> {
+        let Some(objects) = &self.objects else {
+            return match self.params.tiles {
+                Some(t) => self.detector.run_tiled(rgb, t),
+                None => self
+                    .detector
+                    .run_tiled(rgb, auto_tiles(rgb.width(), rgb.height())),
+            };
+        };
+        let mut squares = Vec::new();
+        if let Some(t) = self.params.tiles.filter(|&t| t > 1) {
+            squares.extend(tile_squares(rgb.width(), rgb.height(), t));
         }
-        Ok(out)
+        let persons: Vec<_> = objects
+            .run(rgb)?
+            .boxes(PERSON_BOXES_MAX * 4, &NOT_PERSON)
+            .into_iter()
+            .filter(|b| b.score >= PERSON_BOX_SCORE)
+            .map(|b| b.bbox)
+            .collect();
+        squares.extend(PersonDetector::head_squares(
+            &persons,
+            rgb.width(),
+            rgb.height(),
+            PERSON_BOXES_MAX,
+        ));
+        self.detector.run_in(rgb, &squares)
     }
 
     /// Median milliseconds per stage so far.

@@ -16,7 +16,7 @@ use std::path::Path;
 use crate::crop::{crop, Region};
 use crate::runtime::{self, Plan};
 use crate::{PerceptionError, Result};
-use socialteach_types::Rgb8Image;
+use socialteach_types::{BBox, Rgb8Image};
 
 const SIDE: u32 = 224;
 const ANCHORS: usize = 2254;
@@ -27,7 +27,9 @@ const COORDS: usize = 12;
 pub struct Person {
     /// Detection score.
     pub score: f32,
-    /// Face box `(x0, y0, x1, y1)`.
+    /// Face box `(x0, y0, x1, y1)`. It marks where the face is, not how large it is: the
+    /// model's box is always about a fifth of the square it looked at (128 pixels on the
+    /// whole of a 640 x 480 image), whatever the face's size.
     pub face_box: (f32, f32, f32, f32),
     /// Mid-hip, body circle point, mid-shoulder, upper-body circle point.
     pub keypoints: [(f32, f32); 4],
@@ -52,6 +54,38 @@ impl std::fmt::Debug for PersonDetector {
             .field("nms_iou", &self.nms_iou)
             .finish_non_exhaustive()
     }
+}
+
+/// The `tiles` x `tiles` grid of overlapping squares of [`PersonDetector::run_tiled`] on a
+/// `width` x `height` image (none for one tile): each `1.5 / tiles` of the shorter side,
+/// spread evenly over the image.
+pub fn tile_squares(width: u32, height: u32, tiles: u32) -> Vec<Region> {
+    let (wf, hf) = (width as f32, height as f32);
+    let mut squares = Vec::new();
+    if tiles > 1 {
+        let side = (1.5 / tiles as f32 * wf.min(hf)).max(16.0);
+        let centre =
+            |k: u32, len: f32| side / 2.0 + (len - side).max(0.0) * k as f32 / (tiles - 1) as f32;
+        for ty in 0..tiles {
+            for tx in 0..tiles {
+                squares.push(Region {
+                    centre: (centre(tx, wf), centre(ty, hf)),
+                    size: side,
+                    angle: 0.0,
+                });
+            }
+        }
+    }
+    squares
+}
+
+/// The grid that automatic tiles add for a `width` x `height` image
+/// (`socialteach_perception::people::PeopleParams::tiles`): one tile per
+/// 240 pixels of the shorter side, 1 to 4 (2 at 640 x 480, so that a tile's square of 360
+/// pixels shows a 20-pixel face at 12 pixels to the detector, where the whole image shows it
+/// at 7; 1, no grid, at 320 x 240).
+pub fn auto_tiles(width: u32, height: u32) -> u32 {
+    ((width.min(height) as f32 / 240.0).round() as u32).clamp(1, 4)
 }
 
 /// Anchor centres in [0, 1], in the model's output order.
@@ -117,38 +151,75 @@ impl PersonDetector {
     /// the detector sees the whole image at 224 x 224. Detections of all passes are suppressed
     /// together. Costs one detector run per square.
     pub fn run_tiled(&self, rgb: &Rgb8Image, tiles: u32) -> Result<Vec<Person>> {
+        if tiles == 0 {
+            return Err(PerceptionError::NoTiles);
+        }
+        self.run_in(rgb, &tile_squares(rgb.width(), rgb.height(), tiles))
+    }
+
+    /// The people in `rgb`, best first, from the whole image and from each of `squares` (image
+    /// pixels, upright), suppressed together as in [`PersonDetector::run_tiled`]. Costs one
+    /// detector run per square.
+    pub fn run_in(&self, rgb: &Rgb8Image, squares: &[Region]) -> Result<Vec<Person>> {
+        let mut cands = self.whole(rgb)?;
+        for sq in squares {
+            self.candidates(rgb, sq, &mut cands)?;
+        }
+        Ok(self.suppress(cands))
+    }
+
+    /// The people in `rgb`'s `squares` only, best first, leaving out those that are the same
+    /// face as one of `seen` (found before, in the whole image), by the suppression of
+    /// [`PersonDetector::run_tiled`].
+    pub fn run_squares(
+        &self,
+        rgb: &Rgb8Image,
+        squares: &[Region],
+        seen: &[Person],
+    ) -> Result<Vec<Person>> {
+        if rgb.width() == 0 || rgb.height() == 0 {
+            return Err(PerceptionError::EmptyImage);
+        }
+        // The ones seen first win every comparison, then go.
+        let mut cands: Vec<Person> = seen
+            .iter()
+            .map(|p| Person {
+                score: f32::INFINITY,
+                ..p.clone()
+            })
+            .collect();
+        for sq in squares {
+            self.candidates(rgb, sq, &mut cands)?;
+        }
+        Ok(self
+            .suppress(cands)
+            .into_iter()
+            .filter(|p| p.score.is_finite())
+            .collect())
+    }
+
+    /// The detections on the whole image, letterboxed.
+    fn whole(&self, rgb: &Rgb8Image) -> Result<Vec<Person>> {
         let (w, h) = (rgb.width(), rgb.height());
         if w == 0 || h == 0 {
             return Err(PerceptionError::EmptyImage);
         }
-        if tiles == 0 {
-            return Err(PerceptionError::NoTiles);
-        }
         let (wf, hf) = (w as f32, h as f32);
-        let mut squares = vec![Region {
-            centre: (wf / 2.0, hf / 2.0),
-            size: wf.max(hf),
-            angle: 0.0,
-        }];
-        if tiles > 1 {
-            let side = (1.5 / tiles as f32 * wf.min(hf)).max(16.0);
-            let centre = |k: u32, len: f32| {
-                side / 2.0 + (len - side).max(0.0) * k as f32 / (tiles - 1) as f32
-            };
-            for ty in 0..tiles {
-                for tx in 0..tiles {
-                    squares.push(Region {
-                        centre: (centre(tx, wf), centre(ty, hf)),
-                        size: side,
-                        angle: 0.0,
-                    });
-                }
-            }
-        }
-        let mut cands: Vec<Person> = Vec::new();
-        for sq in &squares {
-            self.candidates(rgb, sq, &mut cands)?;
-        }
+        let mut cands = Vec::new();
+        self.candidates(
+            rgb,
+            &Region {
+                centre: (wf / 2.0, hf / 2.0),
+                size: wf.max(hf),
+                angle: 0.0,
+            },
+            &mut cands,
+        )?;
+        Ok(cands)
+    }
+
+    /// The candidates of all squares, best first, one per face.
+    fn suppress(&self, mut cands: Vec<Person>) -> Vec<Person> {
         cands.sort_by(|a, b| b.score.total_cmp(&a.score));
         // Suppressed: overlapping a better face by more than `nms_iou`, or (from another
         // square, where the same face comes out at another size) with either face's centre
@@ -167,7 +238,32 @@ impl PersonDetector {
                 kept.push(c);
             }
         }
-        Ok(kept)
+        kept
+    }
+
+    /// Squares to look for the faces of people whose bodies are `boxes` (image pixels; from an
+    /// object detector's "person" boxes), for [`PersonDetector::run_in`]: for each box, a
+    /// square 1.5 times its width (at most its height), centred across it and reaching a tenth
+    /// of its side above its top, where the head is. The detector sees the whole image at
+    /// 224 x 224, so a face of 25 pixels in a 640-pixel frame is 9 pixels to it; in the square
+    /// of a person 2-3 m away it is 40-50. Boxes whose square would be over half the image's
+    /// longer side are left out (the whole image shows them large enough), as are more than
+    /// `max` boxes (the first, best, are kept).
+    pub fn head_squares(boxes: &[BBox], width: u32, height: u32, max: usize) -> Vec<Region> {
+        let longer = width.max(height) as f32;
+        boxes
+            .iter()
+            .filter_map(|b| {
+                let (w, h) = (b.width() as f32, b.height() as f32);
+                let side = (1.5 * w).min(h.max(w)).max(16.0);
+                (side <= longer / 2.0).then(|| Region {
+                    centre: (b.centre().0 as f32, b.y0 as f32 - side / 10.0 + side / 2.0),
+                    size: side,
+                    angle: 0.0,
+                })
+            })
+            .take(max)
+            .collect()
     }
 
     /// The detector on the square `sq` of the image; appends its detections above the score.

@@ -14,6 +14,7 @@
 pub mod gaze_ctrl;
 pub mod live;
 pub mod machine;
+pub mod modules;
 pub mod record;
 pub mod replay;
 pub mod teach;

@@ -4,7 +4,10 @@
 //! Ports (prefix `/replay` by default): `rgb:o` (rgb image), `depth:o` (float image in metres),
 //! `skeleton:o` (yarpOpenPose `target:o` bottles), `faces:o` (one embedding per skeleton, from
 //! the session's faces files, else its truth files), `speech:o` (the teacher's words), `hear:i` (the robot's speech).
-//! Every message of frame `i` carries the Stamp `(frame id, capture time)`.
+//! Every message of frame `i` carries the Stamp `(frame id, capture time)`. A session with no
+//! skeleton files (a camera recording) is played as a camera only: without `skeleton:o` and
+//! `faces:o`, so that the loop's people come from elsewhere (`run --perceive`, or a perception
+//! module on `skeleton:i` and `faces:i`).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -77,19 +80,28 @@ pub fn replay(
     let open = |name: &str, opts: PortOptions| Port::open(ns, &p(name), opts).map_err(yarp_err);
     let rgb = open("rgb:o", PortOptions::output())?;
     let depth = open("depth:o", PortOptions::output())?;
-    let skel = open("skeleton:o", PortOptions::output())?;
-    let faces = open("faces:o", PortOptions::output())?;
+    let people = session
+        .manifest
+        .frames
+        .iter()
+        .any(|f| f.skeletons.is_some());
+    let (skel, faces) = if people {
+        (
+            Some(open("skeleton:o", PortOptions::output())?),
+            Some(open("faces:o", PortOptions::output())?),
+        )
+    } else {
+        (None, None)
+    };
     let speech = open("speech:o", PortOptions::strict_output(64))?;
     let hear = open("hear:i", PortOptions::input(16))?;
     if let Some(live) = &config.connect {
-        let pairs = [
-            (&rgb, "rgb:i"),
-            (&depth, "depth:i"),
-            (&skel, "skeleton:i"),
-            (&faces, "faces:i"),
-            (&speech, "speech:i"),
-        ];
-        for (port, input) in pairs {
+        let mut pairs = vec![(&rgb, "rgb:i"), (&depth, "depth:i")];
+        if let (Some(s), Some(f)) = (&skel, &faces) {
+            pairs.extend([(s, "skeleton:i"), (f, "faces:i")]);
+        }
+        pairs.push((&speech, "speech:i"));
+        for (port, input) in &pairs {
             port.connect(&format!("{live}/{input}")).map_err(yarp_err)?;
         }
         hear.subscribe(&format!("{live}/speech:o"))
@@ -126,9 +138,9 @@ pub fn replay(
             break;
         }
         let frame = session.read_frame(i)?;
-        let people = session.read_skeletons(i)?;
+        let frame_people = session.read_skeletons(i)?;
         // The session's faces file (a perceived or recorded session), else its truth.
-        let face_list = frame_faces(session, i, people.len())?;
+        let face_list = frame_faces(session, i, frame_people.len())?;
         let due =
             start + Duration::from_secs_f64(((frame.timestamp_s - t0) / config.rate).max(0.0));
         let now = Instant::now();
@@ -177,12 +189,14 @@ pub fn replay(
                 Some(stamp),
             )
             .map_err(yarp_err)?;
-        let text = socialteach_formats::yarp_openpose::to_bottle_text(&people);
-        let bottle = socialteach_yarp::parse_text(&text)
-            .map_err(|source| PipelineError::SkeletonBottle { frame: i, source })?;
-        skel.write_stamped(&bottle, stamp);
-        if let Some(f) = &face_list {
-            faces.write_stamped(&faces_bottle(f), stamp);
+        if let (Some(skel), Some(faces)) = (&skel, &faces) {
+            let text = socialteach_formats::yarp_openpose::to_bottle_text(&frame_people);
+            let bottle = socialteach_yarp::parse_text(&text)
+                .map_err(|source| PipelineError::SkeletonBottle { frame: i, source })?;
+            skel.write_stamped(&bottle, stamp);
+            if let Some(f) = &face_list {
+                faces.write_stamped(&faces_bottle(f), stamp);
+            }
         }
         rgb.write_pixels(
             frame.rgb.width() as usize,

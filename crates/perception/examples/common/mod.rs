@@ -27,6 +27,7 @@ pub fn runs(default: usize) -> usize {
 
 /// The 640 x 480 test frame with two people.
 #[allow(clippy::unwrap_used)]
+#[allow(dead_code)] // not every example uses it
 pub fn two_people() -> Rgb8Image {
     socialteach_formats::images::read_rgb(
         Path::new(concat!(

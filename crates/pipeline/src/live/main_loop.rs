@@ -15,7 +15,7 @@ use super::convert::{speech_of, SURE_SPEECH};
 use super::events::EventLog;
 use super::frame::{build_frame, perceive, Built};
 use super::learner::LiveLearner;
-use super::ports::{Inputs, Outputs, Partners, PAIRING_WAIT};
+use super::ports::{Inputs, Outputs, Partners};
 use super::rpc::{self, Rpc};
 use super::{LiveConfig, LiveSummary, PeoplePerceiver};
 use crate::machine::{Action, Speaker, Utterance};
@@ -150,7 +150,9 @@ impl Loop<'_> {
         self.last_frame = Instant::now();
         let stamp = msg.stamp();
         let seq = stamp.map(|s| s.seq);
-        let partners = self.partners.pair(inputs, seq, people)?;
+        // A wait that is not a finite number of seconds (the CLI refuses them) waits not at all.
+        let wait = Duration::try_from_secs_f64(self.config.pairing_wait_s).unwrap_or_default();
+        let partners = self.partners.pair(inputs, seq, people, wait)?;
         let t = stamp
             .map_or_else(|| self.start.elapsed().as_secs_f64(), |s| s.time)
             .max(self.last_t);
@@ -174,7 +176,7 @@ impl Loop<'_> {
                 "unpaired",
                 serde_json::json!({
                     "missing": missing,
-                    "waited_ms": PAIRING_WAIT.as_millis() as u64,
+                    "waited_ms": wait.as_millis() as u64,
                 }),
             )?;
             return Ok(None);
@@ -205,7 +207,10 @@ impl Loop<'_> {
             f.as_ref(),
         )
         .and_then(|b| match perceiver {
-            None => Ok(b),
+            None => {
+                self.sum.port_people += b.1.len();
+                Ok(b)
+            }
             Some(p) => perceive(p, b, &mut self.sum),
         });
         match built {

@@ -52,6 +52,9 @@ mod rpc;
 pub use convert::{faces_bottle, parse_faces, to_depth, to_rgb, SURE_SPEECH};
 pub use socialteach_perception::{People, PeoplePerceiver};
 
+/// The default of [`LiveConfig::pairing_wait_s`], seconds.
+pub const PAIRING_WAIT_S: f64 = 0.5;
+
 /// How the live loop runs.
 #[derive(Clone, Debug)]
 pub struct LiveConfig {
@@ -74,6 +77,10 @@ pub struct LiveConfig {
     pub max_frames: Option<usize>,
     /// Stop when no frame came for this long (after the first).
     pub idle_stop_s: Option<f64>,
+    /// How long an image waits for the depth, skeletons and faces of its Stamp, seconds
+    /// (0.5 by default); longer than the people's source takes to perceive an image (a
+    /// perception module on another machine), shorter than it takes to notice one gone.
+    pub pairing_wait_s: f64,
     /// Where the trace, events, annotations and model go.
     pub out: Option<PathBuf>,
     /// A detector model to start from (`load` with no path loads it again).
@@ -94,6 +101,7 @@ impl Default for LiveConfig {
             sinks: Vec::new(),
             max_frames: None,
             idle_stop_s: None,
+            pairing_wait_s: PAIRING_WAIT_S,
             out: None,
             model: None,
             teachers: None,
@@ -133,6 +141,9 @@ pub struct LiveSummary {
     pub rgb_dropped: u64,
     /// With a perceiver: the people it found over all frames, and its median time per frame.
     pub perceived_people: usize,
+    /// Without a perceiver: the people read from `skeleton:i` over all frames (from a replay,
+    /// yarpOpenPose or `socialteach perceive --yarp`).
+    pub port_people: usize,
     /// The perceiver's median time per frame, milliseconds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub perceive_ms_median: Option<f64>,

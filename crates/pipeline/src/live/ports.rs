@@ -149,9 +149,6 @@ impl Outputs {
     }
 }
 
-/// How long an image waits for the depth, skeletons and faces with its Stamp.
-pub(super) const PAIRING_WAIT: Duration = Duration::from_millis(500);
-
 /// Messages of one input kept until paired with an rgb frame.
 #[derive(Default)]
 pub(super) struct Latest {
@@ -216,7 +213,7 @@ pub(super) struct Partners {
 pub(super) type Paired = (Option<Received>, Option<Received>, Option<Received>);
 
 impl Partners {
-    /// Waits (at most [`PAIRING_WAIT`]) for the messages of Stamp `seq`; `people` is whether
+    /// Waits (at most `wait`) for the messages of Stamp `seq`; `people` is whether
     /// to read skeletons and faces from their ports (not with a perceiver). Skeletons and faces
     /// are waited for once they have ever come; depth always (a frame needs it, and the first
     /// image may come before the first depth image).
@@ -225,8 +222,9 @@ impl Partners {
         inputs: &Inputs,
         seq: Option<i64>,
         people: bool,
+        wait: Duration,
     ) -> Result<Paired> {
-        let deadline = Instant::now() + PAIRING_WAIT;
+        let deadline = Instant::now() + wait;
         loop {
             self.depth.pull(&inputs.depth)?;
             if people {
