@@ -62,7 +62,9 @@ def main():
             "annotate --method hand (150 frames)":
                 lambda b, out: [b, "annotate", "--session", wd, "--method", "hand",
                                 "--out", os.path.join(out + ".json")],
-            "perceive (4 photos)": lambda b, out: [b, "perceive", "--images", photos, "--out", out],
+            # The whole image only, in both builds (automatic tiles became the default later).
+            "perceive (4 photos)": lambda b, out: [b, "perceive", "--images", photos, "--out", out,
+                                                   "--tiles", "1"],
         }
         print(f"before: {args.before}\nafter:  {args.after}\n{args.repeat} runs each, alternating\n")
         print(f"| benchmark | before median (s) | after median (s) | after / before |")

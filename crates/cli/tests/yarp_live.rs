@@ -228,7 +228,8 @@ fn run_perceives_the_people_in_the_camera_images() {
         let y = Yarp::start();
         let ns = "127.0.0.1:10000";
         let out = d.join("run");
-        let mut run = start_run(&y, d, &["--idle-stop", "3", "--perceive"]);
+        // The whole image only: this test is about the loop perceiving, not about distance.
+        let mut run = start_run(&y, d, &["--idle-stop", "3", "--perceive", "--tiles", "1"]);
         // One frame a second: the loop has time to perceive each.
         let replay = Command::new(BIN)
             .args([

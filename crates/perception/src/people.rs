@@ -184,8 +184,8 @@ impl PeoplePipeline {
     ///
     /// With automatic tiles (`tiles: None`), people are first looked for in the whole image;
     /// when it shows no one, or someone the models see poorly (no face-70, or a face narrower
-    /// than an eighth of the image's shorter side: 60 pixels at 640 x 480, someone about 2 m
-    /// away), the detector also runs on the grid of [`auto_tiles`], and the
+    /// than an eighth of the image's shorter side: 60 pixels at 640 x 480, someone about 1.4 m
+    /// from a D435 at that size), the detector also runs on the grid of [`auto_tiles`], and the
     /// people seen poorly are replaced by what the tiles find there (a tile shows them larger,
     /// and its detection gives the body model a better region). A person seen well costs one
     /// detector run.
