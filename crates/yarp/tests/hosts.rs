@@ -90,9 +90,22 @@ impl Drop for Host {
     }
 }
 
+/// The processes a test started on its hosts, ended (by their PIDs) however the test ends.
+#[derive(Default)]
+struct Children(Vec<Child>);
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
 /// Starts `c` and hands its stdout lines (YARP's log lines left out) to a [`Tool`]; its
 /// stderr goes to `err` when given.
-fn spawn(mut c: Command, children: &mut Vec<Child>, err: Option<&Path>) -> Tool {
+fn spawn(mut c: Command, children: &mut Children, err: Option<&Path>) -> Tool {
     let stderr = match err {
         Some(p) => Stdio::from(std::fs::File::create(p).unwrap()),
         None => Stdio::null(),
@@ -122,7 +135,7 @@ fn spawn(mut c: Command, children: &mut Vec<Child>, err: Option<&Path>) -> Tool 
         }
     });
     let pid = child.id();
-    children.push(child);
+    children.0.push(child);
     Tool {
         pid,
         stdin,
@@ -182,7 +195,7 @@ fn ports_on_another_host_register_the_address_that_routes_to_the_name_server() {
             format!("{} 10000 yarp\n", h1.ip),
         )
         .unwrap();
-        let mut children = Vec::new();
+        let mut children = Children::default();
         let mut server = h1.yarp(&build, conf.path(), "yarpserver");
         server.args(["--ip", &h1.ip, "--socket", "10000"]);
         let _server = spawn(server, &mut children, None);
@@ -287,9 +300,6 @@ fn ports_on_another_host_register_the_address_that_routes_to_the_name_server() {
         if let Some(stdin) = ours.stdin.as_mut() {
             let _ = writeln!(stdin);
         }
-        for c in &mut children {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+        drop(children);
     });
 }
