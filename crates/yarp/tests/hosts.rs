@@ -11,7 +11,7 @@ mod common;
 
 use common::{in_netns, yarp_build, Tool};
 use socialteach_yarp::{NameServer, Port, PortOptions, Value};
-use std::io::{BufRead, BufReader, Write};
+use std::io::Write;
 use std::net::{SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -103,8 +103,7 @@ impl Drop for Children {
     }
 }
 
-/// Starts `c` and hands its stdout lines (YARP's log lines left out) to a [`Tool`]; its
-/// stderr goes to `err` when given.
+/// Starts `c` as a [`Tool`]; its stderr goes to `err` when given.
 fn spawn(mut c: Command, children: &mut Children, err: Option<&Path>) -> Tool {
     let stderr = match err {
         Some(p) => Stdio::from(std::fs::File::create(p).unwrap()),
@@ -116,31 +115,9 @@ fn spawn(mut c: Command, children: &mut Children, err: Option<&Path>) -> Tool {
         .stderr(stderr)
         .spawn()
         .expect("spawn");
-    let stdout = child.stdout.take().unwrap();
-    let stdin = child.stdin.take();
-    let (tx, rx) = channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines() {
-            let Ok(mut line) = line else { break };
-            if line.starts_with('[') && line.contains("] |yarp") {
-                continue;
-            }
-            // libtest writes `test NAME ... ` before a test's own first line.
-            if let Some(i) = line.find(" ... ").filter(|_| line.starts_with("test ")) {
-                line = line[i + 5..].to_string();
-            }
-            if tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    let pid = child.id();
+    let tool = Tool::of(&mut child);
     children.0.push(child);
-    Tool {
-        pid,
-        stdin,
-        lines: rx,
-    }
+    tool
 }
 
 /// Host 2's side, run by the test binary re-entered there: opens `/far/out` and `/far/in`,

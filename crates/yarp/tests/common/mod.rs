@@ -159,27 +159,9 @@ impl Yarp {
             .stderr(Stdio::null())
             .spawn()
             .expect("spawn yarp tool");
-        let stdout = child.stdout.take().expect("stdout");
-        let stdin = child.stdin.take();
-        let (tx, rx) = channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines() {
-                let Ok(line) = line else { break };
-                if line.starts_with('[') && line.contains("] |yarp") {
-                    continue;
-                }
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let pid = child.id();
+        let tool = Tool::of(&mut child);
         self.children.push(child);
-        Tool {
-            pid,
-            stdin,
-            lines: rx,
-        }
+        tool
     }
 
     /// Kills a tool started with [`Yarp::spawn`].
@@ -221,6 +203,34 @@ pub struct Tool {
 }
 
 impl Tool {
+    /// A started process with piped stdin and stdout as a [`Tool`]: its stdout lines come on
+    /// the channel, YARP's own log lines left out and a test binary's `test NAME ... ` prefix
+    /// taken off.
+    pub fn of(child: &mut Child) -> Tool {
+        let stdout = child.stdout.take().expect("stdout");
+        let stdin = child.stdin.take();
+        let (tx, rx) = channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines() {
+                let Ok(mut line) = line else { break };
+                if line.starts_with('[') && line.contains("] |yarp") {
+                    continue;
+                }
+                if let Some(i) = line.find(" ... ").filter(|_| line.starts_with("test ")) {
+                    line = line[i + 5..].to_string();
+                }
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Tool {
+            pid: child.id(),
+            stdin,
+            lines: rx,
+        }
+    }
+
     pub fn send(&mut self, line: &str) {
         let stdin = self.stdin.as_mut().expect("stdin");
         writeln!(stdin, "{line}").expect("write to tool");
