@@ -81,6 +81,17 @@ impl Host {
             .env_remove("YARP_IP");
         c
     }
+
+    /// What C++ `yarp name query NAME` run on this host prints.
+    fn name_query(&self, build: &Path, conf: &Path, name: &str) -> String {
+        let out = self
+            .yarp(build, conf, "yarp")
+            .args(["name", "query", name])
+            .stderr(Stdio::null())
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
 }
 
 impl Drop for Host {
@@ -179,13 +190,10 @@ fn ports_on_another_host_register_the_address_that_routes_to_the_name_server() {
         // The name server answers from host 3.
         let t = Instant::now();
         loop {
-            let out = h3
-                .yarp(&build, conf.path(), "yarp")
-                .args(["name", "query", "/root"])
-                .stderr(Stdio::null())
-                .output()
-                .unwrap();
-            if String::from_utf8_lossy(&out.stdout).contains("registration name /root") {
+            if h3
+                .name_query(&build, conf.path(), "/root")
+                .contains("registration name /root")
+            {
                 break;
             }
             assert!(
@@ -223,13 +231,7 @@ fn ports_on_another_host_register_the_address_that_routes_to_the_name_server() {
                 .as_deref(),
             Some("loopback refused")
         );
-        let query = h3
-            .yarp(&build, conf.path(), "yarp")
-            .args(["name", "query", "/far/out"])
-            .stderr(Stdio::null())
-            .output()
-            .unwrap();
-        let query = String::from_utf8_lossy(&query.stdout).into_owned();
+        let query = h3.name_query(&build, conf.path(), "/far/out");
         assert!(
             query.contains(&format!("ip {} ", h2.ip)),
             "/far/out should be registered at {}: {query}",
