@@ -123,17 +123,50 @@ pub struct TrainArgs {
 
 #[derive(Args)]
 pub struct DetectArgs {
-    #[arg(long)]
-    model: PathBuf,
+    /// The model to detect with; with --yarp: the model to start from when it exists, rewritten
+    /// after every training and forgetting (a restarted module knows what it knew), and the
+    /// default path of the rpc `save` and `load`.
+    #[arg(long, required_unless_present = "yarp")]
+    model: Option<PathBuf>,
     /// A session folder (uses depth) or an image folder with a COCO file naming the images.
-    #[arg(long)]
-    images: PathBuf,
+    #[arg(long, required_unless_present = "yarp", conflicts_with = "yarp")]
+    images: Option<PathBuf>,
     /// For an image folder: a COCO ground truth whose `images` list the files and ids.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "yarp")]
     coco: Option<PathBuf>,
-    /// COCO results JSON to write.
-    #[arg(long)]
-    out: PathBuf,
+    /// COCO results JSON to write; with --yarp: a folder for events.jsonl, detections.jsonl
+    /// (every image's detections as sent) and summary.json.
+    #[arg(long, required_unless_present = "yarp")]
+    out: Option<PathBuf>,
+    /// With --yarp: serve the detector as a YARP module (the iCub detection demo's shape):
+    /// images in on PREFIX/img:i and PREFIX/depth:i, annotations `(frame label x_min y_min
+    /// x_max y_max)` in on PREFIX/annotations:i, detections out on PREFIX/detections:o with the
+    /// image's Stamp, rpc `train <label> [n]`, `forget`, `save`, `load`, `status` on PREFIX/rpc;
+    /// for `socialteach run --detector PREFIX` on another machine. Classical features and
+    /// depth proposals, as the loop's own detector.
+    #[command(flatten)]
+    yarp: crate::live::YarpArgs,
+    /// With --yarp: port name prefix.
+    #[arg(long, default_value = "/socialteach/detection")]
+    prefix: String,
+    /// With --yarp: a camera port to subscribe PREFIX/img:i to (repeatable).
+    #[arg(long = "from", value_name = "PORT")]
+    rgb_sources: Vec<String>,
+    /// With --yarp: a depth port to subscribe PREFIX/depth:i to (repeatable).
+    #[arg(long = "from-depth", value_name = "PORT")]
+    depth_sources: Vec<String>,
+    /// With --yarp: an annotations port to subscribe PREFIX/annotations:i to (repeatable).
+    #[arg(long = "from-annotations", value_name = "PORT")]
+    annotation_sources: Vec<String>,
+    /// With --yarp: reader ports to send PREFIX/detections:o to (repeatable).
+    #[arg(long = "to", value_name = "PORT")]
+    sinks: Vec<String>,
+    /// With --yarp: how long an annotation waits for the image and depth of its Stamp, seconds.
+    #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
+    pairing_wait: f64,
+    /// With --yarp: stop when no image came for this many seconds (after the first).
+    #[arg(long, value_name = "SECONDS")]
+    idle_stop: Option<f64>,
     /// Region proposals (the features are those the model was trained on).
     #[arg(long, value_enum, default_value = "depth")]
     proposals: Proposals,
@@ -247,17 +280,59 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// `detect --yarp`: the detection module until Ctrl-C, rpc `quit` or `--idle-stop`; prints
+/// its summary.
+fn serve(a: DetectArgs) -> Result<(), Failure> {
+    use socialteach_pipeline::modules::{serve_detection, DetectionModule};
+    let ns = a.yarp.name_server("detect --yarp")?;
+    if !(a.pairing_wait.is_finite() && a.pairing_wait >= 0.0) {
+        return Err(bad(format!(
+            "--pairing-wait {}: give a number of seconds, 0 or more",
+            a.pairing_wait
+        )));
+    }
+    let config = DetectionModule {
+        prefix: a.prefix,
+        rgb_sources: a.rgb_sources,
+        depth_sources: a.depth_sources,
+        annotation_sources: a.annotation_sources,
+        detections_sinks: a.sinks,
+        model: a.model,
+        out: a.out,
+        pairing_wait_s: a.pairing_wait,
+        idle_stop_s: a.idle_stop,
+        ..DetectionModule::default()
+    };
+    eprintln!(
+        "socialteach detect: images in on {0}/img:i and {0}/depth:i, annotations on {0}/annotations:i, detections out on {0}/detections:o, rpc {0}/rpc; ports on {1} registered with the name server at {2} (Ctrl-C stops)",
+        config.prefix,
+        ns.host.map_or_else(|| "?".to_string(), |h| h.to_string()),
+        ns.addr
+    );
+    let stop = crate::live::stop_on_ctrl_c();
+    let sum = serve_detection(&ns, &config, &stop).map_err(bad)?;
+    let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
+    outln!("{text}");
+    Ok(())
+}
+
 pub fn detect(a: DetectArgs) -> Result<(), Failure> {
-    let model = OnlineDetector::load(&a.model).map_err(bad)?;
+    if a.yarp.enabled() {
+        return serve(a);
+    }
+    let (Some(model_path), Some(images), Some(out_path)) = (&a.model, &a.images, &a.out) else {
+        return Err(bad("detect needs --model, --images and --out (or --yarp)"));
+    };
+    let model = OnlineDetector::load(model_path).map_err(bad)?;
     let gt_images: Vec<CocoImage> = match &a.coco {
         Some(p) => CocoGroundTruth::read(p).map_err(bad)?.images,
         None => Vec::new(),
     };
-    let source = ImageSource::open(&a.images, &gt_images).map_err(bad)?;
+    let source = ImageSource::open(images, &gt_images).map_err(bad)?;
     if let (ImageSource::Folder { .. }, None) = (&source, &a.coco) {
         return Err(bad(format!(
             "{} is not a session: pass --coco with the images list",
-            a.images.display()
+            images.display()
         )));
     }
     // Category ids: as in the ground truth (the session's, or --coco) where it names the
@@ -287,7 +362,7 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
         other => {
             return Err(bad(format!(
                 "{}: trained on unknown features {other:?}",
-                a.model.display()
+                model_path.display()
             )))
         }
     };
@@ -316,11 +391,11 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
     }
     pb.finish_and_clear();
     let text = serde_json::to_string(&out).map_err(|e| Failure::other(e.to_string()))?;
-    std::fs::write(&a.out, text)
-        .map_err(|e| Failure::other(format!("{}: {e}", a.out.display())))?;
+    std::fs::write(out_path, text)
+        .map_err(|e| Failure::other(format!("{}: {e}", out_path.display())))?;
     outln!(
         "{}",
-        json!({"detections": out.len(), "category_ids": cat_ids, "seconds": timer.elapsed().as_secs_f64(), "out": a.out.display().to_string()})
+        json!({"detections": out.len(), "category_ids": cat_ids, "seconds": timer.elapsed().as_secs_f64(), "out": out_path.display().to_string()})
     );
     Ok(())
 }

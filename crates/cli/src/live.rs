@@ -21,7 +21,8 @@ fn bad(e: impl std::fmt::Display) -> Failure {
 
 #[derive(Args)]
 pub struct YarpArgs {
-    /// Talk over YARP (`run` and `replay` always do; `perceive --yarp` serves perception as a module).
+    /// Talk over YARP (`run` and `replay` always do; `perceive --yarp` and `detect --yarp`
+    /// serve perception and the detector as modules).
     #[arg(long)]
     yarp: bool,
     /// The name server as IP:PORT; default: from yarp.conf ($YARP_CONFIG_HOME, then
@@ -37,7 +38,6 @@ pub struct YarpArgs {
 
 impl YarpArgs {
     /// Whether `--yarp` was given.
-    #[cfg(feature = "perception")]
     pub(crate) fn enabled(&self) -> bool {
         self.yarp
     }
@@ -119,6 +119,16 @@ pub struct RunArgs {
     /// models built into the binary).
     #[arg(long)]
     models: Option<PathBuf>,
+    /// The people from a perception module with this prefix (`socialteach perceive --yarp`,
+    /// e.g. /socialteach/perception) on this or another machine: the same as --from
+    /// skeleton=PREFIX/target:o --from faces=PREFIX/faces:o.
+    #[arg(long, value_name = "PREFIX", conflicts_with = "perceive")]
+    perception: Option<String>,
+    /// The detector of a detection module with this prefix (`socialteach detect --yarp`, e.g.
+    /// /socialteach/detection) instead of the one in process: the annotations go to it, it
+    /// trains on rpc, its detections come back and go out on detections:o.
+    #[arg(long, value_name = "PREFIX", conflicts_with = "model")]
+    detector: Option<String>,
 }
 
 fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
@@ -157,10 +167,16 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
     if a.perceive {
         crate::social::warn_keypoints(&cues, socialteach_perception::KEYPOINTS);
     }
+    let mut sources = pairs(&a.sources, "from")?;
+    if let Some(p) = &a.perception {
+        sources.push(("skeleton".into(), format!("{p}/target:o")));
+        sources.push(("faces".into(), format!("{p}/faces:o")));
+    }
     let config = LiveConfig {
         prefix: a.prefix,
         method,
-        sources: pairs(&a.sources, "from")?,
+        sources,
+        detector_module: a.detector,
         sinks: pairs(&a.sinks, "to")?,
         max_frames: a.max_frames,
         idle_stop_s: a.idle_stop,
@@ -231,6 +247,13 @@ pub struct ReplayArgs {
     /// Seconds between the greeting and the teacher's words.
     #[arg(long, default_value_t = 1.0)]
     say_delay: f64,
+    /// Send each frame only when the loop (--connect) has reported the one before done on its
+    /// state:o, waiting at most SECONDS per frame: no frame is dropped however loaded the
+    /// machines, the same session gives the same run, and --rate is ignored (as fast as the
+    /// loop goes). The teacher's words then come --say-delay seconds of recorded time after the
+    /// greeting.
+    #[arg(long, value_name = "SECONDS", num_args = 0..=1, default_missing_value = "60", requires = "connect")]
+    lockstep: Option<f64>,
 }
 
 pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
@@ -243,12 +266,18 @@ pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
             (gt.categories.len() == 1).then(|| format!("this is the {}", gt.categories[0].name))
         }),
     };
+    if let Some(w) = a.lockstep.filter(|w| !(w.is_finite() && *w > 0.0)) {
+        return Err(bad(format!(
+            "--lockstep {w}: give the longest wait per frame in seconds, more than 0"
+        )));
+    }
     let config = ReplayConfig {
         prefix: a.prefix,
         rate: a.rate,
         connect: a.connect,
         say,
         say_delay_s: a.say_delay,
+        lockstep: a.lockstep,
         ..ReplayConfig::default()
     };
     let stop = stop_on_ctrl_c();

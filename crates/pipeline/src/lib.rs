@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod gaze_ctrl;
+mod learner;
 pub mod live;
 pub mod machine;
 pub mod modules;
@@ -65,6 +66,25 @@ pub enum PipelineError {
         /// What the port takes.
         expected: &'static str,
     },
+    /// A detections Bottle that is not the detection demo's.
+    #[error("detections bottle item {index}: {problem}")]
+    DetectionsBottle {
+        /// The item.
+        index: usize,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// An annotations Bottle that is not `(frame label x_min y_min x_max y_max)`.
+    #[error("annotations:i: {problem} in {text}")]
+    AnnotationBottle {
+        /// What is wrong.
+        problem: String,
+        /// The Bottle as text.
+        text: String,
+    },
+    /// A lockstep replay with no loop to keep step with.
+    #[error("a lockstep replay needs the loop it keeps step with (--connect PREFIX)")]
+    LockstepAlone,
     /// A frame without a depth image.
     #[error("no depth image on depth:i (is a depth source connected to it?)")]
     NoDepth,

@@ -1,6 +1,8 @@
 //! socialteach's modules served on their own over YARP, so that one loop can spread over
 //! several machines (perception on a machine with the cores, the loop beside the robot).
 //!
+//! The detection module is [`detection`] (`socialteach detect --yarp`).
+//!
 //! The perception module ([`serve_perception`], `socialteach perceive --yarp`), ports under its
 //! prefix (`/socialteach/perception` by default):
 //!
@@ -22,6 +24,9 @@ use serde::Serialize;
 use socialteach_yarp::{NameServer, Port, PortOptions, Stamp};
 
 use crate::live::{faces_bottle, to_rgb, PeoplePerceiver};
+
+pub mod detection;
+pub use detection::{serve_detection, DetectionModule, DetectionSummary};
 use crate::{yarp_err, PipelineError, Result};
 
 /// How the perception module runs.

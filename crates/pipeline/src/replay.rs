@@ -4,7 +4,13 @@
 //! Ports (prefix `/replay` by default): `rgb:o` (rgb image), `depth:o` (float image in metres),
 //! `skeleton:o` (yarpOpenPose `target:o` bottles), `faces:o` (one embedding per skeleton, from
 //! the session's faces files, else its truth files), `speech:o` (the teacher's words), `hear:i` (the robot's speech).
-//! Every message of frame `i` carries the Stamp `(frame id, capture time)`. A session with no
+//! Every message of frame `i` carries the Stamp `(frame id, capture time)`.
+//!
+//! In lockstep ([`ReplayConfig::lockstep`]) the replay sends a frame only when the loop has
+//! said (on its `state:o`) that it is done with the one before, so that no frame is dropped
+//! however loaded the machine: the same session gives the same run. The scripted teacher
+//! then hears the greeting from that port too and speaks after `say_delay_s` of recorded
+//! time, so that what is said falls on the same frame every time. A session with no
 //! skeleton files (a camera recording) is played as a camera only: without `skeleton:o` and
 //! `faces:o`, so that the loop's people come from elsewhere (`run --perceive`, or a perception
 //! module on `skeleton:i` and `faces:i`).
@@ -36,6 +42,10 @@ pub struct ReplayConfig {
     pub say: Option<String>,
     /// Delay between the greeting and the teacher's words.
     pub say_delay_s: f64,
+    /// Wait after each frame until the loop (with `connect`'s prefix) reports it done on its
+    /// `state:o`, at most this many seconds (then go on, counted as unacknowledged); the rate
+    /// is then ignored.
+    pub lockstep: Option<f64>,
 }
 
 impl Default for ReplayConfig {
@@ -47,6 +57,7 @@ impl Default for ReplayConfig {
             wait_s: 5.0,
             say: None,
             say_delay_s: 1.0,
+            lockstep: None,
         }
     }
 }
@@ -64,6 +75,8 @@ pub struct ReplaySummary {
     pub heard: Vec<String>,
     /// What the scripted teacher said.
     pub said: Vec<String>,
+    /// In lockstep: frames the loop did not report done within the wait.
+    pub unacknowledged: usize,
 }
 
 /// Plays `session` once (or until `stop`).
@@ -95,6 +108,11 @@ pub fn replay(
     };
     let speech = open("speech:o", PortOptions::strict_output(64))?;
     let hear = open("hear:i", PortOptions::input(16))?;
+    let ack = match (&config.lockstep, &config.connect) {
+        (Some(_), Some(_)) => Some(open("ack:i", PortOptions::input(256))?),
+        (Some(_), None) => return Err(PipelineError::LockstepAlone),
+        _ => None,
+    };
     if let Some(live) = &config.connect {
         let mut pairs = vec![(&rgb, "rgb:i"), (&depth, "depth:i")];
         if let (Some(s), Some(f)) = (&skel, &faces) {
@@ -118,6 +136,17 @@ pub fn replay(
             }
         }
         hear.wait_input(&format!("{live}/speech:o"), wait);
+        if let Some(ack) = &ack {
+            let state = format!("{live}/state:o");
+            ack.subscribe(&state).map_err(yarp_err)?;
+            if !ack.wait_input(&state, wait) {
+                return Err(PipelineError::NoPeer {
+                    port: state,
+                    target: ack.name().to_string(),
+                    wait_s: config.wait_s,
+                });
+            }
+        }
     }
     let mut sum = ReplaySummary::default();
     let start = Instant::now();
@@ -133,6 +162,8 @@ pub fn replay(
         0.0
     };
     let mut due_say: Option<Instant> = None;
+    // In lockstep: the recorded time at which the teacher speaks.
+    let mut due_say_at: Option<f64> = None;
     for i in 0..session.len() {
         if stop.load(Ordering::SeqCst) {
             break;
@@ -144,7 +175,9 @@ pub fn replay(
         let due =
             start + Duration::from_secs_f64(((frame.timestamp_s - t0) / config.rate).max(0.0));
         let now = Instant::now();
-        if due > now {
+        if ack.is_some() {
+            // Paced by the loop, not the clock.
+        } else if due > now {
             std::thread::sleep(due - now);
         } else if (now - due).as_secs_f64() > period {
             sum.late_frames += 1;
@@ -161,7 +194,11 @@ pub fn replay(
                 })
                 .unwrap_or_default();
             // The scripted teacher shows one object: they answer the first greeting only.
-            if text == GREETING && config.say.is_some() && sum.said.is_empty() && due_say.is_none()
+            if ack.is_none()
+                && text == GREETING
+                && config.say.is_some()
+                && sum.said.is_empty()
+                && due_say.is_none()
             {
                 due_say = Some(
                     Instant::now() + Duration::from_secs_f64(config.say_delay_s / config.rate),
@@ -169,8 +206,10 @@ pub fn replay(
             }
             sum.heard.push(text);
         }
-        if due_say.is_some_and(|d| Instant::now() >= d) {
+        let lockstep_say = due_say_at.is_some_and(|d| frame.timestamp_s >= d);
+        if lockstep_say || due_say.is_some_and(|d| Instant::now() >= d) {
             due_say = None;
+            due_say_at = None;
             if let Some(words) = &config.say {
                 speech.write(&[Value::Str(words.clone())]);
                 sum.said.push(words.clone());
@@ -207,6 +246,19 @@ pub fn replay(
         )
         .map_err(yarp_err)?;
         sum.frames += 1;
+        if let (Some(ack), Some(wait_s)) = (&ack, config.lockstep) {
+            let done = wait_done(ack, frame.id as i64, wait_s)?;
+            match done {
+                None => sum.unacknowledged += 1,
+                Some(said) => {
+                    let greeted = said.iter().any(|s| s == GREETING);
+                    if greeted && config.say.is_some() && sum.said.is_empty() && due_say_at.is_none()
+                    {
+                        due_say_at = Some(frame.timestamp_s + config.say_delay_s);
+                    }
+                }
+            }
+        }
     }
     // Let the last messages leave before the ports close.
     std::thread::sleep(Duration::from_millis(200));
@@ -217,4 +269,28 @@ pub fn replay(
     }
     sum.wall_s = start.elapsed().as_secs_f64();
     Ok(sum)
+}
+
+/// Waits (at most `wait_s`) for the loop's report of frame `seq` on `ack`; what the robot said
+/// in that frame, or `None` when no report came.
+fn wait_done(ack: &Port, seq: i64, wait_s: f64) -> Result<Option<Vec<String>>> {
+    let deadline = Instant::now() + Duration::from_secs_f64(wait_s.max(0.0));
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let Some(m) = ack.read(left.min(Duration::from_millis(100))).map_err(yarp_err)? else {
+            if left.is_zero() {
+                return Ok(None);
+            }
+            continue;
+        };
+        let Ok(v) = m.bottle() else { continue };
+        let frame = v.first().and_then(Value::as_f64).map(|f| f as i64);
+        if frame.is_some_and(|f| f >= seq) {
+            let said = match v.get(2) {
+                Some(Value::List(l)) => l.iter().filter_map(|x| x.as_str().map(String::from)).collect(),
+                _ => Vec::new(),
+            };
+            return Ok(Some(said));
+        }
+    }
 }

@@ -9,127 +9,18 @@
 
 mod common;
 
-use common::{in_netns, yarp_build, Tool};
+use common::hosts::{bridge, spawn, start_yarpserver, Children, Host};
+use common::{in_netns, yarp_build};
 use socialteach_yarp::{NameServer, Port, PortOptions, Value};
 use std::io::Write;
 use std::net::{SocketAddr, TcpStream};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::path::PathBuf;
 use std::sync::mpsc::channel;
 use std::time::{Duration, Instant};
 
 const TEST: &str = "ports_on_another_host_register_the_address_that_routes_to_the_name_server";
 const ROLE: &str = "SOCIALTEACH_HOSTS_ROLE";
 const NS: &str = "10.77.0.1:10000";
-
-fn sh(cmd: &str) {
-    let s = Command::new("sh").args(["-c", cmd]).status().expect("sh");
-    assert!(s.success(), "{cmd}: {s}");
-}
-
-/// A process holding a network namespace of its own, wired to the bridge as 10.77.0.`n`.
-struct Host {
-    holder: Child,
-    ip: String,
-}
-
-impl Host {
-    fn new(n: u8) -> Host {
-        let holder = Command::new("unshare")
-            .args(["-n", "sleep", "300"])
-            .spawn()
-            .expect("unshare");
-        let pid = holder.id();
-        let ours = std::fs::read_link("/proc/self/ns/net").unwrap();
-        let t = Instant::now();
-        while std::fs::read_link(format!("/proc/{pid}/ns/net"))
-            .ok()
-            .as_ref()
-            == Some(&ours)
-        {
-            assert!(
-                t.elapsed() < Duration::from_secs(5),
-                "unshare -n did not start"
-            );
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let ip = format!("10.77.0.{n}");
-        sh(&format!(
-            "ip link add h{n} type veth peer name eth0 netns {pid} && ip link set h{n} master br0 up"
-        ));
-        sh(&format!(
-            "nsenter -t {pid} -n sh -c 'ip link set lo up && ip addr add {ip}/24 dev eth0 && \
-             ip link set eth0 up && ip route add 224.0.0.0/4 dev eth0'"
-        ));
-        Host { holder, ip }
-    }
-
-    /// `program` run on this host.
-    fn command(&self, program: &Path) -> Command {
-        let mut c = Command::new("nsenter");
-        c.args(["-t", &self.holder.id().to_string(), "-n", "stdbuf", "-oL"])
-            .arg(program);
-        c
-    }
-
-    /// A YARP tool run on this host against the name server of `conf`.
-    fn yarp(&self, build: &Path, conf: &Path, tool: &str) -> Command {
-        let mut c = self.command(&build.join("bin").join(tool));
-        c.env("LD_LIBRARY_PATH", build.join("lib"))
-            .env("YARP_DATA_DIRS", build.join("share/yarp"))
-            .env("YARP_CONFIG_HOME", conf)
-            .env_remove("YARP_IP");
-        c
-    }
-
-    /// What C++ `yarp name query NAME` run on this host prints.
-    fn name_query(&self, build: &Path, conf: &Path, name: &str) -> String {
-        let out = self
-            .yarp(build, conf, "yarp")
-            .args(["name", "query", name])
-            .stderr(Stdio::null())
-            .output()
-            .unwrap();
-        String::from_utf8_lossy(&out.stdout).into_owned()
-    }
-}
-
-impl Drop for Host {
-    fn drop(&mut self) {
-        let _ = self.holder.kill();
-        let _ = self.holder.wait();
-    }
-}
-
-/// The processes a test started on its hosts, ended (by their PIDs) however the test ends.
-#[derive(Default)]
-struct Children(Vec<Child>);
-
-impl Drop for Children {
-    fn drop(&mut self) {
-        for c in &mut self.0 {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-/// Starts `c` as a [`Tool`]; its stderr goes to `err` when given.
-fn spawn(mut c: Command, children: &mut Children, err: Option<&Path>) -> Tool {
-    let stderr = match err {
-        Some(p) => Stdio::from(std::fs::File::create(p).unwrap()),
-        None => Stdio::null(),
-    };
-    let mut child = c
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(stderr)
-        .spawn()
-        .expect("spawn");
-    let tool = Tool::of(&mut child);
-    children.0.push(child);
-    tool
-}
 
 /// Host 2's side, run by the test binary re-entered there: opens `/far/out` and `/far/in`,
 /// says where they listen, writes `hello N` every 50 ms and says what arrives on `/far/in`,
@@ -175,33 +66,11 @@ fn ports_on_another_host_register_the_address_that_routes_to_the_name_server() {
     }
     in_netns(TEST, || {
         let build: PathBuf = yarp_build().unwrap();
-        sh("ip link add br0 type bridge && ip link set br0 up");
+        bridge();
         let (h1, h2, h3) = (Host::new(1), Host::new(2), Host::new(3));
         let conf = tempfile::tempdir().unwrap();
-        std::fs::write(
-            conf.path().join("yarp.conf"),
-            format!("{} 10000 yarp\n", h1.ip),
-        )
-        .unwrap();
         let mut children = Children::default();
-        let mut server = h1.yarp(&build, conf.path(), "yarpserver");
-        server.args(["--ip", &h1.ip, "--socket", "10000"]);
-        let _server = spawn(server, &mut children, None);
-        // The name server answers from host 3.
-        let t = Instant::now();
-        loop {
-            if h3
-                .name_query(&build, conf.path(), "/root")
-                .contains("registration name /root")
-            {
-                break;
-            }
-            assert!(
-                t.elapsed() < Duration::from_secs(20),
-                "yarpserver did not start on host 1"
-            );
-            std::thread::sleep(Duration::from_millis(200));
-        }
+        start_yarpserver(&h1, &h3, &build, conf.path(), &mut children);
 
         let mut ours = h2.command(&std::env::current_exe().unwrap());
         ours.args([TEST, "--exact", "--nocapture", "--test-threads=1"])

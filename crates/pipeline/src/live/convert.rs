@@ -1,6 +1,7 @@
-//! Conversions between YARP's messages and the loop's types: images, face embeddings, speech.
+//! Conversions between YARP's messages and the loop's types: images, face embeddings, speech,
+//! detections.
 
-use socialteach_types::{DepthImage, Rgb8Image};
+use socialteach_types::{BBox, DepthImage, Detection, Label, Rgb8Image};
 use socialteach_yarp::{Image, PixelType, Value};
 
 use crate::{PipelineError, Result};
@@ -137,4 +138,67 @@ fn text_of(values: &[Value]) -> String {
         })
         .collect::<Vec<_>>()
         .join(" ")
+}
+
+/// Detections above the classifiers' decision boundary (score > 0) as the detection demo's
+/// Bottle: `((x_min y_min x_max y_max score label) ...)`.
+pub fn detections_bottle(dets: &[Detection]) -> Vec<Value> {
+    let list: Vec<Value> = dets
+        .iter()
+        .filter(|d| d.score > 0.0)
+        .map(|d| {
+            Value::List(vec![
+                Value::Float(d.bbox.x0),
+                Value::Float(d.bbox.y0),
+                Value::Float(d.bbox.x1),
+                Value::Float(d.bbox.y1),
+                Value::Float(d.score),
+                Value::Str(d.label.to_string()),
+            ])
+        })
+        .collect();
+    vec![Value::List(list)]
+}
+
+/// The detections of a [`detections_bottle`]; an item that is not `(x0 y0 x1 y1 score
+/// label)` with finite numbers and a valid label is an error naming it.
+pub fn parse_detections(values: &[Value]) -> Result<Vec<Detection>> {
+    let items: &[Value] = match values {
+        [Value::List(items)] => items,
+        [] => &[],
+        _ => {
+            return Err(PipelineError::DetectionsBottle {
+                index: 0,
+                problem: "expected one list of (x_min y_min x_max y_max score label)".into(),
+            })
+        }
+    };
+    items
+        .iter()
+        .enumerate()
+        .map(|(index, item)| {
+            let bad = |problem: &str| PipelineError::DetectionsBottle {
+                index,
+                problem: problem.into(),
+            };
+            let Value::List(v) = item else {
+                return Err(bad("not a list"));
+            };
+            let [x0, y0, x1, y1, score, label] = v.as_slice() else {
+                return Err(bad("not 6 values (x_min y_min x_max y_max score label)"));
+            };
+            let num = |v: &Value| v.as_f64().filter(|x| x.is_finite());
+            let (Some(x0), Some(y0), Some(x1), Some(y1), Some(score)) =
+                (num(x0), num(y0), num(x1), num(y1), num(score))
+            else {
+                return Err(bad("a box or score that is not a finite number"));
+            };
+            let label = label
+                .as_str()
+                .ok_or_else(|| bad("a label that is not a string"))
+                .and_then(|l| Label::new(l).map_err(|e| bad(&e.to_string())))?;
+            let bbox = BBox::new(x0, y0, x1, y1).map_err(|e| bad(&e.to_string()))?;
+            Ok(Detection { bbox, label, score })
+        })
+        .collect()
 }

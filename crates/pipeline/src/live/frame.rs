@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use socialteach_types::{Frame, Skeleton};
+use socialteach_types::{Frame, Intrinsics, Skeleton};
 use socialteach_yarp::Received;
 
 use super::convert::{parse_faces, to_depth, to_rgb};
@@ -23,23 +23,7 @@ pub(super) fn build_frame(
     skel: Option<&Received>,
     faces: Option<&Received>,
 ) -> Result<Built> {
-    let rgb_img = to_rgb(&rgb.image().map_err(|source| PipelineError::Message {
-        port: "rgb:i",
-        source,
-    })?)?;
-    let Some(depth) = depth else {
-        return Err(PipelineError::NoDepth);
-    };
-    let (depth_img, _) = to_depth(&depth.image().map_err(|source| PipelineError::Message {
-        port: "depth:i",
-        source,
-    })?)?;
-    let intr = config
-        .intrinsics
-        .unwrap_or_default()
-        .scaled(rgb_img.width(), rgb_img.height());
-    let frame = Frame::new(id, t, rgb_img, depth_img, intr)
-        .map_err(|source| PipelineError::Frame { id, source })?;
+    let frame = camera_frame(config.intrinsics, id, t, rgb, depth)?;
     let skeletons = match skel {
         Some(m) => {
             let v = m.bottle().map_err(|source| PipelineError::Message {
@@ -64,6 +48,31 @@ pub(super) fn build_frame(
         None => vec![None; skeletons.len()],
     };
     Ok((frame, skeletons, face_list))
+}
+
+/// The frame of an image and its depth (`intrinsics` default: the D435's at the image's size).
+pub(crate) fn camera_frame(
+    intrinsics: Option<Intrinsics>,
+    id: u64,
+    t: f64,
+    rgb: &Received,
+    depth: Option<&Received>,
+) -> Result<Frame> {
+    let rgb_img = to_rgb(&rgb.image().map_err(|source| PipelineError::Message {
+        port: "rgb:i",
+        source,
+    })?)?;
+    let Some(depth) = depth else {
+        return Err(PipelineError::NoDepth);
+    };
+    let (depth_img, _) = to_depth(&depth.image().map_err(|source| PipelineError::Message {
+        port: "depth:i",
+        source,
+    })?)?;
+    let intr = intrinsics
+        .unwrap_or_default()
+        .scaled(rgb_img.width(), rgb_img.height());
+    Frame::new(id, t, rgb_img, depth_img, intr).map_err(|source| PipelineError::Frame { id, source })
 }
 
 /// The people in `frame` found by `perceiver`, with its time counted in `sum`.

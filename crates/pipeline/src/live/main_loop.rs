@@ -9,13 +9,13 @@ use std::time::{Duration, Instant};
 
 use socialteach_social::SocialCues;
 use socialteach_types::Frame;
-use socialteach_yarp::Received;
+use socialteach_yarp::{Received, Stamp};
 
-use super::convert::{speech_of, SURE_SPEECH};
-use super::events::EventLog;
+use super::convert::{parse_detections, speech_of, SURE_SPEECH};
+use super::events::{DetectionLog, EventLog};
 use super::frame::{build_frame, perceive, Built};
-use super::learner::LiveLearner;
 use super::ports::{Inputs, Outputs, Partners};
+use super::remote::LoopDetector;
 use super::rpc::{self, Rpc};
 use super::{LiveConfig, LiveSummary, PeoplePerceiver};
 use crate::machine::{Action, Speaker, Utterance};
@@ -25,9 +25,10 @@ use crate::{yarp_err, PipelineError, Result};
 /// The loop's state between frames.
 struct Loop<'a> {
     config: &'a LiveConfig,
-    learner: LiveLearner,
+    learner: LoopDetector,
     stepper: Stepper,
     log: EventLog,
+    dets: DetectionLog,
     sum: LiveSummary,
     partners: Partners,
     start: Instant,
@@ -56,14 +57,16 @@ pub(super) fn run(
     inputs: &Inputs,
     outputs: &Outputs,
     requests: &Receiver<Rpc>,
+    learner: LoopDetector,
     mut perceiver: Option<&mut dyn PeoplePerceiver>,
 ) -> Result<LiveSummary> {
     cues.reset();
     let mut lp = Loop {
         config,
-        learner: LiveLearner::new(&config.detector, config.model.as_deref())?,
+        learner,
         stepper: Stepper::new(config.method, config.machine),
         log: EventLog::open(config.out.as_deref())?,
+        dets: DetectionLog::open(config.out.as_deref())?,
         sum: LiveSummary::default(),
         partners: Partners::default(),
         start: Instant::now(),
@@ -86,10 +89,12 @@ pub(super) fn run(
             }
             continue;
         };
-        let Some(incoming) = lp.pair(inputs, msg, perceiver.is_none())? else {
+        let Some(incoming) = lp.pair(inputs, outputs, msg, perceiver.is_none())? else {
             continue;
         };
+        let (t, id) = (incoming.t, incoming.id);
         let Some((frame, skeletons, faces)) = lp.build(incoming, perceiver.as_deref_mut())? else {
+            outputs.state(id, t, "skipped", &[]);
             continue;
         };
         lp.hear(inputs, &frame)?;
@@ -146,7 +151,13 @@ impl Loop<'_> {
 
     /// Waits (briefly) for the depth, skeletons and faces of image `msg`; `None` (logged as
     /// `unpaired`) when depth or skeletons stream but not this image's.
-    fn pair(&mut self, inputs: &Inputs, msg: Received, people: bool) -> Result<Option<Incoming>> {
+    fn pair(
+        &mut self,
+        inputs: &Inputs,
+        outputs: &Outputs,
+        msg: Received,
+        people: bool,
+    ) -> Result<Option<Incoming>> {
         self.last_frame = Instant::now();
         let stamp = msg.stamp();
         let seq = stamp.map(|s| s.seq);
@@ -161,13 +172,49 @@ impl Loop<'_> {
         let id = seq.map_or(self.counter, |s| s.max(0) as u64);
         // depth:i (or skeleton:i) streams, but not this frame's message: skip the image
         // without calling it bad (its faces without its skeletons would not match up).
+        let lost_after = (2.0 * self.config.pairing_wait_s).max(super::ports::LOST_AFTER_S);
+        for (port, l) in [
+            ("skeleton:i", &mut self.partners.skeleton),
+            ("faces:i", &mut self.partners.faces),
+        ] {
+            if let Some(missed) = l.back.take() {
+                self.log.event(
+                    t,
+                    id,
+                    "source_back",
+                    serde_json::json!({ "port": port, "missed_frames": missed }),
+                )?;
+            }
+            if people && l.went_silent(lost_after) {
+                self.log.event(
+                    t,
+                    id,
+                    "source_lost",
+                    serde_json::json!({ "port": port, "silent_s": lost_after }),
+                )?;
+            }
+        }
         let missing = if partners.0.is_none() && self.partners.depth.ever {
             Some("depth:i")
-        } else if people && partners.1.is_none() && self.partners.skeleton.ever {
+        } else if people
+            && partners.1.is_none()
+            && self.partners.skeleton.ever
+            && !self.partners.skeleton.is_lost()
+        {
             Some("skeleton:i")
         } else {
             None
         };
+        if people {
+            for (l, got) in [
+                (&mut self.partners.skeleton, partners.1.is_some()),
+                (&mut self.partners.faces, partners.2.is_some()),
+            ] {
+                if !got {
+                    l.count_missed();
+                }
+            }
+        }
         if let Some(missing) = missing {
             self.sum.unpaired_frames += 1;
             self.log.event(
@@ -179,6 +226,7 @@ impl Loop<'_> {
                     "waited_ms": wait.as_millis() as u64,
                 }),
             )?;
+            outputs.state(id, t, "skipped", &[]);
             return Ok(None);
         }
         Ok(Some(Incoming {
@@ -268,10 +316,16 @@ impl Loop<'_> {
                 }
                 Action::Forget { label } => self.forget(t, id, label)?,
                 Action::ForgetAll => {
-                    for l in self.learner.labels() {
-                        self.forget(t, id, &l)?;
+                    if let LoopDetector::Remote(r) = &mut self.learner {
+                        r.forget("all");
+                    } else {
+                        for l in self.learner.labels() {
+                            self.forget(t, id, &l)?;
+                        }
+                        if let LoopDetector::Local(learner) = &mut self.learner {
+                            learner.data.clear();
+                        }
                     }
-                    self.learner.data.clear();
                 }
                 _ => {}
             }
@@ -285,11 +339,44 @@ impl Loop<'_> {
             .actions
             .iter()
             .any(|a| matches!(a, Action::Collect { .. }));
-        if self.learner.knows_any() && !collecting {
-            let dets = self.learner.detect(frame)?;
-            outputs.detections(&dets);
-            self.sum.detections_sent += 1;
+        let stamp = Stamp {
+            seq: id as i64,
+            time: t,
+        };
+        if !collecting {
+            if let Some(dets) = self.learner.detect(frame)? {
+                outputs.detections(&dets, Some(stamp));
+                self.dets.write(id, t, &dets)?;
+                self.sum.detections_sent += 1;
+            }
         }
+        if let LoopDetector::Remote(r) = &mut self.learner {
+            for (values, st) in r.take(t, id)? {
+                outputs.forward_detections(&values, st);
+                let st = st.unwrap_or(stamp);
+                match parse_detections(&values) {
+                    Ok(dets) => self.dets.write(st.seq.max(0) as u64, st.time, &dets)?,
+                    Err(e) => self.log.event(
+                        t,
+                        id,
+                        "bad_input",
+                        serde_json::json!({ "port": "detector/detections:i", "error": e.to_string() }),
+                    )?,
+                }
+                self.sum.detections_sent += 1;
+            }
+            let events = std::mem::take(&mut r.events);
+            self.log.write(&events)?;
+        }
+        let said: Vec<&str> = out
+            .actions
+            .iter()
+            .filter_map(|a| match a {
+                Action::Say { text } => Some(text.as_str()),
+                _ => None,
+            })
+            .collect();
+        outputs.state(id, t, &format!("{:?}", self.stepper.machine().state()), &said);
         Ok(())
     }
 
@@ -318,13 +405,23 @@ impl Loop<'_> {
 
     /// Forgets `label`; "forget the X" for an X the detector does not know is said in the log.
     fn forget(&mut self, t: f64, id: u64, label: &str) -> Result<()> {
-        if let Err(e) = self.learner.forget(label) {
-            self.log.event(
-                t,
-                id,
-                "forget_failed",
-                serde_json::json!({ "label": label, "error": e.to_string() }),
-            )?;
+        match &mut self.learner {
+            LoopDetector::Local(learner) => {
+                if let Err(e) = learner.forget(label) {
+                    self.log.event(
+                        t,
+                        id,
+                        "forget_failed",
+                        serde_json::json!({ "label": label, "error": e.to_string() }),
+                    )?;
+                }
+            }
+            LoopDetector::Remote(r) => {
+                // A failure is logged as detector_failed.
+                r.forget(label);
+                let events = std::mem::take(&mut r.events);
+                self.log.write(&events)?;
+            }
         }
         Ok(())
     }
@@ -344,7 +441,7 @@ impl Loop<'_> {
             v.sort_by(f64::total_cmp);
             sum.perceive_ms_median = Some(v[v.len() / 2]);
         }
-        sum.train_s = self.learner.trained.clone();
+        sum.train_s = self.learner.trained();
         sum.teachers = cues
             .recognizer
             .enrolled()
@@ -364,8 +461,10 @@ impl Loop<'_> {
             )?;
             write("annotations.json", serde_json::to_value(&self.annotations))?;
             write("summary.json", serde_json::to_value(&*sum))?;
-            if self.learner.knows_any() {
-                self.learner.detector.save(&dir.join("model.json"))?;
+            if let LoopDetector::Local(learner) = &self.learner {
+                if learner.knows_any() {
+                    learner.detector.save(&dir.join("model.json"))?;
+                }
             }
         }
         Ok(self.sum)

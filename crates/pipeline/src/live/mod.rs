@@ -9,11 +9,12 @@
 //! | `skeleton:i` | in | yarpOpenPose `target:o` bottles |
 //! | `faces:i` | in | one face embedding per skeleton, same order: `((f f ...) () ...)`, `()` = no face |
 //! | `speech:i` | in | recognised speech as text (`"this is the mug"`) |
-//! | `detections:o` | out | `((x_min y_min x_max y_max score label) ...)`, score > 0, per frame once a class is known |
+//! | `detections:o` | out | `((x_min y_min x_max y_max score label) ...)`, score > 0, per frame once a class is known, with the frame's Stamp |
 //! | `annotations:o` | out | `(frame label x_min y_min x_max y_max)` for every collected frame |
 //! | `gaze/angles:o` | out | iKinGazeCtrl `angles:i`: `abs azimuth elevation vergence` |
 //! | `gaze/mono:o` | out | iKinGazeCtrl `mono:i`: `left u v z` |
 //! | `speech:o` | out | text for iSpeak |
+//! | `state:o` | out | `(frame state (said ...))` after every frame (`skipped` when not stepped), with its Stamp |
 //! | `rpc` | rpc | `help`, `status`, `train <label>`, `forget <label>`, `forget all`, `teachers`, `enrol <name>`, `forget teacher <name>`, `save [path]`, `load [path]`, `quit` |
 //!
 //! Frames pair by Stamp sequence number when the inputs carry Stamps (as a replay and iCub's
@@ -42,14 +43,17 @@ use crate::teach::Method;
 use crate::Result;
 
 mod convert;
-mod events;
-mod frame;
-mod learner;
+pub(crate) mod events;
+pub(crate) mod frame;
+
 mod main_loop;
 mod ports;
-mod rpc;
+mod remote;
+pub(crate) mod rpc;
 
-pub use convert::{faces_bottle, parse_faces, to_depth, to_rgb, SURE_SPEECH};
+pub use convert::{
+    detections_bottle, faces_bottle, parse_detections, parse_faces, to_depth, to_rgb, SURE_SPEECH,
+};
 pub use socialteach_perception::{People, PeoplePerceiver};
 
 /// The default of [`LiveConfig::pairing_wait_s`], seconds.
@@ -87,6 +91,9 @@ pub struct LiveConfig {
     pub model: Option<PathBuf>,
     /// The teachers file, rewritten whenever a teacher is enrolled or forgotten.
     pub teachers: Option<PathBuf>,
+    /// A detection module's prefix (`socialteach detect --yarp`, `/socialteach/detection`)
+    /// to use instead of the in-process detector.
+    pub detector_module: Option<String>,
 }
 
 impl Default for LiveConfig {
@@ -105,6 +112,7 @@ impl Default for LiveConfig {
             out: None,
             model: None,
             teachers: None,
+            detector_module: None,
         }
     }
 }
@@ -176,7 +184,16 @@ pub fn run_with(
     let inputs = ports::Inputs::open(ns, config)?;
     let outputs = ports::Outputs::open(ns, config)?;
     let (rpc_port, requests) = rpc::open(ns, config)?;
-    let result = main_loop::run(cues, config, stop, &inputs, &outputs, &requests, perceiver);
+    let learner = match &config.detector_module {
+        Some(m) => remote::LoopDetector::Remote(Box::new(remote::RemoteDetector::open(ns, config, m)?)),
+        None => remote::LoopDetector::Local(crate::learner::LiveLearner::new(
+            &config.detector,
+            config.model.as_deref(),
+        )?),
+    };
+    let result = main_loop::run(
+        cues, config, stop, &inputs, &outputs, &requests, learner, perceiver,
+    );
     drop(rpc_port);
     result
 }

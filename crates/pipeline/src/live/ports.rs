@@ -5,7 +5,7 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use socialteach_types::Detection;
-use socialteach_yarp::{NameServer, Port, PortOptions, Received, Value};
+use socialteach_yarp::{NameServer, Port, PortOptions, Received, Stamp, Value};
 
 use super::LiveConfig;
 use crate::teach::{Annotation, GazeTarget};
@@ -20,8 +20,13 @@ pub(super) struct Inputs {
     pub(super) speech: Port,
 }
 
+/// How long a people source (`skeleton:i`, `faces:i`) may stay silent before the loop calls it
+/// lost and steps its frames without waiting for it, seconds (at least twice the pairing wait).
+pub const LOST_AFTER_S: f64 = 2.0;
+
 /// The output ports.
 pub(super) struct Outputs {
+    state: Port,
     detections: Port,
     annotations: Port,
     angles: Port,
@@ -74,6 +79,7 @@ impl Outputs {
     /// Opens the outputs and connects them to the configured sinks.
     pub(super) fn open(ns: &NameServer, config: &LiveConfig) -> Result<Self> {
         let outputs = Self {
+            state: open(ns, config, "state:o", PortOptions::strict_output(64))?,
             detections: open(ns, config, "detections:o", PortOptions::output())?,
             annotations: open(ns, config, "annotations:o", PortOptions::strict_output(256))?,
             angles: open(ns, config, "gaze/angles:o", PortOptions::output())?,
@@ -111,6 +117,23 @@ impl Outputs {
         ]);
     }
 
+    /// The machine's state after frame `id` (`skipped` for a frame not stepped) and what it
+    /// said in that frame: `(frame state (said ...))` with the frame's Stamp. A replay in
+    /// lockstep waits for it.
+    pub(super) fn state(&self, id: u64, t: f64, state: &str, said: &[&str]) {
+        self.state.write_stamped(
+            &[
+                Value::Int(id as i64),
+                Value::Str(state.into()),
+                Value::List(said.iter().map(|s| Value::Str(s.to_string())).collect()),
+            ],
+            Stamp {
+                seq: id as i64,
+                time: t,
+            },
+        );
+    }
+
     /// Text for iSpeak.
     pub(super) fn say(&self, text: &str) {
         self.speech.write(&[Value::Str(text.into())]);
@@ -129,23 +152,22 @@ impl Outputs {
         ]);
     }
 
-    /// A frame's detections above the classifiers' decision boundary (score > 0).
-    pub(super) fn detections(&self, dets: &[Detection]) {
-        let list: Vec<Value> = dets
-            .iter()
-            .filter(|d| d.score > 0.0)
-            .map(|d| {
-                Value::List(vec![
-                    Value::Float(d.bbox.x0),
-                    Value::Float(d.bbox.y0),
-                    Value::Float(d.bbox.x1),
-                    Value::Float(d.bbox.y1),
-                    Value::Float(d.score),
-                    Value::Str(d.label.to_string()),
-                ])
-            })
-            .collect();
-        self.detections.write(&[Value::List(list)]);
+    /// A frame's detections above the classifiers' decision boundary (score > 0), with the
+    /// frame's Stamp.
+    pub(super) fn detections(&self, dets: &[Detection], stamp: Option<Stamp>) {
+        let b = super::convert::detections_bottle(dets);
+        match stamp {
+            Some(st) => self.detections.write_stamped(&b, st),
+            None => self.detections.write(&b),
+        }
+    }
+
+    /// Detections as they came from a detection module (its Bottle and Stamp), passed on.
+    pub(super) fn forward_detections(&self, values: &[Value], stamp: Option<Stamp>) {
+        match stamp {
+            Some(st) => self.detections.write_stamped(values, st),
+            None => self.detections.write(values),
+        }
     }
 }
 
@@ -155,12 +177,45 @@ pub(super) struct Latest {
     queue: VecDeque<Received>,
     /// Whether anything ever came on this input.
     pub(super) ever: bool,
+    /// When the last message came.
+    last: Option<Instant>,
+    /// Frames stepped without this input since it went silent (`None`: not lost).
+    lost: Option<usize>,
+    /// Set when the input came back after being lost: the frames it missed.
+    pub(super) back: Option<usize>,
 }
 
 impl Latest {
+    /// Whether the input was called lost (and is not waited for).
+    pub(super) fn is_lost(&self) -> bool {
+        self.lost.is_some()
+    }
+
+    /// Calls the input lost when it came before but not for `after_s` seconds; whether it
+    /// was just called lost.
+    pub(super) fn went_silent(&mut self, after_s: f64) -> bool {
+        if self.lost.is_none() && self.last.is_some_and(|l| l.elapsed().as_secs_f64() > after_s)
+        {
+            self.lost = Some(0);
+            return true;
+        }
+        false
+    }
+
+    /// A frame went on without this input.
+    pub(super) fn count_missed(&mut self) {
+        if let Some(n) = &mut self.lost {
+            *n += 1;
+        }
+    }
+
     fn pull(&mut self, port: &Port) -> Result<()> {
         while let Some(m) = port.read(Duration::ZERO).map_err(yarp_err)? {
             self.ever = true;
+            self.last = Some(Instant::now());
+            if let Some(missed) = self.lost.take() {
+                self.back = Some(missed);
+            }
             self.queue.push_back(m);
             while self.queue.len() > 8 {
                 self.queue.pop_front();
@@ -206,7 +261,7 @@ impl Latest {
 pub(super) struct Partners {
     pub(super) depth: Latest,
     pub(super) skeleton: Latest,
-    faces: Latest,
+    pub(super) faces: Latest,
 }
 
 /// The depth, skeletons and faces of one image (each absent when it did not come in time).
@@ -231,7 +286,7 @@ impl Partners {
                 self.skeleton.pull(&inputs.skeleton)?;
                 self.faces.pull(&inputs.faces)?;
             }
-            let ready = |l: &Latest| -> bool { !l.ever || l.arrived(seq) };
+            let ready = |l: &Latest| -> bool { !l.ever || l.is_lost() || l.arrived(seq) };
             if (self.depth.arrived(seq) && ready(&self.skeleton) && ready(&self.faces))
                 || Instant::now() >= deadline
             {

@@ -10,26 +10,31 @@ use socialteach_detect::OnlineDetector;
 use socialteach_types::Label;
 use socialteach_yarp::{NameServer, Port, PortOptions, Value};
 
-use super::learner::LiveLearner;
+use super::remote::LoopDetector;
 use super::{LiveConfig, LiveSummary};
 use crate::machine::{Command, Speaker, Utterance};
 use crate::teach::Stepper;
 use crate::Result;
 
 /// One request and where its reply goes.
-pub(super) struct Rpc {
-    pub(super) request: Vec<Value>,
-    pub(super) reply: Sender<Vec<Value>>,
+pub(crate) struct Rpc {
+    pub(crate) request: Vec<Value>,
+    pub(crate) reply: Sender<Vec<Value>>,
 }
 
 /// Opens `prefix/rpc`; its requests come out of the receiver.
 pub(super) fn open(ns: &NameServer, config: &LiveConfig) -> Result<(Port, Receiver<Rpc>)> {
+    open_port(ns, &format!("{}/rpc", config.prefix))
+}
+
+/// Opens the rpc port `name`: its requests come out of the receiver, to be answered from the
+/// owner's loop (a request waits up to 30 s for its reply).
+pub(crate) fn open_port(ns: &NameServer, name: &str) -> Result<(Port, Receiver<Rpc>)> {
     let (rpc_tx, rpc_rx) = channel::<Rpc>();
     let rpc_tx = std::sync::Mutex::new(rpc_tx);
-    let port = super::ports::open(
+    let port = Port::open(
         ns,
-        config,
-        "rpc",
+        name,
         PortOptions::rpc(move |req| {
             let (tx, rx) = channel();
             let sent = rpc_tx
@@ -53,17 +58,30 @@ pub(super) fn open(ns: &NameServer, config: &LiveConfig) -> Result<(Port, Receiv
                     ]
                 })
         }),
-    )?;
+    )
+    .map_err(crate::yarp_err)?;
     Ok((port, rpc_rx))
 }
 
-fn ok(v: Vec<Value>) -> Vec<Value> {
+/// The words of a request (numbers as their text).
+pub(crate) fn words(req: &[Value]) -> Vec<String> {
+    req.iter()
+        .map(|v| match v {
+            Value::Str(s) | Value::Vocab(s) => s.clone(),
+            other => socialteach_yarp::to_text(std::slice::from_ref(other)),
+        })
+        .collect()
+}
+
+/// An `[ok]` reply.
+pub(crate) fn ok(v: Vec<Value>) -> Vec<Value> {
     let mut r = vec![Value::Vocab("ok".into())];
     r.extend(v);
     r
 }
 
-fn fail(msg: &str) -> Vec<Value> {
+/// A `[fail]` reply saying why.
+pub(crate) fn fail(msg: &str) -> Vec<Value> {
     vec![Value::Vocab("fail".into()), Value::Str(msg.into())]
 }
 
@@ -82,7 +100,7 @@ const HELP: &[&str] = &[
 
 /// What an rpc request may read and change of the loop.
 pub(super) struct Context<'a> {
-    pub(super) learner: &'a mut LiveLearner,
+    pub(super) learner: &'a mut LoopDetector,
     pub(super) stepper: &'a Stepper,
     pub(super) sum: &'a LiveSummary,
     /// Commands for the machine, taken one per frame.
@@ -104,13 +122,13 @@ pub(super) fn command(req: &[Value], cx: Context<'_>) -> Vec<Value> {
         config,
         teachers,
     } = cx;
-    let words: Vec<String> = req
-        .iter()
-        .map(|v| match v {
-            Value::Str(s) | Value::Vocab(s) => s.clone(),
-            other => socialteach_yarp::to_text(std::slice::from_ref(other)),
-        })
-        .collect();
+    let words = words(req);
+    // A detection module saves and loads on its own machine, with its own default path.
+    if let LoopDetector::Remote(r) = &mut *learner {
+        if matches!(words.first().map(String::as_str), Some("save" | "load")) {
+            return r.pass(&words);
+        }
+    }
     let arg = words.get(1).cloned();
     let default_model = || {
         config
@@ -131,13 +149,7 @@ pub(super) fn command(req: &[Value], cx: Context<'_>) -> Vec<Value> {
             ]),
             Value::List(
                 std::iter::once(Value::Str("labels".into()))
-                    .chain(
-                        learner
-                            .detector
-                            .labels()
-                            .iter()
-                            .map(|l| Value::Str(l.to_string())),
-                    )
+                    .chain(learner.labels().into_iter().map(Value::Str))
                     .collect(),
             ),
         ]),
@@ -177,7 +189,7 @@ pub(super) fn command(req: &[Value], cx: Context<'_>) -> Vec<Value> {
                 ok(vec![])
             }
             Some(l) => {
-                if learner.detector.labels().contains(&l) {
+                if learner.labels().iter().any(|k| k == l) {
                     pending.push_back(Utterance::sure(
                         Command::Forget(l.to_string()),
                         Speaker::Teacher,
@@ -190,19 +202,25 @@ pub(super) fn command(req: &[Value], cx: Context<'_>) -> Vec<Value> {
             None => fail("forget needs a label or all"),
         },
         Some("save") => match arg.map(PathBuf::from).or_else(default_model) {
-            Some(p) => match learner.detector.save(&p) {
-                Ok(()) => ok(vec![Value::Str(p.display().to_string())]),
-                Err(e) => fail(&e.to_string()),
+            Some(p) => match learner {
+                LoopDetector::Local(l) => match l.detector.save(&p) {
+                    Ok(()) => ok(vec![Value::Str(p.display().to_string())]),
+                    Err(e) => fail(&e.to_string()),
+                },
+                LoopDetector::Remote(r) => r.pass(&words),
             },
             None => fail("save needs a path (no --model or --out given)"),
         },
         Some("load") => match arg.map(PathBuf::from).or_else(default_model) {
-            Some(p) => match OnlineDetector::load(&p) {
-                Ok(d) => {
-                    learner.detector = d;
-                    ok(vec![Value::Str(p.display().to_string())])
-                }
-                Err(e) => fail(&e.to_string()),
+            Some(p) => match learner {
+                LoopDetector::Local(l) => match OnlineDetector::load(&p) {
+                    Ok(d) => {
+                        l.detector = d;
+                        ok(vec![Value::Str(p.display().to_string())])
+                    }
+                    Err(e) => fail(&e.to_string()),
+                },
+                LoopDetector::Remote(r) => r.pass(&words),
             },
             None => fail("load needs a path"),
         },

@@ -6,6 +6,8 @@
 
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+pub mod hosts;
+
 use socialteach_yarp::NameServer;
 use std::io::{BufRead, BufReader, Write};
 use std::path::PathBuf;

@@ -12,13 +12,13 @@ use crate::teach::{Annotation, Learner};
 use crate::{PipelineError, Result};
 
 /// Collects features of annotated frames as they come and trains the detector on `Train`.
-pub(super) struct LiveLearner {
-    pub(super) detector: OnlineDetector,
+pub(crate) struct LiveLearner {
+    pub(crate) detector: OnlineDetector,
     params: DetectorParams,
     features: ClassicalFeatures,
     proposals: DepthProposals,
-    pub(super) data: BTreeMap<String, ClassData>,
-    pub(super) trained: Vec<(String, f64)>,
+    pub(crate) data: BTreeMap<String, ClassData>,
+    pub(crate) trained: Vec<(String, f64)>,
 }
 
 impl Learner for LiveLearner {
@@ -54,7 +54,7 @@ impl Learner for LiveLearner {
 
 impl LiveLearner {
     /// A learner starting from `model` when that file exists, else from nothing.
-    pub(super) fn new(params: &DetectorParams, model: Option<&std::path::Path>) -> Result<Self> {
+    pub(crate) fn new(params: &DetectorParams, model: Option<&std::path::Path>) -> Result<Self> {
         let features = ClassicalFeatures::new();
         let detector = match model {
             Some(m) if m.exists() => OnlineDetector::load(m)?,
@@ -71,12 +71,12 @@ impl LiveLearner {
     }
 
     /// Whether any class is known.
-    pub(super) fn knows_any(&self) -> bool {
+    pub(crate) fn knows_any(&self) -> bool {
         !self.detector.classes.is_empty()
     }
 
     /// The known labels.
-    pub(super) fn labels(&self) -> Vec<String> {
+    pub(crate) fn labels(&self) -> Vec<String> {
         self.detector
             .labels()
             .iter()
@@ -86,14 +86,14 @@ impl LiveLearner {
 
     /// Forgets `label` (its class and collected data); the error says why the detector could
     /// not (an unknown label), the data is dropped either way.
-    pub(super) fn forget(&mut self, label: &str) -> Result<()> {
+    pub(crate) fn forget(&mut self, label: &str) -> Result<()> {
         self.data.remove(label);
         self.detector.forget(label)?;
         Ok(())
     }
 
     /// The detections in `frame`.
-    pub(super) fn detect(&mut self, frame: &Frame) -> Result<Vec<Detection>> {
+    pub(crate) fn detect(&mut self, frame: &Frame) -> Result<Vec<Detection>> {
         let view = View::of(frame);
         let mut rt = Runtime {
             proposals: &mut self.proposals,
