@@ -138,12 +138,10 @@ pub struct DetectArgs {
     /// (every image's detections as sent) and summary.json.
     #[arg(long, required_unless_present = "yarp")]
     out: Option<PathBuf>,
-    /// With --yarp: serve the detector as a YARP module (the iCub detection demo's shape):
-    /// images in on PREFIX/img:i and PREFIX/depth:i, annotations `(frame label x_min y_min
-    /// x_max y_max)` in on PREFIX/annotations:i, detections out on PREFIX/detections:o with the
-    /// image's Stamp, rpc `train <label> [n]`, `forget`, `save`, `load`, `status` on PREFIX/rpc;
-    /// for `socialteach run --detector PREFIX` on another machine. Classical features and
-    /// depth proposals, as the loop's own detector.
+    // With --yarp: the detector as a YARP module in the iCub detection demo's shape: images in
+    // on PREFIX/img:i and PREFIX/depth:i, annotations `(frame label x_min y_min x_max y_max)`
+    // on PREFIX/annotations:i, detections out on PREFIX/detections:o with the image's Stamp,
+    // rpc on PREFIX/rpc; classical features and depth proposals, as the loop's own detector.
     #[command(flatten)]
     yarp: crate::live::YarpArgs,
     /// With --yarp: port name prefix.

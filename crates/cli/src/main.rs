@@ -90,7 +90,10 @@ enum Command {
     /// Train the on-line detector (one FALKON per class, minibootstrap, box refinement) from
     /// COCO annotations of sessions or image folders.
     Train(detect::TrainArgs),
-    /// Run a detector model over a session or image folder; writes COCO results JSON.
+    /// Run a detector model over a session or image folder; writes COCO results JSON. With
+    /// --yarp: serve the detector as a YARP module (images and annotations in, detections
+    /// out, rpc train / forget / save / load / status) for `run --detector` on this or another
+    /// machine.
     Detect(detect::DetectArgs),
     /// Remove a class from a detector model (the others are untouched).
     Forget(detect::ForgetArgs),

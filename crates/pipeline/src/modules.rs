@@ -26,8 +26,8 @@ use socialteach_yarp::{NameServer, Port, PortOptions, Stamp};
 use crate::live::{faces_bottle, to_rgb, PeoplePerceiver};
 
 pub mod detection;
-pub use detection::{serve_detection, DetectionModule, DetectionSummary};
 use crate::{yarp_err, PipelineError, Result};
+pub use detection::{serve_detection, DetectionModule, DetectionSummary};
 
 /// How the perception module runs.
 #[derive(Clone, Debug)]

@@ -252,7 +252,10 @@ pub fn replay(
                 None => sum.unacknowledged += 1,
                 Some(said) => {
                     let greeted = said.iter().any(|s| s == GREETING);
-                    if greeted && config.say.is_some() && sum.said.is_empty() && due_say_at.is_none()
+                    if greeted
+                        && config.say.is_some()
+                        && sum.said.is_empty()
+                        && due_say_at.is_none()
                     {
                         due_say_at = Some(frame.timestamp_s + config.say_delay_s);
                     }
@@ -277,7 +280,10 @@ fn wait_done(ack: &Port, seq: i64, wait_s: f64) -> Result<Option<Vec<String>>> {
     let deadline = Instant::now() + Duration::from_secs_f64(wait_s.max(0.0));
     loop {
         let left = deadline.saturating_duration_since(Instant::now());
-        let Some(m) = ack.read(left.min(Duration::from_millis(100))).map_err(yarp_err)? else {
+        let Some(m) = ack
+            .read(left.min(Duration::from_millis(100)))
+            .map_err(yarp_err)?
+        else {
             if left.is_zero() {
                 return Ok(None);
             }
@@ -287,7 +293,10 @@ fn wait_done(ack: &Port, seq: i64, wait_s: f64) -> Result<Option<Vec<String>>> {
         let frame = v.first().and_then(Value::as_f64).map(|f| f as i64);
         if frame.is_some_and(|f| f >= seq) {
             let said = match v.get(2) {
-                Some(Value::List(l)) => l.iter().filter_map(|x| x.as_str().map(String::from)).collect(),
+                Some(Value::List(l)) => l
+                    .iter()
+                    .filter_map(|x| x.as_str().map(String::from))
+                    .collect(),
                 _ => Vec::new(),
             };
             return Ok(Some(said));

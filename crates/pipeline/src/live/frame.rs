@@ -72,7 +72,8 @@ pub(crate) fn camera_frame(
     let intr = intrinsics
         .unwrap_or_default()
         .scaled(rgb_img.width(), rgb_img.height());
-    Frame::new(id, t, rgb_img, depth_img, intr).map_err(|source| PipelineError::Frame { id, source })
+    Frame::new(id, t, rgb_img, depth_img, intr)
+        .map_err(|source| PipelineError::Frame { id, source })
 }
 
 /// The people in `frame` found by `perceiver`, with its time counted in `sum`.

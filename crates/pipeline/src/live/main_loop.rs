@@ -48,18 +48,28 @@ struct Incoming {
     partners: super::ports::Paired,
 }
 
+/// The loop's ports and its rpc requests.
+pub(super) struct Io<'a> {
+    pub(super) inputs: &'a Inputs,
+    pub(super) outputs: &'a Outputs,
+    pub(super) requests: &'a Receiver<Rpc>,
+}
+
 /// Runs the loop until `stop`, `quit`, the frame limit or the idle limit; writes the trace,
 /// annotations, summary and model to the output folder.
 pub(super) fn run(
     cues: &mut SocialCues,
     config: &LiveConfig,
     stop: &AtomicBool,
-    inputs: &Inputs,
-    outputs: &Outputs,
-    requests: &Receiver<Rpc>,
+    io: Io<'_>,
     learner: LoopDetector,
     mut perceiver: Option<&mut dyn PeoplePerceiver>,
 ) -> Result<LiveSummary> {
+    let Io {
+        inputs,
+        outputs,
+        requests,
+    } = io;
     cues.reset();
     let mut lp = Loop {
         config,
@@ -376,7 +386,12 @@ impl Loop<'_> {
                 _ => None,
             })
             .collect();
-        outputs.state(id, t, &format!("{:?}", self.stepper.machine().state()), &said);
+        outputs.state(
+            id,
+            t,
+            &format!("{:?}", self.stepper.machine().state()),
+            &said,
+        );
         Ok(())
     }
 

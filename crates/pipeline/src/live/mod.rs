@@ -185,15 +185,20 @@ pub fn run_with(
     let outputs = ports::Outputs::open(ns, config)?;
     let (rpc_port, requests) = rpc::open(ns, config)?;
     let learner = match &config.detector_module {
-        Some(m) => remote::LoopDetector::Remote(Box::new(remote::RemoteDetector::open(ns, config, m)?)),
-        None => remote::LoopDetector::Local(crate::learner::LiveLearner::new(
+        Some(m) => {
+            remote::LoopDetector::Remote(Box::new(remote::RemoteDetector::open(ns, config, m)?))
+        }
+        None => remote::LoopDetector::Local(Box::new(crate::learner::LiveLearner::new(
             &config.detector,
             config.model.as_deref(),
-        )?),
+        )?)),
     };
-    let result = main_loop::run(
-        cues, config, stop, &inputs, &outputs, &requests, learner, perceiver,
-    );
+    let io = main_loop::Io {
+        inputs: &inputs,
+        outputs: &outputs,
+        requests: &requests,
+    };
+    let result = main_loop::run(cues, config, stop, io, learner, perceiver);
     drop(rpc_port);
     result
 }

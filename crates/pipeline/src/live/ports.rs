@@ -194,7 +194,10 @@ impl Latest {
     /// Calls the input lost when it came before but not for `after_s` seconds; whether it
     /// was just called lost.
     pub(super) fn went_silent(&mut self, after_s: f64) -> bool {
-        if self.lost.is_none() && self.last.is_some_and(|l| l.elapsed().as_secs_f64() > after_s)
+        if self.lost.is_none()
+            && self
+                .last
+                .is_some_and(|l| l.elapsed().as_secs_f64() > after_s)
         {
             self.lost = Some(0);
             return true;

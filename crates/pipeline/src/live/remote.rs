@@ -30,7 +30,7 @@ pub const RPC_TIMEOUT_S: f64 = 5.0;
 /// The detector the loop uses.
 pub(super) enum LoopDetector {
     /// In process.
-    Local(LiveLearner),
+    Local(Box<LiveLearner>),
     /// A detection module.
     Remote(Box<RemoteDetector>),
 }
@@ -59,19 +59,24 @@ impl RemoteDetector {
     /// Opens the loop's side of the module with prefix `module`, and asks its status.
     pub(super) fn open(ns: &NameServer, config: &LiveConfig, module: &str) -> Result<Self> {
         let p = |n: &str| format!("{}/detector/{n}", config.prefix);
-        let annotations =
-            Port::open(ns, &p("annotations:o"), PortOptions::strict_output(256))
-                .map_err(yarp_err)?;
+        let annotations = Port::open(ns, &p("annotations:o"), PortOptions::strict_output(256))
+            .map_err(yarp_err)?;
         annotations
             .connect(&format!("{module}/annotations:i"))
             .map_err(yarp_err)?;
-        let detections = Port::open(ns, &p("detections:i"), PortOptions::input(8)).map_err(yarp_err)?;
+        let detections =
+            Port::open(ns, &p("detections:i"), PortOptions::input(8)).map_err(yarp_err)?;
         detections
             .subscribe(&format!("{module}/detections:o"))
             .map_err(yarp_err)?;
         let target = format!("{module}/rpc");
-        let rpc = RpcClient::new(ns, &p("rpc"), &target, Duration::from_secs_f64(RPC_TIMEOUT_S))
-            .map_err(yarp_err)?;
+        let rpc = RpcClient::new(
+            ns,
+            &p("rpc"),
+            &target,
+            Duration::from_secs_f64(RPC_TIMEOUT_S),
+        )
+        .map_err(yarp_err)?;
         let train_rpc = RpcClient::new(
             ns,
             &p("train"),
@@ -115,13 +120,17 @@ impl RemoteDetector {
             &mut self.rpc
         };
         let error = match client.call(&values) {
-            Ok(v) if v.first().and_then(Value::as_str) == Some("ok") => {
+            Ok(v) if matches!(v.first(), Some(Value::Vocab(w) | Value::Str(w)) if w == "ok") => {
                 return Some(v[1..].to_vec())
             }
             Ok(v) => socialteach_yarp::to_text(&v),
             Err(e) => e.to_string(),
         };
-        log::warn!("detector {}: {} failed: {error}", self.module, request.join(" "));
+        log::warn!(
+            "detector {}: {} failed: {error}",
+            self.module,
+            request.join(" ")
+        );
         self.event(
             "detector_failed",
             serde_json::json!({ "module": self.module, "request": request.join(" "), "error": error }),

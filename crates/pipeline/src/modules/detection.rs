@@ -220,8 +220,7 @@ impl Server<'_> {
         while let Some(m) = depth.read(Duration::ZERO).map_err(yarp_err)? {
             match m.stamp() {
                 Some(st) => {
-                    self.depth.insert(st.seq, m);
-                    trim(&mut self.depth);
+                    keep(&mut self.depth, st.seq, m);
                 }
                 None => self.bad(0.0, 0, "depth:i", "a depth image without a Stamp")?,
             }
@@ -252,11 +251,12 @@ impl Server<'_> {
     fn keep_image(&mut self, m: Received) {
         self.sum.images += 1;
         // Without a Stamp an image is keyed by its arrival (annotations cannot refer to it).
-        let seq = m
-            .stamp()
-            .map_or(-(self.sum.images as i64), |s| s.seq);
-        self.rgb.insert(seq, m);
-        trim(&mut self.rgb);
+        let seq = m.stamp().map_or(-(self.sum.images as i64), |s| s.seq);
+        if self.rgb.last_key_value().is_some_and(|(&s, _)| seq < s) {
+            // The camera (or a replay) started again: the next image is the newest.
+            self.last_detected = None;
+        }
+        keep(&mut self.rgb, seq, m);
     }
 
     /// Logs and counts a message that cannot be used.
@@ -291,7 +291,9 @@ impl Server<'_> {
                     .and_then(|f| self.learner.collected(&f, &w.annotation));
                     match frame {
                         Ok(()) => self.sum.annotations_used += 1,
-                        Err(e) => self.bad(t, w.annotation.frame_id, "annotations:i", &e.to_string())?,
+                        Err(e) => {
+                            self.bad(t, w.annotation.frame_id, "annotations:i", &e.to_string())?
+                        }
                     }
                 }
                 _ if w.since.elapsed() > wait => {
@@ -343,7 +345,9 @@ impl Server<'_> {
             let reply = match words.first().map(String::as_str) {
                 Some("train") => match (arg, words.get(2).map(|n| n.parse::<usize>())) {
                     (None, _) => fail("train needs a label"),
-                    (Some(_), Some(Err(_))) => fail("train <label> [n]: n is a count of annotations"),
+                    (Some(_), Some(Err(_))) => {
+                        fail("train <label> [n]: n is a count of annotations")
+                    }
                     (Some(label), Some(Ok(count))) => {
                         self.train_wait = Some(TrainWait {
                             label,
@@ -495,10 +499,7 @@ impl Server<'_> {
             return Ok(false);
         }
         self.last_detected = Some(seq);
-        let stamp = rgb.stamp().unwrap_or(Stamp {
-            seq,
-            time: 0.0,
-        });
+        let stamp = rgb.stamp().unwrap_or(Stamp { seq, time: 0.0 });
         let t0 = Instant::now();
         let frame = camera_frame(
             self.config.intrinsics,
@@ -544,10 +545,15 @@ const HELP: &[&str] = &[
     "quit: stop the module",
 ];
 
-/// Keeps the newest [`RING`] entries.
-fn trim(m: &mut BTreeMap<i64, Received>) {
-    while m.len() > RING {
-        m.pop_first();
+/// Keeps message `m` of Stamp `seq` among the newest [`RING`]; a Stamp lower than the newest
+/// kept means its source started again, and what came before it is dropped.
+fn keep(ring: &mut BTreeMap<i64, Received>, seq: i64, m: Received) {
+    if ring.last_key_value().is_some_and(|(&s, _)| seq < s) {
+        ring.clear();
+    }
+    ring.insert(seq, m);
+    while ring.len() > RING {
+        ring.pop_first();
     }
 }
 
@@ -558,7 +564,9 @@ pub fn parse_annotation(v: &[Value]) -> Result<Annotation> {
         text: socialteach_yarp::to_text(v),
     };
     let [frame, label, x0, y0, x1, y1] = v else {
-        return Err(bad("expected 6 values (frame label x_min y_min x_max y_max)"));
+        return Err(bad(
+            "expected 6 values (frame label x_min y_min x_max y_max)",
+        ));
     };
     let Some(frame) = frame.as_f64().filter(|f| *f >= 0.0 && f.fract() == 0.0) else {
         return Err(bad("a frame that is not a count"));

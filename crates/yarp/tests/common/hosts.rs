@@ -118,7 +118,6 @@ pub fn spawn(mut c: Command, children: &mut Children, err: Option<&Path>) -> Too
     tool
 }
 
-
 /// The bridge `br0` in the test's own namespace, with the address 10.77.0.254 so that the
 /// test itself can reach the hosts.
 pub fn bridge() {

@@ -1,0 +1,410 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+//! The loop spread over three hosts (network namespaces on one bridge, 10.77.0.1-3): yarpserver
+//! on host 1, the detection module (`socialteach detect --yarp`) on host 2, `socialteach run
+//! --detector` and the replayed session on host 3; C++ `yarp read` on host 1 reads the
+//! module's detections from host 2. The same session replayed in lockstep into the loop with
+//! its detector in process gives the same annotations, the same model and the same detections.
+//! Then the module is killed and restarted on its host while the loop runs: the loop goes on,
+//! logs what it missed, and takes the detections again when the module is back.
+
+#[path = "../../yarp/tests/common/mod.rs"]
+mod common;
+
+use common::hosts::{bridge, spawn, start_yarpserver, Children, Host};
+use common::{in_netns, yarp_build, Tool};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_socialteach");
+const TEST: &str = "the_loop_spread_over_three_hosts_learns_and_detects_as_in_one_process";
+const NS: &str = "10.77.0.1:10000";
+const SEC: Duration = Duration::from_secs(1);
+
+fn sim(scenario: &str, frames: usize, seed: u64, out: &Path) {
+    let st = Command::new(BIN)
+        .args(["sim", "--scenario", scenario, "--objects", "025_mug"])
+        .args(["--frames", &frames.to_string(), "--seed", &seed.to_string()])
+        .arg("--out")
+        .arg(out)
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+}
+
+/// `socialteach ARGS` on `host`, with the name server on host 1.
+fn ours(host: &Host, args: &[&str]) -> Command {
+    let mut c = host.command(Path::new(BIN));
+    c.args(args)
+        .args(["--yarp", "--name-server", NS])
+        .env("RUST_LOG", "warn")
+        .env_remove("YARP_IP");
+    c
+}
+
+/// Starts `run` on host 3 (teacher enrolled from `d/enrol`, output in `out`, `extra` added)
+/// and waits until its rpc port is registered.
+fn start_run(
+    h: &Host,
+    lookup: &Host,
+    y: (&Path, &Path),
+    d: &Path,
+    out: &Path,
+    extra: &[&str],
+    children: &mut Children,
+) -> Tool {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    let mut c = ours(h, &["run"]);
+    c.args(extra)
+        .arg("--enrol")
+        .arg(d.join("enrol/025_mug"))
+        .arg("--out")
+        .arg(out)
+        .arg("--mutual-gaze")
+        .arg(models.join("mutual-gaze.json"))
+        .arg("--hand-selection")
+        .arg(models.join("hand-selection.json"))
+        .args(["--idle-stop", "3"]);
+    let err = out.with_extension("err");
+    let tool = spawn(c, children, Some(&err));
+    wait_registered(lookup, y, "/socialteach/rpc", &err);
+    tool
+}
+
+/// Waits until `name` is registered (asked from `lookup`); `err` explains a failure.
+fn wait_registered(lookup: &Host, (build, conf): (&Path, &Path), name: &str, err: &Path) {
+    let t = Instant::now();
+    while !lookup
+        .name_query(build, conf, name)
+        .contains(&format!("registration name {name} "))
+    {
+        assert!(
+            t.elapsed() < 90 * SEC,
+            "{name} was not registered: {}",
+            std::fs::read_to_string(err).unwrap_or_default()
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// Replays `session` from host 3 in lockstep with the loop; its summary.
+fn replay(h: &Host, session: &Path) -> serde_json::Value {
+    let o = ours(h, &["replay", "--connect", "/socialteach", "--lockstep"])
+        .arg("--session")
+        .arg(session)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// Waits (bounded) for a process started with [`spawn`] to end by itself.
+fn wait_end(children: &mut Children, pid: u32, what: &str, limit: Duration) {
+    let t = Instant::now();
+    let c = children.0.iter_mut().find(|c| c.id() == pid).unwrap();
+    loop {
+        if let Some(st) = c.try_wait().unwrap() {
+            assert!(st.success(), "{what} ended with {st}");
+            return;
+        }
+        assert!(t.elapsed() < limit, "{what} did not end");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(
+        &std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
+    )
+    .unwrap()
+}
+
+/// A detections.jsonl: frame -> its detections.
+fn detections(p: &Path) -> BTreeMap<u64, serde_json::Value> {
+    std::fs::read_to_string(p)
+        .unwrap_or_default()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            (v["frame"].as_u64().unwrap(), v["detections"].clone())
+        })
+        .collect()
+}
+
+/// The kinds of the events in an events.jsonl, with their details.
+fn events(p: &Path) -> Vec<(String, serde_json::Value)> {
+    std::fs::read_to_string(p)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .map(|v| {
+            (
+                v["kind"].as_str().unwrap_or("").to_string(),
+                v["detail"].clone(),
+            )
+        })
+        .collect()
+}
+
+/// Where `a` and `b` first differ (a path such as `model.classes[0].alpha`), leaving out the
+/// training times (`train_s`).
+fn first_difference(a: &serde_json::Value, b: &serde_json::Value, at: &str) -> Option<String> {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            keys.into_iter()
+                .filter(|k| k.as_str() != "train_s")
+                .find_map(|k| match (x.get(k), y.get(k)) {
+                    (Some(p), Some(q)) => first_difference(p, q, &format!("{at}.{k}")),
+                    _ => Some(format!("{at}.{k} (in one only)")),
+                })
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .find_map(|(i, (p, q))| first_difference(p, q, &format!("{at}[{i}]"))),
+        _ if a == b => None,
+        _ => Some(format!("{at}: {} vs {}", short(a), short(b))),
+    }
+}
+
+fn short(v: &serde_json::Value) -> String {
+    let t = v.to_string();
+    t.chars().take(80).collect()
+}
+
+/// Starts the detection module on `h` with its model and output in `dir`.
+fn start_module(h: &Host, dir: &Path, children: &mut Children) -> u32 {
+    let mut c = ours(h, &["detect"]);
+    c.args(["--from", "/replay/rgb:o", "--from-depth", "/replay/depth:o"])
+        .arg("--model")
+        .arg(dir.join("model.json"))
+        .arg("--out")
+        .arg(dir);
+    std::fs::create_dir_all(dir).unwrap();
+    let _tool = spawn(c, children, Some(&dir.join("stderr")));
+    children.0.last().unwrap().id()
+}
+
+#[test]
+fn the_loop_spread_over_three_hosts_learns_and_detects_as_in_one_process() {
+    in_netns(TEST, || {
+        let build: PathBuf = yarp_build().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        sim("constrained", 400, 1, &d.join("enrol"));
+        sim("constrained", 150, 2, &d.join("teach"));
+        let session = d.join("teach/025_mug");
+        bridge();
+        let (h1, h2, h3) = (Host::new(1), Host::new(2), Host::new(3));
+        let conf = d.join("conf");
+        std::fs::create_dir_all(&conf).unwrap();
+        let y = (build.as_path(), conf.as_path());
+        let mut children = Children::default();
+        start_yarpserver(&h1, &h3, &build, &conf, &mut children);
+
+        // One process: the loop with its detector in process, on host 3.
+        let single = d.join("single");
+        let run = start_run(&h3, &h1, y, d, &single, &[], &mut children);
+        let pid = children.0.last().unwrap().id();
+        let rs = replay(&h3, &session);
+        assert_eq!(rs["frames"], 150, "{rs}");
+        assert_eq!(rs["unacknowledged"], 0, "{rs}");
+        wait_end(&mut children, pid, "the single-process run", 60 * SEC);
+        drop(run);
+
+        // Three hosts: the detection module on host 2, the loop using it on host 3.
+        let module = d.join("module");
+        let module_pid = start_module(&h2, &module, &mut children);
+        wait_registered(&h3, y, "/socialteach/detection/rpc", &module.join("stderr"));
+        let query = h1.name_query(&build, &conf, "/socialteach/detection/detections:o");
+        assert!(query.contains(&format!("ip {} ", h2.ip)), "{query}");
+        let mut read = h1.yarp(&build, &conf, "yarp");
+        read.args(["read", "/cpp/dets", "/socialteach/detection/detections:o"]);
+        let cpp = spawn(read, &mut children, None);
+        let dist = d.join("distributed");
+        let run = start_run(
+            &h3,
+            &h1,
+            y,
+            d,
+            &dist,
+            &["--detector", "/socialteach/detection"],
+            &mut children,
+        );
+        let pid = children.0.last().unwrap().id();
+        let query = h1.name_query(&build, &conf, "/socialteach/state:o");
+        assert!(query.contains(&format!("ip {} ", h3.ip)), "{query}");
+        let rd = replay(&h3, &session);
+        assert_eq!(rd["unacknowledged"], 0, "{rd}");
+        assert_eq!(rd["heard"], rs["heard"], "the robot said something else");
+        wait_end(&mut children, pid, "the distributed run", 60 * SEC);
+        drop(run);
+        let line = cpp
+            .line_where(10 * SEC, |l| l.contains("025_mug"))
+            .expect("C++ yarp read on host 1 got no detection from host 2");
+        assert!(line.starts_with("(("), "{line}");
+
+        // The same annotations, the same model, the same detections.
+        let (a1, a2) = (
+            json(&single.join("annotations.json")),
+            json(&dist.join("annotations.json")),
+        );
+        let n = a1.as_array().unwrap().len();
+        assert!(n >= 20, "{n} annotations");
+        assert_eq!(a1, a2, "the annotations differ");
+        let (s1, s2) = (
+            json(&single.join("summary.json")),
+            json(&dist.join("summary.json")),
+        );
+        assert_eq!(s1["frames"], 150, "{s1}");
+        assert_eq!(s2["frames"], 150, "{s2}");
+        assert_eq!(s2["labels"], serde_json::json!(["025_mug"]), "{s2}");
+        let failed: Vec<_> = events(&dist.join("events.jsonl"))
+            .into_iter()
+            .filter(|e| e.0 == "detector_failed")
+            .collect();
+        assert!(failed.is_empty(), "{failed:?}");
+        // The same model, but for how long its training took.
+        let m1 = json(&single.join("model.json"));
+        let m2 = json(&module.join("model.json"));
+        assert_eq!(
+            first_difference(&m1, &m2, "model"),
+            None,
+            "the module's model differs from the loop's own"
+        );
+        let d1 = detections(&single.join("detections.jsonl"));
+        let d2 = detections(&dist.join("detections.jsonl"));
+        let dm = detections(&module.join("detections.jsonl"));
+        // The loop passed on what the module sent (all of it but what came after its last
+        // frame), and the module detected as the loop's own detector did.
+        for (frame, dets) in &d2 {
+            assert_eq!(
+                dm.get(frame),
+                Some(dets),
+                "frame {frame}: passed on changed"
+            );
+        }
+        assert!(
+            d2.len() + 3 >= dm.len(),
+            "{} of {} passed on",
+            d2.len(),
+            dm.len()
+        );
+        assert!(
+            dm.len() >= 10,
+            "only {} frames detected by the module",
+            dm.len()
+        );
+        // The loop's own detector skips the frames it collects; the module, which does not
+        // know the loop's state, detects the newest image once trained: the frame whose
+        // collection ended the teaching is detected by the module only.
+        let annotated: std::collections::BTreeSet<u64> = a1
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a["frame_id"].as_u64().unwrap())
+            .collect();
+        let mut module_only = 0;
+        for (frame, dets) in &dm {
+            match d1.get(frame) {
+                Some(d) => assert_eq!(
+                    d, dets,
+                    "frame {frame}: the module's detections differ from the loop's own"
+                ),
+                None => {
+                    assert!(
+                        annotated.contains(frame),
+                        "frame {frame}: detected by the module only, and not a collected frame"
+                    );
+                    module_only += 1;
+                }
+            }
+        }
+        assert!(
+            module_only <= 1,
+            "{module_only} collected frames detected by the module"
+        );
+        eprintln!(
+            "{n} annotations identical; model identical; {} frames detected in process, {} by the module on host 2, identical on the {} both detected",
+            d1.len(),
+            dm.len(),
+            dm.len() - module_only
+        );
+
+        // The module killed and restarted on its host while the loop runs.
+        let again = d.join("again");
+        let run = start_run(
+            &h3,
+            &h1,
+            y,
+            d,
+            &again,
+            &["--detector", "/socialteach/detection"],
+            &mut children,
+        );
+        let pid = children.0.last().unwrap().id();
+        let h3_replay = std::thread::scope(|s| {
+            let r = s.spawn(|| replay(&h3, &session));
+            // Detections flow (the module knows the mug from its model file) ...
+            let t = Instant::now();
+            while detections(&again.join("detections.jsonl")).is_empty() {
+                assert!(t.elapsed() < 60 * SEC, "no detection reached the loop");
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            // ... until the module dies.
+            let m = children
+                .0
+                .iter_mut()
+                .find(|c| c.id() == module_pid)
+                .unwrap();
+            m.kill().unwrap();
+            m.wait().unwrap();
+            let lost = |kind: &str| {
+                events(&again.join("events.jsonl"))
+                    .iter()
+                    .any(|e| e.0 == kind)
+            };
+            let t = Instant::now();
+            while !lost("module_lost") {
+                assert!(
+                    t.elapsed() < 60 * SEC,
+                    "the loop did not notice the module gone"
+                );
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            start_module(&h2, &module, &mut children);
+            let t = Instant::now();
+            while !lost("module_back") {
+                assert!(
+                    t.elapsed() < 60 * SEC,
+                    "the loop did not take the module back"
+                );
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            r.join().unwrap()
+        });
+        assert_eq!(
+            h3_replay["unacknowledged"], 0,
+            "the loop blocked: {h3_replay}"
+        );
+        wait_end(&mut children, pid, "the run across the restart", 60 * SEC);
+        drop(run);
+        let ev = events(&again.join("events.jsonl"));
+        let back = ev.iter().find(|e| e.0 == "module_back").unwrap();
+        let missed = back.1["missed_frames"].as_u64().unwrap();
+        assert!(missed >= 1, "{back:?}");
+        let sum = json(&again.join("summary.json"));
+        assert_eq!(sum["frames"], 150, "{sum}");
+        let after = detections(&again.join("detections.jsonl"));
+        eprintln!(
+            "module killed and restarted: the loop stepped all 150 frames, missed detections on {missed}, got {} frames' detections in all; failed requests: {}",
+            after.len(),
+            ev.iter().filter(|e| e.0 == "detector_failed").count()
+        );
+    });
+}
