@@ -150,21 +150,23 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
             a.pairing_wait
         )));
     }
-    // Perceived people are real faces: the gaze ray judges their eye contact by default.
-    let default = if a.perceive {
+    // People perceived here or by a perception module (ours) are real faces: the gaze ray
+    // judges their eye contact by default.
+    let ours = a.perceive || a.perception.is_some();
+    let default = if ours {
         crate::social::EyeContactBy::Ray
     } else {
         crate::social::EyeContactBy::Svm
     };
     let (mut cues, _) = a.cues.load_with(default)?;
-    if a.perceive && cues.recognizer.embedder() != Some(socialteach_perception::FACE_EMBEDDER) {
+    if ours && cues.recognizer.embedder() != Some(socialteach_perception::FACE_EMBEDDER) {
         log::warn!(
-            "the teacher was enrolled from faces by {}, but --perceive embeds faces by {}: the two embedding spaces differ and the teacher will not be recognised; enrol from a session perceived by `socialteach perceive --session`",
+            "the teacher was enrolled from faces by {}, but our perception (--perceive, --perception) embeds faces by {}: the two embedding spaces differ and the teacher will not be recognised; enrol from a session perceived by `socialteach perceive --session`",
             cues.recognizer.embedder().unwrap_or("an unnamed embedder"),
             socialteach_perception::FACE_EMBEDDER
         );
     }
-    if a.perceive {
+    if ours {
         crate::social::warn_keypoints(&cues, socialteach_perception::KEYPOINTS);
     }
     let mut sources = pairs(&a.sources, "from")?;

@@ -408,3 +408,146 @@ fn the_loop_spread_over_three_hosts_learns_and_detects_as_in_one_process() {
         );
     });
 }
+
+/// Eight frames of a real photo with two people (scikit-image's astronaut and her mirror
+/// image, as in the `run --perceive` test), flat depth at 1.5 m: a camera recording, no
+/// skeletons.
+#[cfg(feature = "perception")]
+fn two_people_session(d: &Path) -> PathBuf {
+    use socialteach_formats::session::SessionWriter;
+    use socialteach_types::{DepthImage, Frame, Intrinsics};
+    let rgb = socialteach_formats::images::read_rgb(
+        Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../perception/tests/data/two-people.png"
+        )),
+        None,
+    )
+    .unwrap();
+    let rec = d.join("rec");
+    let mut w = SessionWriter::create(&rec, "photo", Some("test"), Intrinsics::default()).unwrap();
+    for i in 0..8u64 {
+        let depth = DepthImage::from_metres(640, 480, vec![1.5; 640 * 480]).unwrap();
+        let f = Frame::new(i, i as f64, rgb.clone(), depth, Intrinsics::default()).unwrap();
+        w.add_frame(&f, None).unwrap();
+    }
+    w.finish().unwrap();
+    rec
+}
+
+/// The per-frame social cues of an events.jsonl: frame -> (teacher, eye contact, hand).
+fn cues(p: &Path) -> BTreeMap<u64, serde_json::Value> {
+    std::fs::read_to_string(p)
+        .unwrap()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["kind"] == "cues")
+        .map(|v| (v["frame"].as_u64().unwrap(), v["detail"].clone()))
+        .collect()
+}
+
+/// Perception on host 2 (`perceive --yarp`), the loop on host 3 (`run --perception`), the
+/// name server on host 1: the loop's people, frame by frame, are those of `run --perceive` on
+/// the same recording in one process.
+#[cfg(feature = "perception")]
+#[test]
+fn perception_on_another_host_feeds_the_loop_as_run_perceive_does() {
+    const NAME: &str = "perception_on_another_host_feeds_the_loop_as_run_perceive_does";
+    in_netns(NAME, || {
+        let build: PathBuf = yarp_build().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        sim("constrained", 400, 1, &d.join("enrol"));
+        let rec = two_people_session(d);
+        bridge();
+        let (h1, h2, h3) = (Host::new(1), Host::new(2), Host::new(3));
+        let conf = d.join("conf");
+        std::fs::create_dir_all(&conf).unwrap();
+        let y = (build.as_path(), conf.as_path());
+        let mut children = Children::default();
+        start_yarpserver(&h1, &h3, &build, &conf, &mut children);
+
+        // One process: run --perceive on host 3.
+        let single = d.join("single");
+        let run = start_run(
+            &h3,
+            &h1,
+            y,
+            d,
+            &single,
+            &["--perceive", "--tiles", "1"],
+            &mut children,
+        );
+        let pid = children.0.last().unwrap().id();
+        let rs = replay(&h3, &rec);
+        assert_eq!(rs["unacknowledged"], 0, "{rs}");
+        wait_end(&mut children, pid, "run --perceive", 60 * SEC);
+        drop(run);
+
+        // Perception on host 2.
+        let mut c = ours(&h2, &["perceive"]);
+        c.args(["--from", "/replay/rgb:o", "--tiles", "1"]);
+        let err = d.join("perceive.err");
+        let _module = spawn(c, &mut children, Some(&err));
+        wait_registered(&h3, y, "/socialteach/perception/faces:o", &err);
+        let query = h1.name_query(&build, &conf, "/socialteach/perception/target:o");
+        assert!(query.contains(&format!("ip {} ", h2.ip)), "{query}");
+        let dist = d.join("distributed");
+        let run = start_run(
+            &h3,
+            &h1,
+            y,
+            d,
+            &dist,
+            // Perception takes 0.3-0.9 s an image here, the programs sharing two cores.
+            &[
+                "--perception",
+                "/socialteach/perception",
+                "--pairing-wait",
+                "5",
+            ],
+            &mut children,
+        );
+        let pid = children.0.last().unwrap().id();
+        let rd = replay(&h3, &rec);
+        assert_eq!(rd["unacknowledged"], 0, "{rd}");
+        wait_end(&mut children, pid, "run --perception", 60 * SEC);
+        drop(run);
+
+        let (s1, s2) = (
+            json(&single.join("summary.json")),
+            json(&dist.join("summary.json")),
+        );
+        assert_eq!(s1["frames"], 8, "{s1}");
+        assert_eq!(s1["perceived_people"], 16, "{s1}");
+        // The module may miss the first image while it subscribes to the replay: that frame
+        // is stepped with nobody (no skeleton had come yet, so none is waited for).
+        let frames = s2["frames"].as_u64().unwrap();
+        assert_eq!(frames + s2["unpaired_frames"].as_u64().unwrap(), 8, "{s2}");
+        assert!(s2["port_people"].as_u64().unwrap() >= 14, "{s2}");
+        // Frame by frame the same people and the same cues, from the first frame the module
+        // perceived (it may miss the first images while it subscribes to the replay; those
+        // are stepped with nobody, no skeleton having come yet).
+        let (c1, c2) = (
+            cues(&single.join("events.jsonl")),
+            cues(&dist.join("events.jsonl")),
+        );
+        let first = c2
+            .iter()
+            .find(|(_, c)| c["people"] != 0)
+            .map(|(f, _)| *f)
+            .expect("no frame with people from the module");
+        assert!(
+            first <= 2,
+            "the module's people came from frame {first} only"
+        );
+        let mut same = 0;
+        for (frame, c) in c2.range(first..) {
+            assert_eq!(c["people"], 2, "frame {frame}: {c}");
+            assert_eq!(c1.get(frame), Some(c), "frame {frame}: other cues");
+            same += 1;
+        }
+        assert!(same >= 6, "{same} frames compared");
+        eprintln!("perception on host 2: {same} frames with the same cues as run --perceive; {s2}");
+    });
+}

@@ -431,6 +431,7 @@ impl Stepper {
         };
         let c = cues.step(t, skeletons, &refs)?;
         let mut detail = serde_json::json!({
+            "people": skeletons.len(),
             "teacher": c.teacher,
             "eye_contact": c.gaze.eye_contact,
             "eye_contact_event": c.gaze.event,

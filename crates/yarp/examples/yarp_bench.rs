@@ -2,7 +2,10 @@
 //! Side-by-side benchmark of our ports against C++ YARP 3.5: a writer sends 640x480 RGB and
 //! float depth (two ports, a Stamp with the send time on each), a reader pairs them by sequence
 //! number and measures pairs per second and latency. Every combination of C++ and Rust writer
-//! and reader runs in one go, unpaced (throughput) and at 30 Hz (latency at the camera rate).
+//! and reader runs in one go, unpaced (throughput) and at 30 Hz (latency at the camera rate):
+//! first over loopback, then across hosts (the writer and the reader each in a network
+//! namespace of its own, joined by veth pairs to a bridge that holds the name server, as two
+//! machines on one switch).
 //!
 //!   cargo run --release -p socialteach-yarp --example yarp_bench [-- SECONDS]
 //!
@@ -227,15 +230,41 @@ fn main() {
             .env("YARP_DATA_DIRS", build.join("share/yarp"))
             .env("RUST_LOG", "error");
     };
+    // The name server on the bridge's address: reachable over loopback and from the hosts.
+    let sh = |cmd: &str| {
+        let st = Command::new("sh").args(["-c", cmd]).status().expect("sh");
+        assert!(st.success(), "{cmd}");
+    };
+    sh("ip link add br0 type bridge && ip addr add 10.77.0.254/24 dev br0 && ip link set br0 up");
+    let hosts: Vec<std::process::Child> = (1..=2)
+        .map(|n| {
+            let holder = Command::new("unshare")
+                .args(["-n", "sleep", "3600"])
+                .spawn()
+                .expect("unshare");
+            let pid = holder.id();
+            let ours = std::fs::read_link("/proc/self/ns/net").expect("ns");
+            while std::fs::read_link(format!("/proc/{pid}/ns/net")).ok().as_ref() == Some(&ours) {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            sh(&format!(
+                "ip link add h{n} type veth peer name eth0 netns {pid} && ip link set h{n} master br0 up && \
+                 nsenter -t {pid} -n sh -c 'ip link set lo up && ip addr add 10.77.0.{n}/24 dev eth0 && \
+                 ip link set eth0 up && ip route add 224.0.0.0/4 dev eth0'"
+            ));
+            holder
+        })
+        .collect();
+    std::fs::write(conf.join("yarp.conf"), "10.77.0.254 10000 yarp\n").expect("yarp.conf");
     let mut server = Command::new(build.join("bin/yarpserver"));
-    server.args(["--ip", "127.0.0.1", "--socket", "10000", "--write"]);
+    server.args(["--ip", "10.77.0.254", "--socket", "10000", "--write"]);
     env(&mut server);
     let mut server = server
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .expect("yarpserver");
-    let ns = NameServer::at("127.0.0.1:10000".parse().expect("addr"));
+    let ns = NameServer::at("10.77.0.254:10000".parse().expect("addr"));
     let t = Instant::now();
     while ns.query("/root").ok().flatten().is_none() {
         assert!(
@@ -245,14 +274,30 @@ fn main() {
         std::thread::sleep(Duration::from_millis(50));
     }
     let me = std::env::current_exe().expect("exe");
-    let peer = |lang: &str, role: &str, prefix: &str, secs: f64, hz: f64| -> std::process::Child {
-        let mut c = if lang == "C++" {
-            Command::new(&cpp)
+    // A peer on host `on` (its namespace's holder), else beside the name server.
+    let peer = |lang: &str,
+                role: &str,
+                prefix: &str,
+                secs: f64,
+                hz: f64,
+                on: Option<u32>|
+     -> std::process::Child {
+        let program = if lang == "C++" {
+            cpp.clone()
         } else {
-            let mut c = Command::new(&me);
-            c.arg("peer");
-            c
+            me.clone()
         };
+        let mut c = match on {
+            Some(pid) => {
+                let mut c = Command::new("nsenter");
+                c.args(["-t", &pid.to_string(), "-n"]).arg(program);
+                c
+            }
+            None => Command::new(program),
+        };
+        if lang != "C++" {
+            c.arg("peer");
+        }
         c.args([role, prefix, &secs.to_string(), &hz.to_string()]);
         env(&mut c);
         c.stdout(Stdio::piped())
@@ -260,54 +305,62 @@ fn main() {
             .spawn()
             .expect("peer")
     };
-    println!("640x480 RGB + float depth over loopback, {secs} s per run; pairs/s at the reader");
-    println!("| writer -> reader | rate | pairs/s | MB/s | latency mean / p50 / p95 / max (ms) |");
-    println!("|---|---|---|---|---|");
+    println!("640x480 RGB + float depth, {secs} s per run; pairs/s at the reader");
+    println!(
+        "| link | writer -> reader | rate | pairs/s | MB/s | latency mean / p50 / p95 / max (ms) |"
+    );
+    println!("|---|---|---|---|---|---|");
     let mut run = 0;
-    for hz in [0.0, 30.0] {
-        for (wl, rl) in [
-            ("C++", "C++"),
-            ("Rust", "Rust"),
-            ("Rust", "C++"),
-            ("C++", "Rust"),
-        ] {
-            run += 1;
-            let (w, r) = (format!("/b{run}/w"), format!("/b{run}/r"));
-            let reader = peer(rl, "read", &r, secs + 3.0, 0.0);
-            let writer = peer(wl, "write", &w, secs, hz);
-            let t = Instant::now();
-            while ns.query(&format!("{r}/depth:i")).ok().flatten().is_none()
-                || ns.query(&format!("{w}/depth:o")).ok().flatten().is_none()
-            {
-                assert!(t.elapsed() < Duration::from_secs(20), "peers did not start");
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            for s in ["rgb", "depth"] {
-                // A C++ port registers before it listens: retry for a moment.
+    let links = [
+        ("loopback", None, None),
+        ("two hosts", Some(hosts[0].id()), Some(hosts[1].id())),
+    ];
+    for (link, on_w, on_r) in links {
+        for hz in [0.0, 30.0] {
+            for (wl, rl) in [
+                ("C++", "C++"),
+                ("Rust", "Rust"),
+                ("Rust", "C++"),
+                ("C++", "Rust"),
+            ] {
+                run += 1;
+                let (w, r) = (format!("/b{run}/w"), format!("/b{run}/r"));
+                let reader = peer(rl, "read", &r, secs + 3.0, 0.0, on_r);
+                let writer = peer(wl, "write", &w, secs, hz, on_w);
                 let t = Instant::now();
-                while let Err(e) = connect_ports(&ns, &format!("{w}/{s}:o"), &format!("{r}/{s}:i"))
+                while ns.query(&format!("{r}/depth:i")).ok().flatten().is_none()
+                    || ns.query(&format!("{w}/depth:o")).ok().flatten().is_none()
                 {
-                    assert!(t.elapsed() < Duration::from_secs(5), "connect: {e}");
-                    std::thread::sleep(Duration::from_millis(20));
+                    assert!(t.elapsed() < Duration::from_secs(20), "peers did not start");
+                    std::thread::sleep(Duration::from_millis(10));
                 }
-            }
-            let wo = writer.wait_with_output().expect("writer");
-            let ro = reader.wait_with_output().expect("reader");
-            // C++ YARP logs on stdout too: the result is the last line.
-            let text = String::from_utf8_lossy(&ro.stdout);
-            let rj: serde_json::Value = text
-                .lines()
-                .rev()
-                .find_map(|l| serde_json::from_str(l).ok())
-                .unwrap_or(serde_json::Value::Null);
-            let _ = wo;
-            let pairs = rj["pairs"].as_f64().unwrap_or(0.0);
-            let span = rj["span_s"].as_f64().unwrap_or(0.0).max(1e-9);
-            let rate = pairs / span;
-            let mb = rate * (W * H * 7) as f64 / 1e6;
-            let l = &rj["latency_ms"];
-            println!(
-                "| {wl} -> {rl} | {} | {rate:.0} | {mb:.0} | {:.2} / {:.2} / {:.2} / {:.2} |{}",
+                for s in ["rgb", "depth"] {
+                    // A C++ port registers before it listens: retry for a moment.
+                    let t = Instant::now();
+                    while let Err(e) =
+                        connect_ports(&ns, &format!("{w}/{s}:o"), &format!("{r}/{s}:i"))
+                    {
+                        assert!(t.elapsed() < Duration::from_secs(5), "connect: {e}");
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                }
+                let wo = writer.wait_with_output().expect("writer");
+                let ro = reader.wait_with_output().expect("reader");
+                // C++ YARP logs on stdout too: the result is the last line.
+                let text = String::from_utf8_lossy(&ro.stdout);
+                let rj: serde_json::Value = text
+                    .lines()
+                    .rev()
+                    .find_map(|l| serde_json::from_str(l).ok())
+                    .unwrap_or(serde_json::Value::Null);
+                let _ = wo;
+                let pairs = rj["pairs"].as_f64().unwrap_or(0.0);
+                let span = rj["span_s"].as_f64().unwrap_or(0.0).max(1e-9);
+                let rate = pairs / span;
+                let mb = rate * (W * H * 7) as f64 / 1e6;
+                let l = &rj["latency_ms"];
+                println!(
+                "| {link} | {wl} -> {rl} | {} | {rate:.0} | {mb:.0} | {:.2} / {:.2} / {:.2} / {:.2} |{}",
                 if hz > 0.0 { "30 Hz" } else { "max" },
                 l["mean"].as_f64().unwrap_or(f64::NAN),
                 l["p50"].as_f64().unwrap_or(f64::NAN),
@@ -319,9 +372,14 @@ fn main() {
                     " BAD IMAGES"
                 }
             );
+            }
         }
     }
     let _ = server.kill();
     let _ = server.wait();
+    for mut h in hosts {
+        let _ = h.kill();
+        let _ = h.wait();
+    }
     let _ = std::fs::remove_dir_all(&conf);
 }

@@ -175,7 +175,8 @@ impl Outputs {
 #[derive(Default)]
 pub(super) struct Latest {
     queue: VecDeque<Received>,
-    /// Whether anything ever came on this input.
+    /// Whether anything ever came on this input, or a writer is connected to it (then its
+    /// messages are waited for from the first image on).
     pub(super) ever: bool,
     /// When the last message came.
     last: Option<Instant>,
@@ -213,6 +214,10 @@ impl Latest {
     }
 
     fn pull(&mut self, port: &Port) -> Result<()> {
+        if !self.ever && !port.inputs().is_empty() {
+            self.ever = true;
+            self.last = Some(Instant::now());
+        }
         while let Some(m) = port.read(Duration::ZERO).map_err(yarp_err)? {
             self.ever = true;
             self.last = Some(Instant::now());
@@ -273,8 +278,10 @@ pub(super) type Paired = (Option<Received>, Option<Received>, Option<Received>);
 impl Partners {
     /// Waits (at most `wait`) for the messages of Stamp `seq`; `people` is whether
     /// to read skeletons and faces from their ports (not with a perceiver). Skeletons and faces
-    /// are waited for once they have ever come; depth always (a frame needs it, and the first
-    /// image may come before the first depth image).
+    /// are waited for once they have come or a writer is connected to their port (a module
+    /// slower than the camera is waited for from the first image on), and not while lost;
+    /// depth always (a frame needs it, and the first image may come before the first depth
+    /// image).
     pub(super) fn pair(
         &mut self,
         inputs: &Inputs,
