@@ -19,12 +19,17 @@ pub struct ExportArgs {
     /// The session folder.
     #[arg(long)]
     session: PathBuf,
-    /// `coco` (images/ + annotations.json) or `yolo` (images/train, labels/train, data.yaml).
+    /// `coco` (images/ + annotations.json), `yolo` (images/train, labels/train, data.yaml) or
+    /// `mcap` (a ROS 2 recording: colour, aligned depth and camera info on the topics below,
+    /// as rosbag2 and Foxglove read it).
     #[arg(long)]
     format: String,
-    /// Output folder (created; must be empty or absent).
+    /// Output folder (created; must be empty or absent); with `mcap`, the file.
     #[arg(long)]
     out: PathBuf,
+    /// With `mcap`: the topics.
+    #[command(flatten)]
+    topics: crate::ros2::TopicArgs,
     /// Boxes to export instead of the ground truth: COCO results JSON or a loop's
     /// annotations.json.
     #[arg(long)]
@@ -186,6 +191,11 @@ fn write_atomic(path: &Path, text: &str) -> Result<(), Failure> {
 }
 
 pub fn run(a: ExportArgs) -> Result<(), Failure> {
+    if a.format == "mcap" {
+        let sum = crate::ros2::export(&a.session, &a.out, &a.topics.topics())?;
+        outln!("{sum}");
+        return Ok(());
+    }
     let s = Session::open(&a.session).map_err(bad)?;
     let data = dataset(&a, &s)?;
     prepare_out(&a.out)?;

@@ -43,6 +43,7 @@ mod export;
 mod live;
 mod perceive;
 mod record;
+mod ros2;
 mod sim;
 mod social;
 mod speech;
@@ -109,8 +110,12 @@ enum Command {
     /// for confirmation, as JSON.
     Speech(speech::SpeechArgs),
     /// Export a session's images and boxes (ground truth, `annotate` results or a loop's
-    /// annotations.json) as a COCO dataset or a YOLO dataset (images, labels, data.yaml).
+    /// annotations.json) as a COCO dataset or a YOLO dataset (images, labels, data.yaml), or
+    /// its frames as a ROS 2 recording (MCAP).
     Export(export::ExportArgs),
+    /// Turn a ROS 2 recording (a rosbag2 folder with MCAP storage, or a bare .mcap: colour,
+    /// aligned depth and camera info) into a session, for every command that takes one.
+    Import(ros2::ImportArgs),
     /// Acquire a session into the crash-safe store: every frame through the teaching loop,
     /// committed with its skeletons, annotation and events; after a crash, run it again to
     /// recover the store and resume after the last committed frame.
@@ -202,6 +207,7 @@ fn main() -> ExitCode {
         Command::Run(a) => live::run(a),
         Command::Record(a) => record::run(a),
         Command::Export(a) => export::run(a),
+        Command::Import(a) => ros2::import(a),
         Command::Speech(a) => speech::run(a),
         Command::Replay(a) => live::replay(a),
         Command::Perceive(a) => perceive::run(a),

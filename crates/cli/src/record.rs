@@ -34,6 +34,10 @@ pub struct RecordArgs {
     /// Stop after this many source frames.
     #[arg(long)]
     max_frames: Option<usize>,
+    /// Also write the recorded session as a ROS 2 recording (MCAP, `ros2` profile: colour,
+    /// aligned depth and camera info on realsense2_camera's topics) to this file.
+    #[arg(long, value_name = "FILE")]
+    mcap: Option<PathBuf>,
 }
 
 fn bad(e: impl std::fmt::Display) -> Failure {
@@ -87,6 +91,11 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
     )
     .map_err(bad)?;
     store.close().map_err(bad)?;
+    if let Some(m) = &a.mcap {
+        let topics = socialteach_ros2::bag::Topics::default();
+        let written = crate::ros2::export(&a.out, m, &topics)?;
+        outln!("{}", serde_json::json!({ "mcap": written }));
+    }
     outln!("{}", serde_json::json!({ "summary": sum }));
     Ok(())
 }

@@ -1,0 +1,555 @@
+//! ROS 2 recordings and sessions: a session written as an MCAP file with the `ros2` profile
+//! (`ros2msg` schemas, CDR messages), as rosbag2 and Foxglove read it, and a user's ROS 2
+//! recording (a rosbag2 folder with `metadata.yaml` and MCAP storage, or a bare `.mcap`) turned
+//! into a session.
+//!
+//! Topics default to those of the ROS 2 realsense2_camera wrapper 4.x with
+//! `align_depth.enable:=true` ([`Topics::default`]). Colour comes as `rgb8`, `bgr8`, `rgba8`,
+//! `bgra8` or `mono8`; aligned depth as `16UC1` / `mono16` millimetres or `32FC1` metres (NaN
+//! and negative depth become "no depth"). A colour image is paired with the depth image of the
+//! nearest stamp, within half the colour frame period.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use socialteach_formats::session::{Session, SessionWriter};
+use socialteach_types::{DepthImage, Frame, Intrinsics, Rgb8Image};
+
+use crate::msgs::{from_cdr, to_cdr, CameraInfo, Header, Image, RosMessage, Time};
+use crate::{Result, Ros2Error};
+
+/// The topics of a recording.
+#[derive(Clone, Debug)]
+pub struct Topics {
+    /// Colour images.
+    pub color: String,
+    /// Depth aligned to colour.
+    pub depth: String,
+    /// The colour camera's intrinsics.
+    pub camera_info: String,
+}
+
+impl Default for Topics {
+    fn default() -> Self {
+        Self {
+            color: "/camera/camera/color/image_raw".into(),
+            depth: "/camera/camera/aligned_depth_to_color/image_raw".into(),
+            camera_info: "/camera/camera/color/camera_info".into(),
+        }
+    }
+}
+
+/// The optical frame the images are in (realsense2_camera's name for the colour camera).
+pub const FRAME_ID: &str = "camera_color_optical_frame";
+
+/// What an export wrote.
+#[derive(Clone, Debug, Serialize)]
+pub struct ExportSummary {
+    /// The MCAP file.
+    pub path: String,
+    /// Frames written (one colour, one depth and one camera info message each).
+    pub frames: usize,
+    /// Messages written.
+    pub messages: usize,
+    /// The topics.
+    pub topics: Vec<String>,
+}
+
+/// What an import read and wrote.
+#[derive(Clone, Debug, Serialize)]
+pub struct ImportSummary {
+    /// The session written.
+    pub session: String,
+    /// Frames in it.
+    pub frames: usize,
+    /// Colour images without a depth image near enough in time (not imported).
+    pub unpaired: usize,
+    /// Messages on other topics (ignored).
+    pub other_messages: usize,
+    /// First and last stamp, seconds.
+    pub span_s: (f64, f64),
+    /// The intrinsics, from the camera info.
+    pub intrinsics: Intrinsics,
+    /// Depth pixels that were NaN or negative (`32FC1`), now "no depth".
+    pub depth_replaced: usize,
+}
+
+/// The session's frames as an MCAP file at `out` (written to a temporary file beside it and
+/// renamed: a failed export leaves nothing): colour `rgb8`, aligned depth `16UC1` millimetres
+/// (the session's own precision) and the camera info, stamped with each frame's time.
+pub fn export(session: &Session, out: &Path, topics: &Topics) -> Result<ExportSummary> {
+    let tmp = partial(out);
+    let result = write_mcap(session, &tmp, topics);
+    match result {
+        Ok(mut sum) => {
+            std::fs::rename(&tmp, out).map_err(|e| Ros2Error::io(out, e))?;
+            sum.path = out.display().to_string();
+            Ok(sum)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+fn partial(p: &Path) -> PathBuf {
+    let mut name = p.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    p.with_file_name(name)
+}
+
+fn write_mcap(session: &Session, path: &Path, topics: &Topics) -> Result<ExportSummary> {
+    let file = std::fs::File::create(path).map_err(|e| Ros2Error::io(path, e))?;
+    let mcap_err = |e: mcap::McapError| Ros2Error::Mcap {
+        path: path.display().to_string(),
+        problem: e.to_string(),
+    };
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .library("socialteach")
+        .create(std::io::BufWriter::new(file))
+        .map_err(mcap_err)?;
+    let image_schema = w
+        .add_schema(Image::NAME, "ros2msg", Image::schema().as_bytes())
+        .map_err(mcap_err)?;
+    let info_schema = w
+        .add_schema(CameraInfo::NAME, "ros2msg", CameraInfo::schema().as_bytes())
+        .map_err(mcap_err)?;
+    let no_metadata = BTreeMap::new();
+    let color = w
+        .add_channel(image_schema, &topics.color, "cdr", &no_metadata)
+        .map_err(mcap_err)?;
+    let depth = w
+        .add_channel(image_schema, &topics.depth, "cdr", &no_metadata)
+        .map_err(mcap_err)?;
+    let info = w
+        .add_channel(info_schema, &topics.camera_info, "cdr", &no_metadata)
+        .map_err(mcap_err)?;
+    let mut messages = 0;
+    for i in 0..session.len() {
+        let f = session.read_frame(i)?;
+        let stamp = Time::from_secs(f.timestamp_s);
+        let header = Header {
+            stamp,
+            frame_id: FRAME_ID.into(),
+        };
+        let (w_px, h_px) = (f.rgb.width(), f.rgb.height());
+        let rgb = Image {
+            header: header.clone(),
+            height: h_px,
+            width: w_px,
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: 3 * w_px,
+            data: f.rgb.as_raw().to_vec(),
+        };
+        let mm: Vec<u8> = f
+            .depth
+            .to_millimetres()
+            .iter()
+            .flat_map(|d| d.to_le_bytes())
+            .collect();
+        let d = Image {
+            header: header.clone(),
+            height: f.depth.height(),
+            width: f.depth.width(),
+            encoding: "16UC1".into(),
+            is_bigendian: 0,
+            step: 2 * f.depth.width(),
+            data: mm,
+        };
+        let ci = camera_info(&f.intrinsics, header);
+        for (channel, bytes) in [
+            (color, to_cdr(&rgb)?),
+            (depth, to_cdr(&d)?),
+            (info, to_cdr(&ci)?),
+        ] {
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: i as u32,
+                    log_time: stamp.nanos(),
+                    publish_time: stamp.nanos(),
+                },
+                &bytes,
+            )
+            .map_err(mcap_err)?;
+            messages += 1;
+        }
+    }
+    w.finish().map_err(mcap_err)?;
+    let mut inner = w.into_inner();
+    use std::io::Write;
+    inner.flush().map_err(|e| Ros2Error::io(path, e))?;
+    inner
+        .get_ref()
+        .sync_all()
+        .map_err(|e| Ros2Error::io(path, e))?;
+    Ok(ExportSummary {
+        path: path.display().to_string(),
+        frames: session.len(),
+        messages,
+        topics: vec![
+            topics.color.clone(),
+            topics.depth.clone(),
+            topics.camera_info.clone(),
+        ],
+    })
+}
+
+/// The camera info of pinhole intrinsics without distortion (as the sessions assume).
+pub fn camera_info(k: &Intrinsics, header: Header) -> CameraInfo {
+    CameraInfo {
+        header,
+        height: k.height,
+        width: k.width,
+        distortion_model: "plumb_bob".into(),
+        d: vec![0.0; 5],
+        k: [k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0],
+        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p: [
+            k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0,
+        ],
+        ..CameraInfo::default()
+    }
+}
+
+/// The MCAP files of a recording: `path` itself, or those a rosbag2 folder's `metadata.yaml`
+/// lists (its storage must be MCAP).
+pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>> {
+    if path.is_file() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let meta = path.join("metadata.yaml");
+    if !meta.is_file() {
+        return Err(Ros2Error::Bag {
+            path: path.display().to_string(),
+            problem: "neither an .mcap file nor a rosbag2 folder (no metadata.yaml)".into(),
+        });
+    }
+    let text = std::fs::read_to_string(&meta).map_err(|e| Ros2Error::io(&meta, e))?;
+    let v: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| Ros2Error::Bag {
+        path: meta.display().to_string(),
+        problem: e.to_string(),
+    })?;
+    let info = &v["rosbag2_bagfile_information"];
+    let storage = info["storage_identifier"].as_str().unwrap_or("");
+    if storage != "mcap" {
+        return Err(Ros2Error::Bag {
+            path: meta.display().to_string(),
+            problem: format!(
+                "storage {storage:?}: only MCAP bags are read (ros2 bag convert turns a sqlite3 bag into one)"
+            ),
+        });
+    }
+    let files: Vec<PathBuf> = info["relative_file_paths"]
+        .as_sequence()
+        .map(|s| {
+            s.iter()
+                .filter_map(|f| f.as_str().map(|f| path.join(f)))
+                .collect()
+        })
+        .unwrap_or_default();
+    if files.is_empty() {
+        return Err(Ros2Error::Bag {
+            path: meta.display().to_string(),
+            problem: "relative_file_paths lists no file".into(),
+        });
+    }
+    Ok(files)
+}
+
+/// One decoded image and where it came from.
+struct Stamped<T> {
+    t: Time,
+    value: T,
+}
+
+/// Turns the recording at `bag` into a session at `out` (built in a temporary folder beside it
+/// and renamed: a bad bag leaves nothing behind).
+pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> {
+    if out.exists() {
+        return Err(Ros2Error::Bag {
+            path: out.display().to_string(),
+            problem: "already exists; refusing to overwrite it".into(),
+        });
+    }
+    let files = bag_files(bag)?;
+    let mut colour: Vec<Stamped<Rgb8Image>> = Vec::new();
+    let mut depth: Vec<Stamped<(DepthImage, usize)>> = Vec::new();
+    let mut info: Option<CameraInfo> = None;
+    let mut other = 0;
+    for file in &files {
+        let bytes = std::fs::read(file).map_err(|e| Ros2Error::io(file, e))?;
+        let at = |n: usize, problem: String| Ros2Error::Bag {
+            path: file.display().to_string(),
+            problem: format!("message {n}: {problem}"),
+        };
+        let stream = mcap::MessageStream::new(&bytes).map_err(|e| Ros2Error::Bag {
+            path: file.display().to_string(),
+            problem: format!("not an MCAP file: {e}"),
+        })?;
+        for (n, m) in stream.enumerate() {
+            let m = m.map_err(|e| {
+                at(
+                    n,
+                    format!("{e}: the file is truncated or corrupt here; nothing imported"),
+                )
+            })?;
+            let topic = m.channel.topic.as_str();
+            let kind = if topic == topics.color {
+                0
+            } else if topic == topics.depth {
+                1
+            } else if topic == topics.camera_info {
+                2
+            } else {
+                other += 1;
+                continue;
+            };
+            let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
+            let want = if kind == 2 {
+                CameraInfo::NAME
+            } else {
+                Image::NAME
+            };
+            if schema != want || m.channel.message_encoding != "cdr" {
+                return Err(at(
+                    n,
+                    format!(
+                        "{topic} carries {schema:?} in {:?}; expected {want} in cdr",
+                        m.channel.message_encoding
+                    ),
+                ));
+            }
+            match kind {
+                0 => {
+                    let im: Image = from_cdr(&m.data).map_err(|e| at(n, e.to_string()))?;
+                    let t = im.header.stamp;
+                    let rgb = to_rgb(&im).map_err(|p| at(n, format!("{topic}: {p}")))?;
+                    colour.push(Stamped { t, value: rgb });
+                }
+                1 => {
+                    let im: Image = from_cdr(&m.data).map_err(|e| at(n, e.to_string()))?;
+                    let t = im.header.stamp;
+                    let d = to_depth(&im).map_err(|p| at(n, format!("{topic}: {p}")))?;
+                    depth.push(Stamped { t, value: d });
+                }
+                _ => {
+                    if info.is_none() {
+                        info = Some(from_cdr(&m.data).map_err(|e| at(n, e.to_string()))?);
+                    }
+                }
+            }
+        }
+    }
+    let bag_name = bag.display().to_string();
+    let Some(info) = info else {
+        return Err(Ros2Error::Bag {
+            path: bag_name,
+            problem: format!(
+                "no camera info on {}: the intrinsics are needed (give the topic with --camera-info)",
+                topics.camera_info
+            ),
+        });
+    };
+    if colour.is_empty() {
+        return Err(Ros2Error::Bag {
+            path: bag_name,
+            problem: format!(
+                "no colour image on {} (give the topic with --color)",
+                topics.color
+            ),
+        });
+    }
+    if depth.is_empty() {
+        return Err(Ros2Error::Bag {
+            path: bag_name,
+            problem: format!(
+                "no depth image on {} (record with align_depth.enable:=true, or give the topic with --depth)",
+                topics.depth
+            ),
+        });
+    }
+    let intrinsics = Intrinsics {
+        width: info.width,
+        height: info.height,
+        fx: info.k[0],
+        fy: info.k[4],
+        cx: info.k[2],
+        cy: info.k[5],
+    };
+    intrinsics.check().map_err(|e| Ros2Error::Bag {
+        path: bag_name.clone(),
+        problem: format!("camera info on {}: {e}", topics.camera_info),
+    })?;
+    colour.sort_by_key(|s| s.t.nanos());
+    depth.sort_by_key(|s| s.t.nanos());
+    // Half the median colour period: how far in time a depth image may be from its colour one.
+    let mut gaps: Vec<u64> = colour
+        .windows(2)
+        .map(|w| w[1].t.nanos() - w[0].t.nanos())
+        .collect();
+    gaps.sort_unstable();
+    let tolerance = gaps.get(gaps.len() / 2).map_or(0, |g| g / 2);
+    let tmp = partial(out);
+    let _ = std::fs::remove_dir_all(&tmp);
+    let result = (|| -> Result<ImportSummary> {
+        let name = out
+            .file_name()
+            .map_or_else(|| "ros2".into(), |n| n.to_string_lossy().into_owned());
+        let mut w = SessionWriter::create(
+            &tmp,
+            &name,
+            Some(&format!("ros2 bag {bag_name}")),
+            intrinsics,
+        )?;
+        let (mut frames, mut unpaired, mut replaced) = (0u64, 0, 0);
+        let mut j = 0;
+        for c in &colour {
+            let t = c.t.nanos();
+            while j + 1 < depth.len()
+                && depth[j + 1].t.nanos().abs_diff(t) <= depth[j].t.nanos().abs_diff(t)
+            {
+                j += 1;
+            }
+            let d = &depth[j];
+            if d.t.nanos().abs_diff(t) > tolerance {
+                unpaired += 1;
+                continue;
+            }
+            let (dimg, r) = &d.value;
+            if (dimg.width(), dimg.height()) != (c.value.width(), c.value.height())
+                || (c.value.width(), c.value.height()) != (intrinsics.width, intrinsics.height)
+            {
+                return Err(Ros2Error::Bag {
+                    path: bag_name.clone(),
+                    problem: format!(
+                        "colour {}x{}, depth {}x{}, camera info {}x{}: the depth must be aligned to the colour image (align_depth.enable:=true)",
+                        c.value.width(), c.value.height(), dimg.width(), dimg.height(), intrinsics.width, intrinsics.height
+                    ),
+                });
+            }
+            replaced += r;
+            let f = Frame::new(
+                frames,
+                c.t.secs(),
+                c.value.clone(),
+                dimg.clone(),
+                intrinsics,
+            )
+            .map_err(|e| Ros2Error::Bag {
+                path: bag_name.clone(),
+                problem: format!("frame at {:.6} s: {e}", c.t.secs()),
+            })?;
+            w.add_frame(&f, None)?;
+            frames += 1;
+        }
+        w.finish()?;
+        Ok(ImportSummary {
+            session: out.display().to_string(),
+            frames: frames as usize,
+            unpaired,
+            other_messages: other,
+            span_s: (colour[0].t.secs(), colour[colour.len() - 1].t.secs()),
+            intrinsics,
+            depth_replaced: replaced,
+        })
+    })();
+    match result {
+        Ok(sum) => {
+            std::fs::rename(&tmp, out).map_err(|e| Ros2Error::io(out, e))?;
+            Ok(sum)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// The rows of an image, `bpp` bytes a pixel, checked against its step and size.
+fn rows(im: &Image, bpp: usize) -> std::result::Result<Vec<&[u8]>, String> {
+    let (w, h, step) = (im.width as usize, im.height as usize, im.step as usize);
+    if w == 0 || h == 0 {
+        return Err(format!("an empty {w}x{h} image"));
+    }
+    if step < w * bpp {
+        return Err(format!(
+            "step {step} is shorter than a row of {w} {} pixels",
+            im.encoding
+        ));
+    }
+    if im.data.len() < step * h {
+        return Err(format!(
+            "{} bytes of data for {h} rows of {step} (cut short?)",
+            im.data.len()
+        ));
+    }
+    Ok((0..h)
+        .map(|r| &im.data[r * step..r * step + w * bpp])
+        .collect())
+}
+
+fn to_rgb(im: &Image) -> std::result::Result<Rgb8Image, String> {
+    let (bpp, order): (usize, [usize; 3]) = match im.encoding.as_str() {
+        "rgb8" => (3, [0, 1, 2]),
+        "bgr8" => (3, [2, 1, 0]),
+        "rgba8" => (4, [0, 1, 2]),
+        "bgra8" => (4, [2, 1, 0]),
+        "mono8" | "8UC1" => (1, [0, 0, 0]),
+        other => {
+            return Err(format!(
+                "colour encoding {other:?}: expected rgb8, bgr8, rgba8, bgra8 or mono8"
+            ))
+        }
+    };
+    let mut out = Vec::with_capacity(im.width as usize * im.height as usize * 3);
+    for row in rows(im, bpp)? {
+        for px in row.chunks_exact(bpp) {
+            out.extend(order.iter().map(|&k| px[k]));
+        }
+    }
+    Rgb8Image::from_raw(im.width, im.height, out).map_err(|e| e.to_string())
+}
+
+fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), String> {
+    let big = im.is_bigendian != 0;
+    match im.encoding.as_str() {
+        "16UC1" | "mono16" => {
+            let mut mm = Vec::with_capacity(im.width as usize * im.height as usize);
+            for row in rows(im, 2)? {
+                for b in row.chunks_exact(2) {
+                    let b = [b[0], b[1]];
+                    mm.push(if big {
+                        u16::from_be_bytes(b)
+                    } else {
+                        u16::from_le_bytes(b)
+                    });
+                }
+            }
+            DepthImage::from_millimetres(im.width, im.height, &mm)
+                .map(|d| (d, 0))
+                .map_err(|e| e.to_string())
+        }
+        "32FC1" => {
+            let mut m = Vec::with_capacity(im.width as usize * im.height as usize);
+            for row in rows(im, 4)? {
+                for b in row.chunks_exact(4) {
+                    let b = [b[0], b[1], b[2], b[3]];
+                    m.push(if big {
+                        f32::from_be_bytes(b)
+                    } else {
+                        f32::from_le_bytes(b)
+                    });
+                }
+            }
+            DepthImage::from_metres_sanitised(im.width, im.height, m).map_err(|e| e.to_string())
+        }
+        other => Err(format!(
+            "depth encoding {other:?}: expected 16UC1 or mono16 (millimetres) or 32FC1 (metres)"
+        )),
+    }
+}

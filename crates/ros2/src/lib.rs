@@ -1,0 +1,62 @@
+//! ROS 2 beside YARP: the distro's message layouts in CDR ([`msgs`]) and ROS 2 recordings
+//! ([`bag`]): a session written as an MCAP file with the `ros2` profile, and a user's rosbag2
+//! recording turned into a session. Pure Rust, no ROS installation.
+//!
+//! Not yet here: the live DDS transport (`run --ros2`).
+
+#![warn(missing_docs)]
+
+pub mod bag;
+pub mod msgs;
+
+/// What went wrong with a ROS 2 message or recording.
+#[derive(Debug, thiserror::Error)]
+pub enum Ros2Error {
+    /// A message that does not encode or decode as its type.
+    #[error("{what}: {problem}")]
+    Cdr {
+        /// The message type.
+        what: &'static str,
+        /// Why.
+        problem: String,
+    },
+    /// The MCAP writer failed.
+    #[error("{path}: {problem}")]
+    Mcap {
+        /// The file.
+        path: String,
+        /// Why.
+        problem: String,
+    },
+    /// A recording that cannot be read as a session.
+    #[error("{path}: {problem}")]
+    Bag {
+        /// The file or folder.
+        path: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A session that cannot be read or written.
+    #[error(transparent)]
+    Session(#[from] socialteach_formats::FormatError),
+    /// A file that cannot be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The system's message.
+        message: String,
+    },
+}
+
+impl Ros2Error {
+    pub(crate) fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
+        Ros2Error::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// The crate's result.
+pub type Result<T> = std::result::Result<T, Ros2Error>;
