@@ -226,3 +226,49 @@ fn bad_recordings_are_refused_with_the_reason_and_nothing_is_written() {
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn record_writes_what_it_acquired_as_a_ros_2_recording_too() {
+    if !have_python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let s = sim(8, &d.join("sim"));
+    let enrol = {
+        let st = Command::new(BIN)
+            .args(["sim", "--scenario", "constrained", "--objects", "025_mug"])
+            .args(["--frames", "400", "--seed", "1", "--out"])
+            .arg(d.join("enrol"))
+            .stdout(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(st.success());
+        d.join("enrol/025_mug")
+    };
+    let (store, file) = (d.join("store"), d.join("store.mcap"));
+    let o = ours(
+        &["record", "--from"],
+        &[
+            &s,
+            Path::new("--out"),
+            &store,
+            Path::new("--mcap"),
+            &file,
+            Path::new("--enrol"),
+            &enrol,
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = python(&[
+        script("check_mcap.py").as_os_str(),
+        file.as_os_str(),
+        store.as_os_str(),
+    ]);
+    assert!(
+        c.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&c.stdout),
+        String::from_utf8_lossy(&c.stderr)
+    );
+}
