@@ -261,14 +261,151 @@ pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// One decoded image and where it came from.
-struct Stamped<T> {
-    t: Time,
-    value: T,
+/// A message of a recording, as [`each_message`] hands it over.
+struct Msg<'a> {
+    /// Its place in its file.
+    n: usize,
+    topic: &'a str,
+    schema: &'a str,
+    encoding: &'a str,
+    data: &'a [u8],
+}
+
+/// Calls `f` on every message of the MCAP file `path`, read as a stream (chunks decompressed
+/// one at a time: memory stays bounded however long the recording).
+fn each_message(path: &Path, mut f: impl FnMut(Msg<'_>) -> Result<()>) -> Result<()> {
+    use mcap::records::Record;
+    use mcap::sans_io::{LinearReadEvent, LinearReader};
+    use std::io::Read;
+    let bad = |n: usize, problem: String| Ros2Error::Bag {
+        path: path.display().to_string(),
+        problem: format!("message {n}: {problem}"),
+    };
+    let mut file = std::fs::File::open(path).map_err(|e| Ros2Error::io(path, e))?;
+    let mut reader = LinearReader::new();
+    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, (String, u16, String)> = BTreeMap::new();
+    let mut n = 0;
+    while let Some(event) = reader.next_event() {
+        let event = event.map_err(|e| {
+            bad(
+                n,
+                format!("{e}: the file is truncated or corrupt here; nothing imported"),
+            )
+        })?;
+        match event {
+            LinearReadEvent::ReadRequest(need) => {
+                let got = file
+                    .read(reader.insert(need))
+                    .map_err(|e| Ros2Error::io(path, e))?;
+                if got == 0 {
+                    return Err(bad(
+                        n,
+                        "the file ends in the middle of a record: truncated (a recording cut short?); nothing imported".into(),
+                    ));
+                }
+                reader.notify_read(got);
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                let record = mcap::parse_record(opcode, data)
+                    .map_err(|e| bad(n, format!("{e}: a corrupt record; nothing imported")))?;
+                match record {
+                    Record::Schema { header, .. } => {
+                        schemas.insert(header.id, header.name);
+                    }
+                    Record::Channel(c) => {
+                        channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
+                    }
+                    Record::Message { header, data } => {
+                        let Some((topic, schema_id, encoding)) = channels.get(&header.channel_id)
+                        else {
+                            return Err(bad(
+                                n,
+                                format!("channel {} was never described", header.channel_id),
+                            ));
+                        };
+                        let schema = schemas.get(schema_id).map_or("", String::as_str);
+                        f(Msg {
+                            n,
+                            topic,
+                            schema,
+                            encoding,
+                            data: &data,
+                        })?;
+                        n += 1;
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The stamp of an Image's header without decoding its pixels: `sec` and `nanosec` right after
+/// the CDR encapsulation (either endianness).
+fn image_stamp(data: &[u8]) -> std::result::Result<u64, String> {
+    if data.len() < 12 {
+        return Err(format!(
+            "a {}-byte message is too short for an Image",
+            data.len()
+        ));
+    }
+    let big = data[1] == 0;
+    let word = |b: &[u8]| -> [u8; 4] { [b[0], b[1], b[2], b[3]] };
+    let (sec, ns) = if big {
+        (
+            i32::from_be_bytes(word(&data[4..8])),
+            u32::from_be_bytes(word(&data[8..12])),
+        )
+    } else {
+        (
+            i32::from_le_bytes(word(&data[4..8])),
+            u32::from_le_bytes(word(&data[8..12])),
+        )
+    };
+    Ok(Time { sec, nanosec: ns }.nanos())
+}
+
+/// Seconds of a stamp in nanoseconds, whole seconds and fraction apart (epoch nanoseconds are
+/// beyond a double's 53 bits).
+fn secs_of(ns: u64) -> f64 {
+    (ns / 1_000_000_000) as f64 + (ns % 1_000_000_000) as f64 * 1e-9
+}
+
+/// Which of our topics a message is on: 0 colour, 1 depth, 2 camera info, `None` another; an
+/// error when it is ours but of another type or encoding.
+fn kind_of(m: &Msg<'_>, topics: &Topics, file: &Path) -> Result<Option<u8>> {
+    let kind = if m.topic == topics.color {
+        0
+    } else if m.topic == topics.depth {
+        1
+    } else if m.topic == topics.camera_info {
+        2
+    } else {
+        return Ok(None);
+    };
+    let want = if kind == 2 {
+        CameraInfo::NAME
+    } else {
+        Image::NAME
+    };
+    if m.schema != want || m.encoding != "cdr" {
+        return Err(Ros2Error::Bag {
+            path: file.display().to_string(),
+            problem: format!(
+                "message {}: {} carries {:?} in {:?}; expected {want} in cdr",
+                m.n, m.topic, m.schema, m.encoding
+            ),
+        });
+    }
+    Ok(Some(kind))
 }
 
 /// Turns the recording at `bag` into a session at `out` (built in a temporary folder beside it
-/// and renamed: a bad bag leaves nothing behind).
+/// and renamed: a bad bag leaves nothing behind). Two passes over the files, each a stream:
+/// the stamps and the camera info first (to pair colour with depth), then the images, written
+/// frame by frame as their pairs complete.
 pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> {
     if out.exists() {
         return Err(Ros2Error::Bag {
@@ -277,75 +414,30 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
         });
     }
     let files = bag_files(bag)?;
-    let mut colour: Vec<Stamped<Rgb8Image>> = Vec::new();
-    let mut depth: Vec<Stamped<(DepthImage, usize)>> = Vec::new();
+    let bag_name = bag.display().to_string();
+    // Pass 1: stamps and the camera info.
+    let (mut colour, mut depth): (Vec<u64>, Vec<u64>) = (Vec::new(), Vec::new());
     let mut info: Option<CameraInfo> = None;
     let mut other = 0;
     for file in &files {
-        let bytes = std::fs::read(file).map_err(|e| Ros2Error::io(file, e))?;
-        let at = |n: usize, problem: String| Ros2Error::Bag {
-            path: file.display().to_string(),
-            problem: format!("message {n}: {problem}"),
-        };
-        let stream = mcap::MessageStream::new(&bytes).map_err(|e| Ros2Error::Bag {
-            path: file.display().to_string(),
-            problem: format!("not an MCAP file: {e}"),
-        })?;
-        for (n, m) in stream.enumerate() {
-            let m = m.map_err(|e| {
-                at(
-                    n,
-                    format!("{e}: the file is truncated or corrupt here; nothing imported"),
-                )
-            })?;
-            let topic = m.channel.topic.as_str();
-            let kind = if topic == topics.color {
-                0
-            } else if topic == topics.depth {
-                1
-            } else if topic == topics.camera_info {
-                2
-            } else {
-                other += 1;
-                continue;
+        each_message(file, |m| {
+            let at = |problem: String| Ros2Error::Bag {
+                path: file.display().to_string(),
+                problem: format!("message {}: {}: {problem}", m.n, m.topic),
             };
-            let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
-            let want = if kind == 2 {
-                CameraInfo::NAME
-            } else {
-                Image::NAME
-            };
-            if schema != want || m.channel.message_encoding != "cdr" {
-                return Err(at(
-                    n,
-                    format!(
-                        "{topic} carries {schema:?} in {:?}; expected {want} in cdr",
-                        m.channel.message_encoding
-                    ),
-                ));
-            }
-            match kind {
-                0 => {
-                    let im: Image = from_cdr(&m.data).map_err(|e| at(n, e.to_string()))?;
-                    let t = im.header.stamp;
-                    let rgb = to_rgb(&im).map_err(|p| at(n, format!("{topic}: {p}")))?;
-                    colour.push(Stamped { t, value: rgb });
-                }
-                1 => {
-                    let im: Image = from_cdr(&m.data).map_err(|e| at(n, e.to_string()))?;
-                    let t = im.header.stamp;
-                    let d = to_depth(&im).map_err(|p| at(n, format!("{topic}: {p}")))?;
-                    depth.push(Stamped { t, value: d });
-                }
-                _ => {
+            match kind_of(&m, topics, file)? {
+                None => other += 1,
+                Some(0) => colour.push(image_stamp(m.data).map_err(at)?),
+                Some(1) => depth.push(image_stamp(m.data).map_err(at)?),
+                Some(_) => {
                     if info.is_none() {
-                        info = Some(from_cdr(&m.data).map_err(|e| at(n, e.to_string()))?);
+                        info = Some(from_cdr(m.data).map_err(|e| at(e.to_string()))?);
                     }
                 }
             }
-        }
+            Ok(())
+        })?;
     }
-    let bag_name = bag.display().to_string();
     let Some(info) = info else {
         return Err(Ros2Error::Bag {
             path: bag_name,
@@ -385,15 +477,29 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
         path: bag_name.clone(),
         problem: format!("camera info on {}: {e}", topics.camera_info),
     })?;
-    colour.sort_by_key(|s| s.t.nanos());
-    depth.sort_by_key(|s| s.t.nanos());
+    colour.sort_unstable();
+    colour.dedup();
+    depth.sort_unstable();
+    depth.dedup();
     // Half the median colour period: how far in time a depth image may be from its colour one.
-    let mut gaps: Vec<u64> = colour
-        .windows(2)
-        .map(|w| w[1].t.nanos() - w[0].t.nanos())
-        .collect();
+    let mut gaps: Vec<u64> = colour.windows(2).map(|w| w[1] - w[0]).collect();
     gaps.sort_unstable();
     let tolerance = gaps.get(gaps.len() / 2).map_or(0, |g| g / 2);
+    // Each colour stamp's depth stamp (the nearest, if near enough).
+    let mut pairs: BTreeMap<u64, u64> = BTreeMap::new();
+    let mut j = 0;
+    for &t in &colour {
+        while j + 1 < depth.len() && depth[j + 1].abs_diff(t) <= depth[j].abs_diff(t) {
+            j += 1;
+        }
+        if depth[j].abs_diff(t) <= tolerance {
+            pairs.insert(t, depth[j]);
+        }
+    }
+    let wanted_depth: std::collections::BTreeSet<u64> = pairs.values().copied().collect();
+    let unpaired = colour.len() - pairs.len();
+
+    // Pass 2: the images, written in colour-stamp order as each pair completes.
     let tmp = partial(out);
     let _ = std::fs::remove_dir_all(&tmp);
     let result = (|| -> Result<ImportSummary> {
@@ -406,46 +512,78 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
             Some(&format!("ros2 bag {bag_name}")),
             intrinsics,
         )?;
-        let (mut frames, mut unpaired, mut replaced) = (0u64, 0, 0);
-        let mut j = 0;
-        for c in &colour {
-            let t = c.t.nanos();
-            while j + 1 < depth.len()
-                && depth[j + 1].t.nanos().abs_diff(t) <= depth[j].t.nanos().abs_diff(t)
-            {
-                j += 1;
-            }
-            let d = &depth[j];
-            if d.t.nanos().abs_diff(t) > tolerance {
-                unpaired += 1;
-                continue;
-            }
-            let (dimg, r) = &d.value;
-            if (dimg.width(), dimg.height()) != (c.value.width(), c.value.height())
-                || (c.value.width(), c.value.height()) != (intrinsics.width, intrinsics.height)
-            {
-                return Err(Ros2Error::Bag {
-                    path: bag_name.clone(),
-                    problem: format!(
-                        "colour {}x{}, depth {}x{}, camera info {}x{}: the depth must be aligned to the colour image (align_depth.enable:=true)",
-                        c.value.width(), c.value.height(), dimg.width(), dimg.height(), intrinsics.width, intrinsics.height
-                    ),
-                });
-            }
-            replaced += r;
-            let f = Frame::new(
-                frames,
-                c.t.secs(),
-                c.value.clone(),
-                dimg.clone(),
-                intrinsics,
-            )
-            .map_err(|e| Ros2Error::Bag {
-                path: bag_name.clone(),
-                problem: format!("frame at {:.6} s: {e}", c.t.secs()),
+        let mut next = pairs.iter().peekable();
+        let mut colours: BTreeMap<u64, Rgb8Image> = BTreeMap::new();
+        let mut depths: BTreeMap<u64, (DepthImage, usize)> = BTreeMap::new();
+        let (mut frames, mut replaced) = (0u64, 0usize);
+        for file in &files {
+            each_message(file, |m| {
+                let at = |problem: String| Ros2Error::Bag {
+                    path: file.display().to_string(),
+                    problem: format!("message {}: {}: {problem}", m.n, m.topic),
+                };
+                match kind_of(&m, topics, file)? {
+                    Some(0) => {
+                        let t = image_stamp(m.data).map_err(at)?;
+                        if pairs.contains_key(&t) && !colours.contains_key(&t) {
+                            let im: Image = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
+                            colours.insert(t, to_rgb(&im).map_err(at)?);
+                        }
+                    }
+                    Some(1) => {
+                        let t = image_stamp(m.data).map_err(at)?;
+                        if wanted_depth.contains(&t) && !depths.contains_key(&t) {
+                            let im: Image = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
+                            depths.insert(t, to_depth(&im).map_err(at)?);
+                        }
+                    }
+                    _ => return Ok(()),
+                }
+                // Write every frame whose colour and depth have both come, in order.
+                while let Some((&tc, &td)) = next.peek() {
+                    let (Some(c), Some(d)) = (colours.get(&tc), depths.get(&td)) else {
+                        break;
+                    };
+                    let (dimg, r) = d;
+                    if (dimg.width(), dimg.height()) != (c.width(), c.height())
+                        || (c.width(), c.height()) != (intrinsics.width, intrinsics.height)
+                    {
+                        return Err(Ros2Error::Bag {
+                            path: bag_name.clone(),
+                            problem: format!(
+                                "colour {}x{}, depth {}x{}, camera info {}x{}: the depth must be aligned to the colour image (align_depth.enable:=true)",
+                                c.width(), c.height(), dimg.width(), dimg.height(), intrinsics.width, intrinsics.height
+                            ),
+                        });
+                    }
+                    let secs = secs_of(tc);
+                    let f = Frame::new(frames, secs, c.clone(), dimg.clone(), intrinsics).map_err(
+                        |e| Ros2Error::Bag {
+                            path: bag_name.clone(),
+                            problem: format!("frame at {secs:.6} s: {e}"),
+                        },
+                    )?;
+                    w.add_frame(&f, None)?;
+                    replaced += r;
+                    frames += 1;
+                    colours.remove(&tc);
+                    next.next();
+                    // A depth image may serve the next colour image too.
+                    if !matches!(next.peek(), Some((_, &d2)) if d2 == td) {
+                        depths.remove(&td);
+                    }
+                }
+                Ok(())
             })?;
-            w.add_frame(&f, None)?;
-            frames += 1;
+        }
+        if let Some((&tc, _)) = next.peek() {
+            return Err(Ros2Error::Bag {
+                path: bag_name.clone(),
+                problem: format!(
+                    "the images of {:.6} s changed between the two readings of the file",
+                    secs_of(tc)
+                ),
+            });
         }
         w.finish()?;
         Ok(ImportSummary {
@@ -453,7 +591,7 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
             frames: frames as usize,
             unpaired,
             other_messages: other,
-            span_s: (colour[0].t.secs(), colour[colour.len() - 1].t.secs()),
+            span_s: (secs_of(colour[0]), secs_of(colour[colour.len() - 1])),
             intrinsics,
             depth_replaced: replaced,
         })
