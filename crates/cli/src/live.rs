@@ -129,6 +129,14 @@ pub struct RunArgs {
     /// trains on rpc, its detections come back and go out on detections:o.
     #[arg(long, value_name = "PREFIX", conflicts_with = "model")]
     detector: Option<String>,
+    /// Run over ROS 2 topics (DDS, no ROS installation needed) instead of YARP: colour, aligned
+    /// depth and camera info from the camera's topics (--color, --depth, --camera-info), the
+    /// people perceived here (as --perceive), outputs on PREFIX/... topics (see docs/ros2.md);
+    /// the DDS domain is $ROS_DOMAIN_ID (0 by default).
+    #[arg(long, conflicts_with_all = ["sources", "sinks", "perception", "detector", "name_server", "host"])]
+    ros2: bool,
+    #[command(flatten)]
+    topics: crate::ros2::TopicArgs,
 }
 
 fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
@@ -141,8 +149,9 @@ fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
         .collect()
 }
 
-pub fn run(a: RunArgs) -> Result<(), Failure> {
-    let ns = a.yarp.name_server("run")?;
+pub fn run(mut a: RunArgs) -> Result<(), Failure> {
+    // ROS 2 carries no skeletons: the people are perceived here.
+    a.perceive |= a.ros2;
     let method: Method = a.method.parse().map_err(bad)?;
     if !(a.pairing_wait.is_finite() && a.pairing_wait >= 0.0) {
         return Err(bad(format!(
@@ -194,13 +203,6 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         ..LiveConfig::default()
     };
     let stop = stop_on_ctrl_c();
-    eprintln!(
-        "socialteach: listening on {}/rgb:i, depth:i, skeleton:i, faces:i, speech:i; rpc {}/rpc; ports on {} registered with the name server at {} (Ctrl-C stops)",
-        config.prefix,
-        config.prefix,
-        ns.host.map_or_else(|| "?".to_string(), |h| h.to_string()),
-        ns.addr
-    );
     #[cfg(feature = "perception")]
     let mut perceiver = if a.perceive {
         Some(crate::perceive::pipeline(a.models.clone(), 0.5, a.tiles)?)
@@ -210,7 +212,7 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
     #[cfg(not(feature = "perception"))]
     if a.perceive {
         return Err(Failure::other(
-            "--perceive needs the perception runtime, which this build was made without (--no-default-features): build the default binary, `cargo build --release -p socialteach`".into(),
+            "--perceive (and --ros2, which perceives) needs the perception runtime, which this build was made without (--no-default-features): build the default binary, `cargo build --release -p socialteach`".into(),
         ));
     }
     #[cfg(feature = "perception")]
@@ -219,10 +221,86 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         .map(|p| p as &mut dyn live::PeoplePerceiver);
     #[cfg(not(feature = "perception"))]
     let perceiver_ref: Option<&mut dyn live::PeoplePerceiver> = None;
-    let sum = live::run_with(&ns, &mut cues, &config, &stop, perceiver_ref).map_err(bad)?;
+    let sum = if a.ros2 {
+        run_ros2(&a.topics, &mut cues, &config, stop, perceiver_ref)?
+    } else {
+        let ns = a.yarp.name_server("run")?;
+        eprintln!(
+            "socialteach: listening on {}/rgb:i, depth:i, skeleton:i, faces:i, speech:i; rpc {}/rpc; ports on {} registered with the name server at {} (Ctrl-C stops)",
+        config.prefix,
+        config.prefix,
+        ns.host.map_or_else(|| "?".to_string(), |h| h.to_string()),
+            ns.addr
+        );
+        live::run_with(&ns, &mut cues, &config, &stop, perceiver_ref).map_err(bad)?
+    };
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
     outln!("{text}");
     Ok(())
+}
+
+/// The loop over ROS 2 topics.
+#[cfg(feature = "ros2")]
+fn run_ros2(
+    topics: &crate::ros2::TopicArgs,
+    cues: &mut socialteach_social::SocialCues,
+    config: &LiveConfig,
+    stop: Arc<AtomicBool>,
+    perceiver: Option<&mut dyn live::PeoplePerceiver>,
+) -> Result<live::LiveSummary, Failure> {
+    use socialteach_ros2::dds::{Ros2Config, Ros2Node};
+    let domain = match std::env::var("ROS_DOMAIN_ID") {
+        Ok(d) if !d.trim().is_empty() => d
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|&d| d <= 232)
+            .ok_or_else(|| {
+                bad(format!(
+                    "ROS_DOMAIN_ID {d:?}: give a domain number, 0 to 232"
+                ))
+            })?,
+        _ => 0,
+    };
+    let rc = Ros2Config {
+        domain,
+        prefix: config.prefix.clone(),
+        topics: topics.topics(),
+        ..Ros2Config::default()
+    };
+    let node = Ros2Node::open(&rc).map_err(|e| Failure::other(e.to_string()))?;
+    let requests = node
+        .requests(stop.clone())
+        .map_err(|e| Failure::other(e.to_string()))?;
+    let p = config.prefix.trim_end_matches('/');
+    eprintln!(
+        "socialteach: ROS 2 domain {domain}, node /{}: colour {}, depth {}, camera info {}, speech {p}/heard, commands {p}/command; out {p}/detections, annotations, gaze_target, said, state, reply (Ctrl-C stops)",
+        rc.node, rc.topics.color, rc.topics.depth, rc.topics.camera_info
+    );
+    let inputs = node.inputs();
+    live::run_on(
+        &inputs,
+        node.sink(),
+        &requests,
+        cues,
+        config,
+        &stop,
+        perceiver,
+    )
+    .map_err(bad)
+}
+
+#[cfg(not(feature = "ros2"))]
+fn run_ros2(
+    _: &crate::ros2::TopicArgs,
+    _: &mut socialteach_social::SocialCues,
+    _: &LiveConfig,
+    _: Arc<AtomicBool>,
+    _: Option<&mut dyn live::PeoplePerceiver>,
+) -> Result<live::LiveSummary, Failure> {
+    Err(Failure::other(
+        "--ros2 needs the ROS 2 transport, which this build was made without (--no-default-features): build the default binary, `cargo build --release -p socialteach`".into(),
+    ))
 }
 
 #[derive(Args)]

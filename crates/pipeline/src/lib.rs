@@ -85,6 +85,22 @@ pub enum PipelineError {
     /// A lockstep replay with no loop to keep step with.
     #[error("a lockstep replay needs the loop it keeps step with (--connect PREFIX)")]
     LockstepAlone,
+    /// An image a transport received but could not decode.
+    #[error("{input}: {problem}")]
+    BadImage {
+        /// The input.
+        input: &'static str,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A transport handed an input a message of another kind.
+    #[error("{input}: got {got}, which this input does not take")]
+    WrongMessage {
+        /// The input.
+        input: &'static str,
+        /// What came.
+        got: &'static str,
+    },
     /// A frame without a depth image.
     #[error("no depth image on depth:i (is a depth source connected to it?)")]
     NoDepth,

@@ -631,7 +631,7 @@ fn rows(im: &Image, bpp: usize) -> std::result::Result<Vec<&[u8]>, String> {
         .collect())
 }
 
-fn to_rgb(im: &Image) -> std::result::Result<Rgb8Image, String> {
+pub(crate) fn to_rgb(im: &Image) -> std::result::Result<Rgb8Image, String> {
     let (bpp, order): (usize, [usize; 3]) = match im.encoding.as_str() {
         "rgb8" => (3, [0, 1, 2]),
         "bgr8" => (3, [2, 1, 0]),
@@ -653,7 +653,7 @@ fn to_rgb(im: &Image) -> std::result::Result<Rgb8Image, String> {
     Rgb8Image::from_raw(im.width, im.height, out).map_err(|e| e.to_string())
 }
 
-fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), String> {
+pub(crate) fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), String> {
     let big = im.is_bigendian != 0;
     match im.encoding.as_str() {
         "16UC1" | "mono16" => {

@@ -7,6 +7,8 @@
 #![warn(missing_docs)]
 
 pub mod bag;
+#[cfg(feature = "dds")]
+pub mod dds;
 pub mod msgs;
 
 /// What went wrong with a ROS 2 message or recording.
@@ -39,6 +41,12 @@ pub enum Ros2Error {
     /// A session that cannot be read or written.
     #[error(transparent)]
     Session(#[from] socialteach_formats::FormatError),
+    /// The DDS stack refused (joining the domain, a topic, a publisher).
+    #[error("ros2: {problem}")]
+    Dds {
+        /// What failed, and why.
+        problem: String,
+    },
     /// A file that cannot be read or written.
     #[error("{path}: {message}")]
     Io {

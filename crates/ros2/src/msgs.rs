@@ -124,6 +124,213 @@ pub struct StringMsg {
     pub data: String,
 }
 
+/// `geometry_msgs/msg/Point`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// Metres (camera frame: right).
+    pub x: f64,
+    /// Metres (camera frame: down).
+    pub y: f64,
+    /// Metres (camera frame: forward).
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/PointStamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PointStamped {
+    /// Time and frame.
+    pub header: Header,
+    /// The point.
+    pub point: Point,
+}
+
+/// `geometry_msgs/msg/Quaternion`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
+impl Default for Quaternion {
+    /// The identity (as the `.msg` default `w 1`).
+    fn default() -> Self {
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
+    }
+}
+
+/// `geometry_msgs/msg/Pose`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// Position.
+    pub position: Point,
+    /// Orientation.
+    pub orientation: Quaternion,
+}
+
+/// A fixed `float64[36]` (serde derives arrays up to 32 only): 36 doubles, no length, as CDR
+/// lays out a fixed array.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Covariance(pub [f64; 36]);
+
+impl Default for Covariance {
+    fn default() -> Self {
+        Covariance([0.0; 36])
+    }
+}
+
+impl Serialize for Covariance {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeTuple;
+        let mut t = s.serialize_tuple(36)?;
+        for v in &self.0 {
+            t.serialize_element(v)?;
+        }
+        t.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for Covariance {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Covariance;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("36 doubles")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<Covariance, A::Error> {
+                let mut c = [0.0; 36];
+                for (i, v) in c.iter_mut().enumerate() {
+                    *v = a
+                        .next_element()?
+                        .ok_or_else(|| serde::de::Error::invalid_length(i, &self))?;
+                }
+                Ok(Covariance(c))
+            }
+        }
+        d.deserialize_tuple(36, V)
+    }
+}
+
+/// `geometry_msgs/msg/PoseWithCovariance`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseWithCovariance {
+    /// The pose.
+    pub pose: Pose,
+    /// Row-major 6 x 6.
+    pub covariance: Covariance,
+}
+
+/// `vision_msgs/msg/Point2D` (vision_msgs 4.x).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point2D {
+    /// Pixels.
+    pub x: f64,
+    /// Pixels.
+    pub y: f64,
+}
+
+/// `vision_msgs/msg/Pose2D` (vision_msgs 4.x: a `Point2D` position, where 3.x had `x y theta`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose2D {
+    /// The centre.
+    pub position: Point2D,
+    /// Radians.
+    pub theta: f64,
+}
+
+/// `vision_msgs/msg/BoundingBox2D`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BoundingBox2D {
+    /// The box's centre, pixels.
+    pub center: Pose2D,
+    /// Width, pixels.
+    pub size_x: f64,
+    /// Height, pixels.
+    pub size_y: f64,
+}
+
+/// `vision_msgs/msg/ObjectHypothesis`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ObjectHypothesis {
+    /// The class (the object's name).
+    pub class_id: String,
+    /// The score.
+    pub score: f64,
+}
+
+/// `vision_msgs/msg/ObjectHypothesisWithPose`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ObjectHypothesisWithPose {
+    /// Class and score.
+    pub hypothesis: ObjectHypothesis,
+    /// Pose (unused by a 2D detector: identity, zero covariance).
+    pub pose: PoseWithCovariance,
+}
+
+/// `vision_msgs/msg/Detection2D`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Detection2D {
+    /// Time and frame.
+    pub header: Header,
+    /// Class hypotheses.
+    pub results: Vec<ObjectHypothesisWithPose>,
+    /// The box.
+    pub bbox: BoundingBox2D,
+    /// A tracking id (empty).
+    pub id: String,
+}
+
+/// `vision_msgs/msg/Detection2DArray`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Detection2DArray {
+    /// Time and frame of the image.
+    pub header: Header,
+    /// The detections.
+    pub detections: Vec<Detection2D>,
+}
+
+impl Detection2D {
+    /// A box `x0 y0 x1 y1` (pixels) of class `label` with `score`.
+    pub fn of_box(header: Header, [x0, y0, x1, y1]: [f64; 4], label: &str, score: f64) -> Self {
+        Detection2D {
+            header,
+            results: vec![ObjectHypothesisWithPose {
+                hypothesis: ObjectHypothesis {
+                    class_id: label.to_string(),
+                    score,
+                },
+                pose: PoseWithCovariance::default(),
+            }],
+            bbox: BoundingBox2D {
+                center: Pose2D {
+                    position: Point2D {
+                        x: (x0 + x1) / 2.0,
+                        y: (y0 + y1) / 2.0,
+                    },
+                    theta: 0.0,
+                },
+                size_x: x1 - x0,
+                size_y: y1 - y0,
+            },
+            id: String::new(),
+        }
+    }
+}
+
 const SEP: &str =
     "================================================================================";
 
@@ -134,6 +341,21 @@ const ROI: &str =
     "uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n";
 const CAMERA_INFO: &str = "std_msgs/Header header\nuint32 height\nuint32 width\nstring distortion_model\nfloat64[] d\nfloat64[9] k\nfloat64[9] r\nfloat64[12] p\nuint32 binning_x\nuint32 binning_y\nRegionOfInterest roi\n";
 const STRING: &str = "string data\n";
+
+const POINT: &str = "float64 x\nfloat64 y\nfloat64 z\n";
+const POINT_STAMPED: &str = "std_msgs/Header header\ngeometry_msgs/Point point\n";
+const QUATERNION: &str = "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n";
+const POSE: &str = "Point position\nQuaternion orientation\n";
+const POSE_COV: &str = "Pose pose\nfloat64[36] covariance\n";
+const POINT2D: &str = "float64 x\nfloat64 y\n";
+const POSE2D: &str = "vision_msgs/Point2D position\nfloat64 theta\n";
+const BBOX2D: &str = "vision_msgs/Pose2D center\nfloat64 size_x\nfloat64 size_y\n";
+const HYPOTHESIS: &str = "string class_id\nfloat64 score\n";
+const HYPOTHESIS_POSE: &str =
+    "ObjectHypothesis hypothesis\ngeometry_msgs/PoseWithCovariance pose\n";
+const DETECTION2D: &str =
+    "std_msgs/Header header\nObjectHypothesisWithPose[] results\nBoundingBox2D bbox\nstring id\n";
+const DETECTION2D_ARRAY: &str = "std_msgs/Header header\nDetection2D[] detections\n";
 
 fn schema(main: &str, deps: &[(&str, &str)]) -> String {
     let mut s = main.to_string();
@@ -182,6 +404,43 @@ impl RosMessage for StringMsg {
     const NAME: &'static str = "std_msgs/msg/String";
     fn schema() -> String {
         STRING.to_string()
+    }
+}
+
+impl RosMessage for PointStamped {
+    const NAME: &'static str = "geometry_msgs/msg/PointStamped";
+    fn schema() -> String {
+        schema(
+            POINT_STAMPED,
+            &[
+                ("std_msgs/Header", HEADER),
+                ("builtin_interfaces/Time", TIME),
+                ("geometry_msgs/Point", POINT),
+            ],
+        )
+    }
+}
+
+impl RosMessage for Detection2DArray {
+    const NAME: &'static str = "vision_msgs/msg/Detection2DArray";
+    fn schema() -> String {
+        schema(
+            DETECTION2D_ARRAY,
+            &[
+                ("std_msgs/Header", HEADER),
+                ("builtin_interfaces/Time", TIME),
+                ("vision_msgs/Detection2D", DETECTION2D),
+                ("vision_msgs/ObjectHypothesisWithPose", HYPOTHESIS_POSE),
+                ("vision_msgs/ObjectHypothesis", HYPOTHESIS),
+                ("geometry_msgs/PoseWithCovariance", POSE_COV),
+                ("geometry_msgs/Pose", POSE),
+                ("geometry_msgs/Point", POINT),
+                ("geometry_msgs/Quaternion", QUATERNION),
+                ("vision_msgs/BoundingBox2D", BBOX2D),
+                ("vision_msgs/Pose2D", POSE2D),
+                ("vision_msgs/Point2D", POINT2D),
+            ],
+        )
     }
 }
 
@@ -234,6 +493,29 @@ mod tests {
         assert_eq!(&b[4 + 40..4 + 44], &5u32.to_le_bytes());
         assert_eq!(&b[4 + 48..4 + 56], &0f64.to_le_bytes());
         assert_eq!(from_cdr::<CameraInfo>(&b).unwrap(), ci);
+    }
+
+    #[test]
+    fn a_detection_lays_out_its_fixed_covariance_without_a_length() {
+        let h = Header {
+            stamp: Time { sec: 1, nanosec: 2 },
+            frame_id: "cam".into(),
+        };
+        let d = Detection2D::of_box(h.clone(), [10.0, 20.0, 30.0, 60.0], "mug", 0.5);
+        assert_eq!(d.bbox.center.position, Point2D { x: 20.0, y: 40.0 });
+        assert_eq!((d.bbox.size_x, d.bbox.size_y), (20.0, 40.0));
+        let a = Detection2DArray {
+            header: h,
+            detections: vec![d],
+        };
+        let b = to_cdr(&a).unwrap();
+        // header 16, detections' length (20); the detection's header (36), results' length
+        // (40), "mug" (48), score (56), pose 7 doubles (112), covariance 36 doubles, no length
+        // (400), bbox 5 doubles (440), id's length and NUL (445).
+        assert_eq!(b.len(), 4 + 445);
+        assert_eq!(&b[4 + 48..4 + 56], &0.5f64.to_le_bytes());
+        assert_eq!(&b[4 + 400..4 + 408], &20f64.to_le_bytes());
+        assert_eq!(from_cdr::<Detection2DArray>(&b).unwrap(), a);
     }
 
     #[test]

@@ -4,10 +4,11 @@
 use std::path::Path;
 use std::time::Instant;
 
-use socialteach_types::{Frame, Intrinsics, Skeleton};
+use socialteach_types::{DepthImage, Frame, Intrinsics, Rgb8Image, Skeleton};
 use socialteach_yarp::Received;
 
 use super::convert::{parse_faces, to_depth, to_rgb};
+use super::transport::{bottle_of, depth_of, rgb_of, Msg};
 use super::{LiveConfig, LiveSummary, PeoplePerceiver};
 use crate::{PipelineError, Result};
 
@@ -18,18 +19,28 @@ pub(super) fn build_frame(
     config: &LiveConfig,
     id: u64,
     t: f64,
-    rgb: &Received,
-    depth: Option<&Received>,
-    skel: Option<&Received>,
-    faces: Option<&Received>,
+    rgb: &Msg,
+    depth: Option<&Msg>,
+    skel: Option<&Msg>,
+    faces: Option<&Msg>,
 ) -> Result<Built> {
-    let frame = camera_frame(config.intrinsics, id, t, rgb, depth)?;
+    let intrinsics = match rgb {
+        Msg::Rgb {
+            intrinsics: Some(i),
+            ..
+        } => Some(*i),
+        _ => config.intrinsics,
+    };
+    let frame = frame_of(
+        intrinsics,
+        id,
+        t,
+        rgb_of(rgb)?,
+        depth.map(depth_of).transpose()?,
+    )?;
     let skeletons = match skel {
         Some(m) => {
-            let v = m.bottle().map_err(|source| PipelineError::Message {
-                port: "skeleton:i",
-                source,
-            })?;
+            let v = bottle_of(m, "skeleton:i")?;
             socialteach_formats::yarp_openpose::parse_bottle(
                 &socialteach_yarp::to_text(&v),
                 Path::new("skeleton:i"),
@@ -38,13 +49,7 @@ pub(super) fn build_frame(
         None => Vec::new(),
     };
     let face_list = match faces {
-        Some(m) => parse_faces(
-            &m.bottle().map_err(|source| PipelineError::Message {
-                port: "faces:i",
-                source,
-            })?,
-            skeletons.len(),
-        )?,
+        Some(m) => parse_faces(&bottle_of(m, "faces:i")?, skeletons.len())?,
         None => vec![None; skeletons.len()],
     };
     Ok((frame, skeletons, face_list))
@@ -62,13 +67,30 @@ pub(crate) fn camera_frame(
         port: "rgb:i",
         source,
     })?)?;
-    let Some(depth) = depth else {
+    let depth_img = match depth {
+        Some(depth) => Some(
+            to_depth(&depth.image().map_err(|source| PipelineError::Message {
+                port: "depth:i",
+                source,
+            })?)?
+            .0,
+        ),
+        None => None,
+    };
+    frame_of(intrinsics, id, t, rgb_img, depth_img)
+}
+
+/// The frame of decoded images (`intrinsics` default: the D435's at the image's size).
+fn frame_of(
+    intrinsics: Option<Intrinsics>,
+    id: u64,
+    t: f64,
+    rgb_img: Rgb8Image,
+    depth_img: Option<DepthImage>,
+) -> Result<Frame> {
+    let Some(depth_img) = depth_img else {
         return Err(PipelineError::NoDepth);
     };
-    let (depth_img, _) = to_depth(&depth.image().map_err(|source| PipelineError::Message {
-        port: "depth:i",
-        source,
-    })?)?;
     let intr = intrinsics
         .unwrap_or_default()
         .scaled(rgb_img.width(), rgb_img.height());

@@ -9,18 +9,19 @@ use std::time::{Duration, Instant};
 
 use socialteach_social::SocialCues;
 use socialteach_types::Frame;
-use socialteach_yarp::{Received, Stamp};
+use socialteach_yarp::Stamp;
 
 use super::convert::{parse_detections, speech_of, SURE_SPEECH};
 use super::events::{DetectionLog, EventLog};
 use super::frame::{build_frame, perceive, Built};
-use super::ports::{Inputs, Outputs, Partners};
+use super::ports::Partners;
 use super::remote::LoopDetector;
 use super::rpc::{self, Rpc};
+use super::transport::{Inputs, Msg, Sink};
 use super::{LiveConfig, LiveSummary, PeoplePerceiver};
 use crate::machine::{Action, Speaker, Utterance};
 use crate::teach::{Annotation, StepOut, Stepper};
-use crate::{yarp_err, PipelineError, Result};
+use crate::{PipelineError, Result};
 
 /// The loop's state between frames.
 struct Loop<'a> {
@@ -44,14 +45,14 @@ struct Loop<'a> {
 struct Incoming {
     t: f64,
     id: u64,
-    rgb: Received,
+    rgb: Msg,
     partners: super::ports::Paired,
 }
 
 /// The loop's ports and its rpc requests.
 pub(super) struct Io<'a> {
     pub(super) inputs: &'a Inputs,
-    pub(super) outputs: &'a Outputs,
+    pub(super) outputs: &'a dyn Sink,
     pub(super) requests: &'a Receiver<Rpc>,
 }
 
@@ -89,11 +90,7 @@ pub(super) fn run(
     };
     while !stop.load(Ordering::SeqCst) && !lp.quit {
         lp.serve(requests, cues);
-        let Some(msg) = inputs
-            .rgb
-            .read(Duration::from_millis(100))
-            .map_err(yarp_err)?
-        else {
+        let Some(msg) = inputs.rgb.read(Duration::from_millis(100))? else {
             if lp.idle_for_too_long() {
                 break;
             }
@@ -164,8 +161,8 @@ impl Loop<'_> {
     fn pair(
         &mut self,
         inputs: &Inputs,
-        outputs: &Outputs,
-        msg: Received,
+        outputs: &dyn Sink,
+        msg: Msg,
         people: bool,
     ) -> Result<Option<Incoming>> {
         self.last_frame = Instant::now();
@@ -290,8 +287,12 @@ impl Loop<'_> {
     /// commands; what is not a command is logged.
     fn hear(&mut self, inputs: &Inputs, frame: &Frame) -> Result<()> {
         let (t, id) = (frame.timestamp_s, frame.id);
-        while let Some(m) = inputs.speech.read(Duration::ZERO).map_err(yarp_err)? {
-            let (text, confidence) = m.bottle().map(|v| speech_of(&v)).unwrap_or_default();
+        while let Some(m) = inputs.speech.read(Duration::ZERO)? {
+            let (text, confidence) = match m {
+                Msg::Text { text, confidence } => (text, confidence),
+                Msg::Yarp(r) => r.bottle().map(|v| speech_of(&v)).unwrap_or_default(),
+                _ => Default::default(),
+            };
             self.sum.heard.push(text.clone());
             match crate::machine::parse_command(&text) {
                 Some(command) => self.pending.push_back(Utterance {
@@ -313,7 +314,7 @@ impl Loop<'_> {
     /// Sends what a step produced (gaze, speech, the annotation), carries out forgetting,
     /// logs the step's events and, once a class is known and not while collecting, sends the
     /// frame's detections.
-    fn send(&mut self, outputs: &Outputs, frame: &Frame, out: &StepOut) -> Result<()> {
+    fn send(&mut self, outputs: &dyn Sink, frame: &Frame, out: &StepOut) -> Result<()> {
         let (t, id) = (frame.timestamp_s, frame.id);
         for g in &out.gaze {
             outputs.gaze(g);
@@ -444,10 +445,10 @@ impl Loop<'_> {
     /// The summary, and the trace, annotations, summary and model written to the output
     /// folder.
     fn finish(mut self, inputs: &Inputs, cues: &SocialCues) -> Result<LiveSummary> {
-        let st = inputs.rgb.stats();
+        let (received, dropped) = inputs.rgb.counts();
         let sum = &mut self.sum;
-        sum.rgb_received = st.received;
-        sum.rgb_dropped = st.dropped_in;
+        sum.rgb_received = received;
+        sum.rgb_dropped = dropped;
         sum.annotations = self.annotations.len();
         sum.labels = self.learner.labels();
         sum.final_state = format!("{:?}", self.stepper.machine().state());

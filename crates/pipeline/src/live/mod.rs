@@ -50,6 +50,7 @@ mod main_loop;
 mod ports;
 mod remote;
 pub(crate) mod rpc;
+pub mod transport;
 
 pub use convert::{
     detections_bottle, faces_bottle, parse_detections, parse_faces, to_depth, to_rgb, SURE_SPEECH,
@@ -181,8 +182,8 @@ pub fn run_with(
     stop: &AtomicBool,
     perceiver: Option<&mut dyn PeoplePerceiver>,
 ) -> Result<LiveSummary> {
-    let inputs = ports::Inputs::open(ns, config)?;
-    let outputs = ports::Outputs::open(ns, config)?;
+    let inputs = ports::open_inputs(ns, config)?;
+    let outputs = ports::YarpOutputs::open(ns, config)?;
     let (rpc_port, requests) = rpc::open(ns, config)?;
     let learner = match &config.detector_module {
         Some(m) => {
@@ -201,6 +202,30 @@ pub fn run_with(
     let result = main_loop::run(cues, config, stop, io, learner, perceiver);
     drop(rpc_port);
     result
+}
+
+/// The loop on another transport: its inputs, where its decisions go and its requests (the
+/// in-process detector; [`LiveConfig::sources`], `sinks` and `detector_module` are YARP's and
+/// not used here).
+pub fn run_on(
+    inputs: &transport::Inputs,
+    outputs: &dyn transport::Sink,
+    requests: &std::sync::mpsc::Receiver<transport::Rpc>,
+    cues: &mut SocialCues,
+    config: &LiveConfig,
+    stop: &AtomicBool,
+    perceiver: Option<&mut dyn PeoplePerceiver>,
+) -> Result<LiveSummary> {
+    let learner = remote::LoopDetector::Local(Box::new(crate::learner::LiveLearner::new(
+        &config.detector,
+        config.model.as_deref(),
+    )?));
+    let io = main_loop::Io {
+        inputs,
+        outputs,
+        requests,
+    };
+    main_loop::run(cues, config, stop, io, learner, perceiver)
 }
 
 /// Keeps the loop's stop flag for a Ctrl-C handler.

@@ -5,27 +5,19 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use socialteach_types::Detection;
-use socialteach_yarp::{NameServer, Port, PortOptions, Received, Stamp, Value};
+use socialteach_yarp::{NameServer, Port, PortOptions, Stamp, Value};
 
+use super::transport::{Inputs, Msg, Sink, Source};
 use super::LiveConfig;
 use crate::teach::{Annotation, GazeTarget};
 use crate::{yarp_err, PipelineError, Result};
-
-/// The input ports.
-pub(super) struct Inputs {
-    pub(super) rgb: Port,
-    pub(super) depth: Port,
-    pub(super) skeleton: Port,
-    pub(super) faces: Port,
-    pub(super) speech: Port,
-}
 
 /// How long a people source (`skeleton:i`, `faces:i`) may stay silent before the loop calls it
 /// lost and steps its frames without waiting for it, seconds (at least twice the pairing wait).
 pub const LOST_AFTER_S: f64 = 2.0;
 
 /// The output ports.
-pub(super) struct Outputs {
+pub(super) struct YarpOutputs {
     state: Port,
     detections: Port,
     annotations: Port,
@@ -44,38 +36,57 @@ pub(super) fn open(
     Port::open(ns, &format!("{}/{name}", config.prefix), opts).map_err(yarp_err)
 }
 
-impl Inputs {
-    /// Opens the inputs and subscribes them to the configured sources.
-    pub(super) fn open(ns: &NameServer, config: &LiveConfig) -> Result<Self> {
-        let inputs = Self {
-            rgb: open(ns, config, "rgb:i", PortOptions::input(1))?,
-            depth: open(ns, config, "depth:i", PortOptions::input(4))?,
-            skeleton: open(ns, config, "skeleton:i", PortOptions::input(4))?,
-            faces: open(ns, config, "faces:i", PortOptions::input(4))?,
-            speech: open(ns, config, "speech:i", PortOptions::input(16))?,
-        };
-        for (kind, src) in &config.sources {
-            let port = match kind.as_str() {
-                "rgb" => &inputs.rgb,
-                "depth" => &inputs.depth,
-                "skeleton" => &inputs.skeleton,
-                "faces" => &inputs.faces,
-                "speech" => &inputs.speech,
-                other => {
-                    return Err(PipelineError::PortKind {
-                        role: "source",
-                        kind: other.to_string(),
-                        known: "rgb, depth, skeleton, faces, speech",
-                    })
-                }
-            };
-            port.subscribe(src).map_err(yarp_err)?;
-        }
-        Ok(inputs)
+impl Source for Port {
+    fn read(&self, timeout: Duration) -> Result<Option<Msg>> {
+        Ok(Port::read(self, timeout).map_err(yarp_err)?.map(Msg::Yarp))
+    }
+    fn connected(&self) -> bool {
+        !self.inputs().is_empty()
+    }
+    fn counts(&self) -> (u64, u64) {
+        let st = self.stats();
+        (st.received, st.dropped_in)
     }
 }
 
-impl Outputs {
+/// Opens the input ports and subscribes them to the configured sources.
+pub(super) fn open_inputs(ns: &NameServer, config: &LiveConfig) -> Result<Inputs> {
+    let [rgb, depth, skeleton, faces, speech] = [
+        ("rgb:i", 1),
+        ("depth:i", 4),
+        ("skeleton:i", 4),
+        ("faces:i", 4),
+        ("speech:i", 16),
+    ]
+    .map(|(name, n)| open(ns, config, name, PortOptions::input(n)));
+    let (rgb, depth, skeleton, faces, speech) = (rgb?, depth?, skeleton?, faces?, speech?);
+    for (kind, src) in &config.sources {
+        let port = match kind.as_str() {
+            "rgb" => &rgb,
+            "depth" => &depth,
+            "skeleton" => &skeleton,
+            "faces" => &faces,
+            "speech" => &speech,
+            other => {
+                return Err(PipelineError::PortKind {
+                    role: "source",
+                    kind: other.to_string(),
+                    known: "rgb, depth, skeleton, faces, speech",
+                })
+            }
+        };
+        port.subscribe(src).map_err(yarp_err)?;
+    }
+    Ok(Inputs {
+        rgb: Box::new(rgb),
+        depth: Box::new(depth),
+        skeleton: Box::new(skeleton),
+        faces: Box::new(faces),
+        speech: Box::new(speech),
+    })
+}
+
+impl YarpOutputs {
     /// Opens the outputs and connects them to the configured sinks.
     pub(super) fn open(ns: &NameServer, config: &LiveConfig) -> Result<Self> {
         let outputs = Self {
@@ -105,9 +116,11 @@ impl Outputs {
         }
         Ok(outputs)
     }
+}
 
+impl Sink for YarpOutputs {
     /// A gaze command to iKinGazeCtrl's `angles:i` and `mono:i`.
-    pub(super) fn gaze(&self, g: &GazeTarget) {
+    fn gaze(&self, g: &GazeTarget) {
         self.angles.write(std::slice::from_ref(&g.angles));
         self.mono.write(&[
             Value::Str("left".into()),
@@ -120,7 +133,7 @@ impl Outputs {
     /// The machine's state after frame `id` (`skipped` for a frame not stepped) and what it
     /// said in that frame: `(frame state (said ...))` with the frame's Stamp. A replay in
     /// lockstep waits for it.
-    pub(super) fn state(&self, id: u64, t: f64, state: &str, said: &[&str]) {
+    fn state(&self, id: u64, t: f64, state: &str, said: &[&str]) {
         self.state.write_stamped(
             &[
                 Value::Int(id as i64),
@@ -135,12 +148,12 @@ impl Outputs {
     }
 
     /// Text for iSpeak.
-    pub(super) fn say(&self, text: &str) {
+    fn say(&self, text: &str) {
         self.speech.write(&[Value::Str(text.into())]);
     }
 
     /// A collected frame's annotation: `(frame label x_min y_min x_max y_max)`.
-    pub(super) fn annotation(&self, a: &Annotation) {
+    fn annotation(&self, a: &Annotation) {
         let b = a.bbox;
         self.annotations.write(&[
             Value::Int(a.frame_id as i64),
@@ -154,7 +167,7 @@ impl Outputs {
 
     /// A frame's detections above the classifiers' decision boundary (score > 0), with the
     /// frame's Stamp.
-    pub(super) fn detections(&self, dets: &[Detection], stamp: Option<Stamp>) {
+    fn detections(&self, dets: &[Detection], stamp: Option<Stamp>) {
         let b = super::convert::detections_bottle(dets);
         match stamp {
             Some(st) => self.detections.write_stamped(&b, st),
@@ -163,7 +176,7 @@ impl Outputs {
     }
 
     /// Detections as they came from a detection module (its Bottle and Stamp), passed on.
-    pub(super) fn forward_detections(&self, values: &[Value], stamp: Option<Stamp>) {
+    fn forward_detections(&self, values: &[Value], stamp: Option<Stamp>) {
         match stamp {
             Some(st) => self.detections.write_stamped(values, st),
             None => self.detections.write(values),
@@ -174,7 +187,7 @@ impl Outputs {
 /// Messages of one input kept until paired with an rgb frame.
 #[derive(Default)]
 pub(super) struct Latest {
-    queue: VecDeque<Received>,
+    queue: VecDeque<Msg>,
     /// Whether anything ever came on this input, or a writer is connected to it (then its
     /// messages are waited for from the first image on).
     pub(super) ever: bool,
@@ -213,12 +226,12 @@ impl Latest {
         }
     }
 
-    fn pull(&mut self, port: &Port) -> Result<()> {
-        if !self.ever && !port.inputs().is_empty() {
+    fn pull(&mut self, source: &dyn Source) -> Result<()> {
+        if !self.ever && source.connected() {
             self.ever = true;
             self.last = Some(Instant::now());
         }
-        while let Some(m) = port.read(Duration::ZERO).map_err(yarp_err)? {
+        while let Some(m) = source.read(Duration::ZERO)? {
             self.ever = true;
             self.last = Some(Instant::now());
             if let Some(missed) = self.lost.take() {
@@ -244,7 +257,7 @@ impl Latest {
     }
 
     /// The message for Stamp `seq` (or the newest when stamps are absent), once it is here.
-    fn take(&mut self, seq: Option<i64>) -> Option<Received> {
+    fn take(&mut self, seq: Option<i64>) -> Option<Msg> {
         match seq {
             Some(s) => {
                 while self
@@ -273,7 +286,7 @@ pub(super) struct Partners {
 }
 
 /// The depth, skeletons and faces of one image (each absent when it did not come in time).
-pub(super) type Paired = (Option<Received>, Option<Received>, Option<Received>);
+pub(super) type Paired = (Option<Msg>, Option<Msg>, Option<Msg>);
 
 impl Partners {
     /// Waits (at most `wait`) for the messages of Stamp `seq`; `people` is whether
@@ -291,10 +304,10 @@ impl Partners {
     ) -> Result<Paired> {
         let deadline = Instant::now() + wait;
         loop {
-            self.depth.pull(&inputs.depth)?;
+            self.depth.pull(inputs.depth.as_ref())?;
             if people {
-                self.skeleton.pull(&inputs.skeleton)?;
-                self.faces.pull(&inputs.faces)?;
+                self.skeleton.pull(inputs.skeleton.as_ref())?;
+                self.faces.pull(inputs.faces.as_ref())?;
             }
             let ready = |l: &Latest| -> bool { !l.ever || l.is_lost() || l.arrived(seq) };
             if (self.depth.arrived(seq) && ready(&self.skeleton) && ready(&self.faces))

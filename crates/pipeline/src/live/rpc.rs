@@ -17,9 +17,12 @@ use crate::teach::Stepper;
 use crate::Result;
 
 /// One request and where its reply goes.
-pub(crate) struct Rpc {
-    pub(crate) request: Vec<Value>,
-    pub(crate) reply: Sender<Vec<Value>>,
+#[derive(Debug)]
+pub struct Rpc {
+    /// The request's words, as a Bottle.
+    pub request: Vec<Value>,
+    /// Where the loop sends its reply (`[ok] ...` or `[fail] why`).
+    pub reply: Sender<Vec<Value>>,
 }
 
 /// Opens `prefix/rpc`; its requests come out of the receiver.

@@ -1,0 +1,291 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+//! `run --ros2` against a real DDS peer: Eclipse Cyclone DDS (PyPI `cyclonedds`, the DDS of
+//! ROS 2's rmw_cyclonedds_cpp) in Python, with ROS 2's topic and type names and message
+//! layouts of its own, plays a simulated session as realsense2_camera would; the loop's
+//! detections reach it equal to those of `run --yarp` on the same session replayed over a
+//! real yarpserver. In a network namespace of the test's own (multicast on loopback).
+
+#[path = "../../yarp/tests/common/mod.rs"]
+mod common;
+
+use common::{in_netns, Yarp};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_socialteach");
+const SEC: Duration = Duration::from_secs(1);
+
+fn ok(args: &[&str]) {
+    let o = Command::new(BIN).args(args).output().unwrap();
+    assert!(
+        o.status.success(),
+        "socialteach {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Whether the DDS peer can run (cyclonedds, numpy, Pillow); with
+/// `SOCIALTEACH_REQUIRE_PYTHON=1`, as in CI, its absence is a failure.
+fn have_peer() -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import cyclonedds, numpy, PIL"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        assert!(
+            std::env::var_os("SOCIALTEACH_REQUIRE_PYTHON").is_none(),
+            "python3 with cyclonedds, numpy and Pillow is needed (pip install cyclonedds numpy pillow)"
+        );
+        eprintln!("skipping: python3 with cyclonedds is not installed");
+    }
+    ok
+}
+
+fn wait_exit(c: &mut std::process::Child, err: &Path, limit: Duration) {
+    let t = Instant::now();
+    loop {
+        if let Some(st) = c.try_wait().unwrap() {
+            assert!(
+                st.success(),
+                "run ended with {st}: {}",
+                std::fs::read_to_string(err).unwrap_or_default()
+            );
+            return;
+        }
+        if t.elapsed() > limit {
+            let _ = c.kill();
+            panic!(
+                "run did not end: {}",
+                std::fs::read_to_string(err).unwrap_or_default()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// detections.jsonl: frame time in microseconds -> the detections.
+fn logged(p: &Path) -> BTreeMap<i64, serde_json::Value> {
+    std::fs::read_to_string(p)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .map(|v| {
+            (
+                (v["t"].as_f64().unwrap() * 1e6).round() as i64,
+                v["detections"].clone(),
+            )
+        })
+        .collect()
+}
+
+fn same_detections(a: &serde_json::Value, b: &serde_json::Value, what: &str) {
+    let (a, b) = (a.as_array().unwrap(), b.as_array().unwrap());
+    assert_eq!(a.len(), b.len(), "{what}: {a:?} / {b:?}");
+    for (x, y) in a.iter().zip(b) {
+        assert_eq!(x["label"], y["label"], "{what}");
+        let close = |p: &serde_json::Value, q: &serde_json::Value, tol: f64| {
+            (p.as_f64().unwrap() - q.as_f64().unwrap()).abs() <= tol
+        };
+        assert!(close(&x["score"], &y["score"], 1e-9), "{what}: {x} / {y}");
+        for i in 0..4 {
+            assert!(
+                close(&x["bbox"][i], &y["bbox"][i], 1e-6),
+                "{what}: {x} / {y}"
+            );
+        }
+    }
+}
+
+#[cfg(all(feature = "ros2", feature = "perception"))]
+#[test]
+fn run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does() {
+    const NAME: &str = "run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does";
+    if std::env::var_os("SOCIALTEACH_IN_NETNS").is_none() && !have_peer() {
+        return;
+    }
+    in_netns(NAME, || {
+        // Cyclone DDS discovers over multicast only on an interface that says it can.
+        let st = Command::new("ip")
+            .args(["link", "set", "lo", "multicast", "on"])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let p = |s: &str| d.join(s).display().to_string();
+        // A model of the mug, trained on a session whose first frames the loop plays (the
+        // test is of the transport: it wants boxes on every frame).
+        let sim = |frames: &str, seed: &str, out: &str| {
+            ok(&[
+                "sim",
+                "--scenario",
+                "constrained",
+                "--objects",
+                "025_mug",
+                "--frames",
+                frames,
+                "--seed",
+                seed,
+                "--out",
+                &p(out),
+            ])
+        };
+        sim("30", "1", "train");
+        sim("8", "1", "play");
+        let train = p("train/025_mug");
+        ok(&[
+            "train",
+            "--annotations",
+            &format!("{train}/ground_truth.json"),
+            "--images",
+            &train,
+            "--out",
+            &p("m.json"),
+        ]);
+        let session = p("play/025_mug");
+        let common_args = ["--tiles", "1", "--model", &p("m.json")];
+
+        // Over YARP: replay in lockstep into run --perceive.
+        let y = Yarp::start();
+        let mut run = Command::new(BIN)
+            .args(["run", "--yarp", "--name-server", "127.0.0.1:10000"])
+            .args(["--perceive", "--idle-stop", "3", "--out", &p("yarp")])
+            .args(common_args)
+            .env("RUST_LOG", "error")
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(d.join("yarp.err")).unwrap())
+            .spawn()
+            .unwrap();
+        let t = Instant::now();
+        while !y.wait_name("/socialteach/rpc", Duration::from_millis(200)) {
+            assert!(
+                run.try_wait().unwrap().is_none() && t.elapsed() < 60 * SEC,
+                "run --yarp did not open its ports: {}",
+                std::fs::read_to_string(d.join("yarp.err")).unwrap_or_default()
+            );
+        }
+        let o = Command::new(BIN)
+            .args(["replay", "--yarp", "--name-server", "127.0.0.1:10000"])
+            .args([
+                "--connect",
+                "/socialteach",
+                "--lockstep",
+                "--session",
+                &session,
+            ])
+            .env("RUST_LOG", "error")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        wait_exit(&mut run, &d.join("yarp.err"), 60 * SEC);
+        drop(y);
+
+        // Over ROS 2: the Cyclone DDS peer plays the same session.
+        let t_ros = Instant::now();
+        let mut run = Command::new(BIN)
+            .args(["run", "--ros2", "--idle-stop", "5", "--out", &p("ros2")])
+            .args(common_args)
+            .env("RUST_LOG", "error")
+            .env_remove("ROS_DOMAIN_ID")
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
+            .spawn()
+            .unwrap();
+        let peer = Command::new("python3")
+            .arg(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../ros2/tests/dds_peer.py"
+            ))
+            .args([&session, &p("peer.json")])
+            .args(["--speech", "good morning", "--speech-at", "2"])
+            .output()
+            .unwrap();
+        if !peer.status.success() {
+            let _ = run.kill();
+            panic!(
+                "dds_peer: {}\nrun --ros2: {}",
+                String::from_utf8_lossy(&peer.stderr),
+                std::fs::read_to_string(d.join("ros2.err")).unwrap_or_default()
+            );
+        }
+        wait_exit(&mut run, &d.join("ros2.err"), 60 * SEC);
+        let ros_s = t_ros.elapsed().as_secs_f64();
+
+        let (sy, sr) = (
+            json(&d.join("yarp/summary.json")),
+            json(&d.join("ros2/summary.json")),
+        );
+        assert_eq!(sy["frames"], 8, "{sy}");
+        assert_eq!(sr["frames"], 8, "{sr}");
+        assert_eq!(sr["bad_frames"], 0, "{sr}");
+        assert_eq!(sr["heard"], serde_json::json!(["good morning"]), "{sr}");
+        assert_eq!(sr["final_state"], sy["final_state"]);
+        assert_eq!(sr["perceived_people"], sy["perceived_people"]);
+        // The same detections, frame by frame, over the two transports.
+        let (dy, dr) = (
+            logged(&d.join("yarp/detections.jsonl")),
+            logged(&d.join("ros2/detections.jsonl")),
+        );
+        assert_eq!(dy.len(), 8, "{dy:?}");
+        assert_eq!(dy.keys().collect::<Vec<_>>(), dr.keys().collect::<Vec<_>>());
+        let mut boxes = 0;
+        for (t, a) in &dy {
+            same_detections(a, &dr[t], &format!("frame at {t} us, yarp / ros2"));
+            boxes += a.as_array().unwrap().len();
+        }
+        assert!(boxes >= 8, "the model detected {boxes} boxes in 8 frames");
+        // And as the peer decoded them, with its own vision_msgs 4.x layouts.
+        let peer = json(&d.join("peer.json"));
+        let got: BTreeMap<i64, &serde_json::Value> = peer["detections"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| {
+                let us = m["sec"].as_i64().unwrap() * 1_000_000
+                    + (m["nanosec"].as_f64().unwrap() / 1e3).round() as i64;
+                (us, m)
+            })
+            .collect();
+        assert_eq!(
+            got.keys().collect::<Vec<_>>(),
+            dr.keys().collect::<Vec<_>>()
+        );
+        for (t, m) in &got {
+            assert_eq!(m["frame_id"], "camera_color_optical_frame");
+            same_detections(
+                &m["detections"],
+                &dr[t],
+                &format!("frame at {t} us, peer / ros2"),
+            );
+            for det in m["detections"].as_array().unwrap() {
+                assert_eq!(det["theta"], 0.0);
+                assert_eq!(det["orientation_w"], 1.0);
+            }
+        }
+        // Lockstep on the state topic; commands answered; the last state kept for a late
+        // subscriber (transient local).
+        let states = peer["states"].as_array().unwrap();
+        assert_eq!(states.len(), 8, "{states:?}");
+        assert!(
+            peer["first_reply"].as_str().unwrap().starts_with("[ok]"),
+            "{peer}"
+        );
+        assert!(
+            peer["final_reply"].as_str().unwrap().contains("025_mug"),
+            "{}",
+            peer["final_reply"]
+        );
+        assert_eq!(peer["late_state"][0]["frame"], states[7]["frame"]);
+        eprintln!(
+            "run --ros2 with the Cyclone DDS peer: discovery {:.2} s, 8 frames and {boxes} boxes equal to run --yarp, {ros_s:.1} s in all",
+            peer["discovered_s"].as_f64().unwrap()
+        );
+    });
+}
