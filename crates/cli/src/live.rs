@@ -135,6 +135,11 @@ pub struct RunArgs {
     /// the DDS domain is $ROS_DOMAIN_ID (0 by default).
     #[arg(long, conflicts_with_all = ["sources", "sinks", "perception", "detector", "name_server", "host"])]
     ros2: bool,
+    /// With --ros2: also publish the annotated view, PREFIX/view/compressed
+    /// (`sensor_msgs/CompressedImage`, JPEG: the people, the teacher's box, the collected box,
+    /// the detections), encoded beside the loop (a frame is skipped while the last is encoding).
+    #[arg(long, requires = "ros2")]
+    ros2_view: bool,
     #[command(flatten)]
     topics: crate::ros2::TopicArgs,
 }
@@ -222,7 +227,14 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     #[cfg(not(feature = "perception"))]
     let perceiver_ref: Option<&mut dyn live::PeoplePerceiver> = None;
     let sum = if a.ros2 {
-        run_ros2(&a.topics, &mut cues, &config, stop, perceiver_ref)?
+        run_ros2(
+            &a.topics,
+            a.ros2_view,
+            &mut cues,
+            &config,
+            stop,
+            perceiver_ref,
+        )?
     } else {
         let ns = a.yarp.name_server("run")?;
         eprintln!(
@@ -243,6 +255,7 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
 #[cfg(feature = "ros2")]
 fn run_ros2(
     topics: &crate::ros2::TopicArgs,
+    view: bool,
     cues: &mut socialteach_social::SocialCues,
     config: &LiveConfig,
     stop: Arc<AtomicBool>,
@@ -266,6 +279,7 @@ fn run_ros2(
         domain,
         prefix: config.prefix.clone(),
         topics: topics.topics(),
+        view,
         ..Ros2Config::default()
     };
     let node = Ros2Node::open(&rc).map_err(|e| Failure::other(e.to_string()))?;
@@ -274,8 +288,12 @@ fn run_ros2(
         .map_err(|e| Failure::other(e.to_string()))?;
     let p = config.prefix.trim_end_matches('/');
     eprintln!(
-        "socialteach: ROS 2 domain {domain}, node /{}: colour {}, depth {}, camera info {}, speech {p}/heard, commands {p}/command; out {p}/detections, annotations, gaze_target, said, state, reply (Ctrl-C stops)",
-        rc.node, rc.topics.color, rc.topics.depth, rc.topics.camera_info
+        "socialteach: ROS 2 domain {domain}, node /{}: colour {}, depth {}, camera info {}, speech {p}/heard, commands {p}/command; out {p}/detections, annotations, people, gaze_target, said, state, reply{} (Ctrl-C stops)",
+        rc.node,
+        rc.topics.color,
+        rc.topics.depth,
+        rc.topics.camera_info,
+        if view { ", view/compressed" } else { "" }
     );
     let inputs = node.inputs();
     live::run_on(
@@ -293,6 +311,7 @@ fn run_ros2(
 #[cfg(not(feature = "ros2"))]
 fn run_ros2(
     _: &crate::ros2::TopicArgs,
+    _: bool,
     _: &mut socialteach_social::SocialCues,
     _: &LiveConfig,
     _: Arc<AtomicBool>,

@@ -190,7 +190,15 @@ fn run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does() {
         // Over ROS 2: the Cyclone DDS peer plays the same session.
         let t_ros = Instant::now();
         let mut run = Command::new(BIN)
-            .args(["run", "--ros2", "--idle-stop", "5", "--out", &p("ros2")])
+            .args([
+                "run",
+                "--ros2",
+                "--ros2-view",
+                "--idle-stop",
+                "5",
+                "--out",
+                &p("ros2"),
+            ])
             .args(common_args)
             .env("RUST_LOG", "error")
             .env_remove("ROS_DOMAIN_ID")
@@ -283,6 +291,53 @@ fn run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does() {
             peer["final_reply"]
         );
         assert_eq!(peer["late_state"][0]["frame"], states[7]["frame"]);
+        // The people, in our message package's layout: as many as the loop perceived.
+        let people = peer["people"].as_array().unwrap();
+        assert_eq!(people.len(), 8, "{people:?}");
+        let n: u64 = people.iter().map(|m| m["people"].as_u64().unwrap()).sum();
+        assert_eq!(serde_json::json!(n), sr["perceived_people"]);
+        for m in people {
+            for (b, f) in m["body_points"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(m["face_points"].as_array().unwrap())
+            {
+                assert_eq!(b, 25, "{m}");
+                assert!(f == 0 || f == 70, "{m}");
+            }
+        }
+        // The annotated view: a JPEG of the frame with the detections' boxes drawn in orange.
+        let view = &peer["view"];
+        assert_eq!(view["format"], "jpeg", "{view}");
+        let img = image::open(view["file"].as_str().unwrap())
+            .unwrap()
+            .to_rgb8();
+        assert_eq!(img.dimensions(), (640, 480));
+        if let Some(keep) = std::env::var_os("SOCIALTEACH_KEEP_VIEW") {
+            std::fs::copy(view["file"].as_str().unwrap(), keep).unwrap();
+        }
+        let us = view["sec"].as_i64().unwrap() * 1_000_000
+            + (view["nanosec"].as_f64().unwrap() / 1e3).round() as i64;
+        let dets = dr[&us].as_array().unwrap();
+        let mut orange = 0;
+        for det in dets {
+            let b: Vec<f64> = (0..4).map(|i| det["bbox"][i].as_f64().unwrap()).collect();
+            let (x, y) = (
+                ((b[0] + b[2]) / 2.0).round() as u32,
+                b[1].round().max(0.0) as u32 + 1,
+            );
+            let px = img.get_pixel(x.min(639), y.min(479)).0;
+            eprintln!("view: detection {b:?}, top edge pixel {px:?}");
+            if px[0] > 170 && px[2] < 120 && px[1] > 60 && px[1] < 190 {
+                orange += 1;
+            }
+        }
+        assert_eq!(
+            orange,
+            dets.len(),
+            "the boxes in the view are not where the detections are"
+        );
         eprintln!(
             "run --ros2 with the Cyclone DDS peer: discovery {:.2} s, 8 frames and {boxes} boxes equal to run --yarp, {ros_s:.1} s in all",
             peer["discovered_s"].as_f64().unwrap()

@@ -319,6 +319,8 @@ pub struct StepOut {
     pub events: Vec<LogEvent>,
     /// A teacher was enrolled or forgotten: the teachers file is out of date.
     pub teachers_changed: bool,
+    /// The frame's social cues (the teacher, their eye contact, the hand).
+    pub cues: Option<socialteach_social::FrameCues>,
 }
 
 /// What learns from the loop's annotations: features of each accepted frame, then a class
@@ -441,6 +443,7 @@ impl Stepper {
             detail["ambiguous_faces"] = serde_json::Value::Bool(true);
         }
         log("cues", detail);
+        out.cues = Some(c.clone());
         if let Some(u) = said {
             log("speech", serde_json::to_value(u).unwrap_or_default());
         }

@@ -15,6 +15,8 @@
 //! | `gaze_target` | `geometry_msgs/PointStamped` | where the robot looks, in the camera's optical frame, metres |
 //! | `said` | `std_msgs/String` | what the robot says |
 //! | `state` | `std_msgs/String` | `{"frame","time","state","said"}` after every frame; transient local, keep last 1 (a late subscriber gets the current state) |
+//! | `people` | `socialteach_msgs/People` (ours, `msg/`) | the people, the teacher, eye contact, the hand, after every frame |
+//! | `view/compressed` | `sensor_msgs/CompressedImage` | with `view`: the annotated view, JPEG (SensorDataQoS) |
 //! | `reply` | `std_msgs/String` | the answer to each `command` |
 //!
 //! Commands (`train mug`, `forget all`, `save`, `status`: the rpc port's words) come as
@@ -26,7 +28,7 @@
 
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{channel, Receiver};
+use std::sync::mpsc::{channel, sync_channel, Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -34,16 +36,17 @@ use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
     QosProfile, Subscription,
 };
-use socialteach_pipeline::live::transport::{Inputs, Msg, Rpc, Silent, Sink, Source};
+use socialteach_pipeline::live::transport::{Inputs, Msg, Rpc, Silent, Sink, Source, View};
 use socialteach_pipeline::teach::{Annotation, GazeTarget};
 use socialteach_types::{Detection, Intrinsics};
 use socialteach_yarp::{Stamp, Value};
 
 use crate::bag::{to_depth, to_rgb, Topics};
 use crate::msgs::{
-    CameraInfo, Detection2D, Detection2DArray, Header, Image, Point, PointStamped, RosMessage,
-    StringMsg, Time,
+    CameraInfo, CompressedImage, Detection2D, Detection2DArray, Header, Image, People, Person,
+    Point, PointStamped, RosMessage, StringMsg, Time,
 };
+use crate::view::{draw, jpeg, Overlay};
 use crate::{Result, Ros2Error};
 
 /// Where the loop meets ROS 2.
@@ -57,6 +60,9 @@ pub struct Ros2Config {
     pub prefix: String,
     /// The camera's topics.
     pub topics: Topics,
+    /// Whether to publish the annotated view (`PREFIX/view/compressed`, a JPEG a frame,
+    /// encoded beside the loop).
+    pub view: bool,
 }
 
 impl Default for Ros2Config {
@@ -66,6 +72,7 @@ impl Default for Ros2Config {
             node: "socialteach".into(),
             prefix: "/socialteach".into(),
             topics: Topics::default(),
+            view: false,
         }
     }
 }
@@ -130,6 +137,35 @@ fn publisher<M: RosMessage>(node: &mut Node, name: &str, qos: QosProfile) -> Res
         .map_err(|e| dds_err(&format!("cannot publish {name}"), e))
 }
 
+/// What the view's encoder gets: the header, the image and what to draw on it.
+type ViewJob = (Header, socialteach_types::Rgb8Image, Overlay);
+
+/// A thread that draws and encodes the view and publishes it; the loop hands it a frame only
+/// when it is free (a slow encoder gets fewer frames and never slows the loop).
+fn view_worker(p: Publisher<CompressedImage>) -> Result<SyncSender<ViewJob>> {
+    let (tx, rx) = sync_channel::<ViewJob>(1);
+    std::thread::Builder::new()
+        .name("ros2-view".into())
+        .spawn(move || {
+            while let Ok((header, rgb, overlay)) = rx.recv() {
+                match jpeg(&draw(&rgb, &overlay)) {
+                    Ok(data) => publish_or_log(
+                        &p,
+                        "view",
+                        CompressedImage {
+                            header,
+                            format: "jpeg".into(),
+                            data,
+                        },
+                    ),
+                    Err(e) => log::warn!("ros2: view not encoded: {e}"),
+                }
+            }
+        })
+        .map_err(|e| dds_err("cannot start the view thread", e))?;
+    Ok(tx)
+}
+
 /// The node and what the loop reads and writes through it.
 pub struct Ros2Node {
     // Kept alive: dropping the node ends its topics.
@@ -171,6 +207,16 @@ impl Ros2Node {
             gaze: publisher(n, &format!("{p}/gaze_target"), default_qos())?,
             said: publisher(n, &format!("{p}/said"), default_qos())?,
             state: publisher(n, &format!("{p}/state"), latched_qos())?,
+            people: publisher(n, &format!("{p}/people"), default_qos())?,
+            view: if config.view {
+                Some(view_worker(publisher(
+                    n,
+                    &format!("{p}/view/compressed"),
+                    sensor_qos(),
+                )?)?)
+            } else {
+                None
+            },
             reply: Arc::new(Mutex::new(publisher(
                 n,
                 &format!("{p}/reply"),
@@ -550,6 +596,8 @@ struct Outputs {
     gaze: Publisher<PointStamped>,
     said: Publisher<StringMsg>,
     state: Publisher<StringMsg>,
+    people: Publisher<People>,
+    view: Option<SyncSender<ViewJob>>,
     reply: Arc<Mutex<Publisher<StringMsg>>>,
     camera: Arc<Camera>,
     heard: Arc<Mutex<Subscription<StringMsg>>>,
@@ -587,6 +635,59 @@ where
 }
 
 impl Sink for Outputs {
+    fn seen(&self, v: &View<'_>) {
+        let header = self.header(Some(v.frame.id as i64));
+        let teacher = v.cues.and_then(|c| c.teacher);
+        let gaze = v.cues.map(|c| c.gaze);
+        let hand = v.cues.and_then(|c| c.hand);
+        let people = People {
+            header: header.clone(),
+            people: v
+                .skeletons
+                .iter()
+                .map(|s| {
+                    let face = s.face.as_deref().map_or(&[][..], |f| &f[..]);
+                    Person {
+                        body_x: s.body.iter().map(|k| k.x).collect(),
+                        body_y: s.body.iter().map(|k| k.y).collect(),
+                        body_confidence: s.body.iter().map(|k| k.c).collect(),
+                        face_x: face.iter().map(|k| k.x).collect(),
+                        face_y: face.iter().map(|k| k.y).collect(),
+                        face_confidence: face.iter().map(|k| k.c).collect(),
+                    }
+                })
+                .collect(),
+            teacher: teacher.map_or(-1, |t| t.skeleton as i32),
+            teacher_found: match teacher.map(|t| t.found) {
+                Some(socialteach_social::teacher::Found::Face) => "recognised".into(),
+                Some(socialteach_social::teacher::Found::Tracking) => "tracked".into(),
+                None => String::new(),
+            },
+            teacher_score: teacher.map_or(0.0, |t| t.score),
+            eye_contact_probability: gaze.and_then(|g| g.probability).unwrap_or(f64::NAN),
+            eye_contact: gaze.is_some_and(|g| g.eye_contact),
+            eye_contact_s: gaze.and_then(|g| g.episode_s).unwrap_or(0.0),
+            hand: match hand.map(|h| h.hand) {
+                Some(socialteach_types::skeleton::Hand::Left) => "left".into(),
+                Some(socialteach_types::skeleton::Hand::Right) => "right".into(),
+                None => String::new(),
+            },
+            hand_confidence: hand.map_or(0.0, |h| h.confidence),
+            state: v.state.to_string(),
+        };
+        publish_or_log(&self.people, "people", people);
+        if let Some(tx) = &self.view {
+            let overlay = Overlay {
+                skeletons: v.skeletons.to_vec(),
+                teacher: teacher.map(|t| t.skeleton),
+                collected: v.annotation.map(|a| a.bbox),
+                detections: v.detections.iter().map(|d| d.bbox).collect(),
+            };
+            // Busy: this frame is not drawn.
+            let _ = tx.try_send((header, v.frame.rgb.clone(), overlay));
+        }
+    }
+
     fn gaze(&self, g: &GazeTarget) {
         let Some(k) = self.intrinsics() else {
             return;

@@ -10,6 +10,8 @@ pub mod bag;
 #[cfg(feature = "dds")]
 pub mod dds;
 pub mod msgs;
+#[cfg(feature = "dds")]
+pub mod view;
 
 /// What went wrong with a ROS 2 message or recording.
 #[derive(Debug, thiserror::Error)]

@@ -331,6 +331,61 @@ impl Detection2D {
     }
 }
 
+/// `sensor_msgs/msg/CompressedImage`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// Time and frame.
+    pub header: Header,
+    /// `jpeg` or `png`.
+    pub format: String,
+    /// The compressed image.
+    pub data: Vec<u8>,
+}
+
+/// `socialteach_msgs/msg/Person` (ours: `crates/ros2/msg/socialteach_msgs`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Person {
+    /// BODY_25 columns, pixels.
+    pub body_x: Vec<f32>,
+    /// BODY_25 rows, pixels.
+    pub body_y: Vec<f32>,
+    /// BODY_25 confidences (0: not seen).
+    pub body_confidence: Vec<f32>,
+    /// Face-70 columns (empty without a face).
+    pub face_x: Vec<f32>,
+    /// Face-70 rows.
+    pub face_y: Vec<f32>,
+    /// Face-70 confidences.
+    pub face_confidence: Vec<f32>,
+}
+
+/// `socialteach_msgs/msg/People` (ours).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct People {
+    /// The colour image's stamp and frame.
+    pub header: Header,
+    /// The people.
+    pub people: Vec<Person>,
+    /// Index of the teacher in `people`, -1 when not found.
+    pub teacher: i32,
+    /// `recognised`, `tracked` or empty.
+    pub teacher_found: String,
+    /// The teacher's last face-recognition score.
+    pub teacher_score: f64,
+    /// The eye-contact probability (NaN without a usable face).
+    pub eye_contact_probability: f64,
+    /// Whether the robot sees eye contact.
+    pub eye_contact: bool,
+    /// How long the eye contact has lasted, seconds.
+    pub eye_contact_s: f64,
+    /// `left`, `right` or empty.
+    pub hand: String,
+    /// The confidence in the hand.
+    pub hand_confidence: f64,
+    /// The machine's state after the frame.
+    pub state: String,
+}
+
 const SEP: &str =
     "================================================================================";
 
@@ -356,6 +411,11 @@ const HYPOTHESIS_POSE: &str =
 const DETECTION2D: &str =
     "std_msgs/Header header\nObjectHypothesisWithPose[] results\nBoundingBox2D bbox\nstring id\n";
 const DETECTION2D_ARRAY: &str = "std_msgs/Header header\nDetection2D[] detections\n";
+
+const COMPRESSED: &str = "std_msgs/Header header\nstring format\nuint8[] data\n";
+/// The `.msg` files of our package, shipped in `crates/ros2/msg/socialteach_msgs`.
+const PERSON: &str = include_str!("../msg/socialteach_msgs/msg/Person.msg");
+const PEOPLE: &str = include_str!("../msg/socialteach_msgs/msg/People.msg");
 
 fn schema(main: &str, deps: &[(&str, &str)]) -> String {
     let mut s = main.to_string();
@@ -439,6 +499,33 @@ impl RosMessage for Detection2DArray {
                 ("vision_msgs/BoundingBox2D", BBOX2D),
                 ("vision_msgs/Pose2D", POSE2D),
                 ("vision_msgs/Point2D", POINT2D),
+            ],
+        )
+    }
+}
+
+impl RosMessage for CompressedImage {
+    const NAME: &'static str = "sensor_msgs/msg/CompressedImage";
+    fn schema() -> String {
+        schema(
+            COMPRESSED,
+            &[
+                ("std_msgs/Header", HEADER),
+                ("builtin_interfaces/Time", TIME),
+            ],
+        )
+    }
+}
+
+impl RosMessage for People {
+    const NAME: &'static str = "socialteach_msgs/msg/People";
+    fn schema() -> String {
+        schema(
+            PEOPLE,
+            &[
+                ("std_msgs/Header", HEADER),
+                ("builtin_interfaces/Time", TIME),
+                ("socialteach_msgs/Person", PERSON),
             ],
         )
     }

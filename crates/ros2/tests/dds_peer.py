@@ -25,7 +25,7 @@ from PIL import Image as PILImage
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float64, int32, sequence, uint8, uint32
+from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint8, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -157,6 +157,39 @@ class Detection2DArray(IdlStruct, typename="vision_msgs::msg::dds_::Detection2DA
     detections: sequence[Detection2D]
 
 
+@dataclass
+class CompressedImage(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
+    header: Header
+    format: str
+    data: sequence[uint8]
+
+
+# Ours (crates/ros2/msg/socialteach_msgs).
+@dataclass
+class Person(IdlStruct, typename="socialteach_msgs::msg::dds_::Person_"):
+    body_x: sequence[float32]
+    body_y: sequence[float32]
+    body_confidence: sequence[float32]
+    face_x: sequence[float32]
+    face_y: sequence[float32]
+    face_confidence: sequence[float32]
+
+
+@dataclass
+class People(IdlStruct, typename="socialteach_msgs::msg::dds_::People_"):
+    header: Header
+    people: sequence[Person]
+    teacher: int32
+    teacher_found: str
+    teacher_score: float64
+    eye_contact_probability: float64
+    eye_contact: bool
+    eye_contact_s: float64
+    hand: str
+    hand_confidence: float64
+    state: str
+
+
 COLOR = "rt/camera/camera/color/image_raw"
 DEPTH = "rt/camera/camera/aligned_depth_to_color/image_raw"
 INFO = "rt/camera/camera/color/camera_info"
@@ -192,6 +225,24 @@ def main():
     state_r = reader(pre + "/state", String, latched)
     det_r = reader(pre + "/detections", Detection2DArray)
     reply_r = reader(pre + "/reply", String)
+    people_r = reader(pre + "/people", People)
+    # SensorDataQoS, as image_transport subscribers of a camera take it.
+    view_r = DataReader(dp, Topic(dp, pre + "/view/compressed", CompressedImage),
+                        qos=Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5),
+                                xcdr1))
+    people = []
+    views = []
+
+    def take_people_and_views():
+        for m in people_r.take(N=100):
+            people.append({"sec": m.header.stamp.sec, "nanosec": m.header.stamp.nanosec,
+                           "people": len(m.people),
+                           "body_points": [len(p.body_x) for p in m.people],
+                           "face_points": [len(p.face_x) for p in m.people],
+                           "teacher": m.teacher, "state": m.state})
+        for m in view_r.take(N=10):
+            views.append({"sec": m.header.stamp.sec, "nanosec": m.header.stamp.nanosec,
+                          "format": m.format, "data": bytes(m.data)})
 
     def bounded(what, f, limit=a.wait):
         t = time.time()
@@ -270,6 +321,7 @@ def main():
 
         def state():
             take_detections()
+            take_people_and_views()
             got = [json.loads(s.data) for s in state_r.take(N=10)]
             states.extend(got)
             return any(abs(s["time"] - f["timestamp_s"]) < 1e-6 for s in got)
@@ -277,6 +329,7 @@ def main():
         bounded(f"state for frame {i}", state)
     time.sleep(1.0)
     take_detections()
+    take_people_and_views()
     command_w.write(String(data="status"))
     final_reply = bounded("reply to the last status", lambda: [x.data for x in reply_r.take(N=10)],
                           limit=10)
@@ -284,7 +337,14 @@ def main():
     late_r = reader(pre + "/state", String, latched)
     late = bounded("state for a late subscriber", lambda: [json.loads(x.data) for x in late_r.take(N=10)],
                    limit=10)
-    out = {"discovered_s": discovered_s, "first_reply": replies[0], "final_reply": final_reply[0],
+    view = None
+    if views:
+        v = views[-1]
+        jpg = Path(a.out).with_suffix(".jpg")
+        jpg.write_bytes(v["data"])
+        view = {"sec": v["sec"], "nanosec": v["nanosec"], "format": v["format"],
+                "file": str(jpg), "count": len(views)}
+    out = {"discovered_s": discovered_s, "people": people, "view": view, "first_reply": replies[0], "final_reply": final_reply[0],
            "states": states, "late_state": late, "detections": detections}
     Path(a.out).write_text(json.dumps(out))
     print(json.dumps({"frames": len(frames), "states": len(states),

@@ -8,7 +8,7 @@ use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use socialteach_social::SocialCues;
-use socialteach_types::Frame;
+use socialteach_types::{Frame, Skeleton};
 use socialteach_yarp::Stamp;
 
 use super::convert::{parse_detections, speech_of, SURE_SPEECH};
@@ -17,7 +17,7 @@ use super::frame::{build_frame, perceive, Built};
 use super::ports::Partners;
 use super::remote::LoopDetector;
 use super::rpc::{self, Rpc};
-use super::transport::{Inputs, Msg, Sink};
+use super::transport::{Inputs, Msg, Sink, View};
 use super::{LiveConfig, LiveSummary, PeoplePerceiver};
 use crate::machine::{Action, Speaker, Utterance};
 use crate::teach::{Annotation, StepOut, Stepper};
@@ -115,7 +115,7 @@ pub(super) fn run(
             &mut lp.learner,
         )?;
         lp.sum.frames += 1;
-        lp.send(outputs, &frame, &out)?;
+        lp.send(outputs, &frame, &skeletons, &out)?;
         if out.teachers_changed {
             lp.save_teachers(cues, &frame)?;
         }
@@ -314,7 +314,13 @@ impl Loop<'_> {
     /// Sends what a step produced (gaze, speech, the annotation), carries out forgetting,
     /// logs the step's events and, once a class is known and not while collecting, sends the
     /// frame's detections.
-    fn send(&mut self, outputs: &dyn Sink, frame: &Frame, out: &StepOut) -> Result<()> {
+    fn send(
+        &mut self,
+        outputs: &dyn Sink,
+        frame: &Frame,
+        skeletons: &[Skeleton],
+        out: &StepOut,
+    ) -> Result<()> {
         let (t, id) = (frame.timestamp_s, frame.id);
         for g in &out.gaze {
             outputs.gaze(g);
@@ -354,11 +360,13 @@ impl Loop<'_> {
             seq: id as i64,
             time: t,
         };
+        let mut detected = Vec::new();
         if !collecting {
             if let Some(dets) = self.learner.detect(frame)? {
                 outputs.detections(&dets, Some(stamp));
                 self.dets.write(id, t, &dets)?;
                 self.sum.detections_sent += 1;
+                detected = dets.into_iter().filter(|d| d.score > 0.0).collect();
             }
         }
         if let LoopDetector::Remote(r) = &mut self.learner {
@@ -387,12 +395,16 @@ impl Loop<'_> {
                 _ => None,
             })
             .collect();
-        outputs.state(
-            id,
-            t,
-            &format!("{:?}", self.stepper.machine().state()),
-            &said,
-        );
+        let state = format!("{:?}", self.stepper.machine().state());
+        outputs.state(id, t, &state, &said);
+        outputs.seen(&View {
+            frame,
+            skeletons,
+            cues: out.cues.as_ref(),
+            state: &state,
+            annotation: out.annotation.as_ref(),
+            detections: &detected,
+        });
         Ok(())
     }
 

@@ -10,7 +10,8 @@
 
 use std::time::Duration;
 
-use socialteach_types::{DepthImage, Detection, Intrinsics, Rgb8Image};
+use socialteach_social::FrameCues;
+use socialteach_types::{DepthImage, Detection, Frame, Intrinsics, Rgb8Image, Skeleton};
 use socialteach_yarp::{Received, Stamp, Value};
 
 use crate::teach::{Annotation, GazeTarget};
@@ -82,8 +83,28 @@ pub trait Source: Send + Sync {
     }
 }
 
+/// One stepped frame as the loop saw it, for views of what the robot perceives and decides.
+#[derive(Clone, Copy, Debug)]
+pub struct View<'a> {
+    /// The frame.
+    pub frame: &'a Frame,
+    /// The people in it.
+    pub skeletons: &'a [Skeleton],
+    /// The social cues: the teacher, their eye contact, the hand.
+    pub cues: Option<&'a FrameCues>,
+    /// The machine's state after the frame.
+    pub state: &'a str,
+    /// The box collected on this frame.
+    pub annotation: Option<&'a Annotation>,
+    /// The frame's detections (score > 0), when the detector ran on it.
+    pub detections: &'a [Detection],
+}
+
 /// Where the loop's decisions go.
 pub trait Sink {
+    /// A stepped frame, with what the loop made of it (after the frame's other outputs).
+    /// Default: nothing (YARP has no such port).
+    fn seen(&self, _view: &View<'_>) {}
     /// A gaze command (where to look: the object, or the teacher's face).
     fn gaze(&self, g: &GazeTarget);
     /// The machine's state after frame `id` (`skipped` for a frame not stepped) and what it
