@@ -142,6 +142,15 @@ pub struct RunArgs {
     ros2_view: bool,
     #[command(flatten)]
     topics: crate::ros2::TopicArgs,
+    /// Serve a live view of what the robot sees and decides to a browser at ADDR (IP:PORT;
+    /// default 127.0.0.1 and a free port, printed at start; only that address listens).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:0")]
+    view: Option<String>,
+    /// With --view: the page's buttons and field send commands (train, forget, save, status)
+    /// to the loop, as the rpc port does. Off unless given: anyone who reaches the address
+    /// could send them.
+    #[arg(long, requires = "view")]
+    view_commands: bool,
 }
 
 fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
@@ -226,6 +235,31 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
         .map(|p| p as &mut dyn live::PeoplePerceiver);
     #[cfg(not(feature = "perception"))]
     let perceiver_ref: Option<&mut dyn live::PeoplePerceiver> = None;
+    let view = match &a.view {
+        Some(addr) => {
+            let server = socialteach_view::ViewServer::start(
+                addr,
+                a.view_commands,
+                socialteach_social::EyeContactParams::default().window_s,
+            )
+            .map_err(|e| bad(e.to_string()))?;
+            eprintln!(
+                "socialteach: view at http://{}/{}",
+                server.addr(),
+                if a.view_commands {
+                    " (commands on)"
+                } else {
+                    ""
+                }
+            );
+            Some(server)
+        }
+        None => None,
+    };
+    let beside = view.as_ref().map(|v| live::Beside {
+        sink: v.sink(),
+        requests: v.requests(),
+    });
     let sum = if a.ros2 {
         run_ros2(
             &a.topics,
@@ -234,6 +268,7 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
             &config,
             stop,
             perceiver_ref,
+            beside,
         )?
     } else {
         let ns = a.yarp.name_server("run")?;
@@ -244,7 +279,7 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
         ns.host.map_or_else(|| "?".to_string(), |h| h.to_string()),
             ns.addr
         );
-        live::run_with(&ns, &mut cues, &config, &stop, perceiver_ref).map_err(bad)?
+        live::run_with_view(&ns, &mut cues, &config, &stop, perceiver_ref, beside).map_err(bad)?
     };
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
     outln!("{text}");
@@ -260,6 +295,7 @@ fn run_ros2(
     config: &LiveConfig,
     stop: Arc<AtomicBool>,
     perceiver: Option<&mut dyn live::PeoplePerceiver>,
+    beside: Option<live::Beside<'_>>,
 ) -> Result<live::LiveSummary, Failure> {
     use socialteach_ros2::dds::{Ros2Config, Ros2Node};
     let domain = match std::env::var("ROS_DOMAIN_ID") {
@@ -304,6 +340,7 @@ fn run_ros2(
         config,
         &stop,
         perceiver,
+        beside,
     )
     .map_err(bad)
 }
@@ -316,6 +353,7 @@ fn run_ros2(
     _: &LiveConfig,
     _: Arc<AtomicBool>,
     _: Option<&mut dyn live::PeoplePerceiver>,
+    _: Option<live::Beside<'_>>,
 ) -> Result<live::LiveSummary, Failure> {
     Err(Failure::other(
         "--ros2 needs the ROS 2 transport, which this build was made without (--no-default-features): build the default binary, `cargo build --release -p socialteach`".into(),

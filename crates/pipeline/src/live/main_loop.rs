@@ -39,6 +39,14 @@ struct Loop<'a> {
     pending: VecDeque<Utterance>,
     quit: bool,
     annotations: Vec<Annotation>,
+    /// What was heard since the last stepped frame (for the view).
+    heard_now: Vec<String>,
+    /// This frame's time per stage, milliseconds.
+    timings: Vec<(&'static str, f64)>,
+}
+
+fn ms_since(t0: Instant) -> f64 {
+    t0.elapsed().as_secs_f64() * 1e3
 }
 
 /// A frame read and paired: its time (s) and id, and the messages it is built from.
@@ -54,6 +62,8 @@ pub(super) struct Io<'a> {
     pub(super) inputs: &'a Inputs,
     pub(super) outputs: &'a dyn Sink,
     pub(super) requests: &'a Receiver<Rpc>,
+    /// Requests from elsewhere (a view's buttons), served as the rpc port's.
+    pub(super) more_requests: Option<&'a Receiver<Rpc>>,
 }
 
 /// Runs the loop until `stop`, `quit`, the frame limit or the idle limit; writes the trace,
@@ -70,6 +80,7 @@ pub(super) fn run(
         inputs,
         outputs,
         requests,
+        more_requests,
     } = io;
     cues.reset();
     let mut lp = Loop {
@@ -87,9 +98,14 @@ pub(super) fn run(
         pending: VecDeque::new(),
         quit: false,
         annotations: Vec::new(),
+        heard_now: Vec::new(),
+        timings: Vec::new(),
     };
     while !stop.load(Ordering::SeqCst) && !lp.quit {
         lp.serve(requests, cues);
+        if let Some(more) = more_requests {
+            lp.serve(more, cues);
+        }
         let Some(msg) = inputs.rgb.read(Duration::from_millis(100))? else {
             if lp.idle_for_too_long() {
                 break;
@@ -100,12 +116,17 @@ pub(super) fn run(
             continue;
         };
         let (t, id) = (incoming.t, incoming.id);
-        let Some((frame, skeletons, faces)) = lp.build(incoming, perceiver.as_deref_mut())? else {
+        let t0 = Instant::now();
+        let built = lp.build(incoming, perceiver.as_deref_mut())?;
+        lp.timings.clear();
+        lp.timings.push(("frame", ms_since(t0)));
+        let Some((frame, skeletons, faces)) = built else {
             outputs.state(id, t, "skipped", &[]);
             continue;
         };
         lp.hear(inputs, &frame)?;
         let said = lp.pending.pop_front();
+        let t0 = Instant::now();
         let out = lp.stepper.step(
             cues,
             &frame,
@@ -114,8 +135,15 @@ pub(super) fn run(
             said.as_ref(),
             &mut lp.learner,
         )?;
+        lp.timings.push(("step", ms_since(t0)));
         lp.sum.frames += 1;
-        lp.send(outputs, &frame, &skeletons, &out)?;
+        lp.send(
+            outputs,
+            &frame,
+            &skeletons,
+            &out,
+            cues.teacher_name.as_deref(),
+        )?;
         if out.teachers_changed {
             lp.save_teachers(cues, &frame)?;
         }
@@ -294,6 +322,7 @@ impl Loop<'_> {
                 _ => Default::default(),
             };
             self.sum.heard.push(text.clone());
+            self.heard_now.push(text.clone());
             match crate::machine::parse_command(&text) {
                 Some(command) => self.pending.push_back(Utterance {
                     command,
@@ -320,6 +349,7 @@ impl Loop<'_> {
         frame: &Frame,
         skeletons: &[Skeleton],
         out: &StepOut,
+        teacher_name: Option<&str>,
     ) -> Result<()> {
         let (t, id) = (frame.timestamp_s, frame.id);
         for g in &out.gaze {
@@ -362,7 +392,10 @@ impl Loop<'_> {
         };
         let mut detected = Vec::new();
         if !collecting {
-            if let Some(dets) = self.learner.detect(frame)? {
+            let t0 = Instant::now();
+            let dets = self.learner.detect(frame)?;
+            self.timings.push(("detect", ms_since(t0)));
+            if let Some(dets) = dets {
                 outputs.detections(&dets, Some(stamp));
                 self.dets.write(id, t, &dets)?;
                 self.sum.detections_sent += 1;
@@ -397,14 +430,22 @@ impl Loop<'_> {
             .collect();
         let state = format!("{:?}", self.stepper.machine().state());
         outputs.state(id, t, &state, &said);
+        let rejected = out.rejected.as_ref().map(|r| format!("{r:?}"));
+        let trained = self.learner.trained();
         outputs.seen(&View {
             frame,
             skeletons,
+            teacher_name,
             cues: out.cues.as_ref(),
             state: &state,
             annotation: out.annotation.as_ref(),
             detections: &detected,
+            rejected: rejected.as_deref(),
+            heard: &self.heard_now,
+            trained: &trained,
+            timings_ms: &self.timings,
         });
+        self.heard_now.clear();
         Ok(())
     }
 

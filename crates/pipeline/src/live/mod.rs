@@ -182,6 +182,34 @@ pub fn run_with(
     stop: &AtomicBool,
     perceiver: Option<&mut dyn PeoplePerceiver>,
 ) -> Result<LiveSummary> {
+    run_with_view(ns, cues, config, stop, perceiver, None)
+}
+
+/// A view beside the loop: everything the loop sends goes to `sink` too, and requests from
+/// `requests` are served as the rpc port's.
+#[derive(Clone, Copy)]
+pub struct Beside<'a> {
+    /// Where the loop's outputs go besides the transport.
+    pub sink: &'a dyn transport::Sink,
+    /// Requests from the view, when it takes commands.
+    pub requests: Option<&'a std::sync::mpsc::Receiver<transport::Rpc>>,
+}
+
+impl std::fmt::Debug for Beside<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Beside")
+    }
+}
+
+/// [`run_with`], with a view beside the loop.
+pub fn run_with_view(
+    ns: &NameServer,
+    cues: &mut SocialCues,
+    config: &LiveConfig,
+    stop: &AtomicBool,
+    perceiver: Option<&mut dyn PeoplePerceiver>,
+    beside: Option<Beside<'_>>,
+) -> Result<LiveSummary> {
     let inputs = ports::open_inputs(ns, config)?;
     let outputs = ports::YarpOutputs::open(ns, config)?;
     let (rpc_port, requests) = rpc::open(ns, config)?;
@@ -194,10 +222,19 @@ pub fn run_with(
             config.model.as_deref(),
         )?)),
     };
+    let tee;
+    let sink: &dyn transport::Sink = match beside {
+        Some(b) => {
+            tee = transport::Tee(&outputs, b.sink);
+            &tee
+        }
+        None => &outputs,
+    };
     let io = main_loop::Io {
         inputs: &inputs,
-        outputs: &outputs,
+        outputs: sink,
         requests: &requests,
+        more_requests: beside.and_then(|b| b.requests),
     };
     let result = main_loop::run(cues, config, stop, io, learner, perceiver);
     drop(rpc_port);
@@ -215,15 +252,25 @@ pub fn run_on(
     config: &LiveConfig,
     stop: &AtomicBool,
     perceiver: Option<&mut dyn PeoplePerceiver>,
+    beside: Option<Beside<'_>>,
 ) -> Result<LiveSummary> {
     let learner = remote::LoopDetector::Local(Box::new(crate::learner::LiveLearner::new(
         &config.detector,
         config.model.as_deref(),
     )?));
+    let tee;
+    let sink: &dyn transport::Sink = match beside {
+        Some(b) => {
+            tee = transport::Tee(outputs, b.sink);
+            &tee
+        }
+        None => outputs,
+    };
     let io = main_loop::Io {
         inputs,
-        outputs,
+        outputs: sink,
         requests,
+        more_requests: beside.and_then(|b| b.requests),
     };
     main_loop::run(cues, config, stop, io, learner, perceiver)
 }

@@ -92,12 +92,64 @@ pub struct View<'a> {
     pub skeletons: &'a [Skeleton],
     /// The social cues: the teacher, their eye contact, the hand.
     pub cues: Option<&'a FrameCues>,
+    /// The name of the teacher followed, once one is known.
+    pub teacher_name: Option<&'a str>,
     /// The machine's state after the frame.
     pub state: &'a str,
     /// The box collected on this frame.
     pub annotation: Option<&'a Annotation>,
     /// The frame's detections (score > 0), when the detector ran on it.
     pub detections: &'a [Detection],
+    /// Why a frame the robot tried to collect gave no box (the quality filter's verdict).
+    pub rejected: Option<&'a str>,
+    /// What was heard since the last frame.
+    pub heard: &'a [String],
+    /// Each object trained and how long its training took, seconds.
+    pub trained: &'a [(String, f64)],
+    /// Time spent on this frame per stage, milliseconds (`frame` building with perception,
+    /// `step` of the cues and the machine, `detect`).
+    pub timings_ms: &'a [(&'static str, f64)],
+}
+
+/// Both sinks: everything the loop sends goes to the first, then to the second (a view beside
+/// the transport).
+pub struct Tee<'a>(pub &'a dyn Sink, pub &'a dyn Sink);
+
+impl std::fmt::Debug for Tee<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Tee")
+    }
+}
+
+impl Sink for Tee<'_> {
+    fn seen(&self, v: &View<'_>) {
+        self.0.seen(v);
+        self.1.seen(v);
+    }
+    fn gaze(&self, g: &GazeTarget) {
+        self.0.gaze(g);
+        self.1.gaze(g);
+    }
+    fn state(&self, id: u64, t: f64, state: &str, said: &[&str]) {
+        self.0.state(id, t, state, said);
+        self.1.state(id, t, state, said);
+    }
+    fn say(&self, text: &str) {
+        self.0.say(text);
+        self.1.say(text);
+    }
+    fn annotation(&self, a: &Annotation) {
+        self.0.annotation(a);
+        self.1.annotation(a);
+    }
+    fn detections(&self, dets: &[Detection], stamp: Option<Stamp>) {
+        self.0.detections(dets, stamp);
+        self.1.detections(dets, stamp);
+    }
+    fn forward_detections(&self, values: &[Value], stamp: Option<Stamp>) {
+        self.0.forward_detections(values, stamp);
+        self.1.forward_detections(values, stamp);
+    }
 }
 
 /// Where the loop's decisions go.

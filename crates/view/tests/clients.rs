@@ -1,0 +1,182 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+//! The view's server against bad clients: malformed requests, a hundred event streams at
+//! once, a client that never reads; the loop's side never waits, and only the address given
+//! listens. Loopback only, bounded loops.
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::time::Duration;
+
+use socialteach_pipeline::live::transport::{Sink, View};
+use socialteach_types::{DepthImage, Frame, Intrinsics, Rgb8Image};
+use socialteach_view::{ViewServer, MAX_STREAMS};
+
+fn frame(id: u64) -> Frame {
+    let rgb = Rgb8Image::new(640, 480);
+    let depth = DepthImage::from_metres(640, 480, vec![1.0; 640 * 480]).unwrap();
+    Frame::new(id, id as f64 / 30.0, rgb, depth, Intrinsics::default()).unwrap()
+}
+
+fn step(sink: &dyn Sink, f: &Frame) {
+    sink.seen(&View {
+        frame: f,
+        skeletons: &[],
+        cues: None,
+        teacher_name: None,
+        state: "Idle",
+        annotation: None,
+        detections: &[],
+        rejected: None,
+        heard: &[],
+        trained: &[],
+        timings_ms: &[("frame", 1.0)],
+    });
+}
+
+/// The status line and body of one request sent raw.
+fn raw(addr: std::net::SocketAddr, request: &[u8]) -> (String, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    s.write_all(request).unwrap();
+    let mut out = Vec::new();
+    let _ = s.read_to_end(&mut out);
+    let text = String::from_utf8_lossy(&out).into_owned();
+    let status = text.lines().next().unwrap_or_default().to_string();
+    let body = text
+        .split("\r\n\r\n")
+        .nth(1)
+        .unwrap_or_default()
+        .to_string();
+    (status, body)
+}
+
+fn get(addr: std::net::SocketAddr, path: &str) -> (String, String) {
+    raw(
+        addr,
+        format!("GET {path} HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n").as_bytes(),
+    )
+}
+
+/// The first line of an event stream's reply (its status), leaving the stream open.
+fn open_stream(addr: std::net::SocketAddr) -> (TcpStream, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    s.write_all(b"GET /events HTTP/1.1\r\nHost: x\r\n\r\n")
+        .unwrap();
+    let mut buf = [0u8; 64];
+    let n = s.read(&mut buf).unwrap_or(0);
+    let status = String::from_utf8_lossy(&buf[..n])
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    (s, status)
+}
+
+#[test]
+fn bad_clients_do_not_stop_the_view_or_the_loop() {
+    let view = ViewServer::start("127.0.0.1:0", false, 1.5).unwrap();
+    let addr = view.addr();
+    assert_eq!(addr.ip().to_string(), "127.0.0.1");
+    // Only that address listens: the kernel's socket table has it bound to 127.0.0.1.
+    let tcp = std::fs::read_to_string("/proc/net/tcp").unwrap();
+    let port = format!(":{:04X}", addr.port());
+    let listening: Vec<&str> = tcp
+        .lines()
+        .filter(|l| {
+            l.split_whitespace()
+                .nth(1)
+                .is_some_and(|a| a.ends_with(&port))
+        })
+        .filter(|l| l.split_whitespace().nth(3) == Some("0A"))
+        .collect();
+    assert_eq!(listening.len(), 1, "{listening:?}");
+    assert!(
+        listening[0].contains(&format!("0100007F{port}")),
+        "{listening:?}"
+    );
+
+    let (st, body) = get(addr, "/");
+    assert!(st.contains("200"), "{st}");
+    assert!(body.contains("<canvas"), "the page");
+    // Malformed and unknown requests get an answer and change nothing.
+    let (st, _) = raw(addr, b"\x00\x01garbage\r\n\r\n");
+    assert!(st.is_empty() || st.contains(" 400"), "{st}");
+    assert!(get(addr, "/nothing").0.contains("404"));
+    assert!(get(addr, "/frame/abc.jpg").0.contains("404"));
+    assert!(get(addr, "/frame/99.jpg").0.contains("404"));
+    let (st, body) = raw(
+        addr,
+        b"POST /command HTTP/1.1\r\nHost: x\r\nContent-Length: 6\r\nConnection: close\r\n\r\nstatus",
+    );
+    assert!(st.contains("403"), "{st}");
+    assert!(body.contains("--view-commands"), "{body}");
+    assert!(raw(
+        addr,
+        b"PUT / HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n"
+    )
+    .0
+    .contains("405"));
+
+    // A client that never reads its stream, and a hundred more streams at once: 32 are
+    // served, the others refused.
+    let (_stuck, st) = open_stream(addr);
+    assert!(st.contains("200"), "{st}");
+    let mut streams = Vec::new();
+    let (mut served, mut refused) = (1, 0);
+    for _ in 0..100 {
+        let (s, st) = open_stream(addr);
+        if st.contains("200") {
+            served += 1;
+        } else if st.contains("503") {
+            refused += 1;
+        }
+        streams.push(s);
+    }
+    assert_eq!((served, refused), (MAX_STREAMS, 101 - MAX_STREAMS));
+
+    // The loop's side goes on: 300 frames handed over while the streams stand (nobody reads
+    // them), and the newest is what a new request sees.
+    let sink = view.sink();
+    for id in 0..300 {
+        step(sink, &frame(id));
+    }
+    let (_, body) = get(addr, "/state.json");
+    let snap: serde_json::Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(snap["frame"], 299);
+    assert_eq!(snap["state"], "Idle");
+    drop(streams);
+    // A stream whose browser went away is freed at the next event it cannot send.
+    for id in 300..305 {
+        step(sink, &frame(id));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let (mut s, st) = open_stream(addr);
+    assert!(st.contains("200"), "{st}");
+    let mut got = String::new();
+    let mut buf = [0u8; 4096];
+    for _ in 0..20 {
+        let n = s.read(&mut buf).unwrap_or(0);
+        got.push_str(&String::from_utf8_lossy(&buf[..n]));
+        if got.contains("\n\n") && got.contains("data: ") {
+            break;
+        }
+    }
+    assert!(got.contains("\"frame\":304"), "{got}");
+    // The last frames' images are there (the encoder keeps up or skips, never blocks).
+    let mut jpeg = false;
+    for _ in 0..50 {
+        if (295..305).any(|id| get(addr, &format!("/frame/{id}.jpg")).0.contains("200")) {
+            jpeg = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(jpeg, "no JPEG of the last frames");
+}
+
+#[test]
+fn a_bad_address_is_refused_with_the_reason() {
+    let e = ViewServer::start("localhost", false, 1.5).unwrap_err();
+    assert!(e.to_string().contains("IP:PORT"), "{e}");
+}
