@@ -195,6 +195,22 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
                 .contains("Now I know the 025_mug."),
             "{panel}"
         );
+        // And those of its event log: the frames collected, and what was said on which frame.
+        let events: Vec<serde_json::Value> = std::fs::read_to_string(d.join("run/events.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        let logged = events.iter().filter(|e| e["kind"] == "annotation").count();
+        assert_eq!(panel["collected"], format!("025_mug: {logged}"), "{panel}");
+        let said: Vec<String> = events
+            .iter()
+            .filter(|e| e["kind"] == "action" && e["detail"]["action"] == "say")
+            .map(|e| format!("frame {}: {}", e["frame"], e["detail"]["text"].as_str().unwrap()))
+            .collect();
+        let shown: Vec<&str> = panel["said"].as_str().unwrap().lines().collect();
+        assert!(!said.is_empty());
+        assert_eq!(shown, said[said.len().saturating_sub(shown.len())..], "{panel}");
 
         // The screenshot while collecting: the collected box where the session's truth has the
         // mug, drawn in green; the teacher's box drawn in yellow.

@@ -32,6 +32,9 @@ use socialteach_yarp::{Stamp, Value};
 
 /// At most this many event streams at once.
 pub const MAX_STREAMS: usize = 32;
+/// Images encoded per second at most (the panel is updated every frame): a view needs no
+/// more, and each costs the machine's cores some milliseconds.
+pub const MAX_IMAGES_PER_S: f64 = 10.0;
 /// JPEGs kept for the page to fetch.
 pub const KEEP_FRAMES: usize = 4;
 const PAGE: &str = include_str!("page.html");
@@ -65,8 +68,8 @@ struct Shared {
     said: VecDeque<serde_json::Value>,
     collected: BTreeMap<String, usize>,
     frame_times: VecDeque<Instant>,
-    last_t: f64,
-    last_frame: u64,
+    /// When the last image was offered to the encoder.
+    last_image: Option<Instant>,
 }
 
 /// A frame to encode: its id, its image and its snapshot, published once the JPEG is there.
@@ -85,6 +88,14 @@ pub struct Hub {
 impl std::fmt::Debug for Hub {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Hub").finish_non_exhaustive()
+    }
+}
+
+/// Whether `last` is never, or at least `gap` before `now`.
+fn due(last: Option<Instant>, now: Instant, gap: Duration) -> bool {
+    match last {
+        None => true,
+        Some(t) => now.duration_since(t) >= gap,
     }
 }
 
@@ -303,35 +314,50 @@ impl Sink for Hub {
             "commands": self.commands,
             "jpeg": true,
         });
-        s.last_t = f.timestamp_s;
-        s.last_frame = f.id;
+        let image_due = due(
+            s.last_image,
+            now,
+            Duration::from_secs_f64(1.0 / MAX_IMAGES_PER_S),
+        );
+        if image_due {
+            s.last_image = Some(now);
+        }
         drop(s);
         // The snapshot goes out with its image once encoded, so that the page draws each
-        // overlay on its own frame; while the encoder is busy with an earlier frame it goes
-        // out at once without one (the page updates its panel and keeps the last image).
-        if let Err(
-            TrySendError::Full((_, _, mut snap)) | TrySendError::Disconnected((_, _, mut snap)),
-        ) = self.encoder.try_send((f.id, f.rgb.clone(), snap))
-        {
-            snap["jpeg"] = serde_json::Value::Bool(false);
-            self.publish(&snap, f.id, false);
-        }
+        // overlay on its own frame; between images, or while the encoder is busy with an
+        // earlier frame, it goes out at once without one (the page updates its panel and keeps
+        // the last image).
+        let snap = if image_due {
+            match self.encoder.try_send((f.id, f.rgb.clone(), snap)) {
+                Ok(()) => return,
+                Err(
+                    TrySendError::Full((_, _, snap)) | TrySendError::Disconnected((_, _, snap)),
+                ) => snap,
+            }
+        } else {
+            snap
+        };
+        let mut snap = snap;
+        snap["jpeg"] = serde_json::Value::Bool(false);
+        self.publish(&snap, f.id, false);
     }
 
     fn gaze(&self, _: &GazeTarget) {}
 
-    fn state(&self, _: u64, _: f64, _: &str, _: &[&str]) {}
-
-    fn say(&self, text: &str) {
+    fn state(&self, id: u64, t: f64, _: &str, said: &[&str]) {
         if let Ok(mut s) = self.shared.lock() {
-            let (t, frame) = (s.last_t, s.last_frame);
-            push(
-                &mut s.said,
-                serde_json::json!({"t": t, "frame": frame, "text": text}),
-                KEEP_TEXT,
-            );
+            for text in said {
+                push(
+                    &mut s.said,
+                    serde_json::json!({"t": t, "frame": id, "text": text}),
+                    KEEP_TEXT,
+                );
+            }
         }
     }
+
+    /// What is said comes with the frame's state (and its frame number) instead.
+    fn say(&self, _: &str) {}
 
     fn annotation(&self, a: &Annotation) {
         if let Ok(mut s) = self.shared.lock() {

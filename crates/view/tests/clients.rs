@@ -163,16 +163,19 @@ fn bad_clients_do_not_stop_the_view_or_the_loop() {
         }
     }
     assert!(got.contains("\"frame\":304"), "{got}");
-    // The last frames' images are there (the encoder keeps up or skips, never blocks).
+    // Images are encoded at most MAX_IMAGES_PER_S a second, skipped while the encoder is busy,
+    // never waited for: a frame a while after the last image has its own.
+    std::thread::sleep(Duration::from_millis(200));
+    step(sink, &frame(305));
     let mut jpeg = false;
     for _ in 0..50 {
-        if (295..305).any(|id| get(addr, &format!("/frame/{id}.jpg")).0.contains("200")) {
+        if get(addr, "/frame/305.jpg").0.contains("200") {
             jpeg = true;
             break;
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    assert!(jpeg, "no JPEG of the last frames");
+    assert!(jpeg, "no JPEG of frame 305");
 }
 
 #[test]
