@@ -206,11 +206,21 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
         let said: Vec<String> = events
             .iter()
             .filter(|e| e["kind"] == "action" && e["detail"]["action"] == "say")
-            .map(|e| format!("frame {}: {}", e["frame"], e["detail"]["text"].as_str().unwrap()))
+            .map(|e| {
+                format!(
+                    "frame {}: {}",
+                    e["frame"],
+                    e["detail"]["text"].as_str().unwrap()
+                )
+            })
             .collect();
         let shown: Vec<&str> = panel["said"].as_str().unwrap().lines().collect();
         assert!(!said.is_empty());
-        assert_eq!(shown, said[said.len().saturating_sub(shown.len())..], "{panel}");
+        assert_eq!(
+            shown,
+            said[said.len().saturating_sub(shown.len())..],
+            "{panel}"
+        );
 
         // The screenshot while collecting: the collected box where the session's truth has the
         // mug, drawn in green; the teacher's box drawn in yellow.
