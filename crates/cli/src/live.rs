@@ -333,9 +333,11 @@ fn run_ros2(
     );
     let inputs = node.inputs();
     live::run_on(
-        &inputs,
-        node.sink(),
-        &requests,
+        live::Transport {
+            inputs: &inputs,
+            outputs: node.sink(),
+            requests: &requests,
+        },
         cues,
         config,
         &stop,

@@ -101,7 +101,7 @@ enum Command {
     /// The teacher-learner loop live over YARP: camera, depth, yarpOpenPose skeletons, face
     /// embeddings and speech in; detections, annotations, gaze targets (iKinGazeCtrl) and
     /// speech (iSpeak) out; an rpc port with train / forget / save / load / status / help.
-    Run(live::RunArgs),
+    Run(Box<live::RunArgs>),
     /// Play a session over YARP as a camera, yarpOpenPose and face embedder, at the recorded
     /// rate, with a scripted teacher who answers the robot's greeting.
     Replay(live::ReplayArgs),
@@ -204,7 +204,7 @@ fn main() -> ExitCode {
         Command::Detect(a) => detect::detect(a),
         Command::Forget(a) => detect::forget(a),
         Command::Social(a) => social::run(a),
-        Command::Run(a) => live::run(a),
+        Command::Run(a) => live::run(*a),
         Command::Record(a) => record::run(a),
         Command::Export(a) => export::run(a),
         Command::Import(a) => ros2::import(a),

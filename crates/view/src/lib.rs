@@ -72,6 +72,9 @@ struct Shared {
     last_image: Option<Instant>,
 }
 
+/// The numbers of the newest state and image snapshots an event stream has sent.
+type Seen = (u64, u64);
+
 /// A frame to encode: its id, its image and its snapshot, published once the JPEG is there.
 type Encode = (u64, Rgb8Image, serde_json::Value);
 
@@ -188,11 +191,7 @@ impl Hub {
 
     /// Waits (at most `timeout`) for snapshots newer than `seen` (the numbers of the newest
     /// state and image sent); gives the new numbers and what to send, in order.
-    fn wait_newer(
-        &self,
-        seen: (u64, u64),
-        timeout: Duration,
-    ) -> Option<((u64, u64), Vec<Arc<String>>)> {
+    fn wait_newer(&self, seen: (u64, u64), timeout: Duration) -> Option<(Seen, Vec<Arc<String>>)> {
         let s = self.shared.lock().ok()?;
         let (s, _) = self
             .changed

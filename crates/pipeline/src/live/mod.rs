@@ -241,19 +241,38 @@ pub fn run_with_view(
     result
 }
 
-/// The loop on another transport: its inputs, where its decisions go and its requests (the
-/// in-process detector; [`LiveConfig::sources`], `sinks` and `detector_module` are YARP's and
-/// not used here).
+/// Another transport's side of the loop.
+#[derive(Clone, Copy)]
+pub struct Transport<'a> {
+    /// Its inputs.
+    pub inputs: &'a transport::Inputs,
+    /// Where the loop's decisions go.
+    pub outputs: &'a dyn transport::Sink,
+    /// Its requests (train, forget, save, ...).
+    pub requests: &'a std::sync::mpsc::Receiver<transport::Rpc>,
+}
+
+impl std::fmt::Debug for Transport<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Transport")
+    }
+}
+
+/// The loop on another transport (the in-process detector; [`LiveConfig::sources`], `sinks`
+/// and `detector_module` are YARP's and not used here).
 pub fn run_on(
-    inputs: &transport::Inputs,
-    outputs: &dyn transport::Sink,
-    requests: &std::sync::mpsc::Receiver<transport::Rpc>,
+    transport: Transport<'_>,
     cues: &mut SocialCues,
     config: &LiveConfig,
     stop: &AtomicBool,
     perceiver: Option<&mut dyn PeoplePerceiver>,
     beside: Option<Beside<'_>>,
 ) -> Result<LiveSummary> {
+    let Transport {
+        inputs,
+        outputs,
+        requests,
+    } = transport;
     let learner = remote::LoopDetector::Local(Box::new(crate::learner::LiveLearner::new(
         &config.detector,
         config.model.as_deref(),
