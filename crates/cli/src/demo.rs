@@ -189,14 +189,18 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     }
     let cells = socialteach_experiment::report::gap_cells(&r);
     outln!(
-        "gap check: ours ahead in {} of the {} cells where the paper shows it ahead by more than 5 points",
-        cells.iter().filter(|c| c.ours_ahead()).count(),
-        cells.len()
+        "gap check: {}",
+        socialteach_experiment::report::gap_summary(&cells)
     );
     for c in cells.iter().filter(|c| !c.ours_ahead()) {
+        let what = match c.verdict() {
+            socialteach_experiment::report::Verdict::Tie => "tie",
+            socialteach_experiment::report::Verdict::Behind => "behind",
+            _ => "no result",
+        };
         match c.run {
-            Some((d, o)) => outln!("  not in {}: baseline {d:.1}, ours {o:.1}", c.cell),
-            None => outln!("  not in {}: no result", c.cell),
+            Some((d, o)) => outln!("  {what} in {}: baseline {d:.1}, ours {o:.1}", c.cell),
+            None => outln!("  {what} in {}", c.cell),
         }
     }
     outln!(

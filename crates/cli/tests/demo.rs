@@ -56,7 +56,13 @@ fn quick_demo_writes_the_report() {
         md.contains("of the 15 cells where the paper shows it ahead"),
         "{md}"
     );
-    assert!(stdout.contains("gap check: ours ahead in"), "{stdout}");
+    assert!(
+        stdout.contains("gap check: Ours is ahead of the baseline by at least 5 points in"),
+        "{stdout}"
+    );
+    // The sizes it ran with.
+    assert_eq!(r["config"]["train_frames"], 70, "{}", r["config"]);
+    assert_eq!(r["config"]["test_frames"], 16, "{}", r["config"]);
     let html = std::fs::read_to_string(format!("{out}/report.html")).unwrap();
     assert!(html.contains("<table>") && html.contains("strips/with-distractors-ours.png"));
     let strip = image::open(format!("{out}/strips/with-distractors-ours.png")).unwrap();

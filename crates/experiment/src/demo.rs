@@ -124,11 +124,28 @@ pub trait Progress: Sync {
 /// Test set -> training scenario -> method -> object size -> mAP@0.5 (%).
 pub type DetectionMap = BTreeMap<String, BTreeMap<String, BTreeMap<String, BTreeMap<String, f64>>>>;
 
+/// What a demo ran: its configuration and the sizes that follow from it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// The configuration as given.
+    #[serde(flatten)]
+    pub demo: DemoConfig,
+    /// Frames per training sequence.
+    #[serde(default)]
+    pub train_frames: usize,
+    /// Frames per object in each test set (`test`, `test-shifted`).
+    #[serde(default)]
+    pub test_frames: usize,
+    /// Frames the robot collects per training sequence (before the quality filter).
+    #[serde(default)]
+    pub target_frames: usize,
+}
+
 /// Everything the demo measured.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct DemoResults {
     /// What was run.
-    pub config: DemoConfig,
+    pub config: RunConfig,
     /// Table I: scenario -> method -> annotation mAP@0.5 (%).
     pub annotation_map: BTreeMap<String, BTreeMap<String, f64>>,
     /// Tables II-IV: test set -> scenario -> method -> size -> mAP@0.5 (%).
@@ -749,7 +766,12 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     }
     timings.insert("detect + evaluate".into(), clock.elapsed().as_secs_f64());
     let res = DemoResults {
-        config: config.clone(),
+        config: RunConfig {
+            demo: config.clone(),
+            train_frames: config.train_frames(),
+            test_frames: config.test_frames(),
+            target_frames: config.target_frames(),
+        },
         annotation_map,
         detection_map,
         sequences,

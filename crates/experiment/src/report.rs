@@ -67,6 +67,23 @@ fn paper_detection(test: &str, scenario: &str, m: Method) -> Option<[f64; 3]> {
         .map(|p| p.3)
 }
 
+/// How far apart two mAPs must be, in points, for one method to count as ahead of the other;
+/// nearer is a tie. The paper's gaps that are checked are all over this.
+pub const GAP_MARGIN: f64 = 5.0;
+
+/// What a run shows in a cell where the paper has ours ahead.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// Ours ahead by at least [`GAP_MARGIN`] points.
+    Ahead,
+    /// Within [`GAP_MARGIN`] points of each other.
+    Tie,
+    /// The baseline ahead by at least [`GAP_MARGIN`] points.
+    Behind,
+    /// The run has no such cell.
+    Missing,
+}
+
 /// A cell where the paper shows ours ahead of the baseline by more than 5 points, and this
 /// run's two values.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -80,9 +97,19 @@ pub struct GapCell {
 }
 
 impl GapCell {
-    /// Whether this run has ours ahead too.
+    /// What this run shows: ours ahead, a tie, ours behind (by [`GAP_MARGIN`] points).
+    pub fn verdict(&self) -> Verdict {
+        match self.run {
+            None => Verdict::Missing,
+            Some((d, o)) if o - d >= GAP_MARGIN => Verdict::Ahead,
+            Some((d, o)) if d - o >= GAP_MARGIN => Verdict::Behind,
+            Some(_) => Verdict::Tie,
+        }
+    }
+
+    /// Whether this run has ours ahead too, by at least [`GAP_MARGIN`] points.
     pub fn ours_ahead(&self) -> bool {
-        self.run.is_some_and(|(d, o)| o > d)
+        self.verdict() == Verdict::Ahead
     }
 }
 
@@ -138,13 +165,37 @@ pub fn gap_cells(r: &DemoResults) -> Vec<GapCell> {
     out
 }
 
-/// The gap check in words: the summary sentence, and one line per cell that misses.
+/// The sizes a run had, for its report's first sentence (empty for results written before
+/// they were recorded).
+fn sizes(r: &DemoResults) -> String {
+    let c = &r.config;
+    if c.train_frames == 0 {
+        return String::new();
+    }
+    format!(
+        ": {}-frame training sequences collecting {} frames each, {} test frames per object",
+        c.train_frames, c.target_frames, c.test_frames
+    )
+}
+
+/// The gap check in one sentence.
+pub fn gap_summary(cells: &[GapCell]) -> String {
+    let n = |v: Verdict| cells.iter().filter(|c| c.verdict() == v).count();
+    format!(
+        "Ours is ahead of the baseline by at least {GAP_MARGIN:.0} points in {} of the {} cells where the paper shows it ahead by more than 5 points; {} ties (within {GAP_MARGIN:.0} points), {} behind{}.",
+        n(Verdict::Ahead),
+        cells.len(),
+        n(Verdict::Tie),
+        n(Verdict::Behind),
+        match n(Verdict::Missing) {
+            0 => String::new(),
+            k => format!(", {k} without a result"),
+        }
+    )
+}
+
+/// The gap check in words: the summary sentence, and one line per cell that is not ahead.
 fn gap_text(cells: &[GapCell]) -> (String, Vec<String>) {
-    let ahead = cells.iter().filter(|c| c.ours_ahead()).count();
-    let summary = format!(
-        "Ours is ahead of the baseline in {ahead} of the {} cells where the paper shows it ahead by more than 5 points.",
-        cells.len()
-    );
     let behind = cells
         .iter()
         .filter(|c| !c.ours_ahead())
@@ -152,13 +203,18 @@ fn gap_text(cells: &[GapCell]) -> (String, Vec<String>) {
             let run = c.run.map_or("no result".to_string(), |(d, o)| {
                 format!("baseline {d:.1}, ours {o:.1}")
             });
+            let what = match c.verdict() {
+                Verdict::Tie => "tie: ",
+                Verdict::Behind => "behind: ",
+                _ => "",
+            };
             format!(
-                "{}: {run} (paper {:.1} and {:.1})",
+                "{}: {what}{run} (paper {:.1} and {:.1})",
                 c.cell, c.paper.0, c.paper.1
             )
         })
         .collect();
-    (summary, behind)
+    (gap_summary(cells), behind)
 }
 
 /// The gap check as a markdown paragraph and list.
@@ -168,7 +224,7 @@ fn gap_markdown(cells: &[GapCell]) -> String {
     if behind.is_empty() {
         md.push_str("\n\n");
     } else {
-        md.push_str(" Not in:\n\n");
+        md.push_str(" Not ahead:\n\n");
         for b in behind {
             let _ = writeln!(md, "- {b}");
         }
@@ -408,9 +464,10 @@ pub fn write(
     let mut md = String::from("# socialteach demo report\n\n");
     let _ = writeln!(
         md,
-        "The paper's experiment on the built-in simulator ({} mode, seed {}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features.\n",
-        if r.config.quick { "quick" } else { "full" },
-        r.config.seed
+        "The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features.\n",
+        if r.config.demo.quick { "quick" } else { "full" },
+        r.config.demo.seed,
+        sizes(r)
     );
     for t in &tables {
         md.push_str(&t.markdown());
@@ -454,9 +511,10 @@ pub fn write(
     let mut html = String::from("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>socialteach demo report</title><style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #999;padding:4px 8px;text-align:right}th{background:#eee}img{max-width:100%}pre{background:#f6f6f6;padding:8px;overflow:auto}</style></head><body>\n<h1>socialteach demo report</h1>\n");
     let _ = writeln!(
         html,
-        "<p>The paper's experiment on the built-in simulator ({} mode, seed {}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features.</p>",
-        if r.config.quick { "quick" } else { "full" },
-        r.config.seed
+        "<p>The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features.</p>",
+        if r.config.demo.quick { "quick" } else { "full" },
+        r.config.demo.seed,
+        sizes(r)
     );
     for t in &tables {
         html.push_str(&t.html());
@@ -761,6 +819,7 @@ mod tests {
         assert_eq!(cells.len(), 15, "{cells:?}");
         assert!(cells.iter().all(GapCell::ours_ahead));
         assert!(!cells.iter().any(|c| c.cell == "test, from-afar, small"));
+        // Ahead by less than the margin is a tie, not agreement.
         let cells = gap_cells(&results(39.0));
         let behind: Vec<&str> = cells
             .iter()
@@ -770,8 +829,22 @@ mod tests {
         assert_eq!(behind, ["test, constrained, big"]);
         let md = gap_markdown(&cells);
         assert!(md.contains("in 14 of the 15 cells"), "{md}");
+        assert!(md.contains("1 ties (within 5 points), 0 behind."), "{md}");
         assert!(
-            md.contains("- test, constrained, big: baseline 40.0, ours 39.0 (paper 58.5 and 80.7)"),
+            md.contains(
+                "- test, constrained, big: tie: baseline 40.0, ours 39.0 (paper 58.5 and 80.7)"
+            ),
+            "{md}"
+        );
+        let cells = gap_cells(&results(44.9));
+        assert_eq!(cells.iter().filter(|c| c.ours_ahead()).count(), 14);
+        let cells = gap_cells(&results(45.0));
+        assert_eq!(cells.iter().filter(|c| c.ours_ahead()).count(), 15);
+        let cells = gap_cells(&results(35.0));
+        let md = gap_markdown(&cells);
+        assert!(md.contains("0 ties (within 5 points), 1 behind."), "{md}");
+        assert!(
+            md.contains("- test, constrained, big: behind: baseline 40.0, ours 35.0"),
             "{md}"
         );
     }
