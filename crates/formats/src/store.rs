@@ -193,6 +193,17 @@ impl Store {
                 }
             }
         }
+        // A temporary sibling of a file of the folder's own (the manifest, rewritten by atomic
+        // rename) left by a process killed before its rename.
+        let entries = std::fs::read_dir(dir).map_err(|e| FormatError::io(dir, &e))?;
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let temp = name.starts_with('.') && name.contains(".tmp-");
+            if temp && e.file_type().is_ok_and(|t| t.is_file()) {
+                std::fs::remove_file(e.path()).map_err(|er| FormatError::io(e.path(), &er))?;
+                rec.orphans_removed.push(name);
+            }
+        }
         rec.orphans_removed.sort();
         rec.committed = records.len();
         let manifest = Manifest {
@@ -351,6 +362,8 @@ mod tests {
         // A crash mid-frame 5: its files written, half a journal line.
         std::fs::write(d.path().join("rgb/000005.png"), b"partial").unwrap();
         std::fs::write(d.path().join("depth/000005.png.tmp"), b"partial").unwrap();
+        // The manifest's temporary sibling, as a process killed mid-rewrite leaves it.
+        std::fs::write(d.path().join(".manifest.json.tmp-4242"), b"{").unwrap();
         let mut j = OpenOptions::new()
             .append(true)
             .open(d.path().join(JOURNAL))
@@ -365,7 +378,11 @@ mod tests {
         assert!(r.torn_bytes > 0);
         assert_eq!(
             r.orphans_removed,
-            vec!["depth/000005.png.tmp", "rgb/000005.png"]
+            vec![
+                ".manifest.json.tmp-4242",
+                "depth/000005.png.tmp",
+                "rgb/000005.png"
+            ]
         );
         assert_eq!(s.records()[4].events, vec![serde_json::json!({"k": 4})]);
         // Resuming continues the session.
