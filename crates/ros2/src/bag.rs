@@ -465,14 +465,7 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
             ),
         });
     }
-    let intrinsics = Intrinsics {
-        width: info.width,
-        height: info.height,
-        fx: info.k[0],
-        fy: info.k[4],
-        cx: info.k[2],
-        cy: info.k[5],
-    };
+    let intrinsics = info.intrinsics();
     intrinsics.check().map_err(|e| Ros2Error::Bag {
         path: bag_name.clone(),
         problem: format!("camera info on {}: {e}", topics.camera_info),

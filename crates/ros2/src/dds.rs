@@ -378,14 +378,7 @@ impl Camera {
         let mut st = self.state.lock().map_err(|_| lock_err())?;
         if let Ok(info) = self.info.lock() {
             while let Ok(Some((ci, _))) = info.take() {
-                let k = Intrinsics {
-                    width: ci.width,
-                    height: ci.height,
-                    fx: ci.k[0],
-                    fy: ci.k[4],
-                    cx: ci.k[2],
-                    cy: ci.k[5],
-                };
+                let k = ci.intrinsics();
                 if k.check().is_ok() {
                     st.intrinsics = Some(k);
                 }

@@ -117,6 +117,20 @@ pub struct CameraInfo {
     pub roi: RegionOfInterest,
 }
 
+impl CameraInfo {
+    /// The pinhole intrinsics of its image size and matrix `k` (not checked).
+    pub fn intrinsics(&self) -> socialteach_types::Intrinsics {
+        socialteach_types::Intrinsics {
+            width: self.width,
+            height: self.height,
+            fx: self.k[0],
+            fy: self.k[4],
+            cx: self.k[2],
+            cy: self.k[5],
+        }
+    }
+}
+
 /// `std_msgs/msg/String`.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StringMsg {
