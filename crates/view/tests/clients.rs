@@ -141,8 +141,17 @@ fn bad_clients_do_not_stop_the_view_or_the_loop() {
     for id in 0..300 {
         step(sink, &frame(id));
     }
-    let (_, body) = get(addr, "/state.json");
-    let snap: serde_json::Value = serde_json::from_str(&body).unwrap();
+    // A frame given to the encoder is published once its JPEG is made, so the newest state
+    // may lag the loop by that one encoding.
+    let mut snap = serde_json::Value::Null;
+    for _ in 0..100 {
+        let (_, body) = get(addr, "/state.json");
+        snap = serde_json::from_str(&body).unwrap();
+        if snap["frame"] == 299 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
     assert_eq!(snap["frame"], 299);
     assert_eq!(snap["state"], "Idle");
     drop(streams);
@@ -153,12 +162,15 @@ fn bad_clients_do_not_stop_the_view_or_the_loop() {
     std::thread::sleep(Duration::from_millis(300));
     let (mut s, st) = open_stream(addr);
     assert!(st.contains("200"), "{st}");
+    // A new stream gets the newest image's snapshot (an older frame when frame 304 had no
+    // image of its own) and then the newest state, as two events that may come in one read
+    // or two.
     let mut got = String::new();
     let mut buf = [0u8; 4096];
     for _ in 0..20 {
         let n = s.read(&mut buf).unwrap_or(0);
         got.push_str(&String::from_utf8_lossy(&buf[..n]));
-        if got.contains("\n\n") && got.contains("data: ") {
+        if n == 0 || got.contains("\"frame\":304") {
             break;
         }
     }
