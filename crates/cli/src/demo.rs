@@ -5,7 +5,7 @@ use std::sync::Mutex;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use socialteach_experiment::demo::{self, DemoConfig, Progress, METHODS, TRAIN_SCENARIOS};
+use socialteach_experiment::demo::{self, DemoConfig, Progress, TRAIN_SCENARIOS};
 use socialteach_pipeline::machine::Transition;
 
 use crate::Failure;
@@ -36,6 +36,11 @@ pub struct DemoArgs {
     /// Break eye contact for 1 s after this many seconds of it while engaged (3-4 s is usual).
     #[arg(long)]
     gaze_aversion: Option<f64>,
+    /// Write every frame the robots saw, and the test sets, as sessions under OUT/sessions
+    /// (PNG colour, depth and mask: about 0.8 MB a frame, 15 GB at the paper's scale).
+    /// Without it the truth of every frame is kept, the frames are not.
+    #[arg(long)]
+    keep_frames: bool,
 }
 
 struct Bars(Mutex<Option<ProgressBar>>);
@@ -99,6 +104,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         hand_selection_model: a.hand_selection,
         reaction_delay_s: a.reaction_delay,
         gaze_aversion_s: a.gaze_aversion,
+        keep_frames: a.keep_frames,
     };
     if !(config.reaction_delay_s.is_finite() && config.reaction_delay_s >= 0.0)
         || config
@@ -112,8 +118,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     let timer = std::time::Instant::now();
     let bars = Bars(Mutex::new(None));
     let r = demo::run(&config, &bars).map_err(|e| Failure::other(e.to_string()))?;
-    // Example strips and traces: the first object of each scenario.
-    let mut strips = Vec::new();
+    // Example traces: the first object of each scenario, ours.
     let mut traces = Vec::new();
     let first = r
         .sequences
@@ -121,65 +126,23 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         .map(|s| s.object.clone())
         .unwrap_or_default();
     for s in TRAIN_SCENARIOS {
-        for m in METHODS {
-            let dir = a
-                .out
-                .join("sequences")
-                .join(s.name())
-                .join(&first)
-                .join(m.name());
-            let ann = a
-                .out
-                .join("datasets")
-                .join(s.name())
-                .join(format!("{}.json", m.name()));
-            let text = std::fs::read_to_string(&ann).map_err(|e| Failure::other(e.to_string()))?;
-            let coco: serde_json::Value =
-                serde_json::from_str(&text).map_err(|e| Failure::other(e.to_string()))?;
-            // What this robot saw (its camera followed its gaze).
-            let session_dir = a
-                .out
-                .join("sessions")
-                .join(s.name())
-                .join(&first)
-                .join(m.name());
-            let session = socialteach_formats::session::Session::open(&session_dir)
-                .map_err(|e| Failure::other(e.to_string()))?;
-            // Annotations of this object's sequence (image ids k * 100000 + frame id).
-            let mut boxes = Vec::new();
-            for an in coco["annotations"].as_array().into_iter().flatten() {
-                let id = an["image_id"].as_u64().unwrap_or(0);
-                let name = coco["images"]
-                    .as_array()
-                    .and_then(|ims| ims.iter().find(|im| im["id"].as_u64() == Some(id)))
-                    .and_then(|im| im["file_name"].as_str())
-                    .unwrap_or("");
-                if !name.contains(&format!("/{}/{first}/", s.name())) {
-                    continue;
-                }
-                let fid = id % 100_000;
-                let Some(idx) = session.manifest.frames.iter().position(|f| f.id == fid) else {
-                    continue;
-                };
-                let b = &an["bbox"];
-                let v = |i: usize| b[i].as_f64().unwrap_or(0.0);
-                if let Ok(bb) = socialteach_types::BBox::from_xywh(v(0), v(1), v(2), v(3)) {
-                    boxes.push((idx, bb));
-                }
-            }
-            let rel = format!("strips/{}-{}.png", s.name(), m.name());
-            socialteach_experiment::report::strip(&a.out.join(&rel), &session_dir, &boxes, 5)
-                .map_err(|e| Failure::other(e.to_string()))?;
-            strips.push((s.name().to_string(), m.name().to_string(), rel));
-            if m == socialteach_pipeline::teach::Method::Ours {
-                let t = std::fs::read_to_string(dir.join("trace.json"))
-                    .map_err(|e| Failure::other(e.to_string()))?;
-                let tr: Vec<Transition> =
-                    serde_json::from_str(&t).map_err(|e| Failure::other(e.to_string()))?;
-                traces.push((format!("{} / {first}", s.name()), trace_text(&tr)));
-            }
-        }
+        let dir = a
+            .out
+            .join("sequences")
+            .join(s.name())
+            .join(&first)
+            .join(socialteach_pipeline::teach::Method::Ours.name());
+        let t = std::fs::read_to_string(dir.join("trace.json"))
+            .map_err(|e| Failure::other(e.to_string()))?;
+        let tr: Vec<Transition> =
+            serde_json::from_str(&t).map_err(|e| Failure::other(e.to_string()))?;
+        traces.push((format!("{} / {first}", s.name()), trace_text(&tr)));
     }
+    let strips: Vec<(String, String, String)> = r
+        .strips
+        .iter()
+        .map(|s| (s.scenario.clone(), s.method.clone(), s.path.clone()))
+        .collect();
     let plots = socialteach_experiment::report::plots(&a.out, &r)
         .map_err(|e| Failure::other(e.to_string()))?;
     socialteach_experiment::report::write(&a.out, &r, &strips, &plots, &traces)
@@ -204,10 +167,34 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         }
     }
     outln!(
-        "report: {} and {} ({:.0} s)",
+        "report: {} and {} ({:.0} s; {} on disk)",
         a.out.join("report.md").display(),
         a.out.join("report.html").display(),
-        timer.elapsed().as_secs_f64()
+        timer.elapsed().as_secs_f64(),
+        human_bytes(dir_bytes(&a.out))
     );
     Ok(())
+}
+
+/// Bytes of the files under `dir`.
+fn dir_bytes(dir: &std::path::Path) -> u64 {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .map(|e| match e.file_type() {
+            Ok(t) if t.is_dir() => dir_bytes(&e.path()),
+            Ok(t) if t.is_file() => e.metadata().map_or(0, |m| m.len()),
+            _ => 0,
+        })
+        .sum()
+}
+
+fn human_bytes(b: u64) -> String {
+    if b >= 1 << 30 {
+        format!("{:.1} GB", b as f64 / f64::from(1u32 << 30))
+    } else {
+        format!("{:.0} MB", b as f64 / f64::from(1u32 << 20))
+    }
 }

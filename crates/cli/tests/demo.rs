@@ -91,6 +91,34 @@ fn quick_demo_writes_the_report() {
     .unwrap();
     assert!(ev.lines().any(|l| l.contains("\"kind\":\"annotation\"")));
     assert!(ev.lines().any(|l| l.contains("angles:i")));
+    // Frames are not written without --keep-frames; the truth of every frame is.
+    assert!(!std::path::Path::new(&format!("{out}/sessions")).exists());
+    let truth = std::fs::read_to_string(format!(
+        "{out}/sequences/with-distractors/025_mug/distance-based/truth.jsonl"
+    ))
+    .unwrap();
+    assert_eq!(truth.lines().count(), 70);
+    let first: serde_json::Value = serde_json::from_str(truth.lines().next().unwrap()).unwrap();
+    assert_eq!(first["truth"]["scenario"], "with-distractors", "{first}");
+    let gt: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(format!("{out}/sequences/test/025_mug/ground_truth.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(gt["images"].as_array().unwrap().len(), 16);
+    // Where the time went, by part, in results.json and the report.
+    let p = &r["profile_s"];
+    for part in [
+        "render frames",
+        "proposals",
+        "features",
+        "FALKON + RLS",
+        "detect (scoring)",
+    ] {
+        assert!(p[part].as_f64().unwrap() > 0.0, "{part}: {p}");
+    }
+    assert!(p.get("write frames (PNG)").is_none(), "{p}");
+    assert!(md.contains("Where the time goes"), "{md}");
 
     // Without the cue models: a clear error.
     let (code, _, err) = run(&[

@@ -1,14 +1,17 @@
 //! `socialteach demo`: the paper's experiment on the simulator, end to end.
 //!
-//! 1. Simulate the three training scenarios (every object) and the two test sets.
-//! 2. Enrol the teacher from the constrained sequences (the teacher alone).
-//! 3. Run every training sequence through the loop twice: with ours (hand selection + the
-//!    hand-seeded extractor) and with the distance-based baseline (the closest blob).
-//! 4. Table I: annotation mAP@0.5 of each method per scenario, against the simulator's truth.
-//! 5. Train one detector per (scenario, method, object size) from the collected annotations and
-//!    test it on `test` and `test-shifted`: Tables II-IV.
-//! 6. Write the report (Markdown, HTML, PNG plots, example frames), the traces, the event logs
-//!    and the COCO exports.
+//! 1. Enrol the teacher on line from the `test` sequences (the teacher alone).
+//! 2. Run every training sequence through the loop twice, each in its own simulation (the
+//!    camera follows that robot's gaze): with ours (hand selection + the hand-seeded
+//!    extractor) and with the distance-based baseline (the closest blob). Each collected
+//!    frame's proposals and features are computed as it comes; one detector per (scenario,
+//!    method, object size) is trained from them once its sequences are done.
+//! 3. Table I: annotation mAP@0.5 of each method per scenario, against the simulator's truth.
+//! 4. Test every detector on `test` and `test-shifted`, each frame's proposals and features
+//!    computed once for all detectors: Tables II-IV.
+//! 5. Write the report (Markdown, HTML, PNG plots, example frames), the traces, the event logs,
+//!    the truth of every sequence and the COCO exports. Frames are written as sessions only with
+//!    `keep_frames` (`--keep-frames`): the paper-scale run sees 18,000 of them.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -17,22 +20,25 @@ use std::sync::Mutex;
 use serde::{Deserialize, Serialize};
 use socialteach_detect::detector::{ClassData, Runtime};
 use socialteach_detect::features::ClassicalFeatures;
-use socialteach_detect::proposals::{DepthProposalParams, DepthProposals, Proposal};
+use socialteach_detect::proposals::{DepthProposalParams, DepthProposals};
 use socialteach_detect::{DetectorParams, OnlineDetector, ProposalSource, TrainImage, View};
 use socialteach_formats::coco::{CocoAnnotation, CocoCategory, CocoGroundTruth, CocoImage};
-use socialteach_formats::session::Session;
+use socialteach_formats::session::SessionWriter;
 use socialteach_sim::objects::{ObjectModel, Size, OBJECTS};
-use socialteach_sim::{simulate, Scenario, SimConfig};
+use socialteach_sim::{GroundTruthBuilder, Look, Scenario, SimConfig, SimFrame, Teaching};
+use socialteach_social::session::FrameTruth;
 use socialteach_social::{
-    CueKind, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
+    CueKind, CueModel, EyeContactParams, HandSelector, MutualGaze, RecognizerParams, SocialCues,
     TeacherRecognizer,
 };
-use socialteach_types::{BBox, Hand, Label};
+use socialteach_types::{BBox, Frame, Hand, Intrinsics, Label};
 
+use crate::profile::{part, Profile, Timed};
+use crate::report::{self, Thumb};
 use crate::sim_scene::SimScene;
 use crate::{ExperimentError, Result};
 use socialteach_pipeline::machine::MachineParams;
-use socialteach_pipeline::teach::{teach_in, Method, ScriptedTeacher, TeachResult};
+use socialteach_pipeline::teach::{teach_in_with, Learner, Method, ScriptedTeacher, TeachResult};
 
 /// The scenarios the robot is taught in (the paper's three).
 pub const TRAIN_SCENARIOS: [Scenario; 3] = [
@@ -75,6 +81,9 @@ pub struct DemoConfig {
     /// Gaze aversion after this long of eye contact while engaged, seconds.
     #[serde(default)]
     pub gaze_aversion_s: Option<f64>,
+    /// Write every frame as a session (PNG colour, depth and mask) under `sessions/`.
+    #[serde(default)]
+    pub keep_frames: bool,
 }
 
 impl DemoConfig {
@@ -88,25 +97,29 @@ impl DemoConfig {
             OBJECTS.to_vec()
         }
     }
-    fn train_frames(&self) -> usize {
+    /// Frames per training sequence: the paper's 300 (70 in the quick run).
+    pub fn train_frames(&self) -> usize {
         if self.quick {
             70
+        } else {
+            300
+        }
+    }
+    /// Frames per object in each test set: the paper's 100 (16 in the quick run).
+    pub fn test_frames(&self) -> usize {
+        if self.quick {
+            16
         } else {
             100
         }
     }
-    fn test_frames(&self) -> usize {
-        if self.quick {
-            16
-        } else {
-            40
-        }
-    }
-    fn target_frames(&self) -> usize {
+    /// Frames the robot collects per sequence: all it can of 300 after the ~4 s it takes to
+    /// engage and hear the name (35 of 70 in the quick run).
+    pub fn target_frames(&self) -> usize {
         if self.quick {
             35
         } else {
-            60
+            250
         }
     }
 }
@@ -154,6 +167,24 @@ pub struct DemoResults {
     pub sequences: Vec<SequenceSummary>,
     /// Seconds per stage.
     pub timings_s: BTreeMap<String, f64>,
+    /// Seconds of work per part (rendering, the loop, proposals, features, FALKON, ...),
+    /// summed over the worker threads.
+    #[serde(default)]
+    pub profile_s: BTreeMap<String, f64>,
+    /// The example strips drawn.
+    #[serde(default)]
+    pub strips: Vec<StripFile>,
+}
+
+/// An example strip of one scenario and method.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StripFile {
+    /// Its scenario.
+    pub scenario: String,
+    /// Its method.
+    pub method: String,
+    /// The PNG, relative to the output folder.
+    pub path: String,
 }
 
 /// One teaching sequence, as the report lists it.
@@ -220,23 +251,44 @@ fn parallel<J: Sync, R: Send>(
     Ok(out)
 }
 
-/// A test sequence (seen by a still camera).
+/// A simulated sequence seen by a still camera, frame by frame, as the loop takes it.
+fn still_frames(
+    config: &SimConfig,
+    profile: &Profile,
+    mut each: impl FnMut(&SimFrame, Vec<Option<Vec<f32>>>) -> Result<bool>,
+) -> Result<()> {
+    let mut teaching = Teaching::new(config)?;
+    while let Some(f) = profile.time(part::RENDER, || teaching.step(Look::default()))? {
+        let truth: FrameTruth = serde_json::from_value(f.truth.clone()).map_err(|source| {
+            ExperimentError::SceneTruth {
+                frame: f.frame.id as usize,
+                source,
+            }
+        })?;
+        let faces = truth.faces(f.skeletons.len());
+        if !each(&f, faces)? {
+            break;
+        }
+    }
+    Ok(())
+}
+
 /// Enrols "teacher" through the loop (the state machine in `enrolling`, the stepper handing
 /// it each frame's face) over the `test` sequences played one after the other; the recogniser
 /// and the machine's trace.
 fn enrol_on_line(
-    out: &Path,
+    config: &DemoConfig,
     objects: &[ObjectModel],
     recognizer: TeacherRecognizer,
-    gaze_model: &socialteach_social::CueModel,
-    hand_model: &socialteach_social::CueModel,
+    (gaze_model, hand_model): (&CueModel, &CueModel),
     machine: MachineParams,
+    profile: &Profile,
 ) -> Result<(
     TeacherRecognizer,
     Vec<socialteach_pipeline::machine::Transition>,
 )> {
     use socialteach_pipeline::machine::{Command, Speaker, Utterance};
-    use socialteach_pipeline::teach::{FrameSource, NoLearner, Stepper};
+    use socialteach_pipeline::teach::{NoLearner, Stepper};
     let mut cues = SocialCues::new(
         None,
         recognizer,
@@ -250,29 +302,35 @@ fn enrol_on_line(
     ));
     // The sequences follow one another: each starts a frame after the last one ended.
     let mut offset = 0.0;
-    'enrol: for o in objects {
-        let s = Session::open(&session_dir(out, Scenario::Test, o.name))?;
-        let mut last = 0.0;
-        for i in 0..s.len() {
-            let (mut frame, skeletons, faces) = FrameSource::frame(&s, i)?;
-            let dt = frame.timestamp_s - last;
+    for o in objects {
+        let (mut last, mut dt) = (0.0, 0.0);
+        let sim = SimConfig {
+            scenario: Scenario::Test,
+            object: *o,
+            frames: config.test_frames(),
+            seed: config.seed,
+        };
+        still_frames(&sim, profile, |f, faces| {
+            let mut frame = f.frame.clone();
+            dt = frame.timestamp_s - last;
             last = frame.timestamp_s;
             frame.timestamp_s += offset;
-            stepper.step(
-                &mut cues,
-                &frame,
-                &skeletons,
-                &faces,
-                said.take().as_ref(),
-                &mut NoLearner,
-            )?;
-            if cues.recognizer.is_enrolled("teacher") {
-                break 'enrol;
-            }
-            if i + 1 == s.len() {
-                offset += last + dt.max(0.0);
-            }
+            profile.time(part::LOOP, || {
+                stepper.step(
+                    &mut cues,
+                    &frame,
+                    &f.skeletons,
+                    &faces,
+                    said.take().as_ref(),
+                    &mut NoLearner,
+                )
+            })?;
+            Ok(!cues.recognizer.is_enrolled("teacher"))
+        })?;
+        if cues.recognizer.is_enrolled("teacher") {
+            break;
         }
+        offset += last + f64::max(dt, 0.0);
     }
     if !cues.recognizer.is_enrolled("teacher") {
         return Err(ExperimentError::TooFewFaces);
@@ -280,6 +338,7 @@ fn enrol_on_line(
     Ok((cues.recognizer, stepper.machine().trace().to_vec()))
 }
 
+/// Where a sequence's session goes when its frames are kept (`--keep-frames`).
 fn session_dir(out: &Path, s: Scenario, object: &str) -> PathBuf {
     out.join("sessions").join(s.name()).join(object)
 }
@@ -287,6 +346,15 @@ fn session_dir(out: &Path, s: Scenario, object: &str) -> PathBuf {
 /// A training sequence as the robot running `m` saw it (its camera followed its gaze).
 fn seen_dir(out: &Path, s: Scenario, object: &str, m: Method) -> PathBuf {
     session_dir(out, s, object).join(m.name())
+}
+
+/// Where a training sequence's trace, event log and truth go.
+fn sequence_dir(out: &Path, s: Scenario, object: &str, m: Option<Method>) -> PathBuf {
+    let d = out.join("sequences").join(s.name()).join(object);
+    match m {
+        Some(m) => d.join(m.name()),
+        None => d,
+    }
 }
 
 /// Ground truth and annotations of the collected frames of several sequences, with image ids
@@ -320,16 +388,16 @@ fn evaluate(dir: &Path, m: &Merged) -> Result<f64> {
     Ok(100.0 * socialteach_eval::evaluate_files(&gt, &dt)?.map50)
 }
 
-fn image_entry(id: u64, file: String, s: &Session) -> CocoImage {
+fn image_entry(id: u64, file: String, k: &Intrinsics) -> CocoImage {
     CocoImage {
         id,
         file_name: file,
-        width: s.manifest.intrinsics.width,
-        height: s.manifest.intrinsics.height,
+        width: k.width,
+        height: k.height,
     }
 }
 
-/// The ground truth of frame `index` of session `s` (its COCO annotations), re-keyed.
+/// The ground truth of frame `frame_id` (its COCO annotations).
 fn gt_boxes(gt: &CocoGroundTruth, frame_id: u64) -> Vec<&CocoAnnotation> {
     gt.annotations
         .iter()
@@ -337,8 +405,72 @@ fn gt_boxes(gt: &CocoGroundTruth, frame_id: u64) -> Vec<&CocoAnnotation> {
         .collect()
 }
 
-/// Runs the whole experiment into `config.out`: simulation, enrolment, the teaching loops,
-/// Table I, the detectors and Tables II-IV.
+/// What a teaching sequence leaves for the rest of the demo.
+struct Taught {
+    result: TeachResult,
+    /// The detector's training data from its collected frames.
+    data: ClassData,
+    /// The ground truth of every frame it saw.
+    gt: CocoGroundTruth,
+}
+
+/// The learner of a teaching sequence in the demo: proposals and features of each collected
+/// frame as it comes (and a thumbnail for the strips), so no frame is kept or read back. The
+/// detectors are trained per object size afterwards, as in the paper's tables.
+struct Collector<'p> {
+    props: Timed<'p, DepthProposals>,
+    features: Timed<'p, ClassicalFeatures>,
+    params: &'p DetectorParams,
+    data: ClassData,
+    thumbs: Option<Vec<Thumb>>,
+    /// Seconds spent here (inside the loop's step, so taken off the loop's time).
+    secs: f64,
+}
+
+impl Learner for Collector<'_> {
+    fn collected(
+        &mut self,
+        frame: &Frame,
+        a: &socialteach_pipeline::teach::Annotation,
+    ) -> socialteach_pipeline::Result<()> {
+        let t = std::time::Instant::now();
+        let mut rt = Runtime {
+            proposals: &mut self.props,
+            features: &mut self.features,
+        };
+        self.data.append(rt.prepare(
+            &[TrainImage {
+                view: View::of(frame),
+                boxes: vec![a.bbox],
+            }],
+            self.params,
+        )?);
+        if let Some(th) = self.thumbs.as_mut() {
+            th.extend(Thumb::of(&frame.rgb, frame.id, a.bbox));
+        }
+        self.secs += t.elapsed().as_secs_f64();
+        Ok(())
+    }
+    fn train(&mut self, _: &str) -> socialteach_pipeline::Result<()> {
+        Ok(())
+    }
+}
+
+/// No progress to show (work inside a stage that has its own).
+struct Quiet;
+
+impl Progress for Quiet {
+    fn stage(&self, _: &str, _: usize) {}
+    fn tick(&self) {}
+    fn done(&self) {}
+}
+
+/// One test sequence's detections by every detector of its object's size: per detector (its
+/// index in the training jobs), per frame (id, detections).
+type TestDetections = Vec<(usize, Vec<(u64, Vec<socialteach_types::Detection>)>)>;
+
+/// Runs the whole experiment into `config.out`: enrolment, the teaching loops, Table I, the
+/// detectors and Tables II-IV.
 pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> {
     let out = &config.out;
     std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
@@ -346,38 +478,10 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     let cats = category_ids(&objects);
     let mut timings = BTreeMap::new();
     let threads = config.threads.max(1);
+    let profile = Profile::default();
+    let k = Intrinsics::default();
 
-    // 1. Simulation of the test sets (a still camera; the training sequences are simulated
-    //    with the loop, in 3).
-    let clock = std::time::Instant::now();
-    let mut sims: Vec<(Scenario, ObjectModel, usize)> = Vec::new();
-    for s in [Scenario::Test, Scenario::TestShifted] {
-        for o in &objects {
-            sims.push((s, *o, config.test_frames()));
-        }
-    }
-    progress.stage("simulate", sims.len());
-    parallel(&sims, threads, progress, |(s, o, frames)| {
-        let dir = session_dir(out, *s, o.name);
-        if dir.join("manifest.json").is_file() {
-            return Ok(());
-        }
-        simulate(
-            &SimConfig {
-                scenario: *s,
-                object: *o,
-                frames: *frames,
-                seed: config.seed,
-            },
-            &dir,
-            &mut |_| {},
-        )?;
-        Ok(())
-    })?;
-    progress.done();
-    timings.insert("simulate".into(), clock.elapsed().as_secs_f64());
-
-    // 2. Social cues, enrolment from the constrained sequences.
+    // 1. Social cues, enrolment from the `test` sequences.
     let clock = std::time::Instant::now();
     let gaze_model = socialteach_social::shipped::cue_model_or(
         config.mutual_gaze_model.as_deref(),
@@ -402,16 +506,16 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     // runs on, and unrelated to the detector's test); the loop collects their face frame by
     // frame until the recogniser knows them.
     let enrolment = enrol_on_line(
-        out,
+        config,
         &objects,
         recognizer,
-        &gaze_model,
-        &hand_model,
+        (&gaze_model, &hand_model),
         // The simulated teacher stands there as long as it takes.
         MachineParams {
             enrol_timeout_s: 600.0,
             ..MachineParams::default()
         },
+        &profile,
     )?;
     let recognizer = enrolment.0;
     write_json(
@@ -420,8 +524,11 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     )?;
     timings.insert("enrol".into(), clock.elapsed().as_secs_f64());
 
-    // 3. The loop on every training sequence, both methods, each in its own simulation: the
-    //    camera follows that robot's gaze, so the two robots see different frames.
+    // 2. The loop on every training sequence, both methods, each in its own simulation: the
+    //    camera follows that robot's gaze, so the two robots see different frames. Each
+    //    collected frame's proposals and features are taken as it comes; the detectors are
+    //    trained a scenario and object size at a time (one per method), so only that group's
+    //    training data is held at once.
     let clock = std::time::Instant::now();
     let seqs: Vec<(Scenario, ObjectModel, Method)> = TRAIN_SCENARIOS
         .iter()
@@ -437,45 +544,110 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         aversion_after_s: config.gaze_aversion_s,
         ..MachineParams::default()
     };
-    progress.stage("teach", seqs.len());
-    let results: Vec<TeachResult> = parallel(&seqs, threads, progress, |(s, o, m)| {
-        let dir = seen_dir(out, *s, o.name, *m);
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir).map_err(|e| ExperimentError::io(&dir, e))?;
+    let params = DetectorParams::default();
+    let mut train_jobs: Vec<(Scenario, Size, Method)> = Vec::new();
+    for s in TRAIN_SCENARIOS {
+        for z in SIZES {
+            if objects.iter().any(|o| o.size == z) {
+                for m in METHODS {
+                    train_jobs.push((s, z, m));
+                }
+            }
         }
-        let mut scene = SimScene::create(
-            &SimConfig {
-                scenario: *s,
-                object: *o,
-                frames: config.train_frames(),
-                seed: config.seed,
-            },
-            &dir,
-            &format!(
-                "{} / {} as seen by {} (simulated, seed {})",
-                s.name(),
-                o.name,
-                m.name(),
-                config.seed
-            ),
-        )?;
-        let mut cues = SocialCues::new(
+    }
+    let first = objects.first().map(|o| o.name).unwrap_or_default();
+    let mut taught: Vec<Option<(TeachResult, CocoGroundTruth)>> =
+        (0..seqs.len()).map(|_| None).collect();
+    let mut detectors: Vec<Option<OnlineDetector>> = (0..train_jobs.len()).map(|_| None).collect();
+    let make_cues = || -> Result<SocialCues> {
+        Ok(SocialCues::new(
             Some("teacher".into()),
             recognizer.clone(),
             MutualGaze::new(gaze_model.clone(), EyeContactParams::default())?,
             HandSelector::new(hand_model.clone())?,
-        )?;
-        // The teacher knows which hand holds the object, to answer "is it in your left hand?".
-        let holding = scene.holding_hand().parse::<Hand>().ok();
-        let mut teacher = ScriptedTeacher::new(o.name, 0.5).holding(holding);
-        let r = teach_in(&mut scene, &mut cues, *m, machine, &mut teacher)?;
-        scene.finish()?;
-        Ok(r)
-    })?;
+        )?)
+    };
+    let mut strips = Vec::new();
+    let mut train_secs = 0.0;
+    progress.stage("teach + train", seqs.len());
+    for s in TRAIN_SCENARIOS {
+        for z in SIZES {
+            let group: Vec<usize> = (0..seqs.len())
+                .filter(|&i| seqs[i].0 == s && seqs[i].1.size == z)
+                .collect();
+            if group.is_empty() {
+                continue;
+            }
+            let done: Vec<(Taught, Option<Vec<Thumb>>)> =
+                parallel(&group, threads, progress, |&i| {
+                    let o = seqs[i].1;
+                    let ctx = Context {
+                        config,
+                        machine: &machine,
+                        params: &params,
+                        profile: &profile,
+                        cues: &make_cues,
+                    };
+                    teach_one(&ctx, seqs[i], o.name == first)
+                })?;
+            let mut data: BTreeMap<usize, ClassData> = BTreeMap::new();
+            for (&i, (t, thumbs)) in group.iter().zip(done) {
+                let (s, _, m) = seqs[i];
+                if let Some(thumbs) = thumbs {
+                    let rel = format!("strips/{}-{}.png", s.name(), m.name());
+                    report::strip(&out.join(&rel), &thumbs, &t.gt, 5)?;
+                    strips.push(StripFile {
+                        scenario: s.name().into(),
+                        method: m.name().into(),
+                        path: rel,
+                    });
+                }
+                data.insert(i, t.data);
+                taught[i] = Some((t.result, t.gt));
+            }
+            let jobs: Vec<usize> = (0..train_jobs.len())
+                .filter(|&j| train_jobs[j].0 == s && train_jobs[j].1 == z)
+                .collect();
+            let trained: Vec<(OnlineDetector, f64)> = parallel(&jobs, threads, &Quiet, |&j| {
+                let (_, _, m) = train_jobs[j];
+                let fe = ClassicalFeatures::new();
+                let mut det = OnlineDetector::new(params.clone(), &fe)?;
+                let mut secs = 0.0;
+                for &i in &group {
+                    let (_, o, mm) = seqs[i];
+                    let Some(d) = data.get(&i).filter(|d| d.images > 0) else {
+                        continue;
+                    };
+                    if mm != m {
+                        continue;
+                    }
+                    let label = Label::new(o.name)?;
+                    let r = det.add_class(&label, d)?;
+                    profile.add(part::FALKON, r.train_s);
+                    secs += r.train_s;
+                }
+                Ok((det, secs))
+            })?;
+            for (j, (d, secs)) in jobs.into_iter().zip(trained) {
+                train_secs += secs;
+                detectors[j] = Some(d);
+            }
+        }
+    }
     progress.done();
-    timings.insert("teach".into(), clock.elapsed().as_secs_f64());
+    timings.insert("teach + train".into(), clock.elapsed().as_secs_f64());
+    timings.insert("train detectors (FALKON + RLS only)".into(), train_secs);
+    let taught: Vec<(TeachResult, CocoGroundTruth)> = taught
+        .into_iter()
+        .map(|t| t.ok_or(ExperimentError::Skipped))
+        .collect::<Result<_>>()?;
+    let detectors: Vec<OnlineDetector> = detectors
+        .into_iter()
+        .map(|d| d.ok_or(ExperimentError::Skipped))
+        .collect::<Result<_>>()?;
+
     let mut sequences = Vec::new();
-    for ((s, o, m), r) in seqs.iter().zip(&results) {
+    for ((s, o, m), (r, _)) in seqs.iter().zip(&taught) {
         sequences.push(SequenceSummary {
             scenario: s.name().into(),
             object: o.name.into(),
@@ -485,11 +657,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             annotations: r.annotations.len(),
             rejected: r.rejected.clone(),
         });
-        let dir = out
-            .join("sequences")
-            .join(s.name())
-            .join(o.name)
-            .join(m.name());
+        let dir = sequence_dir(out, *s, o.name, Some(*m));
         write_json(&dir.join("trace.json"), &r.trace)?;
         let log: String = r
             .events
@@ -500,7 +668,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         std::fs::write(dir.join("events.jsonl"), log).map_err(|e| ExperimentError::io(&dir, e))?;
     }
 
-    // 4. Table I, and the collected datasets as COCO.
+    // 3. Table I, and the collected datasets as COCO.
     let clock = std::time::Instant::now();
     let mut annotation_map: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
     let coco_cats: Vec<CocoCategory> = cats
@@ -525,26 +693,24 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 annotations: Vec::new(),
                 categories: coco_cats.clone(),
             };
-            for (k, ((ss, o, mm), r)) in seqs.iter().zip(&results).enumerate() {
+            for (i, ((ss, o, mm), (r, gt))) in seqs.iter().zip(&taught).enumerate() {
                 if *ss != s || *mm != m {
                     continue;
                 }
-                let dir = seen_dir(out, s, o.name, m);
-                let session = Session::open(&dir)?;
-                let Some(gt) = session.read_ground_truth()? else {
-                    return Err(ExperimentError::NoGroundTruth { session: dir });
+                // Where the frame is with `--keep-frames`.
+                let rel = |id: u64| {
+                    format!(
+                        "../../sessions/{}/{}/{}/rgb/{id:06}.png",
+                        s.name(),
+                        o.name,
+                        m.name()
+                    )
                 };
-                let rel =
-                    |f: &str| format!("../../sessions/{}/{}/{}/{f}", s.name(), o.name, m.name());
                 for a in &r.annotations {
-                    let id = k as u64 * 100_000 + a.frame_id;
-                    let file = rel(&session.manifest.frames[a.frame_index].rgb);
-                    merged
-                        .gt
-                        .images
-                        .push(image_entry(id, file.clone(), &session));
-                    export.images.push(image_entry(id, file, &session));
-                    for g in gt_boxes(&gt, a.frame_id) {
+                    let id = i as u64 * 100_000 + a.frame_id;
+                    merged.gt.images.push(image_entry(id, rel(a.frame_id), &k));
+                    export.images.push(image_entry(id, rel(a.frame_id), &k));
+                    for g in gt_boxes(gt, a.frame_id) {
                         let n = merged.gt.annotations.len() as u64 + 1;
                         merged.gt.annotations.push(CocoAnnotation {
                             id: n,
@@ -572,7 +738,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             let map = if merged.dt.is_empty() {
                 0.0
             } else {
-                evaluate(&dir, &merged)?
+                profile.time(part::EVALUATE, || evaluate(&dir, &merged))?
             };
             write_json(
                 &out.join("datasets")
@@ -587,63 +753,9 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         }
     }
     timings.insert("annotation quality".into(), clock.elapsed().as_secs_f64());
-
-    // 5. Detection: proposals once per frame, features per (method, frame), one detector per
-    //    (scenario, method, size), tested on both test sets.
-    let clock = std::time::Instant::now();
-    let params = DetectorParams::default();
-    let mut train_jobs: Vec<(Scenario, Size, Method)> = Vec::new();
-    for s in TRAIN_SCENARIOS {
-        for z in SIZES {
-            if objects.iter().any(|o| o.size == z) {
-                for m in METHODS {
-                    train_jobs.push((s, z, m));
-                }
-            }
-        }
-    }
-    progress.stage("train detectors", train_jobs.len());
-    let detectors: Vec<(OnlineDetector, f64)> =
-        parallel(&train_jobs, threads, progress, |(s, z, m)| {
-            let mut fe = ClassicalFeatures::new();
-            let mut det = OnlineDetector::new(params.clone(), &fe)?;
-            let mut props = DepthProposals::new(DepthProposalParams::default())?;
-            let mut secs = 0.0;
-            for ((ss, o, mm), r) in seqs.iter().zip(&results) {
-                if ss != s || mm != m || o.size != *z || r.annotations.is_empty() {
-                    continue;
-                }
-                let session = Session::open(&seen_dir(out, *s, o.name, *m))?;
-                let mut data = ClassData::default();
-                for a in &r.annotations {
-                    let f = session.read_frame(a.frame_index)?;
-                    let view = View::of(&f);
-                    let mut rt = Runtime {
-                        proposals: &mut props,
-                        features: &mut fe,
-                    };
-                    data.append(rt.prepare(
-                        &[TrainImage {
-                            view,
-                            boxes: vec![a.bbox],
-                        }],
-                        &params,
-                    )?);
-                }
-                let label = Label::new(o.name)?;
-                secs += det.add_class(&label, &data)?.train_s;
-            }
-            Ok((det, secs))
-        })?;
-    progress.done();
-    timings.insert("train detectors".into(), clock.elapsed().as_secs_f64());
-    timings.insert(
-        "train detectors (FALKON + RLS only)".into(),
-        detectors.iter().map(|d| d.1).sum(),
-    );
     let models_dir = out.join("models");
     std::fs::create_dir_all(&models_dir).map_err(|e| ExperimentError::io(&models_dir, e))?;
-    for ((s, z, m), (d, _)) in train_jobs.iter().zip(&detectors) {
+    for ((s, z, m), d) in train_jobs.iter().zip(&detectors) {
         d.save(&out.join("models").join(format!(
             "{}-{}-{}.json",
             s.name(),
@@ -652,6 +764,8 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         )))?;
     }
 
+    // 4. The test sets (a still camera): each frame's proposals and features once, scored by
+    //    every detector of its object's size as it comes.
     let clock = std::time::Instant::now();
     let tests = [Scenario::Test, Scenario::TestShifted];
     let test_jobs: Vec<(Scenario, ObjectModel)> = tests
@@ -659,30 +773,85 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         .flat_map(|&t| objects.iter().map(move |&o| (t, o)))
         .collect();
     progress.stage("test", test_jobs.len());
-    // Per test session: per frame (id, boxes, features).
-    type FrameFeats = (u64, Vec<BBox>, Vec<f64>);
-    let test_feats: Vec<Vec<FrameFeats>> = parallel(&test_jobs, threads, progress, |(t, o)| {
-        let session = Session::open(&session_dir(out, *t, o.name))?;
-        let mut props = DepthProposals::new(DepthProposalParams::default())?;
-        let mut fe = ClassicalFeatures::new();
-        let mut v = Vec::new();
-        for i in 0..session.len() {
-            let f = session.read_frame(i)?;
-            let view = View {
-                rgb: &f.rgb,
-                depth: Some(&f.depth),
-                intrinsics: &f.intrinsics,
+    let tested: Vec<(TestDetections, CocoGroundTruth)> =
+        parallel(&test_jobs, threads, progress, |&(t, o)| {
+            let sim = SimConfig {
+                scenario: t,
+                object: o,
+                frames: config.test_frames(),
+                seed: config.seed,
             };
-            let ps: Vec<Proposal> = props.propose(&view)?;
-            let boxes: Vec<BBox> = ps.iter().map(|p| p.bbox).collect();
-            let mut feats = Vec::new();
-            socialteach_detect::FeatureExtractor::extract(&mut fe, &view, &boxes, &mut feats)?;
-            v.push((f.id, boxes, feats));
-        }
-        Ok(v)
-    })?;
+            let mine: Vec<usize> = (0..train_jobs.len())
+                .filter(|&j| train_jobs[j].1 == o.size)
+                .collect();
+            let mut props = Timed::new(
+                DepthProposals::new(DepthProposalParams::default())?,
+                &profile,
+            );
+            let mut fe = Timed::new(ClassicalFeatures::new(), &profile);
+            let mut writer = match config.keep_frames {
+                true => Some(SessionWriter::create(
+                    &session_dir(out, t, o.name),
+                    &format!(
+                        "{} / {} (simulated, seed {})",
+                        t.name(),
+                        o.name,
+                        config.seed
+                    ),
+                    Some("simulator"),
+                    k,
+                )?),
+                false => None,
+            };
+            let mut gt = GroundTruthBuilder::new(o.name);
+            let mut truth = Vec::new();
+            let mut dets: TestDetections = mine.iter().map(|&j| (j, Vec::new())).collect();
+            still_frames(&sim, &profile, |f, _| {
+                if let Some(w) = writer.as_mut() {
+                    profile.time(part::WRITE, || {
+                        w.add_frame_with_truth(
+                            &f.frame,
+                            Some(&f.skeletons),
+                            Some(&f.truth),
+                            Some(&f.mask),
+                        )
+                    })?;
+                }
+                gt.add(f);
+                truth.push(serde_json::json!({
+                    "id": f.frame.id, "timestamp_s": f.frame.timestamp_s, "truth": &f.truth
+                }));
+                let view = View::of(&f.frame);
+                let boxes: Vec<BBox> = props.propose(&view)?.iter().map(|p| p.bbox).collect();
+                let mut feats = Vec::new();
+                socialteach_detect::FeatureExtractor::extract(&mut fe, &view, &boxes, &mut feats)?;
+                let (w, h) = (f.frame.rgb.width(), f.frame.rgb.height());
+                for (j, d) in dets.iter_mut() {
+                    let found = profile.time(part::SCORE, || {
+                        detectors[*j].detect_features(&boxes, &feats, w, h)
+                    })?;
+                    d.push((f.frame.id, found));
+                }
+                Ok(true)
+            })?;
+            let gt = gt.finish();
+            if let Some(mut w) = writer {
+                w.set_ground_truth(&gt)?;
+                w.finish()?;
+            }
+            let dir = sequence_dir(out, t, o.name, None);
+            let lines: String = truth.iter().map(|l| format!("{l}\n")).collect();
+            std::fs::create_dir_all(&dir).map_err(|e| ExperimentError::io(&dir, e))?;
+            std::fs::write(dir.join("truth.jsonl"), lines)
+                .map_err(|e| ExperimentError::io(&dir, e))?;
+            write_json(&dir.join("ground_truth.json"), &gt)?;
+            Ok((dets, gt))
+        })?;
     progress.done();
-    timings.insert("test features".into(), clock.elapsed().as_secs_f64());
+    timings.insert(
+        "test (render, features, detect)".into(),
+        clock.elapsed().as_secs_f64(),
+    );
 
     let clock = std::time::Instant::now();
     let mut detection_map: DetectionMap = BTreeMap::new();
@@ -690,9 +859,8 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         .flat_map(|j| tests.iter().map(move |&t| (j, t)))
         .collect();
     progress.stage("evaluate", eval_jobs.len());
-    let maps: Vec<f64> = parallel(&eval_jobs, threads, progress, |(j, t)| {
-        let (s, z, m) = train_jobs[*j];
-        let det = &detectors[*j].0;
+    let maps: Vec<f64> = parallel(&eval_jobs, threads, progress, |&(j, t)| {
+        let (s, z, m) = train_jobs[j];
         let mut merged = Merged {
             gt: CocoGroundTruth {
                 images: Vec::new(),
@@ -701,27 +869,18 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             },
             dt: Vec::new(),
         };
-        for (k, ((tt, o), frames)) in test_jobs.iter().zip(&test_feats).enumerate() {
-            if tt != t || o.size != z {
+        for (i, ((tt, o), (dets, gt))) in test_jobs.iter().zip(&tested).enumerate() {
+            if *tt != t || o.size != z {
                 continue;
             }
-            let dir = session_dir(out, *t, o.name);
-            let session = Session::open(&dir)?;
-            let Some(gt) = session.read_ground_truth()? else {
-                return Err(ExperimentError::NoGroundTruth { session: dir });
+            let Some((_, frames)) = dets.iter().find(|(jj, _)| *jj == j) else {
+                continue;
             };
-            let (w, h) = (
-                session.manifest.intrinsics.width,
-                session.manifest.intrinsics.height,
-            );
-            for (idx, (fid, boxes, feats)) in frames.iter().enumerate() {
-                let id = k as u64 * 100_000 + fid;
-                merged.gt.images.push(image_entry(
-                    id,
-                    session.manifest.frames[idx].rgb.clone(),
-                    &session,
-                ));
-                for g in gt_boxes(&gt, *fid) {
+            for (fid, found) in frames {
+                let id = i as u64 * 100_000 + fid;
+                let file = format!("../../../sessions/{}/{}/rgb/{fid:06}.png", t.name(), o.name);
+                merged.gt.images.push(image_entry(id, file, &k));
+                for g in gt_boxes(gt, *fid) {
                     let n = merged.gt.annotations.len() as u64 + 1;
                     merged.gt.annotations.push(CocoAnnotation {
                         id: n,
@@ -730,7 +889,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                         ..g.clone()
                     });
                 }
-                for d in det.detect_features(boxes, feats, w, h)? {
+                for d in found {
                     merged.dt.push(serde_json::json!({
                         "image_id": id,
                         "category_id": cats[d.label.as_str()],
@@ -750,7 +909,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             write_json(&dir.join("ground_truth.json"), &merged.gt)?;
             return Ok(0.0);
         }
-        evaluate(&dir, &merged)
+        profile.time(part::EVALUATE, || evaluate(&dir, &merged))
     })?;
     progress.done();
     for ((j, t), map) in eval_jobs.iter().zip(maps) {
@@ -764,7 +923,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             .or_default()
             .insert(size_name(z).into(), map);
     }
-    timings.insert("detect + evaluate".into(), clock.elapsed().as_secs_f64());
+    timings.insert("evaluate".into(), clock.elapsed().as_secs_f64());
     let res = DemoResults {
         config: RunConfig {
             demo: config.clone(),
@@ -776,7 +935,93 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         detection_map,
         sequences,
         timings_s: timings,
+        profile_s: profile.seconds(),
+        strips,
     };
     write_json(&out.join("results.json"), &res)?;
     Ok(res)
+}
+
+/// What every teaching sequence shares.
+#[derive(Clone, Copy)]
+struct Context<'a> {
+    config: &'a DemoConfig,
+    machine: &'a MachineParams,
+    params: &'a DetectorParams,
+    profile: &'a Profile,
+    cues: &'a (dyn Fn() -> Result<SocialCues> + Sync),
+}
+
+/// One training sequence through the loop, collecting the detector's training data as it
+/// goes; its truth and (with `--keep-frames`) its frames written.
+fn teach_one(
+    ctx: &Context<'_>,
+    (s, o, m): (Scenario, ObjectModel, Method),
+    thumbs: bool,
+) -> Result<(Taught, Option<Vec<Thumb>>)> {
+    let Context {
+        config,
+        machine,
+        params,
+        profile,
+        cues,
+    } = *ctx;
+    let out = &config.out;
+    let frames_dir = seen_dir(out, s, o.name, m);
+    if frames_dir.exists() {
+        std::fs::remove_dir_all(&frames_dir).map_err(|e| ExperimentError::io(&frames_dir, e))?;
+    }
+    let seq_dir = sequence_dir(out, s, o.name, Some(m));
+    let mut scene = SimScene::create(
+        &SimConfig {
+            scenario: s,
+            object: o,
+            frames: config.train_frames(),
+            seed: config.seed,
+        },
+        config.keep_frames.then_some(frames_dir.as_path()),
+        &seq_dir.join("truth.jsonl"),
+        &format!(
+            "{} / {} as seen by {} (simulated, seed {})",
+            s.name(),
+            o.name,
+            m.name(),
+            config.seed
+        ),
+        profile,
+    )?;
+    let mut cues = cues()?;
+    // The teacher knows which hand holds the object, to answer "is it in your left hand?".
+    let holding = scene.holding_hand().parse::<Hand>().ok();
+    let mut teacher = ScriptedTeacher::new(o.name, 0.5).holding(holding);
+    let mut learner = Collector {
+        props: Timed::new(
+            DepthProposals::new(DepthProposalParams::default())?,
+            profile,
+        ),
+        features: Timed::new(ClassicalFeatures::new(), profile),
+        params,
+        data: ClassData::default(),
+        thumbs: thumbs.then(Vec::new),
+        secs: 0.0,
+    };
+    let r = teach_in_with(
+        &mut scene,
+        &mut cues,
+        m,
+        *machine,
+        &mut teacher,
+        &mut learner,
+    )?;
+    profile.add(part::LOOP, (r.compute_s - learner.secs).max(0.0));
+    let gt = scene.finish()?;
+    write_json(&seq_dir.join("ground_truth.json"), &gt)?;
+    Ok((
+        Taught {
+            result: r,
+            data: learner.data,
+            gt,
+        },
+        learner.thumbs,
+    ))
 }

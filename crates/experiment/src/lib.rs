@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod demo;
+pub mod profile;
 pub mod report;
 pub mod sim_scene;
 

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use image::{imageops, Rgb, RgbImage};
-use socialteach_formats::session::Session;
+use socialteach_formats::coco::CocoGroundTruth;
 use socialteach_types::{BBox, Mask, Rgb8Image};
 
 use crate::demo::{DemoResults, METHODS, SIZES, TRAIN_SCENARIOS};
@@ -417,33 +417,68 @@ pub fn annotated_frame(
     img
 }
 
-/// A strip of up to `n` frames of one sequence: ground truth green, the annotation red.
-pub fn strip(out: &Path, session_dir: &Path, boxes: &[(usize, BBox)], n: usize) -> Result<()> {
-    let session = Session::open(session_dir)?;
-    let gt = session.read_ground_truth()?;
-    let picks: Vec<&(usize, BBox)> = if boxes.len() <= n {
-        boxes.iter().collect()
+/// Size of the thumbnails in the strips.
+pub const THUMB: (u32, u32) = (213, 160);
+
+/// A collected frame, small, for the strips: its thumbnail, the scale from the frame to it,
+/// and the box the robot collected.
+#[derive(Clone, Debug)]
+pub struct Thumb {
+    /// The frame's id.
+    pub frame_id: u64,
+    /// The frame, [`THUMB`] in size.
+    pub image: RgbImage,
+    /// Thumbnail pixels per frame pixel, across and down.
+    pub scale: (f64, f64),
+    /// The collected box, in the frame's pixels.
+    pub annotation: BBox,
+}
+
+impl Thumb {
+    /// The thumbnail of frame `frame_id` (`rgb`) with its collected box.
+    pub fn of(rgb: &Rgb8Image, frame_id: u64, annotation: BBox) -> Option<Self> {
+        let (w, h) = (rgb.width(), rgb.height());
+        let img = RgbImage::from_raw(w, h, rgb.as_raw().to_vec())?;
+        let image = imageops::resize(&img, THUMB.0, THUMB.1, imageops::FilterType::Triangle);
+        Some(Self {
+            frame_id,
+            image,
+            scale: (
+                f64::from(THUMB.0) / f64::from(w),
+                f64::from(THUMB.1) / f64::from(h),
+            ),
+            annotation,
+        })
+    }
+}
+
+fn scaled(b: &BBox, (sx, sy): (f64, f64)) -> Option<BBox> {
+    BBox::new(b.x0 * sx, b.y0 * sy, b.x1 * sx, b.y1 * sy).ok()
+}
+
+/// A strip of up to `n` of `thumbs`, evenly spaced: the ground truth (`gt`, by frame id)
+/// green, the collected box red.
+pub fn strip(out: &Path, thumbs: &[Thumb], gt: &CocoGroundTruth, n: usize) -> Result<()> {
+    let picks: Vec<&Thumb> = if thumbs.len() <= n {
+        thumbs.iter().collect()
     } else {
-        (0..n).map(|i| &boxes[i * boxes.len() / n]).collect()
+        (0..n).map(|i| &thumbs[i * thumbs.len() / n]).collect()
     };
-    let (tw, th) = (213u32, 160u32);
+    let (tw, th) = THUMB;
     let mut sheet = RgbImage::from_pixel(tw * n as u32, th, Rgb([255, 255, 255]));
-    for (k, (idx, b)) in picks.iter().enumerate() {
-        let f = session.read_frame(*idx)?;
-        let (w, h) = (f.rgb.width(), f.rgb.height());
-        let Some(mut img) = RgbImage::from_raw(w, h, f.rgb.into_raw()) else {
-            continue;
-        };
-        if let Some(gt) = &gt {
-            for a in gt.annotations.iter().filter(|a| a.image_id == f.id) {
-                if let Ok(g) = BBox::from_xywh(a.bbox[0], a.bbox[1], a.bbox[2], a.bbox[3]) {
-                    draw_box(&mut img, &g, [0, 200, 0], 3);
+    for (k, t) in picks.iter().enumerate() {
+        let mut img = t.image.clone();
+        for a in gt.annotations.iter().filter(|a| a.image_id == t.frame_id) {
+            if let Ok(g) = BBox::from_xywh(a.bbox[0], a.bbox[1], a.bbox[2], a.bbox[3]) {
+                if let Some(g) = scaled(&g, t.scale) {
+                    draw_box(&mut img, &g, [0, 200, 0], 1);
                 }
             }
         }
-        draw_box(&mut img, b, [230, 0, 0], 3);
-        let small = imageops::resize(&img, tw, th, imageops::FilterType::Triangle);
-        imageops::overlay(&mut sheet, &small, i64::from(k as u32 * tw), 0);
+        if let Some(b) = scaled(&t.annotation, t.scale) {
+            draw_box(&mut img, &b, [230, 0, 0], 1);
+        }
+        imageops::overlay(&mut sheet, &img, i64::from(k as u32 * tw), 0);
     }
     if let Some(d) = out.parent() {
         std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
@@ -504,6 +539,16 @@ pub fn write(
     for (k, v) in &r.timings_s {
         let _ = writeln!(md, "| {k} | {v:.2} |");
     }
+    let (prof_total, prof_rows) = profile_rows(r);
+    if !prof_rows.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n## Where the time goes\n\nSeconds of work per part, summed over the worker threads ({prof_total:.1} s in all):\n\n| part | seconds | share |\n|---|---:|---:|"
+        );
+        for (k, v, share) in &prof_rows {
+            let _ = writeln!(md, "| {k} | {v:.1} | {share:.1} % |");
+        }
+    }
     md.push_str("\nFiles: `results.json` (all numbers), `datasets/` (collected annotations as COCO), `annotation-quality/` and `detection/` (the COCO files each number was computed from), `models/` (the detectors), `sequences/*/*/*/{trace.json,events.jsonl}` (state trace and millisecond event log of every sequence).\n");
     let p = dir.join("report.md");
     std::fs::write(&p, &md).map_err(|e| ExperimentError::io(&p, e))?;
@@ -551,9 +596,36 @@ pub fn write(
     for (k, v) in &r.timings_s {
         let _ = writeln!(html, "<tr><td>{}</td><td>{v:.2}</td></tr>", esc(k));
     }
-    html.push_str("</table>\n</body></html>\n");
+    html.push_str("</table>\n");
+    if !prof_rows.is_empty() {
+        let _ = writeln!(
+            html,
+            "<h2>Where the time goes</h2><p>Seconds of work per part, summed over the worker threads ({prof_total:.1} s in all).</p><table><tr><th>part</th><th>seconds</th><th>share</th></tr>"
+        );
+        for (k, v, share) in &prof_rows {
+            let _ = writeln!(
+                html,
+                "<tr><td>{}</td><td>{v:.1}</td><td>{share:.1} %</td></tr>",
+                esc(k)
+            );
+        }
+        html.push_str("</table>\n");
+    }
+    html.push_str("</body></html>\n");
     let p = dir.join("report.html");
     std::fs::write(&p, html).map_err(|e| ExperimentError::io(&p, e))
+}
+
+/// The profile's parts, most time first: (part, seconds, share %), and the total.
+fn profile_rows(r: &DemoResults) -> (f64, Vec<(String, f64, f64)>) {
+    let total: f64 = r.profile_s.values().sum();
+    let mut rows: Vec<(String, f64, f64)> = r
+        .profile_s
+        .iter()
+        .map(|(k, v)| (k.clone(), *v, 100.0 * v / total.max(1e-12)))
+        .collect();
+    rows.sort_by(|a, b| b.1.total_cmp(&a.1));
+    (total, rows)
 }
 
 /// One grouped bar chart: per group, one bar per series, and the paper's value of that series

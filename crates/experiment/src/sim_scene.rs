@@ -1,43 +1,73 @@
 //! The simulator as a [`Scene`]: every frame is rendered with the camera where the robot's
-//! gaze controller has brought it by that frame's time, the teacher looks at the object once
-//! they have named it, and every frame the robot saw is written as a session (with its truth),
-//! so that annotation quality, detector training and the report read what this robot saw.
+//! gaze controller has brought it by that frame's time, and the teacher looks at the object
+//! once they have named it. The truth of every frame the robot saw is kept (the COCO boxes,
+//! and per frame the truth file), and the frames themselves are written as a
+//! session only when asked (`keep_frames`): the demo learns from the frames as they come.
 
-use std::path::Path;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
+use socialteach_formats::coco::CocoGroundTruth;
 use socialteach_formats::session::SessionWriter;
 use socialteach_sim::{GroundTruthBuilder, Look, SimConfig, Teaching, FPS};
 use socialteach_social::session::FrameTruth;
 
+use crate::profile::{part, Profile};
 use crate::ExperimentError;
 use socialteach_pipeline::machine::Command;
 use socialteach_pipeline::teach::{FrameData, Scene};
 use socialteach_pipeline::{PipelineError, Result};
 
 /// A simulated teaching sequence as a [`Scene`]: the camera follows the robot's gaze, the
-/// teacher hears what the robot said, and every frame seen is written as a session.
-#[derive(Debug)]
-pub struct SimScene {
+/// teacher hears what the robot said, the truth of every frame seen is kept, and the frames are
+/// written as a session when asked.
+pub struct SimScene<'p> {
     teaching: Teaching,
-    writer: SessionWriter,
+    writer: Option<SessionWriter>,
     gt: GroundTruthBuilder,
+    /// One JSON line per frame: id, time, the truth file (phase, people, faces, object).
+    truth_lines: Vec<u8>,
+    truth_file: PathBuf,
+    profile: &'p Profile,
 }
 
-impl SimScene {
-    /// A new sequence whose frames are written to the session folder `out` (which must not
-    /// hold one already).
-    pub fn create(config: &SimConfig, out: &Path, name: &str) -> Result<Self> {
+impl std::fmt::Debug for SimScene<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimScene")
+            .field("teaching", &self.teaching)
+            .field("keeps_frames", &self.writer.is_some())
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'p> SimScene<'p> {
+    /// A new sequence whose truth goes to `truth_file` (JSON lines) at the end, and, when
+    /// `frames_to` is given, whose frames are written there as a session (which must not hold
+    /// one already). Rendering and writing are timed into `profile`.
+    pub fn create(
+        config: &SimConfig,
+        frames_to: Option<&Path>,
+        truth_file: &Path,
+        name: &str,
+        profile: &'p Profile,
+    ) -> Result<Self> {
         let teaching = Teaching::new(config).map_err(PipelineError::scene)?;
-        let writer = SessionWriter::create(
-            out,
-            name,
-            Some("simulator, closed loop"),
-            teaching.intrinsics(),
-        )?;
+        let writer = match frames_to {
+            Some(out) => Some(SessionWriter::create(
+                out,
+                name,
+                Some("simulator, closed loop"),
+                teaching.intrinsics(),
+            )?),
+            None => None,
+        };
         Ok(Self {
             teaching,
             writer,
             gt: GroundTruthBuilder::new(config.object.name),
+            truth_lines: Vec::new(),
+            truth_file: truth_file.to_path_buf(),
+            profile,
         })
     }
 
@@ -46,15 +76,34 @@ impl SimScene {
         self.teaching.holding_hand()
     }
 
-    /// Writes the ground truth and the manifest.
-    pub fn finish(mut self) -> Result<()> {
-        self.writer.set_ground_truth(&self.gt.finish())?;
-        self.writer.finish()?;
-        Ok(())
+    /// Writes the truth (and the session's ground truth and manifest, when frames are
+    /// written); gives the ground truth of every frame seen.
+    pub fn finish(self) -> Result<CocoGroundTruth> {
+        let gt = self.gt.finish();
+        if let Some(mut w) = self.writer {
+            w.set_ground_truth(&gt)?;
+            w.finish()?;
+        }
+        write_file(&self.truth_file, &self.truth_lines)?;
+        Ok(gt)
     }
 }
 
-impl Scene for SimScene {
+/// Writes `bytes` to `path` through a temporary sibling, so that a crash leaves the old file
+/// or the new one, never half of one.
+fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    let io = |e: std::io::Error| PipelineError::scene(ExperimentError::io(path, e));
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(io)?;
+    }
+    let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
+    let mut f = std::fs::File::create(&tmp).map_err(io)?;
+    f.write_all(bytes).map_err(io)?;
+    f.sync_all().map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+impl Scene for SimScene<'_> {
     fn len(&self) -> usize {
         self.teaching.len()
     }
@@ -69,11 +118,13 @@ impl Scene for SimScene {
             self.teaching.named();
         }
         let (azimuth_deg, elevation_deg) = gaze(i as f64 / FPS);
-        let f = self
-            .teaching
-            .step(Look {
-                azimuth_deg,
-                elevation_deg,
+        let profile = self.profile;
+        let f = profile
+            .time(part::RENDER, || {
+                self.teaching.step(Look {
+                    azimuth_deg,
+                    elevation_deg,
+                })
             })
             .map_err(PipelineError::scene)?
             .ok_or_else(|| {
@@ -88,13 +139,20 @@ impl Scene for SimScene {
                 next: format!("frame {} next", f.frame.id),
             }));
         }
-        self.writer.add_frame_with_truth(
-            &f.frame,
-            Some(&f.skeletons),
-            Some(&f.truth),
-            Some(&f.mask),
-        )?;
+        if let Some(w) = self.writer.as_mut() {
+            profile.time(part::WRITE, || {
+                w.add_frame_with_truth(&f.frame, Some(&f.skeletons), Some(&f.truth), Some(&f.mask))
+            })?;
+        }
         self.gt.add(&f);
+        let line = serde_json::json!({
+            "id": f.frame.id,
+            "timestamp_s": f.frame.timestamp_s,
+            "truth": &f.truth,
+        });
+        serde_json::to_writer(&mut self.truth_lines, &line)
+            .map_err(|e| PipelineError::scene(ExperimentError::io(&self.truth_file, e)))?;
+        self.truth_lines.push(b'\n');
         let truth: FrameTruth = serde_json::from_value(f.truth).map_err(|source| {
             PipelineError::scene(ExperimentError::SceneTruth { frame: i, source })
         })?;

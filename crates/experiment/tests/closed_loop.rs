@@ -72,7 +72,16 @@ fn the_camera_follows_the_gaze_and_keeps_the_object_in_the_middle() {
 
     // Closed loop: the same teacher and scene, the camera turned by the gaze controller.
     let seen_dir = dir.path().join("seen");
-    let mut scene = SimScene::create(&config, &seen_dir, "closed loop").unwrap();
+    let profile = socialteach_experiment::profile::Profile::default();
+    let truth_file = dir.path().join("seen-truth.jsonl");
+    let mut scene = SimScene::create(
+        &config,
+        Some(&seen_dir),
+        &truth_file,
+        "closed loop",
+        &profile,
+    )
+    .unwrap();
     assert_eq!(scene.holding_hand().parse::<Hand>().unwrap(), hand);
     let mut teacher = ScriptedTeacher::new("004_sugar_box", 0.5).holding(Some(hand));
     let r_seen = teach_in(
@@ -83,8 +92,17 @@ fn the_camera_follows_the_gaze_and_keeps_the_object_in_the_middle() {
         &mut teacher,
     )
     .unwrap();
-    scene.finish().unwrap();
+    let gt = scene.finish().unwrap();
     let seen = Session::open(&seen_dir).unwrap();
+    // The truth kept is the session's: one line per frame, the same COCO boxes.
+    assert_eq!(seen.read_ground_truth().unwrap().as_ref(), Some(&gt));
+    let lines = std::fs::read_to_string(&truth_file).unwrap();
+    assert_eq!(lines.lines().count(), seen.len());
+    let secs = profile.seconds();
+    assert!(
+        secs["render frames"] > 0.0 && secs["write frames (PNG)"] > 0.0,
+        "{secs:?}"
+    );
 
     assert!(
         r_still.annotations.len() >= 20,

@@ -640,8 +640,19 @@ impl Stepper {
         faces: &[Option<Vec<f32>>],
         teacher: &mut ScriptedTeacher,
     ) -> Result<(Option<Command>, StepOut)> {
+        self.step_scripted_with(cues, (frame, skeletons, faces), teacher, &mut NoLearner)
+    }
+
+    /// [`Stepper::step_scripted`] with a learner that hears of every accepted annotation.
+    pub fn step_scripted_with(
+        &mut self,
+        cues: &mut SocialCues,
+        (frame, skeletons, faces): (&Frame, &[Skeleton], &[Option<Vec<f32>>]),
+        teacher: &mut ScriptedTeacher,
+        learner: &mut dyn Learner,
+    ) -> Result<(Option<Command>, StepOut)> {
         let said = teacher.speak(frame.timestamp_s);
-        let out = self.step(cues, frame, skeletons, faces, said.as_ref(), &mut NoLearner)?;
+        let out = self.step(cues, frame, skeletons, faces, said.as_ref(), learner)?;
         teacher.hear(frame.timestamp_s, &out.actions[..out.first]);
         teacher.see(frame.timestamp_s, self.machine.state());
         Ok((said.map(|u| u.command), out))
@@ -667,6 +678,27 @@ pub fn teach_in(
     machine_params: MachineParams,
     teacher: &mut ScriptedTeacher,
 ) -> Result<TeachResult> {
+    teach_in_with(
+        source,
+        cues,
+        method,
+        machine_params,
+        teacher,
+        &mut NoLearner,
+    )
+}
+
+/// [`teach_in`] with a learner that hears of every accepted annotation with its frame as it
+/// is made (so a caller keeps what it needs of a frame, its features or a thumbnail, without
+/// keeping or writing every frame). Its `train` is called when the machine trains.
+pub fn teach_in_with(
+    source: &mut dyn Scene,
+    cues: &mut SocialCues,
+    method: Method,
+    machine_params: MachineParams,
+    teacher: &mut ScriptedTeacher,
+    learner: &mut dyn Learner,
+) -> Result<TeachResult> {
     cues.reset();
     let mut stepper = Stepper::new(method, machine_params);
     let mut res = TeachResult {
@@ -690,7 +722,8 @@ pub fn teach_in(
         // The detector is trained by the caller from the annotations afterwards; the loop
         // goes on at once.
         let out;
-        (said, out) = stepper.step_scripted(cues, &frame, &skeletons, &faces, teacher)?;
+        (said, out) =
+            stepper.step_scripted_with(cues, (&frame, &skeletons, &faces), teacher, learner)?;
         if said.is_some() {
             res.command_at_s.get_or_insert(t);
         }

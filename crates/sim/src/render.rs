@@ -3,6 +3,8 @@
 //! Written by hand: the scenes are a few dozen spheres, capsules, cylinders and boxes, for which
 //! exact ray intersection is simpler and faster than tessellating for a triangle rasteriser.
 
+use std::cell::RefCell;
+
 use socialteach_types::Intrinsics;
 
 use crate::geom::{v3, Rot, V3};
@@ -422,7 +424,16 @@ pub fn background_from(k: &Intrinsics, env: &Environment, cam: &Rot) -> Buffers 
         let s = (env.ambient + (1.0 - env.ambient) * lambert) * env.brightness;
         [base[0] * s, base[1] * s, base[2] * s]
     };
-    // Background: wall and floor planes, analytically per pixel.
+    // Background: wall and floor planes, analytically per pixel; each plane's shade is the
+    // same everywhere.
+    let floor = (
+        v3(0.0, -1.0, 0.0),
+        shade(v3(0.0, -1.0, 0.0), env.floor_colour),
+    );
+    let wall = (
+        v3(0.0, 0.0, -1.0),
+        shade(v3(0.0, 0.0, -1.0), env.wall_colour),
+    );
     for y in 0..h {
         for x in 0..w {
             let d_cam = v3(
@@ -444,29 +455,18 @@ pub fn background_from(k: &Intrinsics, env: &Environment, cam: &Rot) -> Buffers 
             } else {
                 f64::INFINITY
             };
-            let (z, normal, base, tex) = if t_floor < t_wall {
+            let (z, normal, c, tex) = if t_floor < t_wall {
                 let p = d * t_floor;
                 let chk = (floor_i(p.x * 2.0) + floor_i(p.z * 2.0)) % 2 == 0;
-                (
-                    t_floor,
-                    v3(0.0, -1.0, 0.0),
-                    env.floor_colour,
-                    if chk { 1.0 } else { 0.85 },
-                )
+                (t_floor, floor.0, floor.1, if chk { 1.0 } else { 0.85 })
             } else {
                 let p = d * t_wall;
                 let band = floor_i(p.y * 3.0).rem_euclid(2) == 0;
-                (
-                    t_wall,
-                    v3(0.0, 0.0, -1.0),
-                    env.wall_colour,
-                    if band { 1.0 } else { 0.93 },
-                )
+                (t_wall, wall.0, wall.1, if band { 1.0 } else { 0.93 })
             };
             if !z.is_finite() {
                 continue;
             }
-            let c = shade(normal, base);
             b.colour[i] = [c[0] * tex, c[1] * tex, c[2] * tex];
             b.depth[i] = z as f32;
             let ray = d.normalized();
@@ -476,12 +476,104 @@ pub fn background_from(k: &Intrinsics, env: &Environment, cam: &Rot) -> Buffers 
     b
 }
 
+/// Unit view rays through every pixel's centre, row-major. They are the same for every frame
+/// of a camera, so they are computed once per thread and camera, not per pixel and primitive.
+fn with_rays<T>(k: &Intrinsics, f: impl FnOnce(&[V3]) -> T) -> T {
+    thread_local! {
+        static RAYS: RefCell<Option<(Intrinsics, Vec<V3>)>> = const { RefCell::new(None) };
+    }
+    RAYS.with(|cell| {
+        let mut c = cell.borrow_mut();
+        if !matches!(&*c, Some((kk, _)) if kk == k) {
+            let mut v = Vec::with_capacity((k.width * k.height) as usize);
+            for y in 0..k.height {
+                for x in 0..k.width {
+                    v.push(pixel_ray(k, x, y));
+                }
+            }
+            *c = Some((*k, v));
+        }
+        f(c.as_ref().map_or(&[][..], |c| &c.1[..]))
+    })
+}
+
+fn pixel_ray(k: &Intrinsics, x: u32, y: u32) -> V3 {
+    v3(
+        (f64::from(x) + 0.5 - k.cx) / k.fx,
+        (f64::from(y) + 0.5 - k.cy) / k.fy,
+        1.0,
+    )
+    .normalized()
+}
+
+/// A capsule's or cylinder's axis projected to pixels, and a radius around it beyond which no
+/// pixel sees the shape: most of the screen rectangle of a slanted limb, skipped without a ray.
+///
+/// A point `X = S + e` of the shape (`S` on the axis, `|e| <= r`) projects within
+/// `f r (S.z + |S_xy|) / (S.z (S.z - r))` pixels of `S`'s projection (the difference of the two
+/// projections, bounded term by term), and the axis projects to the segment between its ends'
+/// projections; over the axis that is at most `f r (1 + m / z) / (z - r)` with `z` the nearer
+/// end's depth and `m` the larger of the ends' distances from the optical axis.
+struct AxisBound {
+    a: (f64, f64),
+    ab: (f64, f64),
+    len2: f64,
+    r2: f64,
+}
+
+impl AxisBound {
+    fn of(k: &Intrinsics, a: V3, b: V3, r: f64) -> Option<Self> {
+        let z = a.z.min(b.z);
+        if z - r <= 0.05 {
+            return None;
+        }
+        let m = a.x.hypot(a.y).max(b.x.hypot(b.y));
+        // One pixel more for the rounding of the projections.
+        let rad = k.fx.max(k.fy) * r * (1.0 + m / z) / (z - r) + 1.0;
+        let p = |v: V3| (k.fx * v.x / v.z + k.cx, k.fy * v.y / v.z + k.cy);
+        let (pa, pb) = (p(a), p(b));
+        let ab = (pb.0 - pa.0, pb.1 - pa.1);
+        Some(Self {
+            a: pa,
+            ab,
+            len2: ab.0 * ab.0 + ab.1 * ab.1,
+            r2: rad * rad,
+        })
+    }
+
+    /// Whether the pixel centre `(u, v)` is beyond the bound.
+    #[inline]
+    fn outside(&self, u: f64, v: f64) -> bool {
+        let (dx, dy) = (u - self.a.0, v - self.a.1);
+        let t = if self.len2 > 0.0 {
+            ((dx * self.ab.0 + dy * self.ab.1) / self.len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (ex, ey) = (dx - t * self.ab.0, dy - t * self.ab.1);
+        ex * ex + ey * ey > self.r2
+    }
+}
+
 /// Renders `prims` over a copy of `background`.
 pub fn render_over(
     k: &Intrinsics,
     env: &Environment,
     background: &Buffers,
     prims: &[Primitive],
+) -> Buffers {
+    with_rays(k, |rays| render_rays(k, env, background, prims, Some(rays)))
+}
+
+/// [`render_over`]; with `rays`, the pixels' rays from the table and the axis bound of
+/// capsules and cylinders, without them every ray computed and tested (what the table and
+/// the bound must not change).
+fn render_rays(
+    k: &Intrinsics,
+    env: &Environment,
+    background: &Buffers,
+    prims: &[Primitive],
+    rays: Option<&[V3]>,
 ) -> Buffers {
     let (w, h) = (k.width, k.height);
     let mut b = Buffers {
@@ -509,22 +601,32 @@ pub fn render_over(
         let xb = x1.ceil().clamp(0.0, f64::from(w)) as u32;
         let ya = y0.floor().max(0.0) as u32;
         let yb = y1.ceil().clamp(0.0, f64::from(h)) as u32;
+        let bound = match (rays, p.shape) {
+            (Some(_), Shape::Capsule { a, b, r } | Shape::Cylinder { a, b, r }) => {
+                AxisBound::of(k, a, b, r)
+            }
+            _ => None,
+        };
         for y in ya..yb {
             for x in xa..xb {
-                if b.depth[(y * w + x) as usize] <= near {
+                let i = (y * w + x) as usize;
+                if b.depth[i] <= near {
                     continue;
                 }
-                let d = v3(
-                    (f64::from(x) + 0.5 - k.cx) / k.fx,
-                    (f64::from(y) + 0.5 - k.cy) / k.fy,
-                    1.0,
-                );
-                let dn = d.normalized();
+                if bound
+                    .as_ref()
+                    .is_some_and(|s| s.outside(f64::from(x) + 0.5, f64::from(y) + 0.5))
+                {
+                    continue;
+                }
+                let dn = match rays {
+                    Some(r) => r[i],
+                    None => pixel_ray(k, x, y),
+                };
                 let Some(hit) = p.intersect(V3::default(), dn) else {
                     continue;
                 };
                 let z = hit.t * dn.z;
-                let i = (y * w + x) as usize;
                 if (z as f32) < b.depth[i] {
                     let base = match p.material.pattern {
                         Pattern::Plain => p.material.colour,
@@ -635,5 +737,62 @@ mod tests {
             "{}",
             b.depth[(v * 640 + u) as usize]
         );
+    }
+
+    #[test]
+    fn the_ray_table_and_the_axis_bound_change_no_pixel() {
+        use rand::{Rng, SeedableRng};
+        let k = Intrinsics::default();
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
+        let bg = background(&k, &env());
+        for round in 0..6 {
+            // Slanted limbs near and far, off the optical axis and across the image edges, some
+            // crossing each other, as the people and objects of the scenes are.
+            let prims: Vec<Primitive> = (0..40)
+                .map(|i| {
+                    let z = rng.random_range(0.35..3.5);
+                    let a = v3(
+                        rng.random_range(-1.2..1.2) * z,
+                        rng.random_range(-0.9..0.9) * z,
+                        z,
+                    );
+                    let b = a + v3(
+                        rng.random_range(-0.4..0.4),
+                        rng.random_range(-0.4..0.4),
+                        rng.random_range(-0.3..0.3),
+                    );
+                    let r = rng.random_range(0.01..0.09);
+                    Primitive {
+                        shape: if i % 2 == 0 {
+                            Shape::Capsule { a, b, r }
+                        } else {
+                            Shape::Cylinder { a, b, r }
+                        },
+                        material: Material {
+                            colour: [0.2, 0.5, 0.7],
+                            pattern: Pattern::Stripes {
+                                other: [0.9, 0.1, 0.1],
+                                period: 0.03,
+                            },
+                            id: 10 + i,
+                        },
+                    }
+                })
+                .collect();
+            let fast = render_over(&k, &env(), &bg, &prims);
+            let slow = render_rays(&k, &env(), &bg, &prims, None);
+            let bits = |b: &Buffers| -> Vec<u32> {
+                b.colour
+                    .iter()
+                    .flat_map(|c| c.iter().map(|v| v.to_bits()))
+                    .chain(b.depth.iter().map(|v| v.to_bits()))
+                    .chain(b.incidence.iter().map(|v| v.to_bits()))
+                    .chain(b.id.iter().map(|&v| u32::from(v)))
+                    .collect()
+            };
+            assert!(bits(&fast) == bits(&slow), "round {round}: pixels differ");
+            let drawn = fast.id.iter().filter(|&&v| v != ID_BACKGROUND).count();
+            assert!(drawn > 5_000, "round {round}: only {drawn} pixels drawn");
+        }
     }
 }

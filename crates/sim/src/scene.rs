@@ -282,14 +282,15 @@ fn sensor_rgb(b: &Buffers, rng: &mut impl Rng) -> Vec<u8> {
     let lut: Vec<f32> = (0..=STEPS)
         .map(|i| (i as f32 / STEPS as f32).powf(1.0 / 2.2) * 255.0)
         .collect();
-    let mut out = Vec::with_capacity(b.colour.len() * 3);
-    for c in &b.colour {
+    // Written in place (no push, no capacity check per channel), the same arithmetic.
+    let mut out = vec![0u8; b.colour.len() * 3];
+    for (o, c) in out.chunks_exact_mut(3).zip(&b.colour) {
         // One noise draw per pixel, split over the channels.
         let n = rng.random::<u32>();
-        for (k, ch) in c.iter().enumerate() {
-            let v = lut[(ch.clamp(0.0, 1.0) * STEPS as f32) as usize];
+        for k in 0..3 {
+            let v = lut[(c[k].clamp(0.0, 1.0) * STEPS as f32) as usize];
             let noise = ((n >> (k * 8)) & 0xff) as f32 / 51.0 - 2.5;
-            out.push((v + noise + 0.5).clamp(0.0, 255.0) as u8);
+            o[k] = (v + noise + 0.5).clamp(0.0, 255.0) as u8;
         }
     }
     out
