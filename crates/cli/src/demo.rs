@@ -18,8 +18,12 @@ pub struct DemoArgs {
     /// Output folder (sessions, report, datasets, models).
     #[arg(long, default_value = "demo-out")]
     out: PathBuf,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, conflicts_with = "seeds")]
     seed: u64,
+    /// Several seeds one after the other (e.g. 0,1,2), each into OUT/seed-N with its own
+    /// report; OUT/seeds.md holds the tables' mean and spread and the gap check over all.
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    seeds: Option<Vec<u64>>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -115,9 +119,51 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             "--reaction-delay must be >= 0 and --gaze-aversion > 0 seconds".into(),
         ));
     }
+    let Some(seeds) = a.seeds.clone() else {
+        one(&config)?;
+        return Ok(());
+    };
+    let timer = std::time::Instant::now();
+    let mut results = Vec::new();
+    let mut runs = Vec::new();
+    for &seed in &seeds {
+        let dir = format!("seed-{seed}");
+        outln!("seed {seed} -> {}", a.out.join(&dir).display());
+        let c = DemoConfig {
+            out: a.out.join(&dir),
+            seed,
+            ..config.clone()
+        };
+        results.push(one(&c)?);
+        runs.push((seed, dir));
+    }
+    socialteach_experiment::report::write_seeds(&a.out, &results, &runs)
+        .map_err(|e| Failure::other(e.to_string()))?;
+    for t in socialteach_experiment::report::seed_tables(&results) {
+        outln!("{}\n", t.markdown_text());
+    }
+    let (summary, lines) = socialteach_experiment::report::seed_gap_text(
+        &socialteach_experiment::report::seed_gaps(&results),
+    );
+    outln!("gap check over the seeds: {summary}");
+    for l in lines {
+        outln!("  {l}");
+    }
+    outln!(
+        "report: {} ({:.0} s; {} on disk)",
+        a.out.join("seeds.md").display(),
+        timer.elapsed().as_secs_f64(),
+        human_bytes(dir_bytes(&a.out))
+    );
+    Ok(())
+}
+
+/// One seed's demo into `config.out`, with its report.
+fn one(config: &DemoConfig) -> Result<demo::DemoResults, Failure> {
+    let out = &config.out;
     let timer = std::time::Instant::now();
     let bars = Bars(Mutex::new(None));
-    let r = demo::run(&config, &bars).map_err(|e| Failure::other(e.to_string()))?;
+    let r = demo::run(config, &bars).map_err(|e| Failure::other(e.to_string()))?;
     // Example traces: the first object of each scenario, ours.
     let mut traces = Vec::new();
     let first = r
@@ -126,8 +172,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         .map(|s| s.object.clone())
         .unwrap_or_default();
     for s in TRAIN_SCENARIOS {
-        let dir = a
-            .out
+        let dir = out
             .join("sequences")
             .join(s.name())
             .join(&first)
@@ -143,9 +188,9 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         .iter()
         .map(|s| (s.scenario.clone(), s.method.clone(), s.path.clone()))
         .collect();
-    let plots = socialteach_experiment::report::plots(&a.out, &r)
+    let plots = socialteach_experiment::report::plots(out, &r)
         .map_err(|e| Failure::other(e.to_string()))?;
-    socialteach_experiment::report::write(&a.out, &r, &strips, &plots, &traces)
+    socialteach_experiment::report::write(out, &r, &strips, &plots, &traces)
         .map_err(|e| Failure::other(e.to_string()))?;
     for t in socialteach_experiment::report::tables(&r) {
         outln!("{}\n", t.markdown_text());
@@ -168,12 +213,12 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     }
     outln!(
         "report: {} and {} ({:.0} s; {} on disk)",
-        a.out.join("report.md").display(),
-        a.out.join("report.html").display(),
+        out.join("report.md").display(),
+        out.join("report.html").display(),
         timer.elapsed().as_secs_f64(),
-        human_bytes(dir_bytes(&a.out))
+        human_bytes(dir_bytes(out))
     );
-    Ok(())
+    Ok(r)
 }
 
 /// Bytes of the files under `dir`.

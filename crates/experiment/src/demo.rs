@@ -35,7 +35,7 @@ use socialteach_types::{BBox, Frame, Hand, Intrinsics, Label};
 
 use crate::profile::{part, Profile, Timed};
 use crate::report::{self, Thumb};
-use crate::sim_scene::SimScene;
+use crate::sim_scene::{ObjectBox, SimScene};
 use crate::{ExperimentError, Result};
 use socialteach_pipeline::machine::MachineParams;
 use socialteach_pipeline::teach::{teach_in_with, Learner, Method, ScriptedTeacher, TeachResult};
@@ -50,6 +50,9 @@ pub const TRAIN_SCENARIOS: [Scenario; 3] = [
 pub const METHODS: [Method; 2] = [Method::Distance, Method::Ours];
 /// The object sizes of Tables II-IV.
 pub const SIZES: [Size; 3] = [Size::Small, Size::Medium, Size::Big];
+
+/// The scenario whose frames (those ours collected) train the truth-box detector.
+pub const CEILING_SCENARIO: Scenario = Scenario::Constrained;
 
 /// A size's name in the tables.
 pub fn size_name(s: Size) -> &'static str {
@@ -174,6 +177,11 @@ pub struct DemoResults {
     /// The example strips drawn.
     #[serde(default)]
     pub strips: Vec<StripFile>,
+    /// Test set -> object size -> share of the test frames with the object in view that have
+    /// a proposal overlapping its true box by IoU 0.5 or more (%): what any detector on these
+    /// proposals can find at most.
+    #[serde(default)]
+    pub proposal_recall: BTreeMap<String, BTreeMap<String, f64>>,
 }
 
 /// An example strip of one scenario and method.
@@ -405,11 +413,36 @@ fn gt_boxes(gt: &CocoGroundTruth, frame_id: u64) -> Vec<&CocoAnnotation> {
         .collect()
 }
 
+/// Where a detector's training boxes come from: a robot's annotations, or the simulator's
+/// truth boxes of the frames ours collected (the ceiling of both robots).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Boxes {
+    /// The annotations of a robot.
+    Method(Method),
+    /// The true boxes of the frames ours collected.
+    Truth,
+}
+
+impl Boxes {
+    /// Its name in `results.json` and the tables.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Boxes::Method(m) => m.name(),
+            Boxes::Truth => TRUTH_BOXES,
+        }
+    }
+}
+
+/// The name of the truth-box detector (the ceiling) in `results.json` and the tables.
+pub const TRUTH_BOXES: &str = "truth-boxes";
+
 /// What a teaching sequence leaves for the rest of the demo.
 struct Taught {
     result: TeachResult,
     /// The detector's training data from its collected frames.
     data: ClassData,
+    /// The same frames' data with the true boxes (when asked for).
+    truth: Option<ClassData>,
     /// The ground truth of every frame it saw.
     gt: CocoGroundTruth,
 }
@@ -422,6 +455,8 @@ struct Collector<'p> {
     features: Timed<'p, ClassicalFeatures>,
     params: &'p DetectorParams,
     data: ClassData,
+    /// The scene's true box of the frame, and the data from it (for the ceiling).
+    truth: Option<(ObjectBox, ClassData)>,
     thumbs: Option<Vec<Thumb>>,
     /// Seconds spent here (inside the loop's step, so taken off the loop's time).
     secs: f64,
@@ -434,17 +469,31 @@ impl Learner for Collector<'_> {
         a: &socialteach_pipeline::teach::Annotation,
     ) -> socialteach_pipeline::Result<()> {
         let t = std::time::Instant::now();
+        let view = View::of(frame);
+        // The frame's proposals once, for the collected box and the true one.
+        let mut props = Fixed(self.props.propose(&view)?);
         let mut rt = Runtime {
-            proposals: &mut self.props,
+            proposals: &mut props,
             features: &mut self.features,
         };
         self.data.append(rt.prepare(
             &[TrainImage {
-                view: View::of(frame),
+                view,
                 boxes: vec![a.bbox],
             }],
             self.params,
         )?);
+        if let Some((cell, data)) = self.truth.as_mut() {
+            if let Some((_, b)) = cell.get().filter(|(id, _)| *id == frame.id) {
+                data.append(rt.prepare(
+                    &[TrainImage {
+                        view,
+                        boxes: vec![b],
+                    }],
+                    self.params,
+                )?);
+            }
+        }
         if let Some(th) = self.thumbs.as_mut() {
             th.extend(Thumb::of(&frame.rgb, frame.id, a.bbox));
         }
@@ -453,6 +502,21 @@ impl Learner for Collector<'_> {
     }
     fn train(&mut self, _: &str) -> socialteach_pipeline::Result<()> {
         Ok(())
+    }
+}
+
+/// Proposals computed already (a frame's, for two sets of boxes).
+struct Fixed(Vec<socialteach_detect::proposals::Proposal>);
+
+impl ProposalSource for Fixed {
+    fn name(&self) -> &'static str {
+        "depth-contrast"
+    }
+    fn propose(
+        &mut self,
+        _: &View<'_>,
+    ) -> socialteach_detect::Result<Vec<socialteach_detect::proposals::Proposal>> {
+        Ok(self.0.clone())
     }
 }
 
@@ -545,12 +609,17 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         ..MachineParams::default()
     };
     let params = DetectorParams::default();
-    let mut train_jobs: Vec<(Scenario, Size, Method)> = Vec::new();
+    // One detector per scenario, size and robot, and per size the ceiling: trained on the
+    // true boxes of the frames ours collected in the constrained scenario.
+    let mut train_jobs: Vec<(Scenario, Size, Boxes)> = Vec::new();
     for s in TRAIN_SCENARIOS {
         for z in SIZES {
             if objects.iter().any(|o| o.size == z) {
                 for m in METHODS {
-                    train_jobs.push((s, z, m));
+                    train_jobs.push((s, z, Boxes::Method(m)));
+                }
+                if s == CEILING_SCENARIO {
+                    train_jobs.push((s, z, Boxes::Truth));
                 }
             }
         }
@@ -591,6 +660,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                     teach_one(&ctx, seqs[i], o.name == first)
                 })?;
             let mut data: BTreeMap<usize, ClassData> = BTreeMap::new();
+            let mut truth: BTreeMap<usize, ClassData> = BTreeMap::new();
             for (&i, (t, thumbs)) in group.iter().zip(done) {
                 let (s, _, m) = seqs[i];
                 if let Some(thumbs) = thumbs {
@@ -603,24 +673,29 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                     });
                 }
                 data.insert(i, t.data);
+                if let Some(d) = t.truth {
+                    truth.insert(i, d);
+                }
                 taught[i] = Some((t.result, t.gt));
             }
             let jobs: Vec<usize> = (0..train_jobs.len())
                 .filter(|&j| train_jobs[j].0 == s && train_jobs[j].1 == z)
                 .collect();
             let trained: Vec<(OnlineDetector, f64)> = parallel(&jobs, threads, &Quiet, |&j| {
-                let (_, _, m) = train_jobs[j];
+                let (_, _, boxes) = train_jobs[j];
                 let fe = ClassicalFeatures::new();
                 let mut det = OnlineDetector::new(params.clone(), &fe)?;
                 let mut secs = 0.0;
                 for &i in &group {
                     let (_, o, mm) = seqs[i];
-                    let Some(d) = data.get(&i).filter(|d| d.images > 0) else {
+                    let d = match boxes {
+                        Boxes::Method(m) if m == mm => data.get(&i),
+                        Boxes::Truth if mm == Method::Ours => truth.get(&i),
+                        _ => None,
+                    };
+                    let Some(d) = d.filter(|d| d.images > 0) else {
                         continue;
                     };
-                    if mm != m {
-                        continue;
-                    }
                     let label = Label::new(o.name)?;
                     let r = det.add_class(&label, d)?;
                     profile.add(part::FALKON, r.train_s);
@@ -773,7 +848,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         .flat_map(|&t| objects.iter().map(move |&o| (t, o)))
         .collect();
     progress.stage("test", test_jobs.len());
-    let tested: Vec<(TestDetections, CocoGroundTruth)> =
+    let tested: Vec<(TestDetections, CocoGroundTruth, (usize, usize))> =
         parallel(&test_jobs, threads, progress, |&(t, o)| {
             let sim = SimConfig {
                 scenario: t,
@@ -806,6 +881,8 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             let mut gt = GroundTruthBuilder::new(o.name);
             let mut truth = Vec::new();
             let mut dets: TestDetections = mine.iter().map(|&j| (j, Vec::new())).collect();
+            // Frames with the object in view, and those with a proposal on it (IoU >= 0.5).
+            let mut recall = (0usize, 0usize);
             still_frames(&sim, &profile, |f, _| {
                 if let Some(w) = writer.as_mut() {
                     profile.time(part::WRITE, || {
@@ -823,6 +900,10 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 }));
                 let view = View::of(&f.frame);
                 let boxes: Vec<BBox> = props.propose(&view)?.iter().map(|p| p.bbox).collect();
+                if let Some((b, _)) = f.object {
+                    recall.0 += 1;
+                    recall.1 += usize::from(boxes.iter().any(|p| p.iou(&b) >= 0.5));
+                }
                 let mut feats = Vec::new();
                 socialteach_detect::FeatureExtractor::extract(&mut fe, &view, &boxes, &mut feats)?;
                 let (w, h) = (f.frame.rgb.width(), f.frame.rgb.height());
@@ -845,8 +926,24 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             std::fs::write(dir.join("truth.jsonl"), lines)
                 .map_err(|e| ExperimentError::io(&dir, e))?;
             write_json(&dir.join("ground_truth.json"), &gt)?;
-            Ok((dets, gt))
+            Ok((dets, gt, recall))
         })?;
+    let mut proposal_recall: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
+    for t in tests {
+        for z in SIZES {
+            let (n, hit) = test_jobs
+                .iter()
+                .zip(&tested)
+                .filter(|((tt, o), _)| *tt == t && o.size == z)
+                .fold((0, 0), |(n, h), (_, (_, _, r))| (n + r.0, h + r.1));
+            if n > 0 {
+                proposal_recall
+                    .entry(t.name().into())
+                    .or_default()
+                    .insert(size_name(z).into(), 100.0 * hit as f64 / n as f64);
+            }
+        }
+    }
     progress.done();
     timings.insert(
         "test (render, features, detect)".into(),
@@ -869,7 +966,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             },
             dt: Vec::new(),
         };
-        for (i, ((tt, o), (dets, gt))) in test_jobs.iter().zip(&tested).enumerate() {
+        for (i, ((tt, o), (dets, gt, _))) in test_jobs.iter().zip(&tested).enumerate() {
             if *tt != t || o.size != z {
                 continue;
             }
@@ -937,6 +1034,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         timings_s: timings,
         profile_s: profile.seconds(),
         strips,
+        proposal_recall,
     };
     write_json(&out.join("results.json"), &res)?;
     Ok(res)
@@ -1002,6 +1100,8 @@ fn teach_one(
         features: Timed::new(ClassicalFeatures::new(), profile),
         params,
         data: ClassData::default(),
+        truth: (s == CEILING_SCENARIO && m == Method::Ours)
+            .then(|| (scene.object_box(), ClassData::default())),
         thumbs: thumbs.then(Vec::new),
         secs: 0.0,
     };
@@ -1020,6 +1120,7 @@ fn teach_one(
         Taught {
             result: r,
             data: learner.data,
+            truth: learner.truth.map(|t| t.1),
             gt,
         },
         learner.thumbs,

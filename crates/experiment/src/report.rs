@@ -9,7 +9,7 @@ use image::{imageops, Rgb, RgbImage};
 use socialteach_formats::coco::CocoGroundTruth;
 use socialteach_types::{BBox, Mask, Rgb8Image};
 
-use crate::demo::{DemoResults, METHODS, SIZES, TRAIN_SCENARIOS};
+use crate::demo::{DemoResults, METHODS, SIZES, TRAIN_SCENARIOS, TRUTH_BOXES};
 use crate::{ExperimentError, Result};
 use socialteach_pipeline::teach::Method;
 
@@ -290,8 +290,86 @@ fn esc(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// One number of the tables: an annotation mAP or a detection mAP.
+#[derive(Clone, Copy, Debug)]
+enum Key<'a> {
+    Annotation {
+        scenario: &'a str,
+        method: &'a str,
+    },
+    Detection {
+        test: &'a str,
+        scenario: &'a str,
+        method: &'a str,
+        size: &'a str,
+    },
+}
+
+fn lookup(r: &DemoResults, k: Key<'_>) -> Option<f64> {
+    match k {
+        Key::Annotation { scenario, method } => {
+            r.annotation_map.get(scenario)?.get(method).copied()
+        }
+        Key::Detection {
+            test,
+            scenario,
+            method,
+            size,
+        } => r
+            .detection_map
+            .get(test)?
+            .get(scenario)?
+            .get(method)?
+            .get(size)
+            .copied(),
+    }
+}
+
 /// The four tables (ours and the paper's numbers side by side: `ours (paper)`).
 pub fn tables(r: &DemoResults) -> Vec<Table> {
+    tables_of(&|k| fmt(lookup(r, k)), r)
+}
+
+/// The four tables over several runs (seeds): each cell the mean ± standard deviation and the
+/// range, beside the paper's number.
+pub fn seed_tables(rs: &[DemoResults]) -> Vec<Table> {
+    let Some(first) = rs.first() else {
+        return Vec::new();
+    };
+    let mut ts = tables_of(
+        &|k| {
+            let v: Vec<f64> = rs.iter().filter_map(|r| lookup(r, k)).collect();
+            mean_spread(&v)
+        },
+        first,
+    );
+    for t in &mut ts {
+        t.title = t.title.replace(
+            "this run (paper)",
+            "mean ± sd [range] over the seeds (paper)",
+        );
+    }
+    ts
+}
+
+/// `mean ± sd [min–max]` of `v` (`–` when empty).
+fn mean_spread(v: &[f64]) -> String {
+    if v.is_empty() {
+        return "–".into();
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    format!("{mean:.1} ± {sd:.1} [{lo:.1}–{hi:.1}]")
+}
+
+/// The tables with each cell's value given by `value`; `shape` says which rows exist.
+fn tables_of(value: &dyn Fn(Key<'_>) -> String, shape: &DemoResults) -> Vec<Table> {
     let mut out = Vec::new();
     let mut t1 = Table {
         title: "Table I — annotation mAP@0.5 (%) per training scenario: this run (paper)".into(),
@@ -304,17 +382,16 @@ pub fn tables(r: &DemoResults) -> Vec<Table> {
     for (mi, m) in METHODS.iter().enumerate() {
         let mut row = vec![m.name().to_string()];
         for s in TRAIN_SCENARIOS {
-            let ours = r
-                .annotation_map
-                .get(s.name())
-                .and_then(|x| x.get(m.name()))
-                .copied();
+            let ours = value(Key::Annotation {
+                scenario: s.name(),
+                method: m.name(),
+            });
             let paper =
                 PAPER_TABLE_I
                     .iter()
                     .find(|p| p.0 == s.name())
                     .map(|p| if mi == 0 { p.1 } else { p.2 });
-            row.push(format!("{} ({})", fmt(ours), fmt(paper)));
+            row.push(format!("{ours} ({})", fmt(paper)));
         }
         t1.rows.push(row);
     }
@@ -333,14 +410,32 @@ pub fn tables(r: &DemoResults) -> Vec<Table> {
                 let mut row = vec![s.to_string(), m.name().to_string()];
                 let paper = paper_detection(test, s, m);
                 for (zi, z) in SIZES.iter().enumerate() {
-                    let ours = r
-                        .detection_map
-                        .get(test)
-                        .and_then(|x| x.get(*s))
-                        .and_then(|x| x.get(m.name()))
-                        .and_then(|x| x.get(crate::demo::size_name(*z)))
-                        .copied();
-                    row.push(format!("{} ({})", fmt(ours), fmt(paper.map(|p| p[zi]))));
+                    let ours = value(Key::Detection {
+                        test,
+                        scenario: s,
+                        method: m.name(),
+                        size: crate::demo::size_name(*z),
+                    });
+                    row.push(format!("{ours} ({})", fmt(paper.map(|p| p[zi]))));
+                }
+                t.rows.push(row);
+            }
+            // The ceiling: the same frames as ours, the simulator's true boxes.
+            let has_ceiling = shape
+                .detection_map
+                .get(test)
+                .and_then(|x| x.get(*s))
+                .is_some_and(|x| x.contains_key(TRUTH_BOXES));
+            if has_ceiling {
+                let mut row = vec![s.to_string(), "truth boxes (ceiling)".to_string()];
+                for z in SIZES {
+                    let v = value(Key::Detection {
+                        test,
+                        scenario: s,
+                        method: TRUTH_BOXES,
+                        size: crate::demo::size_name(z),
+                    });
+                    row.push(format!("{v} (–)"));
                 }
                 t.rows.push(row);
             }
@@ -363,6 +458,153 @@ pub fn tables(r: &DemoResults) -> Vec<Table> {
         "Table IV — detection mAP@0.5 (%) on `test-shifted` (the paper's column: Ho3D): this run (paper)",
     ));
     out
+}
+
+/// The proposals' recall per test set and object size, when the run measured it.
+pub fn recall_table(r: &DemoResults) -> Option<Table> {
+    if r.proposal_recall.is_empty() {
+        return None;
+    }
+    let mut t = Table {
+        title: "Proposal recall (%): test frames with the object in view that have a proposal on its true box (IoU >= 0.5), the most any detector on these proposals finds".into(),
+        header: vec!["test set".into()],
+        rows: Vec::new(),
+    };
+    for z in SIZES {
+        t.header.push(crate::demo::size_name(z).into());
+    }
+    for (test, by_size) in &r.proposal_recall {
+        let mut row = vec![test.clone()];
+        for z in SIZES {
+            row.push(fmt(by_size.get(crate::demo::size_name(z)).copied()));
+        }
+        t.rows.push(row);
+    }
+    Some(t)
+}
+
+/// A cell of the gap check over several seeds: each seed's (baseline, ours).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SeedGap {
+    /// The cell, as in [`GapCell`].
+    pub cell: String,
+    /// (distance-based, ours) in the paper.
+    pub paper: (f64, f64),
+    /// (distance-based, ours) per seed that has the cell.
+    pub runs: Vec<(f64, f64)>,
+}
+
+impl SeedGap {
+    /// Ours ahead when it is ahead by at least [`GAP_MARGIN`] points in every seed (so the
+    /// gap is beyond the seeds' spread), behind when the baseline is in every seed, a tie
+    /// otherwise.
+    pub fn verdict(&self) -> Verdict {
+        if self.runs.is_empty() {
+            return Verdict::Missing;
+        }
+        let diffs = self.runs.iter().map(|(d, o)| o - d);
+        let (lo, hi) = diffs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+        if lo >= GAP_MARGIN {
+            Verdict::Ahead
+        } else if hi <= -GAP_MARGIN {
+            Verdict::Behind
+        } else {
+            Verdict::Tie
+        }
+    }
+}
+
+/// The gap check over runs of several seeds, cell by cell.
+pub fn seed_gaps(rs: &[DemoResults]) -> Vec<SeedGap> {
+    let per: Vec<Vec<GapCell>> = rs.iter().map(gap_cells).collect();
+    let Some(first) = per.first() else {
+        return Vec::new();
+    };
+    first
+        .iter()
+        .map(|c| SeedGap {
+            cell: c.cell.clone(),
+            paper: c.paper,
+            runs: per
+                .iter()
+                .filter_map(|cells| cells.iter().find(|x| x.cell == c.cell)?.run)
+                .collect(),
+        })
+        .collect()
+}
+
+/// The gap check over seeds in one sentence, and one line per cell not ahead in every seed.
+pub fn seed_gap_text(cells: &[SeedGap]) -> (String, Vec<String>) {
+    let n = |v: Verdict| cells.iter().filter(|c| c.verdict() == v).count();
+    let summary = format!(
+        "Ours is ahead of the baseline by at least {GAP_MARGIN:.0} points in every seed in {} of the {} cells where the paper shows it ahead by more than 5 points; {} ties (not ahead by {GAP_MARGIN:.0} in every seed), {} behind in every seed{}.",
+        n(Verdict::Ahead),
+        cells.len(),
+        n(Verdict::Tie),
+        n(Verdict::Behind),
+        match n(Verdict::Missing) {
+            0 => String::new(),
+            k => format!(", {k} without a result"),
+        }
+    );
+    let lines = cells
+        .iter()
+        .filter(|c| c.verdict() != Verdict::Ahead)
+        .map(|c| {
+            let runs: Vec<String> = c
+                .runs
+                .iter()
+                .map(|(d, o)| format!("{d:.1} / {o:.1}"))
+                .collect();
+            format!(
+                "{}: {} (baseline / ours per seed: {}; paper {:.1} / {:.1})",
+                c.cell,
+                match c.verdict() {
+                    Verdict::Tie => "tie",
+                    Verdict::Behind => "behind",
+                    _ => "no result",
+                },
+                runs.join(", "),
+                c.paper.0,
+                c.paper.1
+            )
+        })
+        .collect();
+    (summary, lines)
+}
+
+/// Writes `seeds.md` into `dir`: the tables over the seeds (mean ± sd [range]) and the gap
+/// check over all of them; `runs` are (seed, its report's folder relative to `dir`).
+pub fn write_seeds(dir: &Path, rs: &[DemoResults], runs: &[(u64, String)]) -> Result<()> {
+    let mut md = String::from(
+        "# socialteach demo over several seeds
+
+",
+    );
+    let seeds: Vec<String> = runs.iter().map(|(s, _)| s.to_string()).collect();
+    let _ = writeln!(
+        md,
+        "Seeds {}{}; each cell: mean ± standard deviation [lowest–highest] over the seeds, and in parentheses the paper's number. Each seed's own report: {}.\n",
+        seeds.join(", "),
+        rs.first().map(sizes).unwrap_or_default(),
+        runs.iter()
+            .map(|(s, d)| format!("[seed {s}]({d}/report.md)"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for t in seed_tables(rs) {
+        md.push_str(&t.markdown());
+        md.push('\n');
+    }
+    let (summary, lines) = seed_gap_text(&seed_gaps(rs));
+    let _ = writeln!(md, "**Gap check over the seeds.** {summary}\n");
+    for l in lines {
+        let _ = writeln!(md, "- {l}");
+    }
+    let p = dir.join("seeds.md");
+    std::fs::write(&p, md).map_err(|e| ExperimentError::io(&p, e))
 }
 
 fn draw_box(img: &mut RgbImage, b: &BBox, c: [u8; 3], thick: u32) {
@@ -499,12 +741,16 @@ pub fn write(
     let mut md = String::from("# socialteach demo report\n\n");
     let _ = writeln!(
         md,
-        "The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features.\n",
+        "The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features. The row \"truth boxes (ceiling)\" is a detector trained on the frames ours collected in the constrained scenario with the simulator's true boxes: what either robot could reach with perfect annotation.\n",
         if r.config.demo.quick { "quick" } else { "full" },
         r.config.demo.seed,
         sizes(r)
     );
     for t in &tables {
+        md.push_str(&t.markdown());
+        md.push('\n');
+    }
+    if let Some(t) = recall_table(r) {
         md.push_str(&t.markdown());
         md.push('\n');
     }
@@ -556,12 +802,15 @@ pub fn write(
     let mut html = String::from("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>socialteach demo report</title><style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #999;padding:4px 8px;text-align:right}th{background:#eee}img{max-width:100%}pre{background:#f6f6f6;padding:8px;overflow:auto}</style></head><body>\n<h1>socialteach demo report</h1>\n");
     let _ = writeln!(
         html,
-        "<p>The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features.</p>",
+        "<p>The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features. The row \"truth boxes (ceiling)\" is a detector trained on the frames ours collected in the constrained scenario with the simulator's true boxes: what either robot could reach with perfect annotation.</p>",
         if r.config.demo.quick { "quick" } else { "full" },
         r.config.demo.seed,
         sizes(r)
     );
     for t in &tables {
+        html.push_str(&t.html());
+    }
+    if let Some(t) = recall_table(r) {
         html.push_str(&t.html());
     }
     let (summary, behind) = gap_text(&gap_cells(r));
@@ -919,5 +1168,50 @@ mod tests {
             md.contains("- test, constrained, big: behind: baseline 40.0, ours 35.0"),
             "{md}"
         );
+    }
+
+    #[test]
+    fn over_seeds_a_cell_is_ahead_only_when_every_seed_is_and_tables_give_the_spread() {
+        // test, constrained, big: baseline 40; ours 60, 45 and 44 over three seeds.
+        let rs = [results(60.0), results(45.0), results(44.0)];
+        let gaps = seed_gaps(&rs);
+        assert_eq!(gaps.len(), 15);
+        let big = gaps
+            .iter()
+            .find(|c| c.cell == "test, constrained, big")
+            .unwrap();
+        assert_eq!(big.runs, vec![(40.0, 60.0), (40.0, 45.0), (40.0, 44.0)]);
+        assert_eq!(big.verdict(), Verdict::Tie);
+        assert_eq!(
+            seed_gaps(&rs[..2])
+                .iter()
+                .filter(|c| c.verdict() == Verdict::Ahead)
+                .count(),
+            15
+        );
+        let (summary, lines) = seed_gap_text(&gaps);
+        assert!(
+            summary.contains("in every seed in 14 of the 15 cells"),
+            "{summary}"
+        );
+        assert!(summary.contains("1 ties"), "{summary}");
+        assert_eq!(lines.len(), 1);
+        assert!(
+            lines[0].contains("40.0 / 60.0, 40.0 / 45.0, 40.0 / 44.0"),
+            "{lines:?}"
+        );
+        let behind = seed_gaps(&[results(30.0), results(35.0)]);
+        let big = behind
+            .iter()
+            .find(|c| c.cell == "test, constrained, big")
+            .unwrap();
+        assert_eq!(big.verdict(), Verdict::Behind);
+        // Mean, sample standard deviation and range: 60, 45, 44 -> 49.7 ± 9.0 [44.0-60.0].
+        let t = seed_tables(&rs);
+        let table2 = &t[1];
+        assert!(table2.title.contains("over the seeds"), "{}", table2.title);
+        let ours = table2.rows.iter().find(|r| r[1] == "ours").unwrap();
+        assert_eq!(ours[4], "49.7 ± 9.0 [44.0–60.0] (80.7)");
+        assert_eq!(mean_spread(&[]), "–");
     }
 }

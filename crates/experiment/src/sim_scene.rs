@@ -4,13 +4,16 @@
 //! and per frame the truth file), and the frames themselves are written as a
 //! session only when asked (`keep_frames`): the demo learns from the frames as they come.
 
+use std::cell::Cell;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::rc::Rc;
 
 use socialteach_formats::coco::CocoGroundTruth;
 use socialteach_formats::session::SessionWriter;
 use socialteach_sim::{GroundTruthBuilder, Look, SimConfig, Teaching, FPS};
 use socialteach_social::session::FrameTruth;
+use socialteach_types::BBox;
 
 use crate::profile::{part, Profile};
 use crate::ExperimentError;
@@ -29,7 +32,12 @@ pub struct SimScene<'p> {
     truth_lines: Vec<u8>,
     truth_file: PathBuf,
     profile: &'p Profile,
+    /// The latest frame's id and the object's true box in it, for a learner that wants it.
+    object_box: ObjectBox,
 }
+
+/// The latest frame's id and the object's true box in it, shared with a learner.
+pub type ObjectBox = Rc<Cell<Option<(u64, BBox)>>>;
 
 impl std::fmt::Debug for SimScene<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -68,7 +76,14 @@ impl<'p> SimScene<'p> {
             truth_lines: Vec::new(),
             truth_file: truth_file.to_path_buf(),
             profile,
+            object_box: Rc::default(),
         })
+    }
+
+    /// Where the object's true box of the latest frame is published (its id and the box,
+    /// when at least 30 pixels of the object are in view).
+    pub fn object_box(&self) -> ObjectBox {
+        self.object_box.clone()
     }
 
     /// Which hand holds the object.
@@ -145,6 +160,7 @@ impl Scene for SimScene<'_> {
             })?;
         }
         self.gt.add(&f);
+        self.object_box.set(f.object.map(|(b, _)| (f.frame.id, b)));
         let line = serde_json::json!({
             "id": f.frame.id,
             "timestamp_s": f.frame.timestamp_s,

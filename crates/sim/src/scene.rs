@@ -283,13 +283,15 @@ fn sensor_rgb(b: &Buffers, rng: &mut impl Rng) -> Vec<u8> {
         .map(|i| (i as f32 / STEPS as f32).powf(1.0 / 2.2) * 255.0)
         .collect();
     // Written in place (no push, no capacity check per channel), the same arithmetic.
+    // The 256 noise values a byte of the draw gives (a table, not a division per channel).
+    let noise_of: Vec<f32> = (0..256u32).map(|b| b as f32 / 51.0 - 2.5).collect();
     let mut out = vec![0u8; b.colour.len() * 3];
     for (o, c) in out.chunks_exact_mut(3).zip(&b.colour) {
         // One noise draw per pixel, split over the channels.
         let n = rng.random::<u32>();
         for k in 0..3 {
             let v = lut[(c[k].clamp(0.0, 1.0) * STEPS as f32) as usize];
-            let noise = ((n >> (k * 8)) & 0xff) as f32 / 51.0 - 2.5;
+            let noise = noise_of[((n >> (k * 8)) & 0xff) as usize];
             o[k] = (v + noise + 0.5).clamp(0.0, 255.0) as u8;
         }
     }
