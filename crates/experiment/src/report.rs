@@ -460,6 +460,61 @@ fn tables_of(value: &dyn Fn(Key<'_>) -> String, shape: &DemoResults) -> Vec<Tabl
     out
 }
 
+/// How far below the paper a cell of ours must be for the report to look into it, points.
+pub const BELOW_PAPER: f64 = 10.0;
+
+/// Ours' detection cells more than [`BELOW_PAPER`] points under the paper's, each with what
+/// the run measured about it: the truth-box ceiling on the same frames (where there is one:
+/// near ours, the annotation is not what is short) and the proposal recall of that test set and
+/// size (the most any detector on these proposals finds).
+pub fn below_paper(r: &DemoResults) -> Vec<String> {
+    let mut out = Vec::new();
+    for (test, scenario, m, paper) in PAPER_DETECTION {
+        if m != Method::Ours {
+            continue;
+        }
+        for (k, z) in SIZES.iter().enumerate() {
+            let size = crate::demo::size_name(*z);
+            let key = |method| Key::Detection {
+                test,
+                scenario,
+                method,
+                size,
+            };
+            let Some(ours) = lookup(r, key(Method::Ours.name())) else {
+                continue;
+            };
+            if paper[k] - ours <= BELOW_PAPER {
+                continue;
+            }
+            let mut why = Vec::new();
+            if let Some(c) = lookup(r, key(TRUTH_BOXES)) {
+                why.push(format!(
+                    "with the true boxes of the same frames {c:.1} ({})",
+                    if c - ours < GAP_MARGIN {
+                        "the annotation is not what is short: the detector is"
+                    } else {
+                        "better annotation would close part of it"
+                    }
+                ));
+            }
+            if let Some(rc) = r.proposal_recall.get(test).and_then(|x| x.get(size)) {
+                why.push(format!("proposal recall {rc:.1} %"));
+            }
+            out.push(format!(
+                "{test}, {scenario}, {size}: ours {ours:.1}, the paper {:.1}{}",
+                paper[k],
+                if why.is_empty() {
+                    String::new()
+                } else {
+                    format!("; {}", why.join("; "))
+                }
+            ));
+        }
+    }
+    out
+}
+
 /// The proposals' recall per test set and object size, when the run measured it.
 pub fn recall_table(r: &DemoResults) -> Option<Table> {
     if r.proposal_recall.is_empty() {
@@ -756,6 +811,17 @@ pub fn write(
     }
     let gaps = gap_markdown(&gap_cells(r));
     md.push_str(&gaps);
+    let below = below_paper(r);
+    if !below.is_empty() {
+        let _ = writeln!(
+            md,
+            "**More than {BELOW_PAPER:.0} points below the paper** (ours):\n"
+        );
+        for b in &below {
+            let _ = writeln!(md, "- {b}");
+        }
+        md.push('\n');
+    }
     for p in plots {
         let _ = writeln!(md, "![plot]({p})\n");
     }
@@ -819,6 +885,17 @@ pub fn write(
         html.push_str("<p>Not in:</p><ul>\n");
         for b in behind {
             let _ = writeln!(html, "<li>{}</li>", esc(&b));
+        }
+        html.push_str("</ul>\n");
+    }
+    let below = below_paper(r);
+    if !below.is_empty() {
+        let _ = writeln!(
+            html,
+            "<p><b>More than {BELOW_PAPER:.0} points below the paper</b> (ours):</p><ul>"
+        );
+        for b in &below {
+            let _ = writeln!(html, "<li>{}</li>", esc(b));
         }
         html.push_str("</ul>\n");
     }
@@ -1161,6 +1238,49 @@ mod tests {
         assert_eq!(cells.iter().filter(|c| c.ours_ahead()).count(), 14);
         let cells = gap_cells(&results(45.0));
         assert_eq!(cells.iter().filter(|c| c.ours_ahead()).count(), 15);
+        // Ours at 50 (60 for big, constrained) against the paper's cells: those more than 10
+        // under, with nothing measured about them in this fixture.
+        let below = below_paper(&results(60.0));
+        assert_eq!(
+            below,
+            [
+                "test, constrained, small: ours 50.0, the paper 72.4",
+                "test, constrained, medium: ours 50.0, the paper 65.4",
+                "test, constrained, big: ours 60.0, the paper 80.7",
+                "test, from-afar, medium: ours 50.0, the paper 63.9",
+                "test, from-afar, big: ours 50.0, the paper 74.6",
+                "test, with-distractors, big: ours 50.0, the paper 66.8",
+                "test-shifted, from-afar, medium: ours 50.0, the paper 72.2",
+                "test-shifted, from-afar, big: ours 50.0, the paper 74.8",
+            ]
+        );
+        // With the ceiling and the recall measured, each line says what they show.
+        let mut r = results(60.0);
+        r.detection_map
+            .get_mut("test")
+            .unwrap()
+            .get_mut("constrained")
+            .unwrap()
+            .insert(
+                TRUTH_BOXES.into(),
+                [("small", 80.0), ("medium", 52.0), ("big", 61.0)]
+                    .iter()
+                    .map(|(k, v)| ((*k).to_string(), *v))
+                    .collect(),
+            );
+        r.proposal_recall
+            .entry("test".into())
+            .or_default()
+            .insert("big".into(), 97.5);
+        let below = below_paper(&r);
+        assert!(
+            below[0].ends_with("with the true boxes of the same frames 80.0 (better annotation would close part of it)"),
+            "{below:?}"
+        );
+        assert!(
+            below[2].ends_with("with the true boxes of the same frames 61.0 (the annotation is not what is short: the detector is); proposal recall 97.5 %"),
+            "{below:?}"
+        );
         let cells = gap_cells(&results(35.0));
         let md = gap_markdown(&cells);
         assert!(md.contains("0 ties (within 5 points), 1 behind."), "{md}");
