@@ -998,6 +998,74 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> ExperimentError {
     ExperimentError::io(path, format!("drawing the chart: {e}"))
 }
 
+/// One line of a [`line_chart`]: its legend, colour and points.
+pub type Line = (String, [u8; 3], Vec<(f64, f64)>);
+
+/// Draws `lines` (x, y points) into the PNG `path`, with dots on the points; `y_max` the top
+/// of the y axis.
+pub fn line_chart(
+    path: &Path,
+    title: &str,
+    (x_desc, y_desc): (&str, &str),
+    y_max: f64,
+    lines: &[Line],
+) -> Result<()> {
+    use plotters::prelude::*;
+    register_fonts()?;
+    let (w, h) = (640u32, 420u32);
+    let x_max = lines
+        .iter()
+        .flat_map(|l| l.2.iter().map(|p| p.0))
+        .fold(1.0, f64::max);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 17))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0f64..x_max * 1.04, 0f64..y_max)
+            .map_err(|e| plot_err(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        for (legend, rgb, pts) in lines {
+            let colour = RGBColor(rgb[0], rgb[1], rgb[2]);
+            chart
+                .draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2)))
+                .map_err(|e| plot_err(path, e))?
+                .label(legend.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 14, y)], colour.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+                .map_err(|e| plot_err(path, e))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        root.present().map_err(|e| plot_err(path, e))?;
+    }
+    let img = RgbImage::from_raw(w, h, buf)
+        .ok_or_else(|| ExperimentError::io(path, "chart buffer size"))?;
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
+    }
+    img.save(path).map_err(|e| ExperimentError::io(path, e))
+}
+
 /// Draws `b` into the PNG `path`.
 fn bar_chart(path: &Path, b: &Bars) -> Result<()> {
     use plotters::prelude::*;
