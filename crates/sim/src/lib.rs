@@ -28,8 +28,8 @@ pub enum SimError {
     /// A scenario name that is not one of the five.
     #[error("unknown scenario {0:?}; use constrained, from-afar, with-distractors, test or test-shifted")]
     Scenario(String),
-    /// An object name that is not one of the nine.
-    #[error("unknown object {0:?}; use one of the nine YCB names (e.g. 025_mug) or all")]
+    /// An object name that is neither one of the nine YCB objects nor a procedural one.
+    #[error("unknown object {0:?}; use one of the nine YCB names (e.g. 025_mug), a procedural object proc-000 to proc-199, or all")]
     Object(String),
     /// A configuration that cannot be simulated.
     #[error("{0}")]
