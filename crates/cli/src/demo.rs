@@ -45,6 +45,10 @@ pub struct DemoArgs {
     /// Without it the truth of every frame is kept, the frames are not.
     #[arg(long)]
     keep_frames: bool,
+    /// Other sizes than the paper's, for experiments on the number of frames:
+    /// SEQUENCE,COLLECT,TEST frames (the paper's: 300,250,100).
+    #[arg(long, value_parser = demo::DemoSizes::parse)]
+    sizes: Option<demo::DemoSizes>,
 }
 
 struct Bars(Mutex<Option<ProgressBar>>);
@@ -109,6 +113,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         reaction_delay_s: a.reaction_delay,
         gaze_aversion_s: a.gaze_aversion,
         keep_frames: a.keep_frames,
+        sizes: a.sizes,
     };
     if !(config.reaction_delay_s.is_finite() && config.reaction_delay_s >= 0.0)
         || config

@@ -87,6 +87,48 @@ pub struct DemoConfig {
     /// Write every frame as a session (PNG colour, depth and mask) under `sessions/`.
     #[serde(default)]
     pub keep_frames: bool,
+    /// Sizes other than the paper's (or `--quick`'s), for experiments on the number of frames.
+    #[serde(default)]
+    pub sizes: Option<DemoSizes>,
+}
+
+/// The frames of a run, when not the paper's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DemoSizes {
+    /// Frames per training sequence.
+    pub sequence: usize,
+    /// Frames the robot collects per sequence (at most `sequence`).
+    pub collect: usize,
+    /// Frames per object in each test set.
+    pub test: usize,
+}
+
+impl DemoSizes {
+    /// `SEQUENCE,COLLECT,TEST`, checked.
+    pub fn parse(s: &str) -> std::result::Result<Self, String> {
+        let v: Vec<usize> = s
+            .split(',')
+            .map(|x| x.trim().parse::<usize>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|e| {
+                format!("--sizes {s:?}: {e}; give SEQUENCE,COLLECT,TEST frames, e.g. 300,250,100")
+            })?;
+        let [sequence, collect, test] = v[..] else {
+            return Err(format!(
+                "--sizes {s:?}: give three numbers, SEQUENCE,COLLECT,TEST frames, e.g. 300,250,100"
+            ));
+        };
+        if sequence == 0 || collect == 0 || test == 0 || collect > sequence {
+            return Err(format!(
+                "--sizes {s:?}: every size must be at least 1 and COLLECT at most SEQUENCE"
+            ));
+        }
+        Ok(Self {
+            sequence,
+            collect,
+            test,
+        })
+    }
 }
 
 impl DemoConfig {
@@ -100,16 +142,22 @@ impl DemoConfig {
             OBJECTS.to_vec()
         }
     }
-    /// Frames per training sequence: the paper's 300 (70 in the quick run).
+    /// Frames per training sequence: the paper's 300 (70 in the quick run), or `sizes`.
     pub fn train_frames(&self) -> usize {
+        if let Some(z) = self.sizes {
+            return z.sequence;
+        }
         if self.quick {
             70
         } else {
             300
         }
     }
-    /// Frames per object in each test set: the paper's 100 (16 in the quick run).
+    /// Frames per object in each test set: the paper's 100 (16 in the quick run), or `sizes`.
     pub fn test_frames(&self) -> usize {
+        if let Some(z) = self.sizes {
+            return z.test;
+        }
         if self.quick {
             16
         } else {
@@ -117,8 +165,11 @@ impl DemoConfig {
         }
     }
     /// Frames the robot collects per sequence: all it can of 300 after the ~4 s it takes to
-    /// engage and hear the name (35 of 70 in the quick run).
+    /// engage and hear the name (35 of 70 in the quick run), or `sizes`.
     pub fn target_frames(&self) -> usize {
+        if let Some(z) = self.sizes {
+            return z.collect;
+        }
         if self.quick {
             35
         } else {
@@ -1125,4 +1176,50 @@ fn teach_one(
         },
         learner.thumbs,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_and_bad_ones_say_why() {
+        let z = DemoSizes::parse("100, 60,40").unwrap();
+        assert_eq!((z.sequence, z.collect, z.test), (100, 60, 40));
+        for (bad, why) in [
+            ("100,60", "three numbers"),
+            ("100,x,40", "SEQUENCE,COLLECT,TEST"),
+            ("50,60,10", "COLLECT at most SEQUENCE"),
+            ("0,0,1", "at least 1"),
+        ] {
+            let e = DemoSizes::parse(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        let mut c = DemoConfig {
+            out: "x".into(),
+            quick: false,
+            seed: 0,
+            threads: 1,
+            mutual_gaze_model: None,
+            hand_selection_model: None,
+            reaction_delay_s: 0.0,
+            gaze_aversion_s: None,
+            keep_frames: false,
+            sizes: None,
+        };
+        assert_eq!(
+            (c.train_frames(), c.target_frames(), c.test_frames()),
+            (300, 250, 100)
+        );
+        c.quick = true;
+        assert_eq!(
+            (c.train_frames(), c.target_frames(), c.test_frames()),
+            (70, 35, 16)
+        );
+        c.sizes = Some(z);
+        assert_eq!(
+            (c.train_frames(), c.target_frames(), c.test_frames()),
+            (100, 60, 40)
+        );
+    }
 }
