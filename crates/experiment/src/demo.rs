@@ -436,7 +436,8 @@ fn write_json(path: &Path, v: &impl Serialize) -> Result<()> {
         std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
     }
     let text = serde_json::to_string(v).map_err(|e| ExperimentError::io(path, e))?;
-    std::fs::write(path, text).map_err(|e| ExperimentError::io(path, e))
+    socialteach_types::fs::write_atomic(path, text.as_bytes())
+        .map_err(|e| ExperimentError::io(path, e))
 }
 
 fn evaluate(dir: &Path, m: &Merged) -> Result<f64> {
@@ -974,7 +975,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             let dir = sequence_dir(out, t, o.name, None);
             let lines: String = truth.iter().map(|l| format!("{l}\n")).collect();
             std::fs::create_dir_all(&dir).map_err(|e| ExperimentError::io(&dir, e))?;
-            std::fs::write(dir.join("truth.jsonl"), lines)
+            socialteach_types::fs::write_atomic(&dir.join("truth.jsonl"), lines.as_bytes())
                 .map_err(|e| ExperimentError::io(&dir, e))?;
             write_json(&dir.join("ground_truth.json"), &gt)?;
             Ok((dets, gt, recall))

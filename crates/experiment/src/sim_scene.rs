@@ -5,7 +5,6 @@
 //! session only when asked (`keep_frames`): the demo learns from the frames as they come.
 
 use std::cell::Cell;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
@@ -104,18 +103,13 @@ impl<'p> SimScene<'p> {
     }
 }
 
-/// Writes `bytes` to `path` through a temporary sibling, so that a crash leaves the old file
-/// or the new one, never half of one.
+/// Writes `bytes` to `path` atomically (a crash leaves the old file or the new one).
 fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     let io = |e: std::io::Error| PipelineError::scene(ExperimentError::io(path, e));
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(io)?;
     }
-    let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
-    let mut f = std::fs::File::create(&tmp).map_err(io)?;
-    f.write_all(bytes).map_err(io)?;
-    f.sync_all().map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
+    socialteach_types::fs::write_atomic(path, bytes).map_err(io)
 }
 
 impl Scene for SimScene<'_> {
