@@ -99,12 +99,7 @@ pub struct GapCell {
 impl GapCell {
     /// What this run shows: ours ahead, a tie, ours behind (by [`GAP_MARGIN`] points).
     pub fn verdict(&self) -> Verdict {
-        match self.run {
-            None => Verdict::Missing,
-            Some((d, o)) if o - d >= GAP_MARGIN => Verdict::Ahead,
-            Some((d, o)) if d - o >= GAP_MARGIN => Verdict::Behind,
-            Some(_) => Verdict::Tie,
-        }
+        verdict_over(self.run.as_slice())
     }
 
     /// Whether this run has ours ahead too, by at least [`GAP_MARGIN`] points.
@@ -554,20 +549,29 @@ impl SeedGap {
     /// gap is beyond the seeds' spread), behind when the baseline is in every seed, a tie
     /// otherwise.
     pub fn verdict(&self) -> Verdict {
-        if self.runs.is_empty() {
-            return Verdict::Missing;
-        }
-        let diffs = self.runs.iter().map(|(d, o)| o - d);
-        let (lo, hi) = diffs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        verdict_over(&self.runs)
+    }
+}
+
+/// The verdict over runs of (baseline, ours): ahead when ours is ahead by at least
+/// [`GAP_MARGIN`] points in every run, behind when the baseline is in every run, a tie
+/// otherwise; missing without a run. One run is one seed's gap check.
+fn verdict_over(runs: &[(f64, f64)]) -> Verdict {
+    if runs.is_empty() {
+        return Verdict::Missing;
+    }
+    let (lo, hi) = runs
+        .iter()
+        .map(|(d, o)| o - d)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
             (a.min(x), b.max(x))
         });
-        if lo >= GAP_MARGIN {
-            Verdict::Ahead
-        } else if hi <= -GAP_MARGIN {
-            Verdict::Behind
-        } else {
-            Verdict::Tie
-        }
+    if lo >= GAP_MARGIN {
+        Verdict::Ahead
+    } else if hi <= -GAP_MARGIN {
+        Verdict::Behind
+    } else {
+        Verdict::Tie
     }
 }
 
