@@ -215,8 +215,12 @@ fn hit_cylinder(o: V3, d: V3, a: V3, b: V3, r: f64, capsule: bool) -> Option<Hit
 }
 
 fn hit_box(o: V3, d: V3, c: V3, rot: &Rot, half: V3) -> Option<Hit> {
-    let lo = rot.apply_inv(o - c);
-    let ld = rot.apply_inv(d);
+    box_hit_local(rot.apply_inv(o - c), rot.apply_inv(d), rot, half)
+}
+
+/// [`hit_box`] with the ray's origin `lo` and direction `ld` in the box's frame.
+#[inline]
+fn box_hit_local(lo: V3, ld: V3, rot: &Rot, half: V3) -> Option<Hit> {
     let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
     let mut axis = 0;
     let mut sign = 1.0;
@@ -336,6 +340,178 @@ impl Primitive {
     }
 }
 
+/// A primitive made ready for the rays of one frame, which all start at the camera centre:
+/// what does not depend on the ray is computed once, with the same arithmetic as
+/// [`Primitive::intersect`] (the same pixels, bit for bit; a test holds them to it).
+enum Prepared {
+    Sphere(SphereAt),
+    Cylinder {
+        a: V3,
+        r: f64,
+        capsule: bool,
+        u: V3,
+        len: f64,
+        oo: V3,
+        qc: f64,
+        ends: [SphereAt; 2],
+    },
+    Box {
+        rot: Rot,
+        half: V3,
+        lo: V3,
+    },
+}
+
+/// A sphere and its ray-independent terms for rays from the origin.
+#[derive(Clone, Copy)]
+struct SphereAt {
+    c: V3,
+    r: f64,
+    oc: V3,
+    q: f64,
+}
+
+impl SphereAt {
+    fn new(c: V3, r: f64) -> Self {
+        let oc = V3::default() - c;
+        Self {
+            c,
+            r,
+            oc,
+            q: oc.dot(oc) - r * r,
+        }
+    }
+
+    /// [`hit_sphere`] from the origin.
+    #[inline]
+    fn hit(&self, d: V3) -> Option<Hit> {
+        let b = self.oc.dot(d);
+        let disc = b * b - self.q;
+        if disc < 0.0 {
+            return None;
+        }
+        let t = -b - disc.sqrt();
+        if t <= 1e-6 {
+            return None;
+        }
+        let p = V3::default() + d * t;
+        Some(Hit {
+            t,
+            n: (p - self.c) * (1.0 / self.r),
+            local: p - self.c,
+        })
+    }
+}
+
+/// How far from an end of its axis a cylinder's side hit must be for the ends to be skipped:
+/// the ends lie inside the infinite cylinder, so where the ray enters it on the side, strictly
+/// between the ends, nothing of the ends is nearer (they can only tie at the rims).
+const SIDE_MARGIN: f64 = 1e-6;
+
+impl Prepared {
+    fn of(p: &Primitive) -> Self {
+        match p.shape {
+            Shape::Sphere { c, r } => Prepared::Sphere(SphereAt::new(c, r)),
+            Shape::Capsule { a, b, r } | Shape::Cylinder { a, b, r } => {
+                let capsule = matches!(p.shape, Shape::Capsule { .. });
+                let axis = b - a;
+                let len = axis.norm();
+                if len < 1e-9 {
+                    return Prepared::Sphere(SphereAt::new(a, r));
+                }
+                let u = axis * (1.0 / len);
+                let oa = V3::default() - a;
+                let oo = oa - u * oa.dot(u);
+                Prepared::Cylinder {
+                    a,
+                    r,
+                    capsule,
+                    u,
+                    len,
+                    oo,
+                    qc: oo.dot(oo) - r * r,
+                    ends: [SphereAt::new(a, r), SphereAt::new(b, r)],
+                }
+            }
+            Shape::Box { c, rot, half } => Prepared::Box {
+                rot,
+                half,
+                lo: rot.apply_inv(V3::default() - c),
+            },
+        }
+    }
+
+    /// [`Primitive::intersect`] for the ray `d` from the origin.
+    #[inline]
+    fn intersect(&self, d: V3) -> Option<Hit> {
+        match self {
+            Prepared::Sphere(s) => s.hit(d),
+            Prepared::Box { rot, half, lo } => box_hit_local(*lo, rot.apply_inv(d), rot, *half),
+            &Prepared::Cylinder {
+                a,
+                r,
+                capsule,
+                u,
+                len,
+                oo,
+                qc,
+                ref ends,
+            } => {
+                let dd = d - u * d.dot(u);
+                let qa = dd.dot(dd);
+                let qb = 2.0 * dd.dot(oo);
+                let mut best: Option<Hit> = None;
+                let mut consider = |h: Hit| {
+                    if h.t > 1e-6 && best.as_ref().is_none_or(|b| h.t < b.t) {
+                        best = Some(h);
+                    }
+                };
+                let mut side_inside = false;
+                if qa > 1e-12 {
+                    let disc = qb * qb - 4.0 * qa * qc;
+                    if disc < 0.0 {
+                        return None;
+                    }
+                    let t = (-qb - disc.sqrt()) / (2.0 * qa);
+                    let p = V3::default() + d * t;
+                    let s = (p - a).dot(u);
+                    if (0.0..=len).contains(&s) {
+                        let n = ((p - a) - u * s).normalized();
+                        side_inside = t > 1e-6 && s > SIDE_MARGIN && s < len - SIDE_MARGIN;
+                        consider(Hit {
+                            t,
+                            n,
+                            local: v3(s, (p - a).dot(n), 0.0),
+                        });
+                    }
+                }
+                if side_inside {
+                    return best;
+                }
+                if capsule {
+                    for e in ends {
+                        if let Some(h) = e.hit(d) {
+                            consider(h);
+                        }
+                    }
+                } else {
+                    for (c, n) in [(ends[0].c, -u), (ends[1].c, u)] {
+                        let den = d.dot(n);
+                        if den.abs() > 1e-12 {
+                            let t = (c - V3::default()).dot(n) / den;
+                            let p = V3::default() + d * t;
+                            if (p - c).norm() <= r {
+                                consider(Hit { t, n, local: p - c });
+                            }
+                        }
+                    }
+                }
+                best
+            }
+        }
+    }
+}
+
 /// `x.floor() as i64` without the library call (`floor` is one instruction only from SSE4.1
 /// on, which the portable build does not assume): the texture lookups call it per pixel.
 #[inline]
@@ -408,17 +584,46 @@ pub fn background(k: &Intrinsics, env: &Environment) -> Buffers {
 
 /// The wall and floor seen by a camera at the origin turned by `cam` (camera to world).
 pub fn background_from(k: &Intrinsics, env: &Environment, cam: &Rot) -> Buffers {
+    let mut b = Buffers::empty();
+    background_into(k, env, cam, &mut b);
+    b
+}
+
+impl Buffers {
+    /// No pixels (a canvas to render into).
+    pub fn empty() -> Buffers {
+        Buffers {
+            width: 0,
+            height: 0,
+            colour: Vec::new(),
+            depth: Vec::new(),
+            id: Vec::new(),
+            incidence: Vec::new(),
+        }
+    }
+
+    /// Makes this a copy of `o`, reusing the memory it has.
+    pub fn copy_from(&mut self, o: &Buffers) {
+        self.width = o.width;
+        self.height = o.height;
+        self.colour.clone_from(&o.colour);
+        self.depth.clone_from(&o.depth);
+        self.id.clone_from(&o.id);
+        self.incidence.clone_from(&o.incidence);
+    }
+}
+
+/// [`background_from`] into `b` (every pixel written, its memory reused).
+pub fn background_into(k: &Intrinsics, env: &Environment, cam: &Rot, b: &mut Buffers) {
     let turned = *cam != Rot::IDENTITY;
     let (w, h) = (k.width, k.height);
     let n = (w * h) as usize;
-    let mut b = Buffers {
-        width: w,
-        height: h,
-        colour: vec![[0.0; 3]; n],
-        depth: vec![f32::INFINITY; n],
-        id: vec![ID_BACKGROUND; n],
-        incidence: vec![1.0; n],
-    };
+    b.width = w;
+    b.height = h;
+    b.colour.resize(n, [0.0; 3]);
+    b.depth.resize(n, f32::INFINITY);
+    b.id.resize(n, ID_BACKGROUND);
+    b.incidence.resize(n, 1.0);
     let shade = |n: V3, base: [f32; 3]| {
         let lambert = (-(n.dot(env.light))).max(0.0) as f32;
         let s = (env.ambient + (1.0 - env.ambient) * lambert) * env.brightness;
@@ -465,15 +670,19 @@ pub fn background_from(k: &Intrinsics, env: &Environment, cam: &Rot) -> Buffers 
                 (t_wall, wall.0, wall.1, if band { 1.0 } else { 0.93 })
             };
             if !z.is_finite() {
+                b.colour[i] = [0.0; 3];
+                b.depth[i] = f32::INFINITY;
+                b.id[i] = ID_BACKGROUND;
+                b.incidence[i] = 1.0;
                 continue;
             }
             b.colour[i] = [c[0] * tex, c[1] * tex, c[2] * tex];
             b.depth[i] = z as f32;
+            b.id[i] = ID_BACKGROUND;
             let ray = d.normalized();
             b.incidence[i] = ray.dot(normal).abs() as f32;
         }
     }
-    b
 }
 
 /// Unit view rays through every pixel's centre, row-major. They are the same for every frame
@@ -541,6 +750,37 @@ impl AxisBound {
         })
     }
 
+    /// The pixel centres `u` of the row at `v` that can be within the bound: the row's chord
+    /// of the bound (two discs and the band between them, a convex set), a pixel wider on
+    /// each side; `None` where the row misses it. [`outside`](Self::outside) still decides
+    /// each pixel of the chord.
+    fn row_span(&self, v: f64) -> Option<(f64, f64)> {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let b = (self.a.0 + self.ab.0, self.a.1 + self.ab.1);
+        for c in [self.a, b] {
+            let dy = v - c.1;
+            if dy * dy <= self.r2 {
+                let w = (self.r2 - dy * dy).sqrt();
+                lo = lo.min(c.0 - w);
+                hi = hi.max(c.0 + w);
+            }
+        }
+        if self.len2 > 0.0 && self.ab.1 != 0.0 {
+            let s = (self.r2 / self.len2).sqrt();
+            let n = (-self.ab.1 * s, self.ab.0 * s);
+            for sign in [-1.0, 1.0] {
+                let p = (self.a.0 + sign * n.0, self.a.1 + sign * n.1);
+                let t = (v - p.1) / self.ab.1;
+                if (0.0..=1.0).contains(&t) {
+                    let u = p.0 + t * self.ab.0;
+                    lo = lo.min(u);
+                    hi = hi.max(u);
+                }
+            }
+        }
+        (lo <= hi).then_some((lo - 1.0, hi + 1.0))
+    }
+
     /// Whether the pixel centre `(u, v)` is beyond the bound.
     #[inline]
     fn outside(&self, u: f64, v: f64) -> bool {
@@ -562,28 +802,35 @@ pub fn render_over(
     background: &Buffers,
     prims: &[Primitive],
 ) -> Buffers {
-    with_rays(k, |rays| render_rays(k, env, background, prims, Some(rays)))
-}
-
-/// [`render_over`]; with `rays`, the pixels' rays from the table and the axis bound of
-/// capsules and cylinders, without them every ray computed and tested (what the table and
-/// the bound must not change).
-fn render_rays(
-    k: &Intrinsics,
-    env: &Environment,
-    background: &Buffers,
-    prims: &[Primitive],
-    rays: Option<&[V3]>,
-) -> Buffers {
-    let (w, h) = (k.width, k.height);
     let mut b = Buffers {
-        width: w,
-        height: h,
+        width: background.width,
+        height: background.height,
         colour: background.colour.clone(),
         depth: background.depth.clone(),
         id: background.id.clone(),
         incidence: background.incidence.clone(),
     };
+    render_into(k, env, &mut b, prims);
+    b
+}
+
+/// Renders `prims` over what `b` holds (a background): [`render_over`] without the copy.
+pub fn render_into(k: &Intrinsics, env: &Environment, b: &mut Buffers, prims: &[Primitive]) {
+    with_rays(k, |rays| draw(k, env, b, prims, Some(rays)));
+}
+
+/// Draws `prims` into `b`; with `rays`, the pixels' rays from the table, the primitives
+/// prepared for rays from the origin ([`Prepared`]) and the axis bound of capsules and
+/// cylinders row by row; without them every ray computed and tested with
+/// [`Primitive::intersect`] (what the table, the preparation and the bound must not change).
+fn draw(
+    k: &Intrinsics,
+    env: &Environment,
+    b: &mut Buffers,
+    prims: &[Primitive],
+    rays: Option<&[V3]>,
+) {
+    let (w, h) = (k.width, k.height);
     let shade = |n: V3, base: [f32; 3]| {
         let lambert = (-(n.dot(env.light))).max(0.0) as f32;
         let s = (env.ambient + (1.0 - env.ambient) * lambert) * env.brightness;
@@ -607,8 +854,18 @@ fn render_rays(
             }
             _ => None,
         };
+        let prepared = rays.map(|_| Prepared::of(p));
         for y in ya..yb {
-            for x in xa..xb {
+            let (mut xs, mut xe) = (xa, xb);
+            if let Some(s) = &bound {
+                let Some((lo, hi)) = s.row_span(f64::from(y) + 0.5) else {
+                    continue;
+                };
+                // Pixel centres x + 0.5 in [lo, hi].
+                xs = xs.max((lo - 0.5).floor().max(0.0) as u32);
+                xe = xe.min((hi - 0.5).ceil().max(0.0) as u32 + 1);
+            }
+            for x in xs..xe {
                 let i = (y * w + x) as usize;
                 if b.depth[i] <= near {
                     continue;
@@ -619,11 +876,14 @@ fn render_rays(
                 {
                     continue;
                 }
-                let dn = match rays {
-                    Some(r) => r[i],
-                    None => pixel_ray(k, x, y),
+                let (dn, hit) = match (rays, &prepared) {
+                    (Some(r), Some(q)) => (r[i], q.intersect(r[i])),
+                    _ => {
+                        let dn = pixel_ray(k, x, y);
+                        (dn, p.intersect(V3::default(), dn))
+                    }
                 };
-                let Some(hit) = p.intersect(V3::default(), dn) else {
+                let Some(hit) = hit else {
                     continue;
                 };
                 let z = hit.t * dn.z;
@@ -656,7 +916,6 @@ fn render_rays(
             }
         }
     }
-    b
 }
 
 #[cfg(test)]
@@ -740,14 +999,15 @@ mod tests {
     }
 
     #[test]
-    fn the_ray_table_and_the_axis_bound_change_no_pixel() {
+    fn the_ray_table_preparation_and_axis_bound_change_no_pixel() {
         use rand::{Rng, SeedableRng};
         let k = Intrinsics::default();
         let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
         let bg = background(&k, &env());
         for round in 0..6 {
             // Slanted limbs near and far, off the optical axis and across the image edges, some
-            // crossing each other, as the people and objects of the scenes are.
+            // crossing each other, as the people and objects of the scenes are; balls and
+            // turned boxes among them.
             let prims: Vec<Primitive> = (0..40)
                 .map(|i| {
                     let z = rng.random_range(0.35..3.5);
@@ -762,11 +1022,18 @@ mod tests {
                         rng.random_range(-0.3..0.3),
                     );
                     let r = rng.random_range(0.01..0.09);
+                    let rot = Rot::yaw_pitch_roll(
+                        rng.random_range(-3.0..3.0),
+                        rng.random_range(-1.5..1.5),
+                        rng.random_range(-3.0..3.0),
+                    );
+                    let half = v3(r, 2.0 * r, 0.5 * r + 0.01);
                     Primitive {
-                        shape: if i % 2 == 0 {
-                            Shape::Capsule { a, b, r }
-                        } else {
-                            Shape::Cylinder { a, b, r }
+                        shape: match i % 4 {
+                            0 => Shape::Capsule { a, b, r },
+                            1 => Shape::Cylinder { a, b, r },
+                            2 => Shape::Sphere { c: a, r },
+                            _ => Shape::Box { c: a, rot, half },
                         },
                         material: Material {
                             colour: [0.2, 0.5, 0.7],
@@ -780,7 +1047,8 @@ mod tests {
                 })
                 .collect();
             let fast = render_over(&k, &env(), &bg, &prims);
-            let slow = render_rays(&k, &env(), &bg, &prims, None);
+            let mut slow = render_over(&k, &env(), &bg, &[]);
+            draw(&k, &env(), &mut slow, &prims, None);
             let bits = |b: &Buffers| -> Vec<u32> {
                 b.colour
                     .iter()

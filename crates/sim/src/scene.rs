@@ -8,13 +8,13 @@ use serde::Serialize;
 use serde_json::json;
 use socialteach_formats::coco::{CocoAnnotation, CocoCategory, CocoGroundTruth, CocoImage};
 use socialteach_formats::session::SessionWriter;
-use socialteach_types::{DepthImage, Frame, Intrinsics, Mask, Rgb8Image, Skeleton};
+use socialteach_types::{BBox, DepthImage, Frame, Intrinsics, Mask, Rgb8Image, Skeleton};
 
 use crate::geom::{v3, Rot, V3};
 use crate::objects::{self, ObjectModel};
 use crate::people::{observe, DetectorModel, Joints, Person, Pose};
 use crate::render::{
-    background, background_from, render_over, Buffers, Environment, Primitive, SurfaceId,
+    background, background_into, render_into, Buffers, Environment, Primitive, SurfaceId,
 };
 use crate::{faces, Result, SimError};
 
@@ -278,24 +278,38 @@ pub(crate) fn sensor_depth(b: &Buffers, rng: &mut impl Rng) -> Vec<f32> {
 
 /// Linear colour to 8-bit (gamma 2.2) with a little sensor noise.
 fn sensor_rgb(b: &Buffers, rng: &mut impl Rng) -> Vec<u8> {
-    const STEPS: usize = 4096;
-    let lut: Vec<f32> = (0..=STEPS)
-        .map(|i| (i as f32 / STEPS as f32).powf(1.0 / 2.2) * 255.0)
-        .collect();
-    // Written in place (no push, no capacity check per channel), the same arithmetic.
-    // The 256 noise values a byte of the draw gives (a table, not a division per channel).
-    let noise_of: Vec<f32> = (0..256u32).map(|b| b as f32 / 51.0 - 2.5).collect();
+    let table = rgb_table();
     let mut out = vec![0u8; b.colour.len() * 3];
     for (o, c) in out.chunks_exact_mut(3).zip(&b.colour) {
         // One noise draw per pixel, split over the channels.
         let n = rng.random::<u32>();
         for k in 0..3 {
-            let v = lut[(c[k].clamp(0.0, 1.0) * STEPS as f32) as usize];
-            let noise = noise_of[((n >> (k * 8)) & 0xff) as usize];
-            o[k] = (v + noise + 0.5).clamp(0.0, 255.0) as u8;
+            let level = (c[k].clamp(0.0, 1.0) * RGB_STEPS as f32) as usize;
+            o[k] = table[(level << 8) | ((n >> (k * 8)) & 0xff) as usize];
         }
     }
     out
+}
+
+/// Levels of linear colour the gamma curve is tabulated at.
+const RGB_STEPS: usize = 4096;
+
+/// The 8-bit value of each (level of linear colour, noise byte): gamma 2.2 plus the noise the
+/// byte gives, in [-2.5, 2.5] sensor steps, rounded and clamped. A table (1 MB, made once) in
+/// place of a lookup, a sum, a clamp and a conversion per channel; the same bytes.
+fn rgb_table() -> &'static [u8] {
+    static TABLE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = Vec::with_capacity((RGB_STEPS + 1) << 8);
+        for i in 0..=RGB_STEPS {
+            let v = (i as f32 / RGB_STEPS as f32).powf(1.0 / 2.2) * 255.0;
+            for b in 0..256u32 {
+                let noise = b as f32 / 51.0 - 2.5;
+                t.push((v + noise + 0.5).clamp(0.0, 255.0) as u8);
+            }
+        }
+        t
+    })
 }
 
 /// Where the simulated camera looks, degrees: azimuth positive to the image left, elevation
@@ -357,8 +371,13 @@ pub struct Teaching {
     walk_phase: f64,
     away_side: f64,
     prims: Vec<Primitive>,
+    /// The wall and floor seen from `backdrop_look`.
     backdrop: Buffers,
     backdrop_look: Look,
+    /// The previous frame's look.
+    last_look: Look,
+    /// The frame being rendered (its memory reused frame after frame).
+    canvas: Buffers,
     next: usize,
     named_at: Option<usize>,
     summary: SimSummary,
@@ -425,6 +444,8 @@ impl Teaching {
             prims: Vec::new(),
             backdrop,
             backdrop_look: Look::default(),
+            last_look: Look::default(),
+            canvas: Buffers::empty(),
             next: 0,
             named_at: None,
             summary: SimSummary {
@@ -609,20 +630,26 @@ impl Teaching {
         }
         objects::primitives(label, obj_c, &obj_rot, ID_OBJECT, prims);
         // The renderer and the keypoint detector work in the camera's frame.
-        let buffers = if turned {
-            if self.backdrop_look != look {
-                self.backdrop = background_from(&k, &self.env, &cam);
-                self.backdrop_look = look;
-            }
-            let seen: Vec<Primitive> = prims.iter().map(|p| p.to_camera(&cam)).collect();
-            render_over(&k, &self.env.seen_from(&cam), &self.backdrop, &seen)
+        // The wall and floor: the backdrop kept for a look that lasts (a still camera), cast
+        // straight into the frame for one that changes every frame (a turning camera).
+        let canvas = &mut self.canvas;
+        if look == self.backdrop_look {
+            canvas.copy_from(&self.backdrop);
+        } else if look == self.last_look {
+            background_into(&k, &self.env, &cam, &mut self.backdrop);
+            self.backdrop_look = look;
+            canvas.copy_from(&self.backdrop);
         } else {
-            if self.backdrop_look != look {
-                self.backdrop = background(&k, &self.env);
-                self.backdrop_look = look;
-            }
-            render_over(&k, &self.env, &self.backdrop, prims)
-        };
+            background_into(&k, &self.env, &cam, canvas);
+        }
+        self.last_look = look;
+        if turned {
+            let seen: Vec<Primitive> = prims.iter().map(|p| p.to_camera(&cam)).collect();
+            render_into(&k, &self.env.seen_from(&cam), canvas, &seen);
+        } else {
+            render_into(&k, &self.env, canvas, prims);
+        }
+        let buffers = &self.canvas;
         let seen_joints: Vec<Joints> = if turned {
             joints.iter().map(|j| j.to_camera(&cam)).collect()
         } else {
@@ -634,19 +661,29 @@ impl Teaching {
         let mut mask = Mask::new(k.width, k.height);
         let mut obj_depths = Vec::new();
         let mut nearest_other = f32::INFINITY;
+        // The mask's box as it is filled (what `Mask::bbox` would find, without a second scan).
+        let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0u32, 0u32);
         for (i, (&id, &z)) in buffers.id.iter().zip(&buffers.depth).enumerate() {
             if id == ID_OBJECT {
-                mask.set((i as u32) % k.width, (i as u32) / k.width, true);
+                let (x, y) = ((i as u32) % k.width, (i as u32) / k.width);
+                mask.set(x, y, true);
+                (x0, y0) = (x0.min(x), y0.min(y));
+                (x1, y1) = (x1.max(x + 1), y1.max(y + 1));
                 obj_depths.push(z);
             } else if id != ID_TEACHER && id != 0 {
                 nearest_other = nearest_other.min(z);
             }
         }
         let mid = obj_depths.len() / 2;
+        let area = obj_depths.len();
         let obj_depth = (!obj_depths.is_empty())
             .then(|| *obj_depths.select_nth_unstable_by(mid, f32::total_cmp).1);
-        let area = mask.area();
-        let bbox = if area >= 30 { mask.bbox() } else { None };
+        let bbox = (area >= 30).then(|| BBox {
+            x0: f64::from(x0),
+            y0: f64::from(y0),
+            x1: f64::from(x1),
+            y1: f64::from(y1),
+        });
         // Against the held object's true distance, so that a distractor hiding it counts.
         let distractor_closer = f64::from(nearest_other) < obj_z - 0.03;
         self.summary.frames_distractor_closer += usize::from(distractor_closer);
@@ -655,7 +692,7 @@ impl Teaching {
         // and face embeddings.
         let mut observed: Vec<(usize, Skeleton)> = Vec::new();
         for (pi, (p, j)) in people.iter().zip(&seen_joints).enumerate() {
-            if let Some(sk) = observe(p, j, &k, &buffers, &self.model, rng) {
+            if let Some(sk) = observe(p, j, &k, buffers, &self.model, rng) {
                 observed.push((pi, sk));
             }
         }
@@ -710,9 +747,9 @@ impl Teaching {
             truth["named_at_frame"] = json!(n);
         }
 
-        let rgb = Rgb8Image::from_raw(k.width, k.height, sensor_rgb(&buffers, rng))
+        let rgb = Rgb8Image::from_raw(k.width, k.height, sensor_rgb(buffers, rng))
             .map_err(|e| SimError::Config(e.to_string()))?;
-        let depth = DepthImage::from_metres(k.width, k.height, sensor_depth(&buffers, rng))
+        let depth = DepthImage::from_metres(k.width, k.height, sensor_depth(buffers, rng))
             .map_err(|e| SimError::Config(e.to_string()))?;
         let frame =
             Frame::new(f as u64, t, rgb, depth, k).map_err(|e| SimError::Config(e.to_string()))?;

@@ -117,7 +117,14 @@ impl DepthImage {
     /// naming the first offending pixel.
     pub fn from_metres(width: u32, height: u32, depth_m: Vec<f32>) -> Result<Self> {
         check_len(width, height, depth_m.len())?;
-        if let Some(i) = depth_m.iter().position(|d| !(d.is_finite() && *d >= 0.0)) {
+        // One pass without an early exit (it vectorises), the position only for an error.
+        let bad = depth_m
+            .iter()
+            .fold(false, |bad, d| bad | !(d.is_finite() & (*d >= 0.0)));
+        if let Some(i) = bad
+            .then(|| depth_m.iter().position(|d| !(d.is_finite() && *d >= 0.0)))
+            .flatten()
+        {
             return Err(TypesError::BadDepth {
                 x: (i % width as usize) as u32,
                 y: (i / width as usize) as u32,
