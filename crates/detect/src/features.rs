@@ -120,20 +120,28 @@ impl ClassicalFeatures {
         self.rgb.clear();
         self.gray.clear();
         let (bw, bh) = (b.width(), b.height());
+        // The columns' sample positions are the same on every row.
+        let mut cols = [(0usize, 0usize, 0f32); PATCH];
+        for (i, c) in cols.iter_mut().enumerate() {
+            let x = (b.x0 + (i as f64 + 0.5) * bw / PATCH as f64 - 0.5).clamp(0.0, (w - 1) as f64);
+            let (x0, fx) = (x.floor() as usize, (x - x.floor()) as f32);
+            *c = (x0, (x0 + 1).min(w - 1), fx);
+        }
         for j in 0..PATCH {
             let y = (b.y0 + (j as f64 + 0.5) * bh / PATCH as f64 - 0.5).clamp(0.0, (h - 1) as f64);
-            let (y0, fy) = (y.floor() as usize, (y - y.floor()) as f32);
+            let (y0, fy) = (floor(y) as usize, (y - floor(y)) as f32);
             let y1 = (y0 + 1).min(h - 1);
-            for i in 0..PATCH {
-                let x =
-                    (b.x0 + (i as f64 + 0.5) * bw / PATCH as f64 - 0.5).clamp(0.0, (w - 1) as f64);
-                let (x0, fx) = (x.floor() as usize, (x - x.floor()) as f32);
-                let x1 = (x0 + 1).min(w - 1);
+            let (r0, r1) = (
+                &raw[y0 * w * 3..(y0 + 1) * w * 3],
+                &raw[y1 * w * 3..(y1 + 1) * w * 3],
+            );
+            for &(x0, x1, fx) in &cols {
                 let mut c = [0.0f32; 3];
                 for (k, ck) in c.iter_mut().enumerate() {
-                    let p = |xx: usize, yy: usize| f32::from(raw[(yy * w + xx) * 3 + k]);
-                    let top = p(x0, y0) * (1.0 - fx) + p(x1, y0) * fx;
-                    let bot = p(x0, y1) * (1.0 - fx) + p(x1, y1) * fx;
+                    let top =
+                        f32::from(r0[x0 * 3 + k]) * (1.0 - fx) + f32::from(r0[x1 * 3 + k]) * fx;
+                    let bot =
+                        f32::from(r1[x0 * 3 + k]) * (1.0 - fx) + f32::from(r1[x1 * 3 + k]) * fx;
                     *ck = (top * (1.0 - fy) + bot * fy) / 255.0;
                 }
                 self.gray.push(0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]);
@@ -154,7 +162,7 @@ impl ClassicalFeatures {
                 }
                 let angle = f64::from(fast_atan2(dy, dx)).rem_euclid(std::f64::consts::PI);
                 let pos = angle / std::f64::consts::PI * BINS as f64 - 0.5;
-                let lo = pos.floor();
+                let lo = floor(pos);
                 let frac = pos - lo;
                 let b0 = (lo as i64).rem_euclid(BINS as i64) as usize;
                 let b1 = (b0 + 1) % BINS;
@@ -190,6 +198,21 @@ impl ClassicalFeatures {
 
 /// atan2 to within 0.0015 rad (a 3rd-order minimax polynomial on [0, 1] and octant
 /// folding): orientation binning at 20 degrees per bin needs no more.
+/// `x.floor()`, the same value bit for bit for `|x| < 2^52`, without the library call (one
+/// instruction only from SSE4.1 on, which the portable build does not assume): the gradient
+/// bins take one per pixel of every box.
+#[inline]
+fn floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t == x {
+        x
+    } else if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
 fn fast_atan2(y: f32, x: f32) -> f32 {
     use std::f32::consts::{FRAC_PI_2, PI};
     let (ax, ay) = (x.abs(), y.abs());

@@ -169,7 +169,7 @@ impl ProposalSource for DepthProposals {
             }
         }
         let fx = view.intrinsics.fx;
-        let mut cands: Vec<Proposal> = Vec::new();
+        let mut cands = Best::new(p.top_k);
         for &s in &p.scales_px {
             for &a in &p.aspects {
                 let bw = (s * a.sqrt()).round().max(4.0) as usize;
@@ -214,7 +214,7 @@ impl ProposalSource for DepthProposals {
                                     if let Ok(b) =
                                         BBox::new(x0 as f64, y0 as f64, x1 as f64, y1 as f64)
                                     {
-                                        cands.push(Proposal {
+                                        cands.offer(Proposal {
                                             bbox: b,
                                             score: contrast,
                                         });
@@ -227,8 +227,50 @@ impl ProposalSource for DepthProposals {
                 }
             }
         }
-        Ok(nms_top_k(cands, p.nms_iou, p.top_k))
+        Ok(nms_ranked(cands.v, p.nms_iou, p.top_k))
     }
+}
+
+/// The best `10 * top_k` windows offered so far, by score and then offer order (what
+/// [`nms_top_k`] keeps of them all), without holding the often ~10^5 others: each holds its
+/// offer number, the list is cut back to the best when it doubles, and a window no better
+/// than the worst kept then is not taken (it comes later, so it loses a tie).
+struct Best {
+    v: Vec<(usize, Proposal)>,
+    keep: usize,
+    offered: usize,
+    worst: Option<f64>,
+}
+
+impl Best {
+    fn new(top_k: usize) -> Self {
+        Self {
+            v: Vec::new(),
+            keep: top_k.saturating_mul(10),
+            offered: 0,
+            worst: None,
+        }
+    }
+
+    #[inline]
+    fn offer(&mut self, p: Proposal) {
+        let i = self.offered;
+        self.offered += 1;
+        if self.worst.is_some_and(|w| p.score <= w) {
+            return;
+        }
+        self.v.push((i, p));
+        if self.v.len() >= self.keep.saturating_mul(2).max(1024) {
+            self.v.select_nth_unstable_by(self.keep - 1, rank);
+            self.v.truncate(self.keep);
+            self.worst = self.v.iter().map(|c| c.1.score).reduce(f64::min);
+        }
+    }
+}
+
+/// Higher score first, ties in offer order.
+fn rank(a: &(usize, Proposal), b: &(usize, Proposal)) -> std::cmp::Ordering {
+    b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0))
 }
 
 /// Depth-contrast windows where the view has depth, plain multi-scale windows where it has
@@ -322,18 +364,19 @@ impl ProposalSource for GridWindows {
 /// Greedy non-maximum suppression by score, stopping at `top_k` boxes. Only the best
 /// `10 * top_k` candidates are considered.
 pub fn nms_top_k(cands: Vec<Proposal>, iou: f64, top_k: usize) -> Vec<Proposal> {
+    nms_ranked(cands.into_iter().enumerate().collect(), iou, top_k)
+}
+
+/// [`nms_top_k`] of candidates numbered in the order they came (ties go to the earlier).
+fn nms_ranked(mut cands: Vec<(usize, Proposal)>, iou: f64, top_k: usize) -> Vec<Proposal> {
     // By score, ties in input order (what a stable sort gives), but only the best
     // `10 * top_k` of the often ~10^5 windows are sorted.
-    let mut cands: Vec<(usize, Proposal)> = cands.into_iter().enumerate().collect();
-    let order = |a: &(usize, Proposal), b: &(usize, Proposal)| {
-        b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0))
-    };
     let keep = top_k.saturating_mul(10);
     if cands.len() > keep {
-        cands.select_nth_unstable_by(keep, order);
+        cands.select_nth_unstable_by(keep, rank);
         cands.truncate(keep);
     }
-    cands.sort_unstable_by(order);
+    cands.sort_unstable_by(rank);
     let mut kept: Vec<Proposal> = Vec::with_capacity(top_k);
     for (_, c) in cands {
         if kept.len() >= top_k {
@@ -350,6 +393,37 @@ pub fn nms_top_k(cands: Vec<Proposal>, iou: f64, top_k: usize) -> Vec<Proposal> 
 mod tests {
     use super::*;
     use socialteach_types::{DepthImage, Intrinsics, Rgb8Image};
+
+    #[test]
+    fn the_bounded_list_keeps_what_sorting_them_all_keeps() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(3);
+        for (n, top_k) in [(50, 3), (3_000, 3), (20_000, 40), (20_000, 500)] {
+            // Few distinct scores, so that many windows tie and the offer order decides.
+            let all: Vec<Proposal> = (0..n)
+                .map(|_| {
+                    let (x, y) = (rng.random_range(0.0..600.0), rng.random_range(0.0..440.0));
+                    let (w, h) = (rng.random_range(4.0..40.0), rng.random_range(4.0..40.0));
+                    Proposal {
+                        bbox: BBox::new(x, y, x + w, y + h).unwrap(),
+                        score: f64::from(rng.random_range(0..25u8)) / 10.0,
+                    }
+                })
+                .collect();
+            let mut best = Best::new(top_k);
+            for p in &all {
+                best.offer(*p);
+            }
+            assert!(best.v.len() <= (20 * top_k).max(1024), "{n} {top_k}");
+            let kept = nms_ranked(best.v, 0.5, top_k);
+            assert_eq!(
+                kept,
+                nms_top_k(all, 0.5, top_k),
+                "{n} candidates, top {top_k}"
+            );
+            assert!(!kept.is_empty());
+        }
+    }
 
     #[test]
     fn a_near_square_in_front_of_a_wall_is_the_top_proposal() {
