@@ -63,7 +63,7 @@ fn hsv(c: [f32; 3]) -> (f32, f32, f32) {
     let h = if delta <= 0.0 {
         0.0
     } else if max == r {
-        ((g - b) / delta).rem_euclid(6.0)
+        rem_euclid_f32((g - b) / delta, 6.0)
     } else if max == g {
         (b - r) / delta + 2.0
     } else {
@@ -160,7 +160,7 @@ impl ClassicalFeatures {
                 if mag <= 0.0 {
                     continue;
                 }
-                let angle = f64::from(fast_atan2(dy, dx)).rem_euclid(std::f64::consts::PI);
+                let angle = rem_euclid(f64::from(fast_atan2(dy, dx)), std::f64::consts::PI);
                 let pos = angle / std::f64::consts::PI * BINS as f64 - 0.5;
                 let lo = floor(pos);
                 let frac = pos - lo;
@@ -210,6 +210,29 @@ fn floor(x: f64) -> f64 {
         t - 1.0
     } else {
         t
+    }
+}
+
+/// `x.rem_euclid(m)` for `m > 0`, the same value, without the library's `fmod` where `|x| < m`
+/// (where it gives `x`): the angles and hues here always are.
+#[inline]
+fn rem_euclid(x: f64, m: f64) -> f64 {
+    let r = if x.abs() < m { x } else { x % m };
+    if r < 0.0 {
+        r + m
+    } else {
+        r
+    }
+}
+
+/// [`rem_euclid`] in `f32`.
+#[inline]
+fn rem_euclid_f32(x: f32, m: f32) -> f32 {
+    let r = if x.abs() < m { x } else { x % m };
+    if r < 0.0 {
+        r + m
+    } else {
+        r
     }
 }
 

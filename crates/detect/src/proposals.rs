@@ -117,18 +117,19 @@ impl DepthProposals {
     }
 }
 
-/// Sum and count of valid depth over `[x0, x1) x [y0, y1)` from integral images of stride `w1`.
-fn rect(
-    sum: &[f64],
-    count: &[u32],
-    w1: usize,
-    x0: usize,
-    y0: usize,
-    x1: usize,
-    y1: usize,
-) -> (f64, u32) {
-    let s = sum[y1 * w1 + x1] - sum[y0 * w1 + x1] - sum[y1 * w1 + x0] + sum[y0 * w1 + x0];
-    let c = count[y1 * w1 + x1] + count[y0 * w1 + x0] - count[y0 * w1 + x1] - count[y1 * w1 + x0];
+/// One row of the integral images of the valid depth's sum and count.
+#[derive(Clone, Copy)]
+struct Row<'a> {
+    sum: &'a [f64],
+    count: &'a [u32],
+}
+
+/// Sum and count of valid depth over `[x0, x1) x [y0, y1)` from the integral images' rows
+/// `y0` (`top`) and `y1` (`bottom`).
+#[inline]
+fn rect(top: Row<'_>, bottom: Row<'_>, x0: usize, x1: usize) -> (f64, u32) {
+    let s = bottom.sum[x1] - top.sum[x1] - bottom.sum[x0] + top.sum[x0];
+    let c = bottom.count[x1] + top.count[x0] - top.count[x1] - bottom.count[x0];
     (s, c)
 }
 
@@ -183,27 +184,34 @@ impl ProposalSource for DepthProposals {
                 // Windows may stick out of the image by up to half their size (objects cut
                 // by the border); they are clipped.
                 let (hx, hy) = (bw as i64 / 2, bh as i64 / 2);
+                let (sum, count) = (&self.sum, &self.count);
+                let row = |y: usize| Row {
+                    sum: &sum[y * w1..(y + 1) * w1],
+                    count: &count[y * w1..(y + 1) * w1],
+                };
                 let mut y = -hy;
                 while y + bh as i64 - hy <= h as i64 {
+                    let y0 = y.max(0) as usize;
+                    let y1 = ((y + bh as i64) as usize).min(h);
+                    let (oy0, oy1) = (y0.saturating_sub(gy), (y1 + gy).min(h));
+                    let (top, bottom) = (row(y0), row(y1));
+                    let (otop, obottom) = (row(oy0), row(oy1));
                     let mut x = -hx;
                     while x + bw as i64 - hx <= w as i64 {
                         let x0 = x.max(0) as usize;
-                        let y0 = y.max(0) as usize;
                         let x1 = ((x + bw as i64) as usize).min(w);
-                        let y1 = ((y + bh as i64) as usize).min(h);
                         x += step as i64;
                         if x1 <= x0 + 2 || y1 <= y0 + 2 {
                             continue;
                         }
                         let (cw, ch) = (x1 - x0, y1 - y0);
-                        let (si, ci) = rect(&self.sum, &self.count, w1, x0, y0, x1, y1);
+                        let (si, ci) = rect(top, bottom, x0, x1);
                         if 2 * ci as usize >= cw * ch {
                             let z_in = si / f64::from(ci);
                             let size_m = s * z_in / fx;
                             if size_m >= p.object_size_m.0 && size_m <= p.object_size_m.1 {
-                                let (ox0, oy0) = (x0.saturating_sub(gx), y0.saturating_sub(gy));
-                                let (ox1, oy1) = ((x1 + gx).min(w), (y1 + gy).min(h));
-                                let (so, co) = rect(&self.sum, &self.count, w1, ox0, oy0, ox1, oy1);
+                                let (ox0, ox1) = (x0.saturating_sub(gx), (x1 + gx).min(w));
+                                let (so, co) = rect(otop, obottom, ox0, ox1);
                                 let (sr, cr) = (so - si, co - ci);
                                 // Invalid ring pixels (beyond range, holes) count as far.
                                 let ring_px = ((ox1 - ox0) * (oy1 - oy0) - cw * ch) as f64;

@@ -639,13 +639,12 @@ pub fn background_into(k: &Intrinsics, env: &Environment, cam: &Rot, b: &mut Buf
         v3(0.0, 0.0, -1.0),
         shade(v3(0.0, 0.0, -1.0), env.wall_colour),
     );
+    // The pixel grid's ray coordinates, a column's and a row's once (the same divisions).
+    let xs: Vec<f64> = (0..w).map(|x| (f64::from(x) + 0.5 - k.cx) / k.fx).collect();
     for y in 0..h {
-        for x in 0..w {
-            let d_cam = v3(
-                (f64::from(x) + 0.5 - k.cx) / k.fx,
-                (f64::from(y) + 0.5 - k.cy) / k.fy,
-                1.0,
-            );
+        let yn = (f64::from(y) + 0.5 - k.cy) / k.fy;
+        for (x, &xn) in (0..w).zip(&xs) {
+            let d_cam = v3(xn, yn, 1.0);
             // The same ray in the world; its parameter t is also the depth along the camera's
             // optical axis (d_cam.z = 1).
             let d = if turned { cam.apply(d_cam) } else { d_cam };
