@@ -147,6 +147,71 @@ pub struct FalkonModel {
     pub centre_indices: Vec<usize>,
     /// Conjugate-gradient iterations run.
     pub iterations: usize,
+    /// The centres and coefficients in `f32` and the centres' squared norms, made on the first
+    /// prediction in `f32` (each prediction made them before: a detector scores every frame
+    /// with every class).
+    #[serde(skip)]
+    cache32: Cache32,
+}
+
+/// [`FalkonModel`]'s `f32` copies. Made for the centres and coefficients it was made from
+/// (their addresses and shapes): a model whose fields were replaced makes fresh copies.
+#[derive(Default)]
+struct Cache32(std::sync::OnceLock<Prepared32>);
+
+struct Prepared32 {
+    made_from: [usize; 6],
+    centres: Mat<f32>,
+    alpha: Mat<f32>,
+    centres_sq: Vec<f32>,
+}
+
+impl Clone for Cache32 {
+    fn clone(&self) -> Self {
+        Cache32::default()
+    }
+}
+
+impl PartialEq for Cache32 {
+    /// A cache is no part of what a model is.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for Cache32 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.get().is_some() {
+            "f32 copies made"
+        } else {
+            "no f32 copies yet"
+        })
+    }
+}
+
+impl FalkonModel {
+    fn key32(&self) -> [usize; 6] {
+        [
+            self.centres.as_ptr() as usize,
+            self.centres.nrows(),
+            self.centres.ncols(),
+            self.alpha.as_ptr() as usize,
+            self.alpha.nrows(),
+            self.alpha.ncols(),
+        ]
+    }
+
+    fn make32(&self) -> Prepared32 {
+        let f =
+            |m: MatRef<'_, f64>| Mat::<f32>::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)] as f32);
+        let centres = f(self.centres.as_ref());
+        Prepared32 {
+            made_from: self.key32(),
+            centres_sq: crate::kernel::squared_norms(centres.as_ref()),
+            centres,
+            alpha: f(self.alpha.as_ref()),
+        }
+    }
 }
 
 impl ValidFalkonParams {
@@ -217,6 +282,7 @@ impl ValidFalkonParams {
             alpha: Mat::from_fn(m, alpha.ncols(), |i, j| alpha[(i, j)].to_f64()),
             centre_indices: idx,
             iterations,
+            cache32: Cache32::default(),
         })
     }
 }
@@ -240,17 +306,31 @@ impl FalkonModel {
                 Ok(out)
             }
             Precision::F32 => {
-                let f = |m: MatRef<'_, f64>| {
-                    Mat::<f32>::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)] as f32)
+                let fresh;
+                let p = match self.cache32.0.get_or_init(|| self.make32()) {
+                    p if p.made_from == self.key32() => p,
+                    _ => {
+                        fresh = self.make32();
+                        &fresh
+                    }
                 };
-                let (x32, c32, a32) = (f(x), f(self.centres.as_ref()), f(self.alpha.as_ref()));
-                let k = self.kernel.matrix(x32.as_ref(), c32.as_ref(), Par::Seq);
+                let x32 = Mat::<f32>::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)] as f32);
+                // What `Kernel::matrix` does, with the centres' norms made once.
+                let mut k = Mat::<f32>::zeros(x.nrows(), p.centres.nrows());
+                self.kernel.matrix_into(
+                    x32.as_ref(),
+                    p.centres.as_ref(),
+                    &crate::kernel::squared_norms(x32.as_ref()),
+                    &p.centres_sq,
+                    k.as_mut(),
+                    Par::Seq,
+                );
                 let mut out = Mat::<f32>::zeros(x.nrows(), self.alpha.ncols());
                 matmul(
                     out.as_mut(),
                     Accum::Replace,
                     k.as_ref(),
-                    a32.as_ref(),
+                    p.alpha.as_ref(),
                     1.0,
                     Par::Seq,
                 );
@@ -592,6 +672,39 @@ mod tests {
                 .fold(0.0, f64::max);
             assert!(err < 1e-2, "{precision:?} {cache}: max error {err}");
         }
+    }
+
+    #[test]
+    fn f32_copies_are_made_once_and_follow_the_fields() {
+        let (x, y) = sine(300);
+        let p = FalkonParams {
+            sigma: 0.3,
+            lambda: 1e-6,
+            centres: Centres::Uniform { m: 40, seed: 2 },
+            maxiter: 30,
+            precision: Precision::F32,
+            ..Default::default()
+        }
+        .check()
+        .unwrap();
+        let mut m = p.fit(x.as_ref(), y.as_ref()).unwrap();
+        let first = m.predict(x.as_ref()).unwrap();
+        assert!(format!("{m:?}").contains("f32 copies made"));
+        assert_eq!(m.predict(x.as_ref()).unwrap(), first);
+        // A copy (no copies yet) predicts the same, and a model is equal to its copy.
+        let copy = m.clone();
+        assert!(format!("{copy:?}").contains("no f32 copies yet"));
+        assert_eq!(copy, m);
+        assert_eq!(copy.predict(x.as_ref()).unwrap(), first);
+        // New coefficients: the predictions follow them, not the old copies.
+        m.alpha = Mat::from_fn(m.alpha.nrows(), 1, |i, _| m.alpha[(i, 0)] * 2.0);
+        let doubled = m.predict(x.as_ref()).unwrap();
+        let fresh = FalkonModel {
+            cache32: Cache32::default(),
+            ..m.clone()
+        };
+        assert_eq!(doubled, fresh.predict(x.as_ref()).unwrap());
+        assert!((doubled[(7, 0)] - 2.0 * first[(7, 0)]).abs() < 1e-4);
     }
 
     #[test]
@@ -1135,6 +1248,7 @@ impl<T: Scalar> FixedCentres<T> {
             alpha: Mat::from_fn(alpha.nrows(), alpha.ncols(), |i, j| alpha[(i, j)].to_f64()),
             centre_indices: Vec::new(),
             iterations,
+            cache32: Cache32::default(),
         }
     }
 }
