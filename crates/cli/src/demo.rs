@@ -49,6 +49,11 @@ pub struct DemoArgs {
     /// SEQUENCE,COLLECT,TEST frames (the paper's: 300,250,100).
     #[arg(long, value_parser = demo::DemoSizes::parse)]
     sizes: Option<demo::DemoSizes>,
+    /// The camera experiment: a second ceiling in Tables II and IV, the true boxes of the same
+    /// constrained frames seen by a still camera instead of the one that follows the object
+    /// (renders those sequences once more: about a sixth more time).
+    #[arg(long)]
+    still_ceiling: bool,
 }
 
 struct Bars(Mutex<Option<ProgressBar>>);
@@ -114,6 +119,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         gaze_aversion_s: a.gaze_aversion,
         keep_frames: a.keep_frames,
         sizes: a.sizes,
+        still_ceiling: a.still_ceiling,
     };
     if !(config.reaction_delay_s.is_finite() && config.reaction_delay_s >= 0.0)
         || config

@@ -90,6 +90,10 @@ pub struct DemoConfig {
     /// Sizes other than the paper's (or `--quick`'s), for experiments on the number of frames.
     #[serde(default)]
     pub sizes: Option<DemoSizes>,
+    /// The camera experiment: a second ceiling, the true boxes of the same constrained frames
+    /// seen by a still camera instead of the one that follows the object.
+    #[serde(default)]
+    pub still_ceiling: bool,
 }
 
 /// The frames of a run, when not the paper's.
@@ -473,6 +477,9 @@ pub enum Boxes {
     Method(Method),
     /// The true boxes of the frames ours collected.
     Truth,
+    /// The true boxes of the same frames (the same moments of the same sequences) seen by a
+    /// still camera.
+    TruthStill,
 }
 
 impl Boxes {
@@ -481,12 +488,16 @@ impl Boxes {
         match self {
             Boxes::Method(m) => m.name(),
             Boxes::Truth => TRUTH_BOXES,
+            Boxes::TruthStill => TRUTH_BOXES_STILL,
         }
     }
 }
 
 /// The name of the truth-box detector (the ceiling) in `results.json` and the tables.
 pub const TRUTH_BOXES: &str = "truth-boxes";
+
+/// The name of the still-camera ceiling (`--still-ceiling`) in `results.json` and the tables.
+pub const TRUTH_BOXES_STILL: &str = "truth-boxes-still-camera";
 
 /// What a teaching sequence leaves for the rest of the demo.
 struct Taught {
@@ -672,6 +683,9 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 }
                 if s == CEILING_SCENARIO {
                     train_jobs.push((s, z, Boxes::Truth));
+                    if config.still_ceiling {
+                        train_jobs.push((s, z, Boxes::TruthStill));
+                    }
                 }
             }
         }
@@ -730,6 +744,24 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 }
                 taught[i] = Some((t.result, t.gt));
             }
+            // The camera experiment: the frames ours collected, at the same moments of the
+            // same sequences, seen by a still camera, with their true boxes.
+            let mut still: BTreeMap<usize, ClassData> = BTreeMap::new();
+            if config.still_ceiling && s == CEILING_SCENARIO {
+                let ours: Vec<usize> = group
+                    .iter()
+                    .copied()
+                    .filter(|&i| seqs[i].2 == Method::Ours)
+                    .collect();
+                let made = parallel(&ours, threads, &Quiet, |&i| {
+                    let ids: std::collections::BTreeSet<u64> = taught[i]
+                        .as_ref()
+                        .map(|(t, _)| t.annotations.iter().map(|a| a.frame_id).collect())
+                        .unwrap_or_default();
+                    still_camera_data(config, seqs[i].1, &ids, &params, &profile)
+                })?;
+                still.extend(ours.into_iter().zip(made));
+            }
             let jobs: Vec<usize> = (0..train_jobs.len())
                 .filter(|&j| train_jobs[j].0 == s && train_jobs[j].1 == z)
                 .collect();
@@ -743,6 +775,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                     let d = match boxes {
                         Boxes::Method(m) if m == mm => data.get(&i),
                         Boxes::Truth if mm == Method::Ours => truth.get(&i),
+                        Boxes::TruthStill if mm == Method::Ours => still.get(&i),
                         _ => None,
                     };
                     let Some(d) = d.filter(|d| d.images > 0) else {
@@ -1092,6 +1125,51 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     Ok(res)
 }
 
+/// The camera experiment's training data for one object: its constrained sequence seen by a
+/// still camera, the frames `ids` (those ours collected) with the simulator's true boxes.
+fn still_camera_data(
+    config: &DemoConfig,
+    o: ObjectModel,
+    ids: &std::collections::BTreeSet<u64>,
+    params: &DetectorParams,
+    profile: &Profile,
+) -> Result<ClassData> {
+    let mut props = Timed::new(
+        DepthProposals::new(DepthProposalParams::default())?,
+        profile,
+    );
+    let mut fe = Timed::new(ClassicalFeatures::new(), profile);
+    let mut data = ClassData::default();
+    let Some(&last) = ids.last() else {
+        return Ok(data);
+    };
+    let sim = SimConfig {
+        scenario: CEILING_SCENARIO,
+        object: o,
+        frames: config.train_frames(),
+        seed: config.seed,
+    };
+    still_frames(&sim, profile, |f, _| {
+        if let (true, Some((b, _))) = (ids.contains(&f.frame.id), f.object) {
+            let view = View::of(&f.frame);
+            let mut fixed = Fixed(props.propose(&view)?);
+            let mut rt = Runtime {
+                proposals: &mut fixed,
+                features: &mut fe,
+            };
+            data.append(rt.prepare(
+                &[TrainImage {
+                    view,
+                    boxes: vec![b],
+                }],
+                params,
+            )?);
+        }
+        Ok(f.frame.id < last)
+    })?;
+    Ok(data)
+}
+
 /// What every teaching sequence shares.
 #[derive(Clone, Copy)]
 struct Context<'a> {
@@ -1207,6 +1285,7 @@ mod tests {
             gaze_aversion_s: None,
             keep_frames: false,
             sizes: None,
+            still_ceiling: false,
         };
         assert_eq!(
             (c.train_frames(), c.target_frames(), c.test_frames()),

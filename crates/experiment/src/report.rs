@@ -9,7 +9,7 @@ use image::{imageops, Rgb, RgbImage};
 use socialteach_formats::coco::CocoGroundTruth;
 use socialteach_types::{BBox, Mask, Rgb8Image};
 
-use crate::demo::{DemoResults, METHODS, SIZES, TRAIN_SCENARIOS, TRUTH_BOXES};
+use crate::demo::{DemoResults, METHODS, SIZES, TRAIN_SCENARIOS, TRUTH_BOXES, TRUTH_BOXES_STILL};
 use crate::{ExperimentError, Result};
 use socialteach_pipeline::teach::Method;
 
@@ -415,19 +415,26 @@ fn tables_of(value: &dyn Fn(Key<'_>) -> String, shape: &DemoResults) -> Vec<Tabl
                 }
                 t.rows.push(row);
             }
-            // The ceiling: the same frames as ours, the simulator's true boxes.
-            let has_ceiling = shape
-                .detection_map
-                .get(test)
-                .and_then(|x| x.get(*s))
-                .is_some_and(|x| x.contains_key(TRUTH_BOXES));
-            if has_ceiling {
-                let mut row = vec![s.to_string(), "truth boxes (ceiling)".to_string()];
+            // The ceiling: the same frames as ours, the simulator's true boxes; and (the camera
+            // experiment) the same moments seen by a still camera.
+            for (name, label) in [
+                (TRUTH_BOXES, "truth boxes (ceiling)"),
+                (TRUTH_BOXES_STILL, "truth boxes, still camera"),
+            ] {
+                let present = shape
+                    .detection_map
+                    .get(test)
+                    .and_then(|x| x.get(*s))
+                    .is_some_and(|x| x.contains_key(name));
+                if !present {
+                    continue;
+                }
+                let mut row = vec![s.to_string(), label.to_string()];
                 for z in SIZES {
                     let v = value(Key::Detection {
                         test,
                         scenario: s,
-                        method: TRUTH_BOXES,
+                        method: name,
                         size: crate::demo::size_name(z),
                     });
                     row.push(format!("{v} (–)"));
@@ -490,6 +497,17 @@ pub fn below_paper(r: &DemoResults) -> Vec<String> {
                         "the annotation is not what is short: the detector is"
                     } else {
                         "better annotation would close part of it"
+                    }
+                ));
+            }
+            if let Some(c) = lookup(r, key(TRUTH_BOXES_STILL)) {
+                let follow = lookup(r, key(TRUTH_BOXES)).unwrap_or(ours);
+                why.push(format!(
+                    "with the true boxes of the same moments seen by a still camera {c:.1} ({})",
+                    if c - follow >= GAP_MARGIN {
+                        "the camera that follows the object is part of what is short"
+                    } else {
+                        "the following camera is not what is short"
                     }
                 ));
             }
@@ -787,6 +805,15 @@ pub fn strip(out: &Path, thumbs: &[Thumb], gt: &CocoGroundTruth, n: usize) -> Re
     sheet.save(out).map_err(|e| ExperimentError::io(out, e))
 }
 
+/// The report's sentence on the camera experiment's row, when the run has it.
+fn still_note(r: &DemoResults) -> &'static str {
+    if r.config.demo.still_ceiling {
+        " The row \"truth boxes, still camera\" (`--still-ceiling`, the camera experiment) is the same with the frames of the same moments seen by a still camera instead of the one that follows the object."
+    } else {
+        ""
+    }
+}
+
 /// Writes `report.md` and `report.html` into `dir`. `strips` are (scenario, method, png path
 /// relative to `dir`); `plots` the PNG bar charts relative to `dir`.
 pub fn write(
@@ -800,10 +827,11 @@ pub fn write(
     let mut md = String::from("# socialteach demo report\n\n");
     let _ = writeln!(
         md,
-        "The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features. The row \"truth boxes (ceiling)\" is a detector trained on the frames ours collected in the constrained scenario with the simulator's true boxes: what either robot could reach with perfect annotation.\n",
+        "The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features. The row \"truth boxes (ceiling)\" is a detector trained on the frames ours collected in the constrained scenario with the simulator's true boxes: what either robot could reach with perfect annotation.{}\n",
         if r.config.demo.quick { "quick" } else { "full" },
         r.config.demo.seed,
-        sizes(r)
+        sizes(r),
+        still_note(r)
     );
     for t in &tables {
         md.push_str(&t.markdown());
@@ -872,10 +900,11 @@ pub fn write(
     let mut html = String::from("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>socialteach demo report</title><style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #999;padding:4px 8px;text-align:right}th{background:#eee}img{max-width:100%}pre{background:#f6f6f6;padding:8px;overflow:auto}</style></head><body>\n<h1>socialteach demo report</h1>\n");
     let _ = writeln!(
         html,
-        "<p>The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features. The row \"truth boxes (ceiling)\" is a detector trained on the frames ours collected in the constrained scenario with the simulator's true boxes: what either robot could reach with perfect annotation.</p>",
+        "<p>The paper's experiment on the built-in simulator ({} mode, seed {}{}). Each cell: this run, and in parentheses the paper's number. Detection uses the classical features (HOG + colour + size), not the paper's Mask R-CNN features. The row \"truth boxes (ceiling)\" is a detector trained on the frames ours collected in the constrained scenario with the simulator's true boxes: what either robot could reach with perfect annotation.{}</p>",
         if r.config.demo.quick { "quick" } else { "full" },
         r.config.demo.seed,
-        sizes(r)
+        sizes(r),
+        still_note(r)
     );
     for t in &tables {
         html.push_str(&t.html());
@@ -1352,6 +1381,40 @@ mod tests {
         assert!(
             below[2].ends_with("with the true boxes of the same frames 61.0 (the annotation is not what is short: the detector is); proposal recall 97.5 %"),
             "{below:?}"
+        );
+        // The camera experiment: a still camera's ceiling well above the following camera's
+        // says the camera is part of it, one near it says it is not; and it is a table row.
+        r.detection_map
+            .get_mut("test")
+            .unwrap()
+            .get_mut("constrained")
+            .unwrap()
+            .insert(
+                TRUTH_BOXES_STILL.into(),
+                [("small", 81.0), ("medium", 52.0), ("big", 85.0)]
+                    .iter()
+                    .map(|(k, v)| ((*k).to_string(), *v))
+                    .collect(),
+            );
+        let below = below_paper(&r);
+        assert!(
+            below[0].contains(
+                "seen by a still camera 81.0 (the following camera is not what is short)"
+            ),
+            "{below:?}"
+        );
+        assert!(
+            below[2].contains("seen by a still camera 85.0 (the camera that follows the object is part of what is short); proposal recall 97.5 %"),
+            "{below:?}"
+        );
+        let rows: Vec<String> = tables(&r)
+            .iter()
+            .flat_map(|t| t.rows.iter().map(|row| row.join(" | ")))
+            .collect();
+        assert!(
+            rows.iter().any(|row| row
+                == "constrained | truth boxes, still camera | 81.0 (–) | 52.0 (–) | 85.0 (–)"),
+            "{rows:?}"
         );
         let cells = gap_cells(&results(35.0));
         let md = gap_markdown(&cells);

@@ -615,22 +615,25 @@ impl Buffers {
 
 /// [`background_from`] into `b` (every pixel written, its memory reused).
 pub fn background_into(k: &Intrinsics, env: &Environment, cam: &Rot, b: &mut Buffers) {
-    let turned = *cam != Rot::IDENTITY;
-    let (w, h) = (k.width, k.height);
-    let n = (w * h) as usize;
-    b.width = w;
-    b.height = h;
+    let n = (k.width * k.height) as usize;
+    b.width = k.width;
+    b.height = k.height;
     b.colour.resize(n, [0.0; 3]);
     b.depth.resize(n, f32::INFINITY);
     b.id.resize(n, ID_BACKGROUND);
     b.incidence.resize(n, 1.0);
+    with_rays(k, |rays| background_rays(k, env, cam, b, rays));
+}
+
+/// [`background_into`] with the pixels' unit rays.
+fn background_rays(k: &Intrinsics, env: &Environment, cam: &Rot, b: &mut Buffers, rays: &[V3]) {
+    let turned = *cam != Rot::IDENTITY;
+    let (w, h) = (k.width, k.height);
     let shade = |n: V3, base: [f32; 3]| {
         let lambert = (-(n.dot(env.light))).max(0.0) as f32;
         let s = (env.ambient + (1.0 - env.ambient) * lambert) * env.brightness;
         [base[0] * s, base[1] * s, base[2] * s]
     };
-    // Background: wall and floor planes, analytically per pixel; each plane's shade is the
-    // same everywhere.
     let floor = (
         v3(0.0, -1.0, 0.0),
         shade(v3(0.0, -1.0, 0.0), env.floor_colour),
@@ -639,7 +642,8 @@ pub fn background_into(k: &Intrinsics, env: &Environment, cam: &Rot, b: &mut Buf
         v3(0.0, 0.0, -1.0),
         shade(v3(0.0, 0.0, -1.0), env.wall_colour),
     );
-    // The pixel grid's ray coordinates, a column's and a row's once (the same divisions).
+    // Background: wall and floor planes, analytically per pixel; each plane's shade is the
+    // same everywhere. The pixel grid's ray coordinates, a column's and a row's once.
     let xs: Vec<f64> = (0..w).map(|x| (f64::from(x) + 0.5 - k.cx) / k.fx).collect();
     for y in 0..h {
         let yn = (f64::from(y) + 0.5 - k.cy) / k.fy;
@@ -678,8 +682,9 @@ pub fn background_into(k: &Intrinsics, env: &Environment, cam: &Rot, b: &mut Buf
             b.colour[i] = [c[0] * tex, c[1] * tex, c[2] * tex];
             b.depth[i] = z as f32;
             b.id[i] = ID_BACKGROUND;
-            let ray = d.normalized();
-            b.incidence[i] = ray.dot(normal).abs() as f32;
+            // |cos| between the unit ray and the plane's normal: a turn keeps the ray's length,
+            // so its inverse is the pixel's (the ray table's z), not a square root per pixel.
+            b.incidence[i] = (d.dot(normal) * rays[i].z).abs() as f32;
         }
     }
 }
