@@ -154,6 +154,9 @@ pub struct FalkonModel {
     cache32: Cache32,
 }
 
+/// Rows of the kernel matrix computed at once by an `f32` prediction.
+const PREDICT_ROWS: usize = 128;
+
 /// [`FalkonModel`]'s `f32` copies. Made for the centres and coefficients it was made from
 /// (their addresses and shapes): a model whose fields were replaced makes fresh copies.
 #[derive(Default)]
@@ -315,25 +318,33 @@ impl FalkonModel {
                     }
                 };
                 let x32 = Mat::<f32>::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)] as f32);
-                // What `Kernel::matrix` does, with the centres' norms made once.
-                let mut k = Mat::<f32>::zeros(x.nrows(), p.centres.nrows());
-                self.kernel.matrix_into(
-                    x32.as_ref(),
-                    p.centres.as_ref(),
-                    &crate::kernel::squared_norms(x32.as_ref()),
-                    &p.centres_sq,
-                    k.as_mut(),
-                    Par::Seq,
-                );
-                let mut out = Mat::<f32>::zeros(x.nrows(), self.alpha.ncols());
-                matmul(
-                    out.as_mut(),
-                    Accum::Replace,
-                    k.as_ref(),
-                    p.alpha.as_ref(),
-                    1.0,
-                    Par::Seq,
-                );
+                let x_sq = crate::kernel::squared_norms(x32.as_ref());
+                // What `Kernel::matrix` and the product with the coefficients do, with the
+                // centres' norms made once, a block of rows at a time: the kernel block stays
+                // in the cache between the two (each row's values are computed alike).
+                let n = x.nrows();
+                let mut k = Mat::<f32>::zeros(PREDICT_ROWS.min(n), p.centres.nrows());
+                let mut out = Mat::<f32>::zeros(n, self.alpha.ncols());
+                for r0 in (0..n).step_by(PREDICT_ROWS) {
+                    let len = PREDICT_ROWS.min(n - r0);
+                    let mut kb = k.as_mut().subrows_mut(0, len);
+                    self.kernel.matrix_into(
+                        x32.as_ref().subrows(r0, len),
+                        p.centres.as_ref(),
+                        &x_sq[r0..r0 + len],
+                        &p.centres_sq,
+                        kb.rb_mut(),
+                        Par::Seq,
+                    );
+                    matmul(
+                        out.as_mut().subrows_mut(r0, len),
+                        Accum::Replace,
+                        kb.rb(),
+                        p.alpha.as_ref(),
+                        1.0,
+                        Par::Seq,
+                    );
+                }
                 Ok(Mat::from_fn(out.nrows(), out.ncols(), |i, j| {
                     f64::from(out[(i, j)])
                 }))
@@ -676,9 +687,13 @@ mod tests {
 
     #[test]
     fn f32_copies_are_made_once_and_follow_the_fields() {
-        let (x, y) = sine(300);
+        // 20 features, so that the kernel goes through the matrix product.
+        let x = Mat::from_fn(300, 20, |i, j| ((i * (j + 1)) as f64 * 0.013).sin());
+        let y = Mat::from_fn(300, 1, |i, _| {
+            (0..20).map(|j| x[(i, j)]).sum::<f64>().tanh()
+        });
         let p = FalkonParams {
-            sigma: 0.3,
+            sigma: 2.0,
             lambda: 1e-6,
             centres: Centres::Uniform { m: 40, seed: 2 },
             maxiter: 30,
@@ -689,6 +704,30 @@ mod tests {
         .unwrap();
         let mut m = p.fit(x.as_ref(), y.as_ref()).unwrap();
         let first = m.predict(x.as_ref()).unwrap();
+        // The same as the whole kernel matrix at once (300 rows: blocks of 128, 128 and 44).
+        let f =
+            |a: MatRef<'_, f64>| Mat::<f32>::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)] as f32);
+        let k = m.kernel.matrix(
+            f(x.as_ref()).as_ref(),
+            f(m.centres.as_ref()).as_ref(),
+            Par::Seq,
+        );
+        let mut whole = Mat::<f32>::zeros(300, 1);
+        matmul(
+            whole.as_mut(),
+            Accum::Replace,
+            k.as_ref(),
+            f(m.alpha.as_ref()).as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        for i in 0..300 {
+            assert_eq!(
+                first[(i, 0)].to_bits(),
+                f64::from(whole[(i, 0)]).to_bits(),
+                "row {i}"
+            );
+        }
         assert!(format!("{m:?}").contains("f32 copies made"));
         assert_eq!(m.predict(x.as_ref()).unwrap(), first);
         // A copy (no copies yet) predicts the same, and a model is equal to its copy.
