@@ -196,8 +196,6 @@ impl ClassicalFeatures {
     }
 }
 
-/// atan2 to within 0.0015 rad (a 3rd-order minimax polynomial on [0, 1] and octant
-/// folding): orientation binning at 20 degrees per bin needs no more.
 /// `x.floor()`, the same value bit for bit for `|x| < 2^52`, without the library call (one
 /// instruction only from SSE4.1 on, which the portable build does not assume): the gradient
 /// bins take one per pixel of every box.
@@ -236,6 +234,8 @@ fn rem_euclid_f32(x: f32, m: f32) -> f32 {
     }
 }
 
+/// atan2 to within 0.0015 rad (a 3rd-order minimax polynomial on [0, 1] and octant
+/// folding): orientation binning at 20 degrees per bin needs no more.
 fn fast_atan2(y: f32, x: f32) -> f32 {
     use std::f32::consts::{FRAC_PI_2, PI};
     let (ax, ay) = (x.abs(), y.abs());
