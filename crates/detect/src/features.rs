@@ -63,7 +63,7 @@ fn hsv(c: [f32; 3]) -> (f32, f32, f32) {
     let h = if delta <= 0.0 {
         0.0
     } else if max == r {
-        rem_euclid_f32((g - b) / delta, 6.0)
+        rem_euclid(f64::from((g - b) / delta), 6.0) as f32
     } else if max == g {
         (b - r) / delta + 2.0
     } else {
@@ -212,20 +212,11 @@ fn floor(x: f64) -> f64 {
 }
 
 /// `x.rem_euclid(m)` for `m > 0`, the same value, without the library's `fmod` where `|x| < m`
-/// (where it gives `x`): the angles and hues here always are.
+/// (where it gives `x`): the angles and hues here always are. The hue's `f32` goes through it
+/// with the same result as in `f32`: the remainder is exact either way, and an `f64` sum of two
+/// `f32` rounded to `f32` is their `f32` sum (`f64` has more than twice `f32`'s digits).
 #[inline]
 fn rem_euclid(x: f64, m: f64) -> f64 {
-    let r = if x.abs() < m { x } else { x % m };
-    if r < 0.0 {
-        r + m
-    } else {
-        r
-    }
-}
-
-/// [`rem_euclid`] in `f32`.
-#[inline]
-fn rem_euclid_f32(x: f32, m: f32) -> f32 {
     let r = if x.abs() < m { x } else { x % m };
     if r < 0.0 {
         r + m
