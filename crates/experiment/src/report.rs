@@ -1357,18 +1357,23 @@ mod tests {
         );
         // With the ceiling and the recall measured, each line says what they show.
         let mut r = results(60.0);
-        r.detection_map
-            .get_mut("test")
-            .unwrap()
-            .get_mut("constrained")
-            .unwrap()
-            .insert(
-                TRUTH_BOXES.into(),
-                [("small", 80.0), ("medium", 52.0), ("big", 61.0)]
-                    .iter()
-                    .map(|(k, v)| ((*k).to_string(), *v))
-                    .collect(),
-            );
+        // A row of Table II (`test`, trained on constrained) per size.
+        let set_row = |r: &mut DemoResults, name: &str, cells: [(&str, f64); 3]| {
+            r.detection_map
+                .get_mut("test")
+                .unwrap()
+                .get_mut("constrained")
+                .unwrap()
+                .insert(
+                    name.into(),
+                    cells.iter().map(|(k, v)| ((*k).to_string(), *v)).collect(),
+                );
+        };
+        set_row(
+            &mut r,
+            TRUTH_BOXES,
+            [("small", 80.0), ("medium", 52.0), ("big", 61.0)],
+        );
         r.proposal_recall
             .entry("test".into())
             .or_default()
@@ -1384,18 +1389,11 @@ mod tests {
         );
         // The camera experiment: a still camera's ceiling well above the following camera's
         // says the camera is part of it, one near it says it is not; and it is a table row.
-        r.detection_map
-            .get_mut("test")
-            .unwrap()
-            .get_mut("constrained")
-            .unwrap()
-            .insert(
-                TRUTH_BOXES_STILL.into(),
-                [("small", 81.0), ("medium", 52.0), ("big", 85.0)]
-                    .iter()
-                    .map(|(k, v)| ((*k).to_string(), *v))
-                    .collect(),
-            );
+        set_row(
+            &mut r,
+            TRUTH_BOXES_STILL,
+            [("small", 81.0), ("medium", 52.0), ("big", 85.0)],
+        );
         let below = below_paper(&r);
         assert!(
             below[0].contains(
