@@ -120,9 +120,10 @@ enum Command {
     /// committed with its skeletons, annotation and events; after a crash, run it again to
     /// recover the store and resume after the last committed frame.
     Record(record::RecordArgs),
-    /// OpenPose-layout skeletons (BODY_25 and face-70) from real images with MediaPipe's
-    /// person detector, pose, face-mesh and iris models, every person found; writes
-    /// NAME_keypoints.json and NAME_faces.json.
+    /// OpenPose-layout skeletons (BODY_25 and face-70) and where each face looks, from real
+    /// images with MediaPipe's person and face detectors, pose and face landmarker (FaceMesh
+    /// V2 and its blend shapes), every person found; writes NAME_keypoints.json,
+    /// NAME_faces.json and NAME_cues.json.
     Perceive(perceive::PerceiveArgs),
     /// COCO bbox evaluation: prints the 12 COCO stats, AP@0.5 per class and mAP@0.5 as JSON.
     Eval {

@@ -1,6 +1,6 @@
-//! `socialteach perceive`: OpenPose-layout skeletons from real images (MediaPipe BlazePose,
-//! detector, face mesh and iris, converted to ONNX, run by tract): BODY_25 and face-70 for
-//! every person the detector finds.
+//! `socialteach perceive`: OpenPose-layout skeletons from real images (MediaPipe's BlazePose
+//! and its detector, BlazeFace, FaceMesh V2 and its blend shapes, converted to ONNX, run by
+//! tract): BODY_25 and face-70 and the face look for every person found.
 
 use std::path::PathBuf;
 
@@ -65,8 +65,8 @@ pub struct PerceiveArgs {
     /// With `--images`: folder for the OpenPose JSON files (`NAME_keypoints.json`, BODY_25 and
     /// face-70, one per image), the face embeddings (`NAME_faces.json`, 128-D per person, in
     /// the same order) and the social cues (`NAME_cues.json`: each person's eye-contact
-    /// probability by the geometric gaze ray, the estimator `run --perceive` uses, with the
-    /// ray's angles). With `--session`: the new session folder.
+    /// probability by the face look, the estimator `run --perceive` uses, with the gaze's and
+    /// the head's angles, yaw and pitch). With `--session`: the new session folder.
     #[arg(long, required_unless_present = "yarp")]
     out: Option<PathBuf>,
     /// Also draw the keypoints on each image into DIR (PNG).
@@ -164,7 +164,7 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
         (Some(images), _) => {
             let rows = perceive_images(&mut p, images, &out, draw).map_err(failure)?;
             // The estimator the loop uses on perceived people.
-            let estimator = socialteach_social::GazeEstimator::Ray(Default::default());
+            let estimator = socialteach_social::GazeEstimator::Look(Default::default());
             for r in &rows {
                 let stem = r
                     .image

@@ -97,7 +97,8 @@ pub fn warn_keypoints(cues: &SocialCues, source: &str) {
     let models = [
         match cues.gaze.estimator() {
             socialteach_social::GazeEstimator::Svm(m) => Some(&**m),
-            socialteach_social::GazeEstimator::Ray(_) => None,
+            socialteach_social::GazeEstimator::Ray(_)
+            | socialteach_social::GazeEstimator::Look(_) => None,
         },
         Some(cues.hands.model()),
     ];
@@ -286,9 +287,11 @@ pub struct CueArgs {
     #[arg(long)]
     pub hand_selection: Option<PathBuf>,
     /// What judges eye contact: `svm`, the paper's classifier on the 19 face keypoints (the
-    /// `--mutual-gaze` model; the shipped one is trained on the simulator's keypoints), or
-    /// `ray`, the geometric gaze ray (head pose and pupils; no training, for real cameras).
-    /// Default: `svm` when `--mutual-gaze` is given, else `ray` with `run --perceive` and `svm`
+    /// `--mutual-gaze` model; the shipped one is trained on the simulator's keypoints), `look`,
+    /// the face landmarker's head pose and eye blend shapes (FaceMesh V2; people perceived in
+    /// this process), or `ray`, the geometric gaze ray on face-70 with pupils (head pose and
+    /// pupils; OpenPose's faces, a perception module's). Default: `svm` when `--mutual-gaze`
+    /// is given, else `look` with `run --perceive`, `ray` with `run --perception` and `svm`
     /// otherwise.
     #[arg(long, value_enum)]
     pub eye_contact: Option<EyeContactBy>,
@@ -306,6 +309,7 @@ pub enum BankKind {
 pub enum EyeContactBy {
     Svm,
     Ray,
+    Look,
 }
 
 impl CueArgs {
@@ -329,15 +333,21 @@ impl CueArgs {
         } else {
             default
         });
-        if by == EyeContactBy::Ray {
-            if self.mutual_gaze.is_some() {
-                return Err(Failure::bad_input(
-                    "--mutual-gaze is a model for --eye-contact svm; the gaze ray takes none"
-                        .into(),
-                ));
+        if by != EyeContactBy::Svm && self.mutual_gaze.is_some() {
+            return Err(Failure::bad_input(
+                "--mutual-gaze is a model for --eye-contact svm; `ray` and `look` take none".into(),
+            ));
+        }
+        match by {
+            EyeContactBy::Svm => {}
+            EyeContactBy::Ray => {
+                cues.gaze = MutualGaze::with_ray(Default::default(), EyeContactParams::default())
+                    .map_err(bad)?;
             }
-            cues.gaze = MutualGaze::with_ray(Default::default(), EyeContactParams::default())
-                .map_err(bad)?;
+            EyeContactBy::Look => {
+                cues.gaze = MutualGaze::with_look(Default::default(), EyeContactParams::default())
+                    .map_err(bad)?;
+            }
         }
         Ok((cues, rounds))
     }

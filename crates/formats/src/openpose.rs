@@ -10,14 +10,16 @@
 //! A part that OpenPose was not asked for is an empty array and becomes `None`. The pre-1.2
 //! names without `_2d` (`pose_keypoints`, ...) are read too. Only BODY_25 is accepted: the
 //! COCO-18 and BODY_135 layouts put different joints at the same indices. `person_id` is not
-//! kept (OpenPose writes `-1` unless its tracker is on).
+//! kept (OpenPose writes `-1` unless its tracker is on). A person of our perception also has
+//! `"face_look": {"camera_from_head": [[..3], [..3], [..3]], "eyes": [[in, out, up, down] x 2]}`
+//! (where the face looks; [`FaceLook`]), which OpenPose's readers skip and ours reads back.
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use serde_json::Value;
 use socialteach_types::skeleton::{BODY_25, FACE_70, HAND_21};
-use socialteach_types::{Keypoint, Skeleton};
+use socialteach_types::{FaceLook, Keypoint, Skeleton};
 
 use crate::error::{read_text, write_atomic, FormatError, Result};
 
@@ -105,7 +107,38 @@ fn parse_person(person: &Value, i: usize, file: &Path) -> Result<Skeleton> {
     skeleton.face = face.map(boxed);
     skeleton.hand_left = hand_left.map(boxed);
     skeleton.hand_right = hand_right.map(boxed);
+    if let Some(v) = obj.get("face_look") {
+        skeleton.look = Some(face_look(v, file, i)?);
+    }
     Ok(skeleton)
+}
+
+/// socialteach's own per-person field (OpenPose readers skip it): where the face looks, as our
+/// perception measured it.
+fn face_look(v: &Value, file: &Path, i: usize) -> Result<FaceLook> {
+    let field = format!("people[{i}].face_look");
+    let look: FaceLook = serde_json::from_value(v.clone())
+        .map_err(|e| FormatError::new(file, field.clone(), e.to_string()))?;
+    if !look
+        .camera_from_head
+        .iter()
+        .flatten()
+        .all(|x| x.is_finite())
+    {
+        return Err(FormatError::new(
+            file,
+            field,
+            "camera_from_head has a value that is not finite",
+        ));
+    }
+    if !look.eyes.iter().flatten().all(|x| (0.0..=1.0).contains(x)) {
+        return Err(FormatError::new(
+            file,
+            field,
+            "eyes: every score must be in [0, 1]",
+        ));
+    }
+    Ok(look)
 }
 
 fn boxed<const N: usize>(v: Vec<Keypoint>) -> Box<[Keypoint; N]> {
@@ -268,6 +301,8 @@ struct JsonPerson<'a> {
     face_keypoints_3d: &'a [f32],
     hand_left_keypoints_3d: &'a [f32],
     hand_right_keypoints_3d: &'a [f32],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    face_look: Option<FaceLook>,
 }
 
 fn flat(kps: &[Keypoint]) -> Vec<f32> {
@@ -290,6 +325,7 @@ pub fn to_json(people: &[Skeleton]) -> String {
                 face_keypoints_3d: &[],
                 hand_left_keypoints_3d: &[],
                 hand_right_keypoints_3d: &[],
+                face_look: s.look,
             })
             .collect(),
     };
@@ -465,6 +501,30 @@ mod tests {
             r#"{"version":1.3,"people":[{"person_id":[-1],"pose_keypoints_2d":[0.25,1.25,0.5,"#
         ));
         assert_eq!(parse(&text, f()).unwrap(), people);
+    }
+
+    #[test]
+    fn the_face_look_goes_and_comes_back_and_a_bad_one_is_refused() {
+        let mut people = parse(
+            &format!(r#"{{"version":1.3,"people":[{}]}}"#, person_json(75, 210)),
+            f(),
+        )
+        .unwrap();
+        people[0].look = Some(FaceLook {
+            camera_from_head: [[1.0, 0.0, 0.0], [0.0, 0.5, -0.5], [0.0, 0.5, 0.5]],
+            eyes: [[0.25, 0.0, 0.5, 1.0], [0.0, 0.75, 0.0, 0.125]],
+        });
+        let text = to_json(&people);
+        assert!(text.contains(r#""face_look":{"camera_from_head":[[1.0,0.0,0.0],"#));
+        assert_eq!(parse(&text, f()).unwrap(), people);
+        let bad = text.replace("0.75", "1.5");
+        assert!(err(&bad).contains("people[0].face_look: eyes: every score must be in [0, 1]"));
+        let bad = text.replace(r#""eyes":"#, r#""eye":"#);
+        assert!(
+            err(&bad).contains("people[0].face_look: missing field `eyes`"),
+            "{}",
+            err(&bad)
+        );
     }
 
     proptest! {

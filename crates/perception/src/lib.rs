@@ -7,8 +7,10 @@
 //! - [`persons`] (feature `onnx`): BlazePose's person detector, one body region per person;
 //! - [`pose`] (feature `onnx`): BlazePose `pose_landmark_full` run by tract-onnx on a body
 //!   region (or the whole image for one person);
-//! - [`face`] (feature `onnx`): face mesh and iris on the face region the body model gives,
-//!   mapped onto OpenPose's face-70 (eye contours and pupils for the gaze features).
+//! - [`face`] (feature `onnx`): MediaPipe's face landmarker (FaceMesh V2 with the irises, and
+//!   the blend-shape model) on a face region, mapped onto OpenPose's face-70 (eye contours and
+//!   pupils) and the face look (head pose and the eyes' blend shapes);
+//! - [`faces`] (feature `onnx`): BlazeFace, for the faces the body path misses.
 //!
 //! - [`embed`] (feature `onnx`): 128-D face identity embeddings (dlib's ResNet, face-api.js's
 //!   port).
@@ -17,7 +19,7 @@
 //!   features, and [`cnn`]: those as the detector's `ProposalSource` and `FeatureExtractor`.
 //!
 //! - [`people`] (feature `onnx`): the whole people pipeline (detector, pose, face, embedding, a
-//!   thread per person, per-stage timings), the loop's [`PeoplePerceiver`]; [`batch`]: it over
+//!   thread per person, then BlazeFace for the faces the bodies missed; per-stage timings), the loop's [`PeoplePerceiver`]; [`batch`]: it over
 //!   an image folder or a session; [`draw`]: skeletons drawn on their image.
 
 #![warn(missing_docs)]
@@ -27,7 +29,7 @@
 pub const FACE_EMBEDDER: &str = "dlib-resnet/face-api-1.7.15";
 
 /// The name cue models give the keypoints this crate's pipeline produces (BlazePose's BODY_25
-/// mapping, FaceMesh V1's face-68 and the iris model's pupils), as against the simulator's.
+/// mapping, FaceMesh V2's face-68 and iris centres), as against the simulator's.
 pub const KEYPOINTS: &str = "socialteach-perception";
 
 #[cfg(feature = "onnx")]
@@ -43,6 +45,8 @@ pub mod draw;
 pub mod embed;
 #[cfg(feature = "onnx")]
 pub mod face;
+#[cfg(feature = "onnx")]
+pub mod faces;
 #[cfg(feature = "onnx")]
 pub mod objects;
 #[cfg(feature = "onnx")]

@@ -1,16 +1,20 @@
 //! The people of a camera image, as the teaching loop and `socialteach perceive` see them: the
 //! person detector finds each body, BlazePose gives its keypoints (mapped onto BODY_25), the
-//! face mesh and iris its face-70 where the face is seen, and dlib's ResNet the face's 128-D
-//! identity embedding. The people of one image run in parallel, a thread each.
+//! face landmarker its face-70 and face look where the face is seen, and dlib's ResNet the
+//! face's 128-D identity embedding. The people of one image run in parallel, a thread each.
+//! Then BlazeFace looks for the faces the bodies missed ([`crate::faces`]): each joins the
+//! face-less body whose nose it holds, or stands as a head-only person.
 
 use std::time::Instant;
 
 use socialteach_types::params::{ParamError, ParamGuard};
-use socialteach_types::{Rgb8Image, Skeleton};
+use socialteach_types::skeleton::body;
+use socialteach_types::{Keypoint, Rgb8Image, Skeleton};
 
 use crate::blazepose::to_body25;
 use crate::embed::FaceEmbedder;
-use crate::face::{face_region, FaceModel};
+use crate::face::{face_region, Face, FaceModel};
+use crate::faces::{FaceDetector, FaceFound};
 use crate::objects::ObjectNet;
 use crate::persons::{auto_tiles, tile_squares, Person, PersonDetector};
 use crate::pose::PoseModel;
@@ -129,12 +133,28 @@ struct StageTimes {
 #[derive(Debug)]
 pub struct PeoplePipeline {
     detector: PersonDetector,
+    face_detector: FaceDetector,
     pose: PoseModel,
     faces: FaceModel,
     embedder: FaceEmbedder,
     objects: Option<ObjectNet>,
     params: PeopleParams,
     times: StageTimes,
+}
+
+/// A person seen by the face only: BODY_25's nose, eyes and ears from the mesh (confidence
+/// the face's presence), the face-70 and the face look.
+fn head_only(_found: &FaceFound, face: Face) -> Skeleton {
+    let mut s = Skeleton::default();
+    let at = |i: usize| Keypoint::new(face.mesh[i][0], face.mesh[i][1], face.presence);
+    s.body[body::NOSE] = at(4);
+    s.body[body::R_EYE] = at(468);
+    s.body[body::L_EYE] = at(473);
+    s.body[body::R_EAR] = at(234);
+    s.body[body::L_EAR] = at(454);
+    s.face = Some(face.keypoints);
+    s.look = face.look;
+    s
 }
 
 /// A face-70's width: its jaw's ends (points 0 and 16) apart.
@@ -164,6 +184,7 @@ impl PeoplePipeline {
             faces: FaceModel::from_models(models)?,
             embedder: FaceEmbedder::from_models(models)?,
             detector: PersonDetector::from_models(models)?,
+            face_detector: FaceDetector::from_models(models)?,
             objects: if params.person_boxes {
                 Some(ObjectNet::from_models(models)?)
             } else {
@@ -243,7 +264,65 @@ impl PeoplePipeline {
             }
             out.reports.push(one.report);
         }
+        self.faces_missed(rgb, &mut out).map_err(named)?;
         Ok(out)
+    }
+
+    /// The faces the body path missed (a body the person detector did not find, or whose
+    /// face region the body model put off the face): BlazeFace on the whole image and the grid
+    /// of [`auto_tiles`]; each face not yet among `out`'s gets the face mesh and, where the
+    /// mesh sees a face, joins the face-less body whose nose lies in its box, or stands as a
+    /// head-only person (BODY_25 nose, eyes and ears from the mesh; no body).
+    fn faces_missed(&self, rgb: &Rgb8Image, out: &mut PeopleFound) -> Result<()> {
+        let (w, h) = (rgb.width(), rgb.height());
+        let found = self
+            .face_detector
+            .run_in(rgb, &tile_squares(w, h, auto_tiles(w, h)))?;
+        let inside = |b: (f32, f32, f32, f32), k: socialteach_types::Keypoint| {
+            k.c > 0.0 && k.x >= b.0 && k.x <= b.2 && k.y >= b.1 && k.y <= b.3
+        };
+        for f in found {
+            let has_face = |s: &Skeleton| {
+                s.face
+                    .as_deref()
+                    .is_some_and(|face| inside(f.face_box, face[30]))
+            };
+            if out.skeletons.iter().any(has_face) {
+                continue;
+            }
+            let face = self.faces.run(rgb, &f.region)?;
+            if face.presence < self.params.min_presence {
+                continue;
+            }
+            // The mesh may settle on a face already found from another detection.
+            let nose = face.keypoints[30];
+            let seen = out.skeletons.iter().any(|s| {
+                s.face.as_deref().is_some_and(|other| {
+                    let jaw_w = jaw(other).max(1.0);
+                    (other[30].x - nose.x).hypot(other[30].y - nose.y) < 0.3 * jaw_w
+                })
+            });
+            if seen {
+                continue;
+            }
+            let embedding = self.embedder.embed(rgb, &face.keypoints[..])?;
+            let body = out
+                .skeletons
+                .iter()
+                .position(|s| s.face.is_none() && inside(f.face_box, s.body[body::NOSE]));
+            match body {
+                Some(i) => {
+                    out.skeletons[i].look = face.look;
+                    out.skeletons[i].face = Some(face.keypoints);
+                    out.embeddings[i] = Some(embedding);
+                }
+                None => {
+                    out.skeletons.push(head_only(&f, face));
+                    out.embeddings.push(Some(embedding));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The body, face and embedding of each of `detected`, a thread each, in their order.
@@ -286,6 +365,7 @@ impl PeoplePipeline {
                     embedding = Some(embedder.embed(rgb, &face.keypoints[..]).map_err(named)?);
                     embed_ms = Some(ms(t));
                     s.face = Some(face.keypoints);
+                    s.look = face.look;
                 }
             }
             Ok(One {

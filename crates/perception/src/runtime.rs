@@ -60,11 +60,22 @@ fn shipped_plan(name: &str) -> Result<Plan> {
 /// Runs `plan` on one `n` x `n` x 3 NHWC image; every output flattened. `what` names the model
 /// in errors.
 pub(crate) fn run(plan: &Plan, data: Vec<f32>, n: u32, what: &str) -> Result<Vec<Vec<f32>>> {
-    let tensor = tract_ndarray::Array4::from_shape_vec((1, n as usize, n as usize, 3), data)
-        .map_err(|e| PerceptionError::Inference {
+    run_shaped(plan, data, &[1, n as usize, n as usize, 3], what)
+}
+
+/// Runs `plan` on one input of `shape`; every output flattened.
+pub(crate) fn run_shaped(
+    plan: &Plan,
+    data: Vec<f32>,
+    shape: &[usize],
+    what: &str,
+) -> Result<Vec<Vec<f32>>> {
+    let tensor = tract_ndarray::ArrayD::from_shape_vec(shape, data).map_err(|e| {
+        PerceptionError::Inference {
             model: what.into(),
             message: e.to_string(),
-        })?;
+        }
+    })?;
     let out =
         plan.run(tvec!(Tensor::from(tensor).into()))
             .map_err(|e| PerceptionError::Inference {

@@ -21,8 +21,9 @@ macro_rules! shipped {
 shipped!(
     "pose_detection.onnx",
     "pose_landmark_full.onnx",
-    "face_landmark.onnx",
-    "iris_landmark.onnx",
+    "face_landmarks_detector.onnx",
+    "face_blendshapes.onnx",
+    "face_detection_short_range.onnx",
     "face_recognition.onnx",
     "centernet.onnx",
 );

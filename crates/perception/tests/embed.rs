@@ -19,8 +19,8 @@ fn the_same_person_is_closer_than_another_on_every_pair() {
     let Some(dir) = common::models(&[
         "pose_detection.onnx",
         "pose_landmark_full.onnx",
-        "face_landmark.onnx",
-        "iris_landmark.onnx",
+        "face_landmarks_detector.onnx",
+        "face_blendshapes.onnx",
         "face_recognition.onnx",
     ]) else {
         return;

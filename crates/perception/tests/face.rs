@@ -1,4 +1,4 @@
-//! Face mesh and iris on a real photo (scikit-image's astronaut): the face-70 points must sit
+//! The face landmarker (FaceMesh V2 and its blend shapes) on a real photo (scikit-image's astronaut): the face-70 points must sit
 //! where a face's are — eye contours around the body model's eyes, the subject's right eye on
 //! the image left, the pupils inside their eye contours, the mouth below the eyes and the chin
 //! lowest — which fails when the index table, the crops or the mapping back are wrong.
@@ -16,8 +16,8 @@ mod common;
 fn astronaut_face_keypoints_are_where_a_face_is() {
     let Some(dir) = common::models(&[
         "pose_landmark_full.onnx",
-        "face_landmark.onnx",
-        "iris_landmark.onnx",
+        "face_landmarks_detector.onnx",
+        "face_blendshapes.onnx",
     ]) else {
         return;
     };
@@ -73,4 +73,16 @@ fn astronaut_face_keypoints_are_where_a_face_is() {
     // Mouth corners either side of the nose tip.
     assert!(k(48).x < k(30).x && k(30).x < k(54).x);
     assert!(face.keypoints.iter().all(|p| p.c > 0.9));
+    // FaceMesh V2: 478 points, the irises' centres the pupils; the blend shapes scores in [0,
+    // 1]; she looks into the camera: no eye looks far in, out, up or down, and her gaze is
+    // within the default eye-contact threshold.
+    assert_eq!(face.mesh.len(), 478);
+    assert_eq!((face.mesh[468][0], face.mesh[473][0]), (k(68).x, k(69).x));
+    assert_eq!(face.blendshapes.len(), 52);
+    assert!(face.blendshapes.iter().all(|v| (0.0..=1.0).contains(v)));
+    let look = face.look.expect("a face look");
+    assert!(look.eyes.iter().flatten().all(|&v| v < 0.5), "{look:?}");
+    let params = socialteach_social::FaceLookParams::default();
+    let gaze = socialteach_social::face_look::look_gaze(&look, &params).expect("a gaze");
+    assert!(gaze.angle_deg < params.threshold_deg, "{gaze:?}");
 }

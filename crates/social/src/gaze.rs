@@ -16,6 +16,7 @@ use socialteach_types::params::{ParamError, ParamGuard};
 use socialteach_types::Skeleton;
 
 use crate::cue_model::{CueKind, CueModel};
+use crate::face_look::{skeleton_look, FaceLookParams};
 use crate::features::face_feature;
 use crate::gaze_ray::{skeleton_contact, GazeRayParams};
 use crate::{Result, SocialError};
@@ -102,8 +103,14 @@ pub enum GazeEstimator {
     /// The paper's RBF-SVM on the 19 face keypoints (a model file records what it was trained
     /// on; the shipped one on our simulator's keypoints).
     Svm(Box<CueModel>),
-    /// The geometric gaze ray ([`crate::gaze_ray`]), for real cameras: no training.
+    /// The geometric gaze ray ([`crate::gaze_ray`]) on face-70 with pupils (OpenPose's, or
+    /// ours): no training.
     Ray(GazeRayParams),
+    /// The face landmarker's head pose and eye blend shapes ([`crate::face_look`]), for
+    /// perceived people: no training; `None` for a skeleton without a [`FaceLook`].
+    ///
+    /// [`FaceLook`]: socialteach_types::FaceLook
+    Look(FaceLookParams),
 }
 
 impl GazeEstimator {
@@ -112,6 +119,7 @@ impl GazeEstimator {
         match self {
             GazeEstimator::Svm(_) => "svm",
             GazeEstimator::Ray(_) => "gaze-ray",
+            GazeEstimator::Look(_) => "face-look",
         }
     }
 
@@ -122,6 +130,7 @@ impl GazeEstimator {
                 .map(|f| model.probability_one(&f))
                 .transpose(),
             GazeEstimator::Ray(params) => Ok(skeleton_contact(sk, params).map(|(p, _)| p)),
+            GazeEstimator::Look(params) => Ok(skeleton_look(sk, params).map(|(p, _)| p)),
         }
     }
 }
@@ -167,6 +176,14 @@ impl MutualGaze {
     pub fn with_ray(ray: GazeRayParams, params: EyeContactParams) -> Result<Self> {
         Ok(Self {
             estimator: GazeEstimator::Ray(ray.check()?),
+            contact: EyeContact::new(params)?,
+        })
+    }
+
+    /// Mutual gaze by the face landmarker's head pose and blend shapes.
+    pub fn with_look(look: FaceLookParams, params: EyeContactParams) -> Result<Self> {
+        Ok(Self {
+            estimator: GazeEstimator::Look(look.check()?),
             contact: EyeContact::new(params)?,
         })
     }

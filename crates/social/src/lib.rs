@@ -6,8 +6,10 @@
 //! - [`teacher`]: on-line teacher recognition from face embeddings, and teacher tracking by the
 //!   MidHip keypoint while the face is not visible.
 //! - [`gaze`]: the mutual-gaze classifier at run time (3-frame vote, the eye-contact event).
-//! - [`gaze_ray`]: eye contact from the face's geometry (head pose and pupils), for real
-//!   cameras.
+//! - [`face_look`]: eye contact and the gaze direction from a face landmarker's head pose and
+//!   blend shapes (FaceMesh V2), for perceived people.
+//! - [`gaze_ray`]: eye contact from the face-70's geometry (head pose and pupils), for faces
+//!   from other keypoint sources (OpenPose).
 //! - [`hand`]: hand selection from the teacher's gaze.
 //! - [`cue_model`]: the calibrated RBF-SVM behind mutual gaze and hand selection, its training
 //!   and its file.
@@ -25,6 +27,7 @@ pub mod cues;
 pub mod cues_file;
 pub mod enrol;
 pub mod face;
+pub mod face_look;
 pub mod features;
 pub mod gaze;
 pub mod gaze_ray;
@@ -38,6 +41,7 @@ pub use bank::FaceBank;
 pub use cue_model::{CueKind, CueModel, CueTraining};
 pub use cues::{FrameCues, SocialCues, Stranger, StrangerWatch};
 pub use enrol::{enrol_from_session, Enrolment};
+pub use face_look::{FaceLookParams, LookGaze};
 pub use gaze::{EyeContact, EyeContactParams, GazeEstimator, MutualGaze};
 pub use gaze_ray::{GazeRay, GazeRayParams};
 pub use hand::HandSelector;

@@ -23,4 +23,4 @@ pub use frame::Frame;
 pub use image::{DepthImage, Rgb8Image};
 pub use label::Label;
 pub use mask::Mask;
-pub use skeleton::{Hand, Keypoint, Skeleton};
+pub use skeleton::{FaceLook, Hand, Keypoint, Skeleton};

@@ -181,6 +181,20 @@ impl std::str::FromStr for Hand {
     }
 }
 
+/// Where a face looks, as a face landmarker measures it: the head's rotation (FaceMesh V2's 3-D
+/// points fitted to MediaPipe's canonical face) and each eye's direction in the head (the
+/// blend-shape model's `eyeLook*` scores). The social cues turn it into a gaze direction.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FaceLook {
+    /// The head's rotation, row-major: column `j` is the head's axis `j` in the camera's frame
+    /// (x right, y down, z away from the camera). The head's axes are the camera's for a face
+    /// that looks straight into it: x to the subject's left, y down, z into the head.
+    pub camera_from_head: [[f32; 3]; 3],
+    /// The subject's right eye, then the left: how much each looks in (towards the nose), out,
+    /// up and down, each in [0, 1] (`eyeLookIn/Out/Up/Down`).
+    pub eyes: [[f32; 4]; 2],
+}
+
 /// One person's keypoints.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skeleton {
@@ -192,6 +206,8 @@ pub struct Skeleton {
     pub hand_left: Option<Box<[Keypoint; HAND_21]>>,
     /// The 21 right-hand keypoints, when detected.
     pub hand_right: Option<Box<[Keypoint; HAND_21]>>,
+    /// Where the face looks, when a face landmarker measured it (not in OpenPose's output).
+    pub look: Option<FaceLook>,
 }
 
 impl Default for Skeleton {
@@ -201,6 +217,7 @@ impl Default for Skeleton {
             face: None,
             hand_left: None,
             hand_right: None,
+            look: None,
         }
     }
 }

@@ -7,12 +7,14 @@ use std::path::{Path, PathBuf};
 
 use socialteach_types::Rgb8Image;
 
-/// The models that give people's keypoints: person detector, body landmarks, face mesh, iris.
-pub const PEOPLE: [&str; 4] = [
+/// The models that give people's keypoints: person and face detectors, body landmarks, face
+/// mesh V2 and its blend shapes.
+pub const PEOPLE: [&str; 5] = [
     "pose_detection.onnx",
+    "face_detection_short_range.onnx",
     "pose_landmark_full.onnx",
-    "face_landmark.onnx",
-    "iris_landmark.onnx",
+    "face_landmarks_detector.onnx",
+    "face_blendshapes.onnx",
 ];
 
 pub fn models(files: &[&str]) -> Option<PathBuf> {
