@@ -174,14 +174,11 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
         )));
     }
     // People perceived here or by a perception module (ours) are real faces: the face
-    // landmarker's head pose and blend shapes judge their eye contact by default where they
-    // are perceived in this process; a perception module's skeletons come as yarpOpenPose
-    // bottles, which carry face-70 but not the face look, and the gaze ray judges them.
+    // landmarker's head pose and blend shapes judge their eye contact by default (the
+    // module's bottles carry the face look as a `FaceLook` part).
     let ours = a.perceive || a.perception.is_some();
-    let default = if a.perceive {
+    let default = if ours {
         crate::social::EyeContactBy::Look
-    } else if ours {
-        crate::social::EyeContactBy::Ray
     } else {
         crate::social::EyeContactBy::Svm
     };

@@ -288,11 +288,11 @@ pub struct CueArgs {
     pub hand_selection: Option<PathBuf>,
     /// What judges eye contact: `svm`, the paper's classifier on the 19 face keypoints (the
     /// `--mutual-gaze` model; the shipped one is trained on the simulator's keypoints), `look`,
-    /// the face landmarker's head pose and eye blend shapes (FaceMesh V2; people perceived in
-    /// this process), or `ray`, the geometric gaze ray on face-70 with pupils (head pose and
-    /// pupils; OpenPose's faces, a perception module's). Default: `svm` when `--mutual-gaze`
-    /// is given, else `look` with `run --perceive`, `ray` with `run --perception` and `svm`
-    /// otherwise.
+    /// the face landmarker's head pose and eye blend shapes (FaceMesh V2; people our perception
+    /// measured, here or in a perception module), or `ray`, the geometric gaze ray on face-70
+    /// with pupils (head pose and pupils; OpenPose's faces). Default: `svm` when
+    /// `--mutual-gaze` is given, else `look` with `run --perceive` and `run --perception`, and
+    /// `svm` otherwise.
     #[arg(long, value_enum)]
     pub eye_contact: Option<EyeContactBy>,
 }

@@ -12,12 +12,13 @@
 //! never sent. The upstream module computes the face offset of person >= 1 with the keypoint
 //! count where the part count belongs; we read each person's own `Face` list and do not
 //! reproduce that. `yarp read` may print the whole bottle in an extra pair of parentheses
-//! (the envelope of the top-level bottle); both forms are read.
+//! (the envelope of the top-level bottle); both forms are read. Our perception module adds a
+//! `(FaceLook ...)` part ([`FACE_LOOK`]) where it measured where the face looks.
 
 use std::path::Path;
 
 use socialteach_types::skeleton::{BODY_25_NAMES, FACE_70};
-use socialteach_types::{Keypoint, Skeleton};
+use socialteach_types::{FaceLook, Keypoint, Skeleton};
 use socialteach_yarp::{parse_text, Value};
 
 use crate::error::{read_text, FormatError, Result};
@@ -124,11 +125,22 @@ fn parse_person(person: &Value, i: usize, file: &Path) -> Result<Skeleton> {
             skeleton.face = Some(parse_face(&items[1..], file, &here)?);
             continue;
         }
+        if name == FACE_LOOK {
+            if skeleton.look.is_some() {
+                return Err(FormatError::new(
+                    file,
+                    format!("{here}.{FACE_LOOK}"),
+                    "appears twice",
+                ));
+            }
+            skeleton.look = Some(parse_look(&items[1..], file, &here)?);
+            continue;
+        }
         let Some(index) = BODY_25_NAMES.iter().position(|n| *n == name) else {
             let hint = if name == "Background" {
                 ""
             } else {
-                "; expected a BODY_25 part name or Face"
+                "; expected a BODY_25 part name, Face or FaceLook"
             };
             return Err(FormatError::new(
                 file,
@@ -146,6 +158,54 @@ fn parse_person(person: &Value, i: usize, file: &Path) -> Result<Skeleton> {
         skeleton.body[index] = triplet(&items[1..], file, &format!("{here}.{name}"))?;
     }
     Ok(skeleton)
+}
+
+/// The part socialteach's perception adds to a person: where the face looks
+/// (`(FaceLook r00 r01 r02 r10 r11 r12 r20 r21 r22 in out up down in out up down)`: the
+/// head's rotation, row-major, then the right eye's and the left eye's scores; [`FaceLook`]).
+/// yarpOpenPose never sends it; its readers see an extra part.
+pub const FACE_LOOK: &str = "FaceLook";
+
+fn parse_look(items: &[Value], file: &Path, here: &str) -> Result<FaceLook> {
+    let field = format!("{here}.{FACE_LOOK}");
+    if items.len() != 17 {
+        return Err(FormatError::new(
+            file,
+            field,
+            format!(
+                "has {} values; expected 17 (9 of the head's rotation, 8 eye scores)",
+                items.len()
+            ),
+        ));
+    }
+    let mut v = [0f32; 17];
+    for (k, item) in items.iter().enumerate() {
+        match item.as_f64().map(|f| f as f32) {
+            Some(f) if f.is_finite() => v[k] = f,
+            _ => {
+                return Err(FormatError::new(
+                    file,
+                    format!("{field}[{k}]"),
+                    format!(
+                        "expected a finite number, found {}",
+                        socialteach_yarp::to_text(std::slice::from_ref(item))
+                    ),
+                ))
+            }
+        }
+    }
+    if let Some(k) = (9..17).find(|&k| !(0.0..=1.0).contains(&v[k])) {
+        return Err(FormatError::new(
+            file,
+            format!("{field}[{k}]"),
+            format!("eye score {}; scores are in [0, 1]", v[k]),
+        ));
+    }
+    let at = |k: usize| [v[k], v[k + 1], v[k + 2], v[k + 3]];
+    Ok(FaceLook {
+        camera_from_head: [[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]],
+        eyes: [at(9), at(13)],
+    })
 }
 
 fn parse_face(entries: &[Value], file: &Path, here: &str) -> Result<Box<[Keypoint; FACE_70]>> {
@@ -237,6 +297,17 @@ pub fn to_bottle_text(people: &[Skeleton]) -> String {
             }));
             parts.push(Value::List(list));
         }
+        if let Some(look) = &s.look {
+            let mut list = vec![Value::Str(FACE_LOOK.into())];
+            list.extend(
+                look.camera_from_head
+                    .iter()
+                    .flatten()
+                    .chain(look.eyes.iter().flatten())
+                    .map(|&x| Value::Float(f64::from(x))),
+            );
+            parts.push(Value::List(list));
+        }
         Value::List(parts)
     };
     socialteach_yarp::to_text(&[Value::List(people.iter().map(person).collect())])
@@ -275,6 +346,24 @@ mod tests {
         // `yarp read` style: the whole bottle in one more pair of parentheses.
         assert_eq!(parse_bottle(&format!("({text})"), f()).unwrap(), people);
         assert!(parse_bottle("()", f()).unwrap().is_empty());
+    }
+
+    #[test]
+    fn the_face_look_goes_and_comes_back_and_a_bad_one_is_refused() {
+        let mut person = sample_person(0.0, true);
+        person.look = Some(FaceLook {
+            camera_from_head: [[1.0, 0.0, 0.0], [0.0, 0.5, -0.5], [0.0, 0.5, 0.5]],
+            eyes: [[0.25, 0.0, 0.5, 1.0], [0.0, 0.75, 0.0, 0.125]],
+        });
+        let text = to_bottle_text(std::slice::from_ref(&person));
+        assert!(text.contains("(FaceLook 1.0 0.0 0.0 0.0 0.5 -0.5 0.0 0.5 0.5 0.25"));
+        assert_eq!(parse_bottle(&text, f()).unwrap(), vec![person]);
+        let e = |t: &str| parse_bottle(t, f()).unwrap_err().to_string();
+        assert!(e(&text.replace("0.75", "1.5")).contains("FaceLook[14]: eye score 1.5"));
+        assert!(e(&text.replace("(FaceLook 1.0 ", "(FaceLook ")).contains("has 16 values"));
+        assert!(
+            e(&text.replace("0.125", "oops")).contains("FaceLook[16]: expected a finite number")
+        );
     }
 
     #[test]
