@@ -7,7 +7,7 @@ degrees, roll up to 30), scaled to 3-12 pixels a centimetre, shifted, with 0.3 p
 every coordinate, and random eye blend-shape scores. For each, the head's rotation by Horn's
 quaternion method (the largest eigenvector of a 4 x 4 matrix: a different route from the Rust
 code's SVD), then the gaze: the eyes' yaw ((in_r - out_r + out_l - in_l) / 2 times the yaw
-gain) and pitch ((down - up) averaged, times the pitch gain) turned by the head, its angle to
+gain) and pitch ((down - up) averaged, times the pitch gain, less the rest pitch offset) turned by the head, its angle to
 the optical axis, yaw and pitch. Writes crates/social/tests/data/face_look_oracle.json (each face's rigid points by mesh
 index, its eye scores, the rotation and the gaze).
 
@@ -21,7 +21,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 RIGID = list(range(27, 36)) + [36, 39, 42, 45, 48, 54]
-PARAMS = {"eye_yaw_deg": 35.0, "eye_pitch_deg": 30.0}
+PARAMS = {"eye_yaw_deg": 35.0, "eye_pitch_deg": 30.0, "pitch_offset_deg": -11.0}
 
 
 def canonical():
@@ -79,9 +79,12 @@ def yaw_pitch(d):
 def gaze(r, eyes):
     (ri, ro, ru, rd), (li, lo, lu, ld) = eyes
     yaw = np.radians((ri - ro + lo - li) / 2 * PARAMS["eye_yaw_deg"])
-    pitch = np.radians((rd - ru + ld - lu) / 2 * PARAMS["eye_pitch_deg"])
+    # The rest pitch offset: how far up (positive) a face that looks ahead reads without it;
+    # taken away from the gaze (pitch here is positive down).
+    pitch = np.radians((rd - ru + ld - lu) / 2 * PARAMS["eye_pitch_deg"] + PARAMS["pitch_offset_deg"])
     d = r @ np.array([np.sin(yaw) * np.cos(pitch), np.sin(pitch), -np.cos(yaw) * np.cos(pitch)])
-    h = r @ np.array([0.0, 0.0, -1.0])
+    off = np.radians(PARAMS["pitch_offset_deg"])
+    h = r @ np.array([0.0, np.sin(off), -np.cos(off)])
     d, h = d / np.linalg.norm(d), h / np.linalg.norm(h)
     angle = lambda v: float(np.degrees(np.arccos(np.clip(-v[2], -1, 1))))
     return {"angle_deg": angle(d), "yaw_pitch": yaw_pitch(d), "head_angle_deg": angle(h),

@@ -440,7 +440,7 @@ const FLOOR_CONTACT: (usize, usize) = (39, 39);
 const FLOOR_AWAY: (usize, usize) = (17, 20);
 const FLOOR_SIDE: usize = 2;
 /// Per variant in [`VARIANTS`] order, the faces whose decision held as in the original.
-const FLOOR_SAME: [usize; 7] = [59, 59, 58, 56, 48, 57, 44];
+const FLOOR_SAME: [usize; 7] = [59, 58, 59, 56, 46, 56, 46];
 
 fn check_floors(rows: &[Row]) {
     let o = rows[0];

@@ -8,6 +8,7 @@
 //! 2. The eyes in the head: the blend-shape model's `eyeLookIn/Out` of both eyes give a yaw,
 //!    `eyeLookUp/Down` a pitch, each score times [`FaceLookParams::eye_yaw_deg`] or
 //!    [`FaceLookParams::eye_pitch_deg`] (the eye's turn at a full score), both eyes averaged.
+//!    The rest pitch ([`FaceLookParams::pitch_offset_deg`]) is taken away from it.
 //! 3. The gaze direction in the camera's frame is the head's rotation of that eye direction;
 //!    its angle to the line back to the camera (weak perspective: the optical axis, as the
 //!    geometric gaze ray's) gives eye contact under [`FaceLookParams::threshold_deg`], a
@@ -51,20 +52,26 @@ pub struct FaceLookParams {
     pub eye_yaw_deg: f64,
     /// The eye's vertical turn at a full `eyeLookUp` or `eyeLookDown` score (degrees).
     pub eye_pitch_deg: f64,
+    /// The rest pitch: how far up (positive) the gaze of a face that looks ahead reads without
+    /// this offset (degrees); taken away from the gaze and the head's direction. The canonical
+    /// face's forward axis is not a face's line of sight.
+    pub pitch_offset_deg: f64,
 }
 
 impl Default for FaceLookParams {
     /// The eyes' gains measured by moving a real face's irises on a 1.2 cm eyeball
     /// (`oracles/gaze/eye_gain.py`: 32.5 and 28.6 degrees per unit of score, the medians of
-    /// turns of 5-28 degrees); the threshold the 85th percentile (19.9 degrees) of the gaze
-    /// angles of the 112 calibration faces (`scripts/calibrate_eye_contact.py`, docs/social.md,
-    /// "Eye contact on real faces").
+    /// turns of 5-28 degrees). Set on the 216 calibration faces
+    /// (`scripts/calibrate_eye_contact.py`, docs/social.md, "Eye contact on real faces"): the
+    /// rest pitch their median gaze pitch without it (-11.6 degrees), the threshold the 85th
+    /// percentile of their gaze angles with it (17.8 degrees).
     fn default() -> Self {
         Self {
-            threshold_deg: 20.0,
+            threshold_deg: 18.0,
             softness_deg: 3.0,
             eye_yaw_deg: 32.5,
             eye_pitch_deg: 28.5,
+            pitch_offset_deg: -11.6,
         }
     }
 }
@@ -94,6 +101,13 @@ impl ParamGuard for FaceLookParams {
             if !(0.0..=90.0).contains(&v) {
                 return Err(ParamError::new(name, v, "needs [0, 90]"));
             }
+        }
+        if !(-45.0..=45.0).contains(&self.pitch_offset_deg) {
+            return Err(ParamError::new(
+                "pitch_offset_deg",
+                self.pitch_offset_deg,
+                "needs [-45, 45]",
+            ));
         }
         Ok(*self)
     }
@@ -204,7 +218,7 @@ pub fn look_gaze(look: &FaceLook, params: &FaceLookParams) -> Option<LookGaze> {
     let down = ((r[3] - r[2]) + (l[3] - l[2])) / 2.0;
     let (yaw, pitch) = (
         (side * params.eye_yaw_deg).to_radians(),
-        (down * params.eye_pitch_deg).to_radians(),
+        (down * params.eye_pitch_deg + params.pitch_offset_deg).to_radians(),
     );
     // Forward is -z in the head's frame; a downward pitch is +y.
     let in_head = [
@@ -222,7 +236,8 @@ pub fn look_gaze(look: &FaceLook, params: &FaceLookParams) -> Option<LookGaze> {
         o.map(|x| x / norm)
     };
     let direction = apply(in_head);
-    let head_direction = apply([0.0, 0.0, -1.0]);
+    let rest = params.pitch_offset_deg.to_radians();
+    let head_direction = apply([0.0, rest.sin(), -rest.cos()]);
     if !direction
         .iter()
         .chain(&head_direction)
@@ -279,7 +294,10 @@ mod tests {
 
     #[test]
     fn a_frontal_face_faces_the_camera_and_a_turned_one_is_turned() {
-        let p = FaceLookParams::default();
+        let p = FaceLookParams {
+            pitch_offset_deg: 0.0,
+            ..FaceLookParams::default()
+        };
         let straight = FaceLook {
             camera_from_head: head_rotation(&mesh(0.0)).unwrap(),
             eyes: [[0.0; 4]; 2],
@@ -309,7 +327,10 @@ mod tests {
 
     #[test]
     fn eyes_looking_down_pitch_the_gaze_down() {
-        let p = FaceLookParams::default();
+        let p = FaceLookParams {
+            pitch_offset_deg: 0.0,
+            ..FaceLookParams::default()
+        };
         let look = FaceLook {
             camera_from_head: head_rotation(&mesh(0.0)).unwrap(),
             eyes: [[0.0, 0.0, 0.0, 1.0]; 2],
@@ -318,6 +339,21 @@ mod tests {
         assert!((g.pitch_deg + p.eye_pitch_deg).abs() < 1e-6, "{g:?}");
         assert!((g.angle_deg - p.eye_pitch_deg).abs() < 1e-6);
         assert!(contact_probability(&g, &p) < 0.05);
+    }
+
+    #[test]
+    fn the_rest_pitch_is_taken_away() {
+        let p = FaceLookParams {
+            pitch_offset_deg: 10.0,
+            ..FaceLookParams::default()
+        };
+        let look = FaceLook {
+            camera_from_head: head_rotation(&mesh(0.0)).unwrap(),
+            eyes: [[0.0; 4]; 2],
+        };
+        // A face reading 10 degrees up at rest now reads 10 degrees down when it is frontal.
+        let g = look_gaze(&look, &p).unwrap();
+        assert!((g.pitch_deg + 10.0).abs() < 1e-6 && (g.head_pitch_deg + 10.0).abs() < 1e-6);
     }
 
     #[test]

@@ -17,6 +17,7 @@ fn rotation_and_gaze_equal_the_numpy_reference() {
     let params = FaceLookParams {
         eye_yaw_deg: v["params"]["eye_yaw_deg"].as_f64().unwrap(),
         eye_pitch_deg: v["params"]["eye_pitch_deg"].as_f64().unwrap(),
+        pitch_offset_deg: v["params"]["pitch_offset_deg"].as_f64().unwrap(),
         ..FaceLookParams::default()
     };
     let cases = v["cases"].as_array().unwrap();
