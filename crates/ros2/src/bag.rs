@@ -43,6 +43,27 @@ impl Default for Topics {
 /// The optical frame the images are in (realsense2_camera's name for the colour camera).
 pub const FRAME_ID: &str = "camera_color_optical_frame";
 
+/// Largest image (width x height) a message or bag may claim: 8K x 8K, as YARP's
+/// `socialteach_yarp::image::MAX_PIXELS`. Beyond the largest camera a user has (a 4K UHD camera
+/// is 8.3 Mpx, a 12 Mpx still camera 4032 x 3024), well under memory (192 MiB as RGB).
+pub const MAX_IMAGE_PIXELS: u64 = 8192 * 8192;
+
+/// Most pixel bytes (`step * height`) an image may claim: `MAX_IMAGE_PIXELS` at 4 bytes a
+/// pixel (`rgba8`, `32FC1`, the widest encodings read), 256 MiB.
+pub const MAX_IMAGE_BYTES: u64 = MAX_IMAGE_PIXELS * 4;
+
+/// Longest MCAP record read (a message, a schema, a chunk's header; a chunk itself is read as a
+/// stream): the largest image message, `MAX_IMAGE_BYTES`, with 1 MiB for its header, strings and
+/// the record's own fields. A record claiming more is refused before it is buffered.
+pub const MAX_MCAP_RECORD_BYTES: u64 = MAX_IMAGE_BYTES + (1 << 20);
+
+/// Most images an import holds while they wait for their pair (colour for its depth, or depth
+/// for its colour): 16 frames, over half a second at 30 fps, where a recorder writes each
+/// aligned depth image within a frame or two of its colour image (640 x 480: about 35 MiB).
+/// Beyond it (a bag whose colour and depth are far apart in time), the oldest frame not yet
+/// written is left out, counted in [`ImportSummary::pending_dropped`] and logged.
+pub const MAX_PENDING_IMAGES: usize = 32;
+
 /// What an export wrote.
 #[derive(Clone, Debug, Serialize)]
 pub struct ExportSummary {
@@ -73,6 +94,9 @@ pub struct ImportSummary {
     pub intrinsics: Intrinsics,
     /// Depth pixels that were NaN or negative (`32FC1`), now "no depth".
     pub depth_replaced: usize,
+    /// Frames left out because more than [`MAX_PENDING_IMAGES`] images were waiting for their
+    /// pair (colour and depth far apart in the bag).
+    pub pending_dropped: usize,
 }
 
 /// The session's frames as an MCAP file at `out` (written to a temporary file beside it and
@@ -282,15 +306,25 @@ fn each_message(path: &Path, mut f: impl FnMut(Msg<'_>) -> Result<()>) -> Result
         problem: format!("message {n}: {problem}"),
     };
     let mut file = std::fs::File::open(path).map_err(|e| Ros2Error::io(path, e))?;
-    let mut reader = LinearReader::new();
+    // A corrupt record length must not size the reader's buffer.
+    let limit = usize::try_from(MAX_MCAP_RECORD_BYTES).unwrap_or(usize::MAX);
+    let mut reader = LinearReader::new_with_options(
+        mcap::sans_io::LinearReaderOptions::default().with_record_length_limit(limit),
+    );
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut channels: BTreeMap<u16, (String, u16, String)> = BTreeMap::new();
     let mut n = 0;
     while let Some(event) = reader.next_event() {
         let event = event.map_err(|e| {
+            let limit = match e {
+                mcap::McapError::RecordTooLarge { .. } | mcap::McapError::ChunkTooLarge(_) => {
+                    format!(" (beyond MAX_MCAP_RECORD_BYTES, {MAX_MCAP_RECORD_BYTES} bytes)")
+                }
+                _ => String::new(),
+            };
             bad(
                 n,
-                format!("{e}: the file is truncated or corrupt here; nothing imported"),
+                format!("{e}{limit}: the file is truncated or corrupt here; nothing imported"),
             )
         })?;
         match event {
@@ -508,29 +542,61 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
         let mut next = pairs.iter().peekable();
         let mut colours: BTreeMap<u64, Rgb8Image> = BTreeMap::new();
         let mut depths: BTreeMap<u64, (DepthImage, usize)> = BTreeMap::new();
-        let (mut frames, mut replaced) = (0u64, 0usize);
+        let (mut frames, mut replaced, mut pending_dropped) = (0u64, 0usize, 0usize);
         for file in &files {
             each_message(file, |m| {
                 let at = |problem: String| Ros2Error::Bag {
                     path: file.display().to_string(),
                     problem: format!("message {}: {}: {problem}", m.n, m.topic),
                 };
+                // The frame to write next: images of frames before it are no longer wanted
+                // (written, or left out below).
+                let head = next.peek().map(|(&c, &d)| (c, d));
                 match kind_of(&m, topics, file)? {
                     Some(0) => {
                         let t = image_stamp(m.data).map_err(at)?;
-                        if pairs.contains_key(&t) && !colours.contains_key(&t) {
+                        if head.is_some_and(|(c, _)| t >= c)
+                            && pairs.contains_key(&t)
+                            && !colours.contains_key(&t)
+                        {
                             let im: Image = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
                             colours.insert(t, to_rgb(&im).map_err(at)?);
                         }
                     }
                     Some(1) => {
                         let t = image_stamp(m.data).map_err(at)?;
-                        if wanted_depth.contains(&t) && !depths.contains_key(&t) {
+                        if head.is_some_and(|(_, d)| t >= d)
+                            && wanted_depth.contains(&t)
+                            && !depths.contains_key(&t)
+                        {
                             let im: Image = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
                             depths.insert(t, to_depth(&im).map_err(at)?);
                         }
                     }
                     _ => return Ok(()),
+                }
+                // Too many images waiting for their pair: leave out the oldest frames not yet
+                // written, up to one the loop below can write.
+                while colours.len() + depths.len() > MAX_PENDING_IMAGES {
+                    let Some((&tc, &td)) = next.peek() else {
+                        break;
+                    };
+                    if colours.contains_key(&tc) && depths.contains_key(&td) {
+                        break;
+                    }
+                    next.next();
+                    colours.remove(&tc);
+                    if !matches!(next.peek(), Some((_, &d2)) if d2 == td) {
+                        depths.remove(&td);
+                    }
+                    pending_dropped += 1;
+                    if pending_dropped == 1 {
+                        eprintln!(
+                            "{bag_name}: more than MAX_PENDING_IMAGES ({MAX_PENDING_IMAGES}) images \
+                             wait for their pair (colour and depth far apart in the bag): leaving \
+                             out the oldest frames (counted in pending_dropped)"
+                        );
+                    }
                 }
                 // Write every frame whose colour and depth have both come, in order.
                 while let Some((&tc, &td)) = next.peek() {
@@ -587,6 +653,7 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
             span_s: (secs_of(colour[0]), secs_of(colour[colour.len() - 1])),
             intrinsics,
             depth_replaced: replaced,
+            pending_dropped,
         })
     })();
     match result {
@@ -601,26 +668,51 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
     }
 }
 
-/// The rows of an image, `bpp` bytes a pixel, checked against its step and size.
+/// The rows of an image, `bpp` bytes a pixel, checked against its step and size. The size the
+/// message claims is checked (in `u64`: `u32::MAX` squared does not overflow it) against
+/// [`MAX_IMAGE_PIXELS`], [`MAX_IMAGE_BYTES`] and the data present before anything is allocated
+/// for the image, so an output sized by the claim is at most 3 bytes for each byte present.
 fn rows(im: &Image, bpp: usize) -> std::result::Result<Vec<&[u8]>, String> {
-    let (w, h, step) = (im.width as usize, im.height as usize, im.step as usize);
+    let (w, h, step) = (
+        u64::from(im.width),
+        u64::from(im.height),
+        u64::from(im.step),
+    );
     if w == 0 || h == 0 {
         return Err(format!("an empty {w}x{h} image"));
     }
-    if step < w * bpp {
+    let pixels = w * h;
+    if pixels > MAX_IMAGE_PIXELS {
+        return Err(format!(
+            "a {w}x{h} image claims {pixels} pixels, beyond MAX_IMAGE_PIXELS ({MAX_IMAGE_PIXELS}, 8192 x 8192)"
+        ));
+    }
+    let row = w * bpp as u64;
+    if step < row {
         return Err(format!(
             "step {step} is shorter than a row of {w} {} pixels",
             im.encoding
         ));
     }
-    if im.data.len() < step * h {
+    let bytes = step * h;
+    if bytes > MAX_IMAGE_BYTES {
+        return Err(format!(
+            "{h} rows of {step} bytes claim {bytes} bytes, beyond MAX_IMAGE_BYTES ({MAX_IMAGE_BYTES})"
+        ));
+    }
+    if (im.data.len() as u64) < bytes {
         return Err(format!(
             "{} bytes of data for {h} rows of {step} (cut short?)",
             im.data.len()
         ));
     }
-    Ok((0..h)
-        .map(|r| &im.data[r * step..r * step + w * bpp])
+    // Each value is at most `bytes`, itself at most the data's length: they fit a usize.
+    let (step, row) = (step as usize, row as usize);
+    Ok(im
+        .data
+        .chunks(step)
+        .take(h as usize)
+        .map(|r| &r[..row])
         .collect())
 }
 
@@ -637,8 +729,10 @@ pub(crate) fn to_rgb(im: &Image) -> std::result::Result<Rgb8Image, String> {
             ))
         }
     };
+    // The size is checked before the output is allocated.
+    let rows = rows(im, bpp)?;
     let mut out = Vec::with_capacity(im.width as usize * im.height as usize * 3);
-    for row in rows(im, bpp)? {
+    for row in rows {
         for px in row.chunks_exact(bpp) {
             out.extend(order.iter().map(|&k| px[k]));
         }
@@ -650,8 +744,9 @@ pub(crate) fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), S
     let big = im.is_bigendian != 0;
     match im.encoding.as_str() {
         "16UC1" | "mono16" => {
+            let rows = rows(im, 2)?;
             let mut mm = Vec::with_capacity(im.width as usize * im.height as usize);
-            for row in rows(im, 2)? {
+            for row in rows {
                 for b in row.chunks_exact(2) {
                     let b = [b[0], b[1]];
                     mm.push(if big {
@@ -666,8 +761,9 @@ pub(crate) fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), S
                 .map_err(|e| e.to_string())
         }
         "32FC1" => {
+            let rows = rows(im, 4)?;
             let mut m = Vec::with_capacity(im.width as usize * im.height as usize);
-            for row in rows(im, 4)? {
+            for row in rows {
                 for b in row.chunks_exact(4) {
                     let b = [b[0], b[1], b[2], b[3]];
                     m.push(if big {
@@ -682,5 +778,221 @@ pub(crate) fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), S
         other => Err(format!(
             "depth encoding {other:?}: expected 16UC1 or mono16 (millimetres) or 32FC1 (metres)"
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn image(width: u32, height: u32, encoding: &str, step: u32, data: Vec<u8>) -> Image {
+        Image {
+            header: Header::default(),
+            height,
+            width,
+            encoding: encoding.into(),
+            is_bigendian: 0,
+            step,
+            data,
+        }
+    }
+
+    #[test]
+    fn an_image_claiming_more_pixels_than_the_limit_is_refused_before_it_is_allocated() {
+        // 65535 x 65535 would be 13 GB of RGB; u32::MAX squared overflows a 64-bit usize
+        // product (the "capacity overflow" panic this replaces). 300 bytes of data each.
+        for side in [65_535, u32::MAX] {
+            for (enc, bpp) in [("rgb8", 3), ("mono8", 1), ("bgra8", 4)] {
+                let im = image(side, side, enc, side.saturating_mul(bpp), vec![0; 300]);
+                let e = to_rgb(&im).unwrap_err();
+                assert!(e.contains("MAX_IMAGE_PIXELS"), "{e}");
+                assert!(e.contains(&format!("{side}x{side}")), "{e}");
+            }
+            for (enc, bpp) in [("16UC1", 2), ("32FC1", 4)] {
+                let im = image(side, side, enc, side.saturating_mul(bpp), vec![0; 300]);
+                let e = to_depth(&im).unwrap_err();
+                assert!(e.contains("MAX_IMAGE_PIXELS"), "{e}");
+            }
+        }
+        // One row the full width of a u32: the pixels are over the limit too.
+        let e = to_rgb(&image(u32::MAX, 1, "mono8", u32::MAX, vec![0; 300])).unwrap_err();
+        assert!(e.contains("MAX_IMAGE_PIXELS"), "{e}");
+    }
+
+    #[test]
+    fn an_image_claiming_more_bytes_than_the_limit_or_than_it_carries_is_refused() {
+        // Within the pixel limit, but rows of u32::MAX bytes.
+        let im = image(8192, 8192, "rgb8", u32::MAX, vec![0; 300]);
+        let e = to_rgb(&im).unwrap_err();
+        assert!(e.contains("MAX_IMAGE_BYTES"), "{e}");
+        assert!(e.contains(&(u64::from(u32::MAX) * 8192).to_string()), "{e}");
+        // Within both limits, but with less data than it claims.
+        let e = to_depth(&image(640, 480, "16UC1", 1280, vec![0; 300])).unwrap_err();
+        assert!(e.contains("300 bytes of data for 480 rows of 1280"), "{e}");
+        let e = to_rgb(&image(4, 2, "rgb8", 11, vec![0; 24])).unwrap_err();
+        assert!(e.contains("step 11 is shorter"), "{e}");
+        // The largest image allowed is only refused for its missing data.
+        let e = to_rgb(&image(8192, 8192, "rgba8", 4 * 8192, vec![0; 300])).unwrap_err();
+        assert!(e.contains("300 bytes of data"), "{e}");
+    }
+
+    #[test]
+    fn valid_images_convert_as_before_with_padded_rows() {
+        // bgr8, 2x2, rows padded to 8 bytes.
+        let data = vec![1, 2, 3, 4, 5, 6, 99, 99, 7, 8, 9, 10, 11, 12, 99, 99];
+        let rgb = to_rgb(&image(2, 2, "bgr8", 8, data)).unwrap();
+        assert_eq!(rgb.as_raw(), &[3, 2, 1, 6, 5, 4, 9, 8, 7, 12, 11, 10]);
+        let mono = to_rgb(&image(3, 1, "mono8", 4, vec![5, 6, 7, 0])).unwrap();
+        assert_eq!(mono.as_raw(), &[5, 5, 5, 6, 6, 6, 7, 7, 7]);
+        let mm: Vec<u8> = [1000u16, 0, 2500, 65535]
+            .iter()
+            .flat_map(|d| d.to_le_bytes())
+            .collect();
+        let (d, replaced) = to_depth(&image(2, 2, "16UC1", 4, mm)).unwrap();
+        assert_eq!(replaced, 0);
+        assert_eq!(d.to_millimetres(), [1000, 0, 2500, 65535]);
+        let m: Vec<u8> = [1.5f32, f32::NAN, -1.0, 0.25]
+            .iter()
+            .flat_map(|d| d.to_be_bytes())
+            .collect();
+        let mut im = image(2, 2, "32FC1", 8, m);
+        im.is_bigendian = 1;
+        let (d, replaced) = to_depth(&im).unwrap();
+        assert_eq!(replaced, 2);
+        assert_eq!(d.to_millimetres(), [1500, 0, 0, 250]);
+    }
+
+    /// The MCAP magic, then one record: `opcode` and its claimed length, and `body`.
+    fn mcap_claiming(opcode: u8, len: u64, body: &[u8]) -> Vec<u8> {
+        let mut b = b"\x89MCAP0\r\n".to_vec();
+        b.push(opcode);
+        b.extend_from_slice(&len.to_le_bytes());
+        b.extend_from_slice(body);
+        b
+    }
+
+    #[test]
+    fn an_mcap_record_claiming_2_to_the_40_bytes_is_refused_not_buffered() {
+        let dir = tempfile::tempdir().unwrap();
+        // A header record (0x01), a message record (0x05), a schema record (0x03).
+        for opcode in [0x01, 0x05, 0x03] {
+            let bag = dir.path().join(format!("huge{opcode}.mcap"));
+            std::fs::write(&bag, mcap_claiming(opcode, 1 << 40, &[0; 64])).unwrap();
+            let e = import(&bag, &dir.path().join("out"), &Topics::default()).unwrap_err();
+            let e = e.to_string();
+            assert!(e.contains("MAX_MCAP_RECORD_BYTES"), "{e}");
+            assert!(e.contains("1099511627776"), "{e}");
+            assert!(!dir.path().join("out").exists());
+        }
+        // At the limit: buffered (257 MiB), then refused as truncated.
+        let bag = dir.path().join("cut.mcap");
+        std::fs::write(&bag, mcap_claiming(0x01, MAX_MCAP_RECORD_BYTES, &[0; 64])).unwrap();
+        let e = import(&bag, &dir.path().join("out"), &Topics::default()).unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
+    }
+
+    /// A bag of `n` 4x4 frames, colour and depth interleaved or all the colour first.
+    fn write_bag(path: &Path, n: usize, interleaved: bool) {
+        let topics = Topics::default();
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .create(std::io::BufWriter::new(
+                std::fs::File::create(path).unwrap(),
+            ))
+            .unwrap();
+        let image_schema = w
+            .add_schema(Image::NAME, "ros2msg", Image::schema().as_bytes())
+            .unwrap();
+        let info_schema = w
+            .add_schema(CameraInfo::NAME, "ros2msg", CameraInfo::schema().as_bytes())
+            .unwrap();
+        let none = BTreeMap::new();
+        let colour = w
+            .add_channel(image_schema, &topics.color, "cdr", &none)
+            .unwrap();
+        let depth = w
+            .add_channel(image_schema, &topics.depth, "cdr", &none)
+            .unwrap();
+        let info = w
+            .add_channel(info_schema, &topics.camera_info, "cdr", &none)
+            .unwrap();
+        let k = Intrinsics {
+            width: 4,
+            height: 4,
+            fx: 4.0,
+            fy: 4.0,
+            cx: 2.0,
+            cy: 2.0,
+        };
+        let header = |i: usize| Header {
+            stamp: Time::from_secs(1.0 + i as f64 / 30.0),
+            frame_id: FRAME_ID.into(),
+        };
+        let colour_msg = |i: usize| Image {
+            header: header(i),
+            height: 4,
+            width: 4,
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: 12,
+            data: vec![i as u8; 48],
+        };
+        let depth_msg = |i: usize| Image {
+            header: header(i),
+            height: 4,
+            width: 4,
+            encoding: "16UC1".into(),
+            is_bigendian: 0,
+            step: 8,
+            data: vec![1; 32],
+        };
+        let mut order = vec![(info, to_cdr(&camera_info(&k, header(0))).unwrap(), 0)];
+        for i in 0..n {
+            order.push((colour, to_cdr(&colour_msg(i)).unwrap(), i));
+            if interleaved {
+                order.push((depth, to_cdr(&depth_msg(i)).unwrap(), i));
+            }
+        }
+        if !interleaved {
+            for i in 0..n {
+                order.push((depth, to_cdr(&depth_msg(i)).unwrap(), i));
+            }
+        }
+        for (seq, (channel, bytes, i)) in order.into_iter().enumerate() {
+            let t = header(i).stamp.nanos();
+            let h = mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: seq as u32,
+                log_time: t,
+                publish_time: t,
+            };
+            w.write_to_known_channel(&h, &bytes).unwrap();
+        }
+        w.finish().unwrap();
+    }
+
+    #[test]
+    fn an_import_holds_at_most_max_pending_images_waiting_for_their_pair() {
+        let dir = tempfile::tempdir().unwrap();
+        let n = MAX_PENDING_IMAGES + 8;
+        // Interleaved: every frame comes through.
+        let bag = dir.path().join("interleaved.mcap");
+        write_bag(&bag, n, true);
+        let sum = import(&bag, &dir.path().join("a"), &Topics::default()).unwrap();
+        assert_eq!((sum.frames, sum.pending_dropped), (n, 0));
+        // All the colour first: the oldest frames are left out, counted, and the session holds
+        // the last MAX_PENDING_IMAGES frames in order.
+        let bag = dir.path().join("apart.mcap");
+        write_bag(&bag, n, false);
+        let out = dir.path().join("b");
+        let sum = import(&bag, &out, &Topics::default()).unwrap();
+        assert_eq!((sum.frames, sum.pending_dropped), (MAX_PENDING_IMAGES, 8));
+        let s = Session::open(&out).unwrap();
+        assert_eq!(s.len(), MAX_PENDING_IMAGES);
+        let first = s.read_frame(0).unwrap();
+        assert_eq!(first.rgb.as_raw()[0], 8);
+        let last = s.read_frame(s.len() - 1).unwrap();
+        assert_eq!(last.rgb.as_raw()[0], (n - 1) as u8);
     }
 }

@@ -802,6 +802,30 @@ mod tests {
     }
 
     #[test]
+    fn an_image_claiming_more_than_the_limits_is_bad_input_not_a_panic() {
+        // What any participant on the domain can send: u32::MAX squared pixels (an overflowing
+        // product before) and 65535 x 65535 (13 GB), each with a few bytes of data.
+        let mut p = Pairing {
+            tolerance: 17_000_000,
+            intrinsics: Some(Intrinsics::default()),
+            ..Pairing::default()
+        };
+        let mut c = image(1_000_000_000, "rgb8", 3);
+        (c.width, c.height, c.step) = (u32::MAX, u32::MAX, u32::MAX);
+        p.colour(c);
+        let mut d = image(1_000_000_000, "16UC1", 2);
+        (d.width, d.height, d.step) = (65_535, 65_535, 2 * 65_535);
+        p.depth(d);
+        let bad =
+            |m: &Msg| matches!(m, Msg::Bad { problem, .. } if problem.contains("MAX_IMAGE_PIXELS"));
+        assert!(bad(&p.rgb_out[0]), "{:?}", p.rgb_out[0]);
+        assert!(bad(&p.depth_out[0]), "{:?}", p.depth_out[0]);
+        // The next honest image goes through.
+        p.colour(image(1_033_000_000, "rgb8", 3));
+        assert!(matches!(&p.rgb_out[0], Msg::Rgb { .. }));
+    }
+
+    #[test]
     fn colour_images_wait_for_the_camera_info() {
         let mut p = Pairing::default();
         p.colour(image(5, "rgb8", 3));

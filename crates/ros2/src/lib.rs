@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod bag;
+mod cdr_read;
 #[cfg(feature = "dds")]
 pub mod dds;
 pub mod msgs;

@@ -553,9 +553,12 @@ pub fn to_cdr<M: RosMessage>(msg: &M) -> crate::Result<Vec<u8>> {
     })
 }
 
-/// A message from CDR (either endianness, as its encapsulation header says).
+/// A message from CDR (either endianness, as its encapsulation header says). Bounded by the
+/// message's own bytes: a string or sequence declared longer than the bytes left is refused
+/// before anything is allocated for it (our own reader, `cdr_read`: `cdr` 0.2.4 allocates a
+/// string's declared length, up to 4 GiB, before its `Bounded` limit is checked).
 pub fn from_cdr<M: RosMessage>(bytes: &[u8]) -> crate::Result<M> {
-    cdr::deserialize::<M>(bytes).map_err(|e| crate::Ros2Error::Cdr {
+    crate::cdr_read::from_bytes::<M>(bytes).map_err(|e| crate::Ros2Error::Cdr {
         what: M::NAME,
         problem: e.to_string(),
     })
@@ -617,6 +620,215 @@ mod tests {
         assert_eq!(&b[4 + 48..4 + 56], &0.5f64.to_le_bytes());
         assert_eq!(&b[4 + 400..4 + 408], &20f64.to_le_bytes());
         assert_eq!(from_cdr::<Detection2DArray>(&b).unwrap(), a);
+    }
+
+    /// `m` in CDR in both endiannesses, decoded by our reader and by `cdr`'s: equal to `m`.
+    fn decodes_as_cdr_does<M: RosMessage + PartialEq + std::fmt::Debug>(m: &M) {
+        let le = to_cdr(m).unwrap();
+        let be = cdr::serialize::<_, _, cdr::CdrBe>(m, cdr::Infinite).unwrap();
+        assert_eq!(be[1], 0);
+        for b in [le, be] {
+            let ours: M = from_cdr(&b).unwrap();
+            let theirs: M = cdr::deserialize(&b).unwrap();
+            assert_eq!(&ours, m);
+            assert_eq!(ours, theirs);
+        }
+    }
+
+    fn header() -> Header {
+        Header {
+            stamp: Time {
+                sec: 1_700_000_000,
+                nanosec: 123_456_789,
+            },
+            frame_id: "camera_color_optical_frame".into(),
+        }
+    }
+
+    #[test]
+    fn every_message_decodes_as_the_cdr_crate_decodes_it() {
+        decodes_as_cdr_does(&StringMsg {
+            data: "this is the mug: ünïcödé".into(),
+        });
+        decodes_as_cdr_does(&StringMsg::default());
+        decodes_as_cdr_does(&Image {
+            header: header(),
+            height: 2,
+            width: 3,
+            encoding: "bgr8".into(),
+            is_bigendian: 1,
+            step: 9,
+            data: (0..18).collect(),
+        });
+        let k = socialteach_types::Intrinsics::REALSENSE_D435_640X480;
+        let mut ci = crate::bag::camera_info(&k, header());
+        ci.roi.do_rectify = true;
+        ci.binning_y = 2;
+        decodes_as_cdr_does(&ci);
+        decodes_as_cdr_does(&PointStamped {
+            header: header(),
+            point: Point {
+                x: 0.1,
+                y: -0.2,
+                z: 1.5,
+            },
+        });
+        decodes_as_cdr_does(&Detection2DArray {
+            header: header(),
+            detections: vec![
+                Detection2D::of_box(header(), [1.0, 2.0, 30.0, 40.0], "mug", 0.75),
+                Detection2D::of_box(header(), [5.0, 6.0, 7.0, 8.0], "ball", 0.5),
+            ],
+        });
+        decodes_as_cdr_does(&CompressedImage {
+            header: header(),
+            format: "jpeg".into(),
+            data: vec![0xff, 0xd8, 0xff, 0xd9, 7],
+        });
+        decodes_as_cdr_does(&People {
+            header: header(),
+            people: vec![
+                Person {
+                    body_x: vec![1.0; 25],
+                    body_y: vec![2.0; 25],
+                    body_confidence: vec![0.5; 25],
+                    face_x: vec![3.0; 70],
+                    face_y: vec![4.0; 70],
+                    face_confidence: vec![0.25; 70],
+                },
+                Person::default(),
+            ],
+            teacher: 0,
+            teacher_found: "recognised".into(),
+            teacher_score: 0.9,
+            eye_contact_probability: 0.8,
+            eye_contact: true,
+            eye_contact_s: 1.25,
+            hand: "left".into(),
+            hand_confidence: 0.7,
+            state: "collecting".into(),
+        });
+    }
+
+    /// A message's error text.
+    fn refused<M: RosMessage + std::fmt::Debug>(b: &[u8]) -> String {
+        from_cdr::<M>(b).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_string_declared_longer_than_the_message_is_refused_before_it_is_allocated() {
+        // std_msgs/String claiming 4 GiB - 1 bytes, with 3 present.
+        let mut b = vec![0, 1, 0, 0];
+        b.extend_from_slice(&u32::MAX.to_le_bytes());
+        b.extend_from_slice(b"hi\0");
+        let e = refused::<StringMsg>(&b);
+        assert!(e.contains("std_msgs/msg/String"), "{e}");
+        assert!(
+            e.contains("a string of 4294967295 bytes declared at byte 4"),
+            "{e}"
+        );
+        assert!(e.contains("only 3 bytes left"), "{e}");
+        // The same, big endian.
+        let mut b = vec![0, 0, 0, 0];
+        b.extend_from_slice(&u32::MAX.to_be_bytes());
+        let e = refused::<StringMsg>(&b);
+        assert!(e.contains("4294967295 bytes declared"), "{e}");
+        // An Image whose frame_id, then whose encoding, claims 2 GiB.
+        let im = Image {
+            header: header(),
+            height: 1,
+            width: 1,
+            encoding: "mono8".into(),
+            step: 1,
+            data: vec![7],
+            ..Image::default()
+        };
+        let good = to_cdr(&im).unwrap();
+        let mut b = good.clone();
+        // frame_id's length: after the encapsulation (4) and the stamp (8).
+        b[12..16].copy_from_slice(&(1u32 << 31).to_le_bytes());
+        let e = refused::<Image>(&b);
+        assert!(e.contains("sensor_msgs/msg/Image"), "{e}");
+        assert!(
+            e.contains("a string of 2147483648 bytes declared at byte 12"),
+            "{e}"
+        );
+        // encoding's length: after frame_id (its length, 27 bytes and a pad byte), height, width.
+        let at = 4 + 8 + 4 + 28 + 8;
+        assert_eq!(&b[at..at + 4], &6u32.to_le_bytes());
+        let mut b = good.clone();
+        b[at..at + 4].copy_from_slice(&(1u32 << 31).to_le_bytes());
+        let e = refused::<Image>(&b);
+        assert!(
+            e.contains(&format!("2147483648 bytes declared at byte {at}")),
+            "{e}"
+        );
+        // CameraInfo's distortion_model.
+        let ci = CameraInfo {
+            header: header(),
+            distortion_model: "plumb_bob".into(),
+            ..CameraInfo::default()
+        };
+        let mut b = to_cdr(&ci).unwrap();
+        let at = 4 + 8 + 4 + 28 + 8;
+        assert_eq!(&b[at..at + 4], &10u32.to_le_bytes());
+        b[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = refused::<CameraInfo>(&b);
+        assert!(e.contains("4294967295 bytes declared"), "{e}");
+    }
+
+    #[test]
+    fn a_sequence_declared_longer_than_the_message_is_refused() {
+        // An Image whose data claims u32::MAX bytes: its length is the message's last word.
+        let im = Image {
+            header: header(),
+            encoding: "mono8".into(),
+            ..Image::default()
+        };
+        let mut b = to_cdr(&im).unwrap();
+        let at = b.len() - 4;
+        b[at..].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = refused::<Image>(&b);
+        assert!(
+            e.contains("a sequence of 4294967295 elements declared"),
+            "{e}"
+        );
+        assert!(e.contains("only 0 bytes left"), "{e}");
+        // People claiming u32::MAX people (its first field after the header).
+        let mut b = to_cdr(&People {
+            header: header(),
+            ..People::default()
+        })
+        .unwrap();
+        let at = 4 + 8 + 4 + 28;
+        assert_eq!(&b[at..at + 4], &0u32.to_le_bytes());
+        b[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = refused::<People>(&b);
+        assert!(e.contains("a sequence of 4294967295 elements"), "{e}");
+    }
+
+    #[test]
+    fn truncated_and_garbage_cdr_are_refused_with_their_reason() {
+        let good = to_cdr(&PointStamped {
+            header: header(),
+            ..PointStamped::default()
+        })
+        .unwrap();
+        for n in 0..good.len() {
+            assert!(from_cdr::<PointStamped>(&good[..n]).is_err(), "{n} bytes");
+        }
+        let e = refused::<PointStamped>(&good[..good.len() - 1]);
+        assert!(e.contains("cut short"), "{e}");
+        assert!(refused::<StringMsg>(&[0, 1]).contains("encapsulation header"));
+        assert!(refused::<StringMsg>(&[0, 9, 0, 0, 1, 0, 0, 0, 0]).contains("encapsulation"));
+        // A bool that is neither 0 nor 1 (RegionOfInterest.do_rectify, CameraInfo's last byte).
+        let mut b = to_cdr(&CameraInfo::default()).unwrap();
+        let last = b.len() - 1;
+        b[last] = 2;
+        assert!(refused::<CameraInfo>(&b).contains("a bool of 2"));
+        // Not UTF-8.
+        let b = [0, 1, 0, 0, 3, 0, 0, 0, 0xff, 0xfe, 0];
+        assert!(refused::<StringMsg>(&b).contains("the string at byte 4"));
     }
 
     #[test]
