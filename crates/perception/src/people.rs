@@ -14,7 +14,7 @@ use socialteach_types::{Keypoint, Rgb8Image, Skeleton};
 use crate::blazepose::to_body25;
 use crate::embed::FaceEmbedder;
 use crate::face::{face_region, Face, FaceModel};
-use crate::faces::{FaceDetector, FaceFound};
+use crate::faces::FaceDetector;
 use crate::objects::ObjectNet;
 use crate::persons::{auto_tiles, tile_squares, Person, PersonDetector};
 use crate::pose::PoseModel;
@@ -144,7 +144,7 @@ pub struct PeoplePipeline {
 
 /// A person seen by the face only: BODY_25's nose, eyes and ears from the mesh (confidence
 /// the face's presence), the face-70 and the face look.
-fn head_only(_found: &FaceFound, face: Face) -> Skeleton {
+fn head_only(face: Face) -> Skeleton {
     let mut s = Skeleton::default();
     let at = |i: usize| Keypoint::new(face.mesh[i][0], face.mesh[i][1], face.presence);
     s.body[body::NOSE] = at(4);
@@ -317,7 +317,7 @@ impl PeoplePipeline {
                     out.embeddings[i] = Some(embedding);
                 }
                 None => {
-                    out.skeletons.push(head_only(&f, face));
+                    out.skeletons.push(head_only(face));
                     out.embeddings.push(Some(embedding));
                 }
             }
