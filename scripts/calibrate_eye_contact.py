@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageOps
+from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[1]
 EYE_YAW_DEG, EYE_PITCH_DEG = 32.5, 28.5  # FaceLookParams::default()
@@ -52,14 +52,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         images, out = Path(tmp, "images"), Path(tmp, "out")
         images.mkdir()
-        for r, y in enumerate(bank.ROWS):
-            for c in range(bank.COLUMNS):
-                x = int(round(1 + bank.COLUMN_PITCH * c))
-                crop = shot.crop((x, y + 12, x + 106, y + 95)).resize((212, 166), Image.LANCZOS)
-                for tag, face in (("", crop), ("m", ImageOps.mirror(crop))):
-                    canvas = Image.new("RGB", (320, 320), (128, 128, 128))
-                    canvas.paste(face, (54, 60))
-                    canvas.save(images / f"{r:02}_{c:02}{tag}.png")
+        bank.write_crops(shot, images)
         subprocess.run([a.bin, "perceive", "--images", str(images), "--out", str(out)],
                        check=True, stdout=subprocess.DEVNULL)
         for f in sorted(out.glob("*_keypoints.json")):

@@ -29,6 +29,19 @@ COLUMNS, COLUMN_PITCH = 18, 106.5
 EMBEDDER = "dlib-resnet/face-api-1.7.15"
 
 
+def write_crops(shot, images):
+    """Each face crop of the screenshot on a 320 x 320 grey canvas, as it is and mirrored, as
+    PNGs in `images`."""
+    for r, y in enumerate(ROWS):
+        for c in range(COLUMNS):
+            x = int(round(1 + COLUMN_PITCH * c))
+            crop = shot.crop((x, y + 12, x + 106, y + 95)).resize((212, 166), Image.LANCZOS)
+            for tag, face in (("", crop), ("m", ImageOps.mirror(crop))):
+                canvas = Image.new("RGB", (320, 320), (128, 128, 128))
+                canvas.paste(face, (54, 60))
+                canvas.save(images / f"{r:02}_{c:02}{tag}.png")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("tarball")
@@ -40,14 +53,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         images, out = Path(tmp, "images"), Path(tmp, "out")
         images.mkdir()
-        for r, y in enumerate(ROWS):
-            for c in range(COLUMNS):
-                x = int(round(1 + COLUMN_PITCH * c))
-                crop = shot.crop((x, y + 12, x + 106, y + 95)).resize((212, 166), Image.LANCZOS)
-                for tag, face in (("", crop), ("m", ImageOps.mirror(crop))):
-                    canvas = Image.new("RGB", (320, 320), (128, 128, 128))
-                    canvas.paste(face, (54, 60))
-                    canvas.save(images / f"{r:02}_{c:02}{tag}.png")
+        write_crops(shot, images)
         subprocess.run([a.bin, "perceive", "--images", str(images), "--out", str(out)],
                        check=True, stdout=subprocess.DEVNULL)
         embeddings = []

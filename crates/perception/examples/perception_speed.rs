@@ -1,9 +1,9 @@
 //! End-to-end perception latency on a 640 x 480 frame with two people
 //! (`tests/data/two-people.png`): the person detector, then per person the body landmarks on
-//! its region and the face mesh with the two iris crops; on one thread, stage by stage, and
-//! with the people in parallel (a thread each, as on the two cores here). `RUNS` frames (default
-//! 20); prints median and 90th percentile per stage and for the whole frame, and frames per
-//! second.
+//! its region and the face landmarker (FaceMesh V2, run twice, and the blend shapes); on one
+//! thread, stage by stage, and with the people in parallel (a thread each, as on the two cores
+//! here). `RUNS` frames (default 20); prints median and 90th percentile per stage and for the
+//! whole frame, and frames per second.
 //!
 //! `cargo run --release -p socialteach-perception --features onnx --example perception_speed -- 20`
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark: a failure is the report
@@ -66,7 +66,10 @@ fn main() {
     for (name, v) in [
         ("person detector (224x224)", det),
         ("body landmarks per person (256x256)", pose),
-        ("face mesh + two iris crops per person", face),
+        (
+            "face landmarker (FaceMesh V2 twice, blend shapes) per person",
+            face,
+        ),
     ] {
         let (m, p) = stats(v);
         println!("  {name}: {m:.1} / {p:.1} ms");

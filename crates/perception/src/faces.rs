@@ -17,6 +17,7 @@ use std::path::Path;
 use socialteach_types::Rgb8Image;
 
 use crate::crop::{crop, Region};
+use crate::persons::iou;
 use crate::runtime::{self, sigmoid, Plan};
 use crate::{PerceptionError, Result};
 
@@ -68,18 +69,6 @@ fn anchors() -> Vec<(f32, f32)> {
         }
     }
     out
-}
-
-fn iou(a: (f32, f32, f32, f32), b: (f32, f32, f32, f32)) -> f32 {
-    let w = (a.2.min(b.2) - a.0.max(b.0)).max(0.0);
-    let h = (a.3.min(b.3) - a.1.max(b.1)).max(0.0);
-    let i = w * h;
-    let u = (a.2 - a.0) * (a.3 - a.1) + (b.2 - b.0) * (b.3 - b.1) - i;
-    if u > 0.0 {
-        i / u
-    } else {
-        0.0
-    }
 }
 
 impl FaceDetector {

@@ -105,7 +105,8 @@ fn anchors() -> Vec<(f32, f32)> {
     out
 }
 
-fn iou(a: (f32, f32, f32, f32), b: (f32, f32, f32, f32)) -> f32 {
+/// Intersection over union of two boxes `(x0, y0, x1, y1)`.
+pub(crate) fn iou(a: (f32, f32, f32, f32), b: (f32, f32, f32, f32)) -> f32 {
     let w = (a.2.min(b.2) - a.0.max(b.0)).max(0.0);
     let h = (a.3.min(b.3) - a.1.max(b.1)).max(0.0);
     let i = w * h;

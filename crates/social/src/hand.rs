@@ -30,6 +30,23 @@ pub struct HandChoice {
     pub confidence: f64,
 }
 
+impl HandChoice {
+    /// The more likely hand of a probability that it is the right one.
+    fn of(p_right: f64) -> Self {
+        if p_right >= 0.5 {
+            HandChoice {
+                hand: Hand::Right,
+                confidence: p_right,
+            }
+        } else {
+            HandChoice {
+                hand: Hand::Left,
+                confidence: 1.0 - p_right,
+            }
+        }
+    }
+}
+
 /// Hand selection: the SVM on the teacher's face feature (right hand positive).
 #[derive(Clone, Debug)]
 pub struct HandSelector {
@@ -66,18 +83,7 @@ impl HandSelector {
         let Some(f) = face_feature(sk) else {
             return Ok(None);
         };
-        let p_right = self.model.probability_one(&f)?;
-        Ok(Some(if p_right >= 0.5 {
-            HandChoice {
-                hand: Hand::Right,
-                confidence: p_right,
-            }
-        } else {
-            HandChoice {
-                hand: Hand::Left,
-                confidence: 1.0 - p_right,
-            }
-        }))
+        Ok(Some(HandChoice::of(self.model.probability_one(&f)?)))
     }
 }
 
@@ -121,18 +127,9 @@ pub fn hand_by_gaze(sk: &Skeleton, gaze_direction: [f64; 3]) -> Option<HandChoic
         })
     };
     let (a_right, a_left) = (angle(body::R_WRIST)?, angle(body::L_WRIST)?);
-    let p_right = 1.0 / (1.0 + ((a_right - a_left) / GAZE_HAND_SOFTNESS_DEG).exp());
-    Some(if p_right >= 0.5 {
-        HandChoice {
-            hand: Hand::Right,
-            confidence: p_right,
-        }
-    } else {
-        HandChoice {
-            hand: Hand::Left,
-            confidence: 1.0 - p_right,
-        }
-    })
+    Some(HandChoice::of(
+        1.0 / (1.0 + ((a_right - a_left) / GAZE_HAND_SOFTNESS_DEG).exp()),
+    ))
 }
 
 #[cfg(test)]
