@@ -92,8 +92,17 @@ pub fn session_keypoints(s: &Session) -> Result<&'static str, Failure> {
 }
 
 /// Warns (once per model) when a cue model runs on keypoints of another source than the one it
-/// was trained on.
+/// was trained on, and when the face look judges eye contact on keypoints without one.
 pub fn warn_keypoints(cues: &SocialCues, source: &str) {
+    if matches!(
+        cues.gaze.estimator(),
+        socialteach_social::GazeEstimator::Look(_)
+    ) && source != socialteach_perception::KEYPOINTS
+    {
+        log::warn!(
+            "--eye-contact look needs people our perception measured (a face look per person); these keypoints come from {source}, which has none: no eye contact will be seen (use --eye-contact ray or svm)"
+        );
+    }
     let models = [
         match cues.gaze.estimator() {
             socialteach_social::GazeEstimator::Svm(m) => Some(&**m),
