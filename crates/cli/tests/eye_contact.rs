@@ -15,13 +15,12 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use image::{Rgb, RgbImage};
 use socialteach_social::{face_look, gaze_ray, FaceLookParams, GazeRayParams};
 use socialteach_types::Skeleton;
 
-const BIN: &str = env!("CARGO_BIN_EXE_socialteach");
+mod common;
 
 fn data() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../perception/tests/data")
@@ -226,19 +225,14 @@ fn decisions(dir: &Path, v: &Variant, faces: &[Face], match_px: f64) -> Vec<Read
             .save(images.join(format!("{stem}.png")))
             .unwrap();
     }
-    let st = Command::new(BIN)
-        .args(["perceive", "--images"])
-        .arg(&images)
-        .arg("--out")
-        .arg(&out)
-        .env("RUST_LOG", "error")
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    let (code, _, err) = common::run(&[
+        "perceive",
+        "--images",
+        images.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
     let (look_params, ray_params) = (FaceLookParams::default(), GazeRayParams::default());
     faces
         .iter()

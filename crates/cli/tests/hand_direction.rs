@@ -10,12 +10,11 @@
 //! `cargo test -p socialteach --test hand_direction -- --nocapture` prints the table.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use socialteach_social::{face_look, shipped, CueKind, FaceLookParams, HandSelector};
 use socialteach_types::{Hand, Skeleton};
 
-const BIN: &str = env!("CARGO_BIN_EXE_socialteach");
+mod common;
 
 fn data() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../perception/tests/data")
@@ -66,19 +65,14 @@ fn left_and_right_on_real_faces_by_the_face_look_and_the_svm() {
         }
     }
     let out = d.path().join("out");
-    let st = Command::new(BIN)
-        .args(["perceive", "--images"])
-        .arg(&images)
-        .arg("--out")
-        .arg(&out)
-        .env("RUST_LOG", "error")
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    let (code, _, err) = common::run(&[
+        "perceive",
+        "--images",
+        images.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
     let svm = HandSelector::new(shipped::cue_model(CueKind::HandSelection).unwrap()).unwrap();
     let params = FaceLookParams::default();
     // Per face: (face look says image-left, svm says image-left), None where not found.
