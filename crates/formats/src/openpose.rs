@@ -9,8 +9,9 @@
 //!
 //! A part that OpenPose was not asked for is an empty array and becomes `None`. The pre-1.2
 //! names without `_2d` (`pose_keypoints`, ...) are read too. Only BODY_25 is accepted: the
-//! COCO-18 and BODY_135 layouts put different joints at the same indices. `person_id` is not
-//! kept (OpenPose writes `-1` unless its tracker is on). A person of our perception also has
+//! COCO-18 and BODY_135 layouts put different joints at the same indices. `person_id` is the
+//! person's track ([`Skeleton::id`]): `-1` for none (OpenPose writes `-1` unless its tracker is
+//! on; so does our perception when it perceives frames one by one). A person of our perception also has
 //! `"face_look": {"camera_from_head": [[..3], [..3], [..3]], "eyes": [[in, out, up, down] x 2]}`
 //! (where the face looks; [`FaceLook`]), which OpenPose's readers skip and ours reads back.
 
@@ -110,7 +111,42 @@ fn parse_person(person: &Value, i: usize, file: &Path) -> Result<Skeleton> {
     if let Some(v) = obj.get("face_look") {
         skeleton.look = Some(face_look(v, file, i)?);
     }
+    if let Some(v) = obj.get("person_id") {
+        skeleton.id = person_id(v, file, i)?;
+    }
     Ok(skeleton)
+}
+
+/// `person_id`: `[n]` or `n`, with `-1` for no track (read as `None`); other negative
+/// numbers, fractions and numbers past `u32` are refused.
+fn person_id(v: &Value, file: &Path, i: usize) -> Result<Option<u32>> {
+    let field = format!("people[{i}].person_id");
+    let n = match v {
+        Value::Array(a) if a.len() == 1 => &a[0],
+        Value::Array(a) => {
+            return Err(FormatError::new(
+                file,
+                field,
+                format!("has {} values; expected one", a.len()),
+            ))
+        }
+        other => other,
+    };
+    match n.as_i64() {
+        Some(-1) => Ok(None),
+        Some(id) => u32::try_from(id).map(Some).map_err(|_| {
+            FormatError::new(
+                file,
+                &field,
+                format!("{id} is not a track number (0 to 2^32 - 1, or -1 for none)"),
+            )
+        }),
+        None => Err(FormatError::new(
+            file,
+            field,
+            format!("expected an integer, found {}", kind(n)),
+        )),
+    }
 }
 
 /// socialteach's own per-person field (OpenPose readers skip it): where the face looks, as our
@@ -292,7 +328,7 @@ struct JsonFile<'a> {
 
 #[derive(Serialize)]
 struct JsonPerson<'a> {
-    person_id: [i32; 1],
+    person_id: [i64; 1],
     pose_keypoints_2d: Vec<f32>,
     face_keypoints_2d: Vec<f32>,
     hand_left_keypoints_2d: Vec<f32>,
@@ -316,7 +352,7 @@ pub fn to_json(people: &[Skeleton]) -> String {
         people: people
             .iter()
             .map(|s| JsonPerson {
-                person_id: [-1],
+                person_id: [s.id.map_or(-1, |id| i64::from(id))],
                 pose_keypoints_2d: flat(&s.body),
                 face_keypoints_2d: s.face.as_deref().map_or_else(Vec::new, |f| flat(f)),
                 hand_left_keypoints_2d: s.hand_left.as_deref().map_or_else(Vec::new, |h| flat(h)),
@@ -486,6 +522,39 @@ mod tests {
             person_json(75, 0).replace("1.25", "1e39")
         ))
         .contains("does not fit a 32-bit float"));
+    }
+
+    #[test]
+    fn the_track_id_is_person_id_and_a_bad_one_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x_keypoints.json");
+        let mut a = Skeleton::default();
+        a.body[0] = Keypoint::new(1.0, 2.0, 0.5);
+        let mut b = a.clone();
+        b.id = Some(12);
+        write_file(&path, &[a.clone(), b.clone()]).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains(r#"{"person_id":[-1],"#) && text.contains(r#"{"person_id":[12],"#));
+        assert_eq!(read_file(&path).unwrap(), vec![a, b]);
+        let bad = |id: &str| {
+            std::fs::write(&path, text.replace(r#""person_id":[12]"#, id)).unwrap();
+            read_file(&path).unwrap_err().to_string()
+        };
+        assert!(
+            bad(r#""person_id":[-2]"#).contains("people[1].person_id: -2 is not a track number")
+        );
+        assert!(bad(r#""person_id":[1.5]"#)
+            .contains("person_id: expected an integer, found number 1.5"));
+        assert!(bad(r#""person_id":[1,2]"#).contains("person_id: has 2 values; expected one"));
+        assert!(bad(r#""person_id":"a""#)
+            .contains("person_id: expected an integer, found string \"a\""));
+        // A bare number is read too.
+        std::fs::write(
+            &path,
+            text.replace(r#""person_id":[12]"#, r#""person_id":12"#),
+        )
+        .unwrap();
+        assert_eq!(read_file(&path).unwrap()[1].id, Some(12));
     }
 
     #[test]

@@ -327,6 +327,16 @@ impl Session {
                 ),
             ));
         }
+        if let Some(ids) = f.ids.as_ref().filter(|ids| ids.len() != people) {
+            return Err(FormatError::new(
+                &path,
+                "ids",
+                format!(
+                    "{} ids for {people} skeletons (one per skeleton)",
+                    ids.len()
+                ),
+            ));
+        }
         if let Some(bad) = f
             .embeddings
             .iter()
@@ -422,10 +432,32 @@ pub fn write_faces_by(
     embeddings: &[Option<Vec<f32>>],
     embedder: Option<&str>,
 ) -> Result<()> {
-    let v = match embedder {
-        Some(e) => serde_json::json!({ "embedder": e, "embeddings": embeddings }),
-        None => serde_json::json!({ "embeddings": embeddings }),
-    };
+    write_faces_tracked(path, embeddings, embedder, &[])
+}
+
+/// [`write_faces_by`], with the track of each skeleton (`"ids"`, the keypoint file's
+/// `person_id`s, `null` for none) when `ids` is not empty; it must then have one entry per
+/// embedding.
+pub fn write_faces_tracked(
+    path: &Path,
+    embeddings: &[Option<Vec<f32>>],
+    embedder: Option<&str>,
+    ids: &[Option<u32>],
+) -> Result<()> {
+    if !ids.is_empty() && ids.len() != embeddings.len() {
+        return Err(FormatError::new(
+            path,
+            "ids",
+            format!("{} ids for {} embeddings", ids.len(), embeddings.len()),
+        ));
+    }
+    let mut v = serde_json::json!({ "embeddings": embeddings });
+    if let Some(e) = embedder {
+        v["embedder"] = e.into();
+    }
+    if !ids.is_empty() {
+        v["ids"] = serde_json::json!(ids);
+    }
     let text =
         serde_json::to_string(&v).map_err(|e| FormatError::new(path, "(json)", e.to_string()))?;
     write_atomic(path, text.as_bytes())
@@ -438,6 +470,10 @@ struct FacesFile {
     embeddings: Vec<Option<Vec<f32>>>,
     #[serde(default)]
     embedder: Option<String>,
+    /// The skeletons' tracks, where perception followed them (read and checked, not kept: the
+    /// keypoint file's `person_id`s are the ones used).
+    #[serde(default)]
+    ids: Option<Vec<Option<u32>>>,
 }
 
 impl SessionWriter {

@@ -13,7 +13,8 @@
 //! count where the part count belongs; we read each person's own `Face` list and do not
 //! reproduce that. `yarp read` may print the whole bottle in an extra pair of parentheses
 //! (the envelope of the top-level bottle); both forms are read. Our perception module adds a
-//! `(FaceLook ...)` part ([`FACE_LOOK`]) where it measured where the face looks.
+//! `(FaceLook ...)` part ([`FACE_LOOK`]) where it measured where the face looks, and an
+//! `(Id n)` part ([`TRACK_ID`]) where it follows the person from frame to frame.
 
 use std::path::Path;
 
@@ -125,6 +126,17 @@ fn parse_person(person: &Value, i: usize, file: &Path) -> Result<Skeleton> {
             skeleton.face = Some(parse_face(&items[1..], file, &here)?);
             continue;
         }
+        if name == TRACK_ID {
+            if skeleton.id.is_some() {
+                return Err(FormatError::new(
+                    file,
+                    format!("{here}.{TRACK_ID}"),
+                    "appears twice",
+                ));
+            }
+            skeleton.id = Some(parse_id(&items[1..], file, &here)?);
+            continue;
+        }
         if name == FACE_LOOK {
             if skeleton.look.is_some() {
                 return Err(FormatError::new(
@@ -140,7 +152,7 @@ fn parse_person(person: &Value, i: usize, file: &Path) -> Result<Skeleton> {
             let hint = if name == "Background" {
                 ""
             } else {
-                "; expected a BODY_25 part name, Face or FaceLook"
+                "; expected a BODY_25 part name, Face, FaceLook or Id"
             };
             return Err(FormatError::new(
                 file,
@@ -158,6 +170,33 @@ fn parse_person(person: &Value, i: usize, file: &Path) -> Result<Skeleton> {
         skeleton.body[index] = triplet(&items[1..], file, &format!("{here}.{name}"))?;
     }
     Ok(skeleton)
+}
+
+/// The part socialteach's perception adds to a person it follows from frame to frame: its
+/// track (`(Id n)`, [`Skeleton::id`]).
+pub const TRACK_ID: &str = "Id";
+
+fn parse_id(items: &[Value], file: &Path, here: &str) -> Result<u32> {
+    let field = format!("{here}.{TRACK_ID}");
+    match items {
+        [Value::Int(n)] => u32::try_from(*n).map_err(|_| {
+            FormatError::new(
+                file,
+                &field,
+                format!("{n} is not a track number (0 to 2^32 - 1)"),
+            )
+        }),
+        [other] => Err(FormatError::new(
+            file,
+            field,
+            format!("expected an integer, found {}", other.kind()),
+        )),
+        _ => Err(FormatError::new(
+            file,
+            field,
+            format!("has {} values; expected one integer", items.len()),
+        )),
+    }
 }
 
 /// The part socialteach's perception adds to a person: where the face looks
@@ -308,6 +347,12 @@ pub fn to_bottle_text(people: &[Skeleton]) -> String {
             );
             parts.push(Value::List(list));
         }
+        if let Some(id) = s.id {
+            parts.push(Value::List(vec![
+                Value::Str(TRACK_ID.into()),
+                Value::Int(i64::from(id)),
+            ]));
+        }
         Value::List(parts)
     };
     socialteach_yarp::to_text(&[Value::List(people.iter().map(person).collect())])
@@ -335,6 +380,21 @@ mod tests {
             s.face = Some(face);
         }
         s
+    }
+
+    #[test]
+    fn the_track_id_goes_and_comes_back_and_a_bad_one_is_refused() {
+        let mut person = sample_person(0.0, false);
+        person.id = Some(7);
+        let text = to_bottle_text(std::slice::from_ref(&person));
+        assert!(text.contains("(Id 7))"), "{text}");
+        assert_eq!(parse_bottle(&text, f()).unwrap(), vec![person]);
+        let e = |t: &str| parse_bottle(t, f()).unwrap_err().to_string();
+        assert!(e(&text.replace("(Id 7)", "(Id -1)")).contains("Id: -1 is not a track number"));
+        assert!(e(&text.replace("(Id 7)", "(Id 7.5)")).contains("Id: expected an integer"));
+        assert!(e(&text.replace("(Id 7)", "(Id 7 8)")).contains("has 2 values"));
+        assert!(e(&text.replace("(Id 7)", "(Id 7) (Id 8)")).contains("Id: appears twice"));
+        assert!(e(&text.replace("(Id 7)", "(Id 4294967296)")).contains("not a track number"));
     }
 
     #[test]

@@ -208,6 +208,9 @@ pub struct Skeleton {
     pub hand_right: Option<Box<[Keypoint; HAND_21]>>,
     /// Where the face looks, when a face landmarker measured it (not in OpenPose's output).
     pub look: Option<FaceLook>,
+    /// The person's track: the same number from frame to frame while perception follows them
+    /// (OpenPose's `person_id`); `None` when frames are perceived one by one.
+    pub id: Option<u32>,
 }
 
 impl Default for Skeleton {
@@ -218,6 +221,7 @@ impl Default for Skeleton {
             hand_left: None,
             hand_right: None,
             look: None,
+            id: None,
         }
     }
 }
