@@ -119,6 +119,13 @@ pub struct RunArgs {
     /// models built into the binary).
     #[arg(long)]
     models: Option<PathBuf>,
+    /// With --perceive: the body landmark model (see `socialteach perceive --body-model`).
+    #[arg(long, value_enum, default_value_t = crate::perceive::BodyModelArg::Full)]
+    body_model: crate::perceive::BodyModelArg,
+    /// With --perceive: perceive each image on its own, from scratch, instead of following the
+    /// people from frame to frame (the default; see `socialteach perceive --track`).
+    #[arg(long)]
+    no_track: bool,
     /// The people from a perception module with this prefix (`socialteach perceive --yarp`,
     /// e.g. /socialteach/perception) on this or another machine: the same as --from
     /// skeleton=PREFIX/target:o --from faces=PREFIX/faces:o.
@@ -220,7 +227,10 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     let stop = stop_on_ctrl_c();
     #[cfg(feature = "perception")]
     let mut perceiver = if a.perceive {
-        Some(crate::perceive::pipeline(a.models.clone(), 0.5, a.tiles)?)
+        Some(crate::perceive::perceiver(
+            crate::perceive::pipeline(a.models.clone(), 0.5, a.tiles, a.body_model)?,
+            !a.no_track,
+        )?)
     } else {
         None
     };

@@ -8,6 +8,18 @@ use clap::Args;
 
 use crate::Failure;
 
+/// `--body-model`: BlazePose's full or lite landmark model.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[cfg_attr(not(feature = "perception"), allow(dead_code))]
+pub enum BodyModelArg {
+    /// `pose_landmark_full` (MediaPipe's default).
+    #[default]
+    Full,
+    /// `pose_landmark_lite`: a third of full's time; the same face-70 and face look, body
+    /// keypoints about twice as far from full's (docs/perception.md).
+    Lite,
+}
+
 /// `--tiles`: `auto` or a grid of 1 to 4.
 #[derive(Clone, Copy, Debug)]
 // Read by the perception pipeline only, which the lean build lacks.
@@ -85,6 +97,18 @@ pub struct PerceiveArgs {
     /// the binary).
     #[arg(long)]
     models: Option<PathBuf>,
+    /// The body landmark model.
+    #[arg(long, value_enum, default_value_t = BodyModelArg::Full)]
+    body_model: BodyModelArg,
+    /// With --images: the folder is one video's frames, in name order: people are followed
+    /// from frame to frame (an id per person in `person_id` and the faces file's `ids`) and the
+    /// detectors run only to find newcomers. Without it each image is perceived on its own.
+    #[arg(long, conflicts_with = "no_track")]
+    track: bool,
+    /// With --session or --yarp, which follow people from frame to frame by default: perceive
+    /// each frame on its own, from scratch.
+    #[arg(long)]
+    no_track: bool,
 }
 
 #[cfg(not(feature = "perception"))]
@@ -114,6 +138,7 @@ pub(crate) fn pipeline(
     models: Option<PathBuf>,
     min_presence: f32,
     tiles: Tiles,
+    body: BodyModelArg,
 ) -> Result<PeoplePipeline, Failure> {
     let models = models.map_or_else(
         socialteach_perception::Models::from_env,
@@ -124,10 +149,52 @@ pub(crate) fn pipeline(
         PeopleParams {
             min_presence,
             tiles: tiles.0,
-            person_boxes: false,
+            body_model: match body {
+                BodyModelArg::Full => socialteach_perception::pose::BodyModel::Full,
+                BodyModelArg::Lite => socialteach_perception::pose::BodyModel::Lite,
+            },
+            ..Default::default()
         },
     )
     .map_err(failure)
+}
+
+/// `pipeline`, following people from frame to frame when `track` (with the default tracking
+/// parameters).
+#[cfg(feature = "perception")]
+pub(crate) fn perceiver(
+    pipeline: PeoplePipeline,
+    track: bool,
+) -> Result<socialteach_perception::track::Perceiver, Failure> {
+    socialteach_perception::track::Perceiver::new(
+        pipeline,
+        track.then(socialteach_perception::track::TrackParams::default),
+    )
+    .map_err(failure)
+}
+
+/// What the tracker did, for the summaries.
+#[cfg(feature = "perception")]
+pub(crate) fn tracking_json(
+    p: &socialteach_perception::track::Perceiver,
+) -> serde_json::Map<String, serde_json::Value> {
+    let mut m = serde_json::Map::new();
+    m.insert("tracking".into(), p.counts().is_some().into());
+    if let Some(c) = p.counts() {
+        m.insert(
+            "tracks".into(),
+            serde_json::json!({
+                "frames": c.frames,
+                "searched_from_scratch": c.searches,
+                "scans": c.scans,
+                "started": c.started,
+                "merged_or_dropped": c.merged,
+                "faces_embedded": c.embedded,
+                "embeddings_reused": c.reused,
+            }),
+        );
+    }
+    m
 }
 
 #[cfg(feature = "perception")]
@@ -152,7 +219,23 @@ fn timings_json(t: StageMedians) -> serde_json::Map<String, serde_json::Value> {
 #[cfg(feature = "perception")]
 pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     use socialteach_perception::batch::{perceive_images, perceive_session};
-    let mut p = pipeline(a.models.clone(), a.min_presence, a.tiles)?;
+    let pipe = pipeline(a.models.clone(), a.min_presence, a.tiles, a.body_model)?;
+    if a.track && a.images.is_none() {
+        return Err(Failure::bad_input(
+            "--track is for --images (a folder of one video's frames); --session and --yarp track by default (--no-track turns it off)".into(),
+        ));
+    }
+    if a.no_track && a.images.is_some() {
+        return Err(Failure::bad_input(
+            "--no-track is for --session and --yarp; --images perceives each image on its own unless --track".into(),
+        ));
+    }
+    let track = if a.images.is_some() {
+        a.track
+    } else {
+        !a.no_track
+    };
+    let mut p = perceiver(pipe, track)?;
     if a.yarp.enabled() {
         return serve(a, p);
     }
@@ -203,7 +286,8 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
         (None, None) => return Err(Failure::bad_input("give --images or --session".into())),
     };
     if let Some(m) = summary.as_object_mut() {
-        m.extend(timings_json(p.timings()));
+        m.extend(timings_json(p.pipeline().timings()));
+        m.extend(tracking_json(&p));
     }
     outln!("{summary}");
     Ok(())
@@ -212,7 +296,7 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
 /// `perceive --yarp`: the perception module on YARP until Ctrl-C, `--max-frames` or
 /// `--idle-stop`; prints its summary with the stage timings.
 #[cfg(feature = "perception")]
-fn serve(a: PerceiveArgs, mut p: PeoplePipeline) -> Result<(), Failure> {
+fn serve(a: PerceiveArgs, mut p: socialteach_perception::track::Perceiver) -> Result<(), Failure> {
     use socialteach_pipeline::modules::{serve_perception, PerceptionModule};
     let ns = a.yarp.name_server("perceive --yarp")?;
     let config = PerceptionModule {
@@ -234,7 +318,8 @@ fn serve(a: PerceiveArgs, mut p: PeoplePipeline) -> Result<(), Failure> {
         .map_err(|e| Failure::bad_input(e.to_string()))?;
     let mut v = serde_json::to_value(&sum).map_err(|e| Failure::other(e.to_string()))?;
     if let Some(m) = v.as_object_mut() {
-        m.extend(timings_json(p.timings()));
+        m.extend(timings_json(p.pipeline().timings()));
+        m.extend(tracking_json(&p));
     }
     outln!("{v}");
     Ok(())

@@ -4,11 +4,12 @@
 
 use std::path::{Path, PathBuf};
 
-use socialteach_formats::session::{write_faces_by, Session, SessionWriter};
+use socialteach_formats::session::{write_faces_tracked, Session, SessionWriter};
 use socialteach_types::{Rgb8Image, Skeleton};
 
 use crate::draw::draw_people;
-use crate::people::{PeoplePipeline, PersonReport};
+use crate::people::PersonReport;
+use crate::track::Perceiver;
 use crate::{PerceptionError, Result};
 
 /// What perception found in one image of a folder.
@@ -84,7 +85,7 @@ fn create_dir(dir: &Path) -> Result<()> {
 /// and `out/NAME_faces.json` (the face embedding of each person, in the keypoint file's order;
 /// `null`: no face); with `draw`, the keypoints drawn on each image into `draw/NAME.png`.
 pub fn perceive_images(
-    p: &mut PeoplePipeline,
+    p: &mut Perceiver,
     images: &Path,
     out: &Path,
     draw: Option<&Path>,
@@ -104,10 +105,16 @@ pub fn perceive_images(
             &found.skeletons,
         )
         .map_err(write_err)?;
-        write_faces_by(
+        let ids: Vec<Option<u32>> = found.skeletons.iter().map(|s| s.id).collect();
+        write_faces_tracked(
             &out.join(format!("{stem}_faces.json")),
             &found.embeddings,
             Some(crate::embed::EMBEDDER),
+            if ids.iter().any(Option::is_some) {
+                &ids
+            } else {
+                &[]
+            },
         )
         .map_err(write_err)?;
         draw_into(draw, stem, &rgb, &found.skeletons)?;
@@ -126,7 +133,7 @@ pub fn perceive_images(
 /// skeletons already there are replaced. With `draw`, each frame's keypoints into
 /// `draw/ID.png`.
 pub fn perceive_session(
-    p: &mut PeoplePipeline,
+    p: &mut Perceiver,
     dir: &Path,
     out: &Path,
     draw: Option<&Path>,

@@ -93,6 +93,9 @@ pub struct Face {
     pub blendshapes: Vec<f32>,
     /// Where the face looks (`None` when the head's rotation cannot be fitted).
     pub look: Option<FaceLook>,
+    /// The face region the mesh gives for the next frame (MediaPipe's landmarks-to-region
+    /// rule); `None` for a degenerate mesh.
+    pub next_region: Option<Region>,
 }
 
 /// MediaPipe's face landmarker (FaceMesh V2 and the blend-shape model): face-70 keypoints with
@@ -134,7 +137,20 @@ impl FaceModel {
         }
         let (first, _) = self.mesh(rgb, region)?;
         let refined = mesh_region(&first).unwrap_or(*region);
-        let (mesh, presence) = self.mesh(rgb, &refined)?;
+        self.run_once(rgb, &refined)
+    }
+
+    /// The face in `region` of `rgb` from one pass of the mesh: for a region that already
+    /// holds the face well, such as the last frame's [`Face::next_region`] (MediaPipe's face
+    /// tracking).
+    pub fn run_once(&self, rgb: &Rgb8Image, region: &Region) -> Result<Face> {
+        if !(region.size.is_finite() && region.size > 0.0) {
+            return Err(PerceptionError::Region {
+                what: "face",
+                size: region.size,
+            });
+        }
+        let (mesh, presence) = self.mesh(rgb, region)?;
         let mut keypoints = Box::new([Keypoint::MISSING; FACE_70]);
         for (k, &m) in MESH_OF_68.iter().enumerate() {
             keypoints[k] = Keypoint::new(mesh[m][0], mesh[m][1], presence);
@@ -151,6 +167,7 @@ impl FaceModel {
         Ok(Face {
             keypoints,
             presence,
+            next_region: mesh_region(&mesh),
             mesh,
             blendshapes,
             look,

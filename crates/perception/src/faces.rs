@@ -108,8 +108,20 @@ impl FaceDetector {
             size: wf.max(hf),
             angle: 0.0,
         };
+        let all: Vec<Region> = std::iter::once(whole)
+            .chain(squares.iter().copied())
+            .collect();
+        self.run_on(rgb, &all)
+    }
+
+    /// The faces in `squares` of `rgb` only (image pixels, upright), best first, suppressed
+    /// together as in [`FaceDetector::run_in`]. Costs one detector run per square.
+    pub fn run_on(&self, rgb: &Rgb8Image, squares: &[Region]) -> Result<Vec<FaceFound>> {
+        if rgb.width() == 0 || rgb.height() == 0 {
+            return Err(PerceptionError::EmptyImage);
+        }
         let mut cands = Vec::new();
-        for sq in std::iter::once(&whole).chain(squares) {
+        for sq in squares {
             self.candidates(rgb, sq, &mut cands)?;
         }
         cands.sort_by(|a, b| b.score.total_cmp(&a.score));

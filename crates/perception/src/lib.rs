@@ -20,7 +20,9 @@
 //!
 //! - [`people`] (feature `onnx`): the whole people pipeline (detector, pose, face, embedding, a
 //!   thread per person, then BlazeFace for the faces the bodies missed; per-stage timings), the loop's [`PeoplePerceiver`]; [`batch`]: it over
-//!   an image folder or a session; [`draw`]: skeletons drawn on their image.
+//!   an image folder or a session; [`draw`]: skeletons drawn on their image; [`track`]
+//!   (feature `onnx`): the people followed from frame to frame, the detectors run only to find
+//!   newcomers.
 
 #![warn(missing_docs)]
 
@@ -59,6 +61,8 @@ pub mod pose;
 mod runtime;
 #[cfg(feature = "shipped-models")]
 pub mod shipped;
+#[cfg(feature = "onnx")]
+pub mod track;
 
 use std::path::PathBuf;
 

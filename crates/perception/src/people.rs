@@ -12,12 +12,13 @@ use socialteach_types::skeleton::body;
 use socialteach_types::{Keypoint, Rgb8Image, Skeleton};
 
 use crate::blazepose::to_body25;
+use crate::crop::Region;
 use crate::embed::FaceEmbedder;
 use crate::face::{face_region, Face, FaceModel};
 use crate::faces::FaceDetector;
 use crate::objects::ObjectNet;
 use crate::persons::{auto_tiles, tile_squares, Person, PersonDetector};
-use crate::pose::PoseModel;
+use crate::pose::{BodyModel, PoseModel};
 use crate::{Models, PeoplePerceiver, PerceptionError, Result};
 
 /// How the pipeline decides who is there.
@@ -36,6 +37,8 @@ pub struct PeopleParams {
     /// [`PersonDetector::head_squares`]. Costs the object network and one detector run per
     /// box.
     pub person_boxes: bool,
+    /// The body landmark model.
+    pub body_model: BodyModel,
 }
 
 /// Person boxes under this CenterNet score are not looked at.
@@ -49,6 +52,7 @@ impl Default for PeopleParams {
             min_presence: 0.5,
             tiles: None,
             person_boxes: false,
+            body_model: BodyModel::Full,
         }
     }
 }
@@ -97,6 +101,17 @@ pub struct PersonReport {
     pub face: Option<f32>,
 }
 
+/// Where a person is looked for in the next frame when perception follows them
+/// ([`crate::track::PeopleTracker`]): the regions their landmarks give.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NextRegions {
+    /// The body region (from the body model's alignment points); `None` for a person seen by
+    /// the face only.
+    pub body: Option<Region>,
+    /// The face region (from the face mesh); `None` without a face.
+    pub face: Option<Region>,
+}
+
 /// The people of one image.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PeopleFound {
@@ -106,6 +121,109 @@ pub struct PeopleFound {
     pub embeddings: Vec<Option<Vec<f32>>>,
     /// One per detected person, kept or not, in the detector's order.
     pub reports: Vec<PersonReport>,
+    /// Where each skeleton is looked for in the next frame, in their order.
+    pub next: Vec<NextRegions>,
+    /// Skeletons left out as impossible or as another's duplicate ([`tidy`]).
+    pub rejected: usize,
+}
+
+impl PeopleFound {
+    fn push(&mut self, s: Skeleton, e: Option<Vec<f32>>, next: NextRegions) {
+        self.skeletons.push(s);
+        self.embeddings.push(e);
+        self.next.push(next);
+    }
+
+    /// Keeps the people of `keep` (one flag per skeleton).
+    pub(crate) fn keep(&mut self, keep: &[bool]) {
+        let mut k = keep.iter();
+        self.skeletons.retain(|_| *k.next().unwrap_or(&true));
+        let mut k = keep.iter();
+        self.embeddings.retain(|_| *k.next().unwrap_or(&true));
+        let mut k = keep.iter();
+        self.next.retain(|_| *k.next().unwrap_or(&true));
+        self.rejected += keep.iter().filter(|k| !**k).count();
+    }
+}
+
+/// A skeleton whose nose is more than this share of its face's width (the jaw's span) from
+/// its face mesh's nose: the body model and the face model disagree on where the head is
+/// (a body drawn across two faces, or a mesh that went to a neighbour's face).
+pub const FACE_BODY_APART: f32 = 0.5;
+/// Two faces whose noses are closer than this share of the face's width are the same face.
+pub const SAME_FACE: f32 = 0.3;
+/// A skeleton whose neck-to-nose line is turned more than this from the image's up (degrees)
+/// is upside down: the body model put the head below the neck.
+pub const UPSIDE_DOWN_DEG: f32 = 110.0;
+
+/// Whether `s`'s head is below its neck ([`UPSIDE_DOWN_DEG`]).
+pub fn upside_down(s: &Skeleton) -> bool {
+    let (nose, neck) = (s.body[body::NOSE], s.body[body::NECK]);
+    if nose.c <= 0.0 || neck.c <= 0.0 {
+        return false;
+    }
+    let (dx, dy) = (nose.x - neck.x, nose.y - neck.y);
+    let len = dx.hypot(dy);
+    len > 0.0 && -dy < UPSIDE_DOWN_DEG.to_radians().cos() * len
+}
+
+/// Whether `s`'s body nose is far from its face's ([`FACE_BODY_APART`]).
+pub fn face_off_body(s: &Skeleton) -> bool {
+    let (Some(face), nose) = (s.face.as_deref(), s.body[body::NOSE]) else {
+        return false;
+    };
+    nose.c > 0.0
+        && face[30].c > 0.0
+        && (face[30].x - nose.x).hypot(face[30].y - nose.y) > FACE_BODY_APART * jaw(face).max(1.0)
+}
+
+/// Which of `people` to keep, the first of duplicates winning: a skeleton is left out when it
+/// is upside down ([`upside_down`]), when its body and face disagree ([`face_off_body`]),
+/// when its face is an earlier skeleton's ([`SAME_FACE`]), or when it has no face and its
+/// nose lies on an earlier skeleton's face or near an earlier face-less one's nose (a fifth of
+/// that one's shoulder width).
+pub fn tidy(people: &[Skeleton]) -> Vec<bool> {
+    let mut keep = vec![true; people.len()];
+    let nose_of = |s: &Skeleton| match s.face.as_deref() {
+        Some(f) if f[30].c > 0.0 => Some((f[30].x, f[30].y)),
+        _ => {
+            let n = s.body[body::NOSE];
+            (n.c > 0.0).then_some((n.x, n.y))
+        }
+    };
+    for (i, s) in people.iter().enumerate() {
+        if upside_down(s) || face_off_body(s) {
+            keep[i] = false;
+            continue;
+        }
+        let Some(nose) = nose_of(s) else {
+            continue;
+        };
+        let dup = people[..i].iter().zip(&keep).any(|(o, &kept)| {
+            let Some(other) = nose_of(o).filter(|_| kept) else {
+                return false;
+            };
+            let d = (other.0 - nose.0).hypot(other.1 - nose.1);
+            match (o.face.as_deref(), s.face.as_deref()) {
+                (Some(f), Some(_)) => d < SAME_FACE * jaw(f).max(1.0),
+                (Some(f), None) => d < FACE_BODY_APART * jaw(f).max(1.0),
+                (None, Some(f)) => d < FACE_BODY_APART * jaw(f).max(1.0),
+                (None, None) => {
+                    let (l, r) = (o.body[body::L_SHOULDER], o.body[body::R_SHOULDER]);
+                    let width = if l.c > 0.0 && r.c > 0.0 {
+                        (l.x - r.x).hypot(l.y - r.y)
+                    } else {
+                        0.0
+                    };
+                    d < 0.2 * width.max(1.0)
+                }
+            }
+        });
+        if dup {
+            keep[i] = false;
+        }
+    }
+    keep
 }
 
 /// Median milliseconds per stage over every image run so far (`None`: the stage never ran).
@@ -144,7 +262,7 @@ pub struct PeoplePipeline {
 
 /// A person seen by the face only: BODY_25's nose, eyes and ears from the mesh (confidence
 /// the face's presence), the face-70 and the face look.
-fn head_only(face: Face) -> Skeleton {
+pub(crate) fn head_only(face: Face) -> Skeleton {
     let mut s = Skeleton::default();
     let at = |i: usize| Keypoint::new(face.mesh[i][0], face.mesh[i][1], face.presence);
     s.body[body::NOSE] = at(4);
@@ -158,20 +276,21 @@ fn head_only(face: Face) -> Skeleton {
 }
 
 /// A face-70's width: its jaw's ends (points 0 and 16) apart.
-fn jaw(face: &[socialteach_types::Keypoint; 70]) -> f32 {
+pub(crate) fn jaw(face: &[socialteach_types::Keypoint; 70]) -> f32 {
     (face[16].x - face[0].x).hypot(face[16].y - face[0].y)
 }
 
 /// What one person's thread gives back.
-struct One {
+pub(crate) struct One {
     found: Option<(Skeleton, Option<Vec<f32>>)>,
+    next: NextRegions,
     report: PersonReport,
     pose_ms: f64,
     face_ms: Option<f64>,
     embed_ms: Option<f64>,
 }
 
-fn ms(t: Instant) -> f64 {
+pub(crate) fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
@@ -180,7 +299,7 @@ impl PeoplePipeline {
     pub fn load(models: &Models, params: PeopleParams) -> Result<Self> {
         let params = params.check()?;
         Ok(Self {
-            pose: PoseModel::from_models(models)?,
+            pose: PoseModel::variant(models, params.body_model)?,
             faces: FaceModel::from_models(models)?,
             embedder: FaceEmbedder::from_models(models)?,
             detector: PersonDetector::from_models(models)?,
@@ -254,30 +373,55 @@ impl PeoplePipeline {
         }
         self.times.detect_ms.push(detect_ms);
         let mut out = PeopleFound::default();
+        self.gather(results, &mut out);
+        let keep = tidy(&out.skeletons);
+        out.keep(&keep);
+        let (w, h) = (rgb.width(), rgb.height());
+        let mut squares = vec![whole_square(w, h)];
+        squares.extend(tile_squares(w, h, auto_tiles(w, h)));
+        self.faces_missed(rgb, &mut out, &squares).map_err(named)?;
+        Ok(out)
+    }
+
+    /// Adds the people of `results` to `out`, and their times to the stage timings.
+    pub(crate) fn gather(&mut self, results: Vec<One>, out: &mut PeopleFound) {
         for one in results {
             self.times.pose_ms.push(one.pose_ms);
             self.times.face_ms.extend(one.face_ms);
             self.times.embed_ms.extend(one.embed_ms);
             if let Some((s, e)) = one.found {
-                out.skeletons.push(s);
-                out.embeddings.push(e);
+                out.push(s, e, one.next);
             }
             out.reports.push(one.report);
         }
-        self.faces_missed(rgb, &mut out).map_err(named)?;
-        Ok(out)
+    }
+
+    /// Records a person detector's time.
+    pub(crate) fn detected_in(&mut self, ms: f64) {
+        self.times.detect_ms.push(ms);
+    }
+
+    pub(crate) fn detector(&self) -> &PersonDetector {
+        &self.detector
+    }
+
+    pub(crate) fn models(&self) -> (&PoseModel, &FaceModel, &FaceEmbedder) {
+        (&self.pose, &self.faces, &self.embedder)
     }
 
     /// The faces the body path missed (a body the person detector did not find, or whose
-    /// face region the body model put off the face): BlazeFace on the whole image and the grid
-    /// of [`auto_tiles`]; each face not yet among `out`'s gets the face mesh and, where the
-    /// mesh sees a face, joins the face-less body whose nose lies in its box, or stands as a
-    /// head-only person (BODY_25 nose, eyes and ears from the mesh; no body).
-    fn faces_missed(&self, rgb: &Rgb8Image, out: &mut PeopleFound) -> Result<()> {
-        let (w, h) = (rgb.width(), rgb.height());
-        let found = self
-            .face_detector
-            .run_in(rgb, &tile_squares(w, h, auto_tiles(w, h)))?;
+    /// face region the body model put off the face): BlazeFace on `squares` (per frame: the
+    /// whole image and the grid of [`auto_tiles`]); each face not yet among `out`'s gets the
+    /// face mesh and, where the mesh sees a face, joins the face-less body whose nose lies in
+    /// its box, or stands as a head-only person (BODY_25 nose, eyes and ears from the mesh; no
+    /// body).
+    pub(crate) fn faces_missed(
+        &self,
+        rgb: &Rgb8Image,
+        out: &mut PeopleFound,
+        squares: &[Region],
+    ) -> Result<()> {
+        let found = self.face_detector.run_on(rgb, squares)?;
         let inside = |b: (f32, f32, f32, f32), k: socialteach_types::Keypoint| {
             k.c > 0.0 && k.x >= b.0 && k.x <= b.2 && k.y >= b.1 && k.y <= b.3
         };
@@ -312,13 +456,17 @@ impl PeoplePipeline {
                 .position(|s| s.face.is_none() && inside(f.face_box, s.body[body::NOSE]));
             match body {
                 Some(i) => {
+                    out.next[i].face = face.next_region;
                     out.skeletons[i].look = face.look;
                     out.skeletons[i].face = Some(face.keypoints);
                     out.embeddings[i] = Some(embedding);
                 }
                 None => {
-                    out.skeletons.push(head_only(face));
-                    out.embeddings.push(Some(embedding));
+                    let next = NextRegions {
+                        body: None,
+                        face: face.next_region,
+                    };
+                    out.push(head_only(face), Some(embedding), next);
                 }
             }
         }
@@ -326,7 +474,12 @@ impl PeoplePipeline {
     }
 
     /// The body, face and embedding of each of `detected`, a thread each, in their order.
-    fn each(&self, rgb: &Rgb8Image, detected: &[Person], what: &str) -> Result<Vec<One>> {
+    pub(crate) fn each(
+        &self,
+        rgb: &Rgb8Image,
+        detected: &[Person],
+        what: &str,
+    ) -> Result<Vec<One>> {
         let named = |e: PerceptionError| PerceptionError::On {
             what: what.to_string(),
             source: Box::new(e),
@@ -346,6 +499,7 @@ impl PeoplePipeline {
             if !report.kept {
                 return Ok(One {
                     found: None,
+                    next: NextRegions::default(),
                     report,
                     pose_ms,
                     face_ms: None,
@@ -353,6 +507,10 @@ impl PeoplePipeline {
                 });
             }
             let mut s = to_body25(&pose.landmarks);
+            let mut next = NextRegions {
+                body: pose.next_region,
+                face: None,
+            };
             // Face-70 (eye contours and pupils for the gaze features) where the face is seen.
             let (mut face_ms, mut embed_ms, mut embedding) = (None, None, None);
             if let Some(region) = face_region(&pose.landmarks, 0.5) {
@@ -364,12 +522,14 @@ impl PeoplePipeline {
                     let t = Instant::now();
                     embedding = Some(embedder.embed(rgb, &face.keypoints[..]).map_err(named)?);
                     embed_ms = Some(ms(t));
+                    next.face = face.next_region;
                     s.face = Some(face.keypoints);
                     s.look = face.look;
                 }
             }
             Ok(One {
                 found: Some((s, embedding)),
+                next,
                 report,
                 pose_ms,
                 face_ms,
@@ -443,9 +603,74 @@ impl PeoplePipeline {
     }
 }
 
-/// The loop's perceiver (`socialteach run --perceive`).
+/// The square of the whole `width` x `height` image (letterboxed for the detectors).
+pub fn whole_square(width: u32, height: u32) -> Region {
+    let (w, h) = (width as f32, height as f32);
+    Region {
+        centre: (w / 2.0, h / 2.0),
+        size: w.max(h),
+        angle: 0.0,
+    }
+}
+
+/// The loop's perceiver (`socialteach run --perceive --no-track`).
 impl PeoplePerceiver for PeoplePipeline {
     fn people(&mut self, rgb: &Rgb8Image) -> Result<(Vec<Skeleton>, Vec<Option<Vec<f32>>>)> {
         PeoplePipeline::people(self, rgb, "rgb:i").map(|f| (f.skeletons, f.embeddings))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use socialteach_types::skeleton::FACE_70;
+
+    /// A standing person with the nose at (x, 100), shoulders 80 pixels apart, and a face-70
+    /// 60 pixels wide whose nose tip is at (face_x, 100).
+    fn person(x: f32, face_x: Option<f32>) -> Skeleton {
+        let mut s = Skeleton::default();
+        s.body[body::NOSE] = Keypoint::new(x, 100.0, 0.9);
+        s.body[body::NECK] = Keypoint::new(x, 160.0, 0.9);
+        s.body[body::R_SHOULDER] = Keypoint::new(x - 40.0, 160.0, 0.9);
+        s.body[body::L_SHOULDER] = Keypoint::new(x + 40.0, 160.0, 0.9);
+        if let Some(fx) = face_x {
+            let mut f = Box::new([Keypoint::new(fx, 100.0, 0.9); FACE_70]);
+            f[0] = Keypoint::new(fx - 30.0, 90.0, 0.9);
+            f[16] = Keypoint::new(fx + 30.0, 90.0, 0.9);
+            s.face = Some(f);
+        }
+        s
+    }
+
+    #[test]
+    fn tidy_keeps_people_and_drops_duplicates_and_impossible_skeletons() {
+        let a = person(100.0, Some(100.0));
+        let b = person(300.0, Some(300.0));
+        assert_eq!(tidy(&[a.clone(), b.clone()]), [true, true]);
+        // The same face again, a few pixels off (under 0.3 of its 60-pixel width): dropped.
+        let again = person(105.0, Some(110.0));
+        assert_eq!(tidy(&[a.clone(), again, b.clone()]), [true, false, true]);
+        // Its body without a face, nose on a's face: dropped; one a face width away: kept.
+        assert_eq!(tidy(&[a.clone(), person(120.0, None)]), [true, false]);
+        assert_eq!(tidy(&[a.clone(), person(170.0, None)]), [true, true]);
+        // Upside down: the nose 60 pixels below the neck.
+        let mut flipped = person(500.0, None);
+        flipped.body[body::NOSE].y = 220.0;
+        assert!(upside_down(&flipped));
+        assert_eq!(tidy(&[a.clone(), flipped]), [true, false]);
+        // Leaning 60 degrees is not upside down.
+        let mut leaning = person(500.0, None);
+        leaning.body[body::NOSE] = Keypoint::new(500.0 + 52.0, 130.0, 0.9);
+        assert!(!upside_down(&leaning));
+        // A body between two faces whose mesh went to one of them (its nose 40 pixels, 0.67
+        // of the face's width, from the body's): dropped, and the face stays with a.
+        let across = person(200.0, Some(240.0));
+        assert!(face_off_body(&across));
+        assert_eq!(tidy(&[across, a]), [false, true]);
+        // Missing keypoints decide nothing.
+        assert_eq!(
+            tidy(&[Skeleton::default(), Skeleton::default()]),
+            [true, true]
+        );
     }
 }

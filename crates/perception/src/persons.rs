@@ -88,6 +88,23 @@ pub fn auto_tiles(width: u32, height: u32) -> u32 {
     ((width.min(height) as f32 / 240.0).round() as u32).clamp(1, 4)
 }
 
+/// The body region of a mid-hip and a point on the circle around the body (the detector's
+/// alignment points, or the landmark model's, MediaPipe's `pose_detection_to_roi` and
+/// `pose_landmarks_to_roi`): centred on the hip, twice the circle's radius, 1.25 times
+/// larger, turned so the hip-to-circle line points up; `None` for degenerate points.
+pub fn body_region(hip: (f32, f32), circle: (f32, f32)) -> Option<Region> {
+    let radius = (circle.0 - hip.0).hypot(circle.1 - hip.1);
+    // Turned so that hip -> circle points up (image -y).
+    let angle = std::f32::consts::FRAC_PI_2 + (circle.1 - hip.1).atan2(circle.0 - hip.0);
+    (radius.is_finite() && radius > 1.0 && hip.0.is_finite() && hip.1.is_finite()).then_some(
+        Region {
+            centre: hip,
+            size: 2.0 * radius * 1.25,
+            angle,
+        },
+    )
+}
+
 /// Anchor centres in [0, 1], in the model's output order.
 fn anchors() -> Vec<(f32, f32)> {
     let mut out = Vec::with_capacity(ANCHORS);
@@ -295,19 +312,14 @@ impl PersonDetector {
             for (k, kp) in keypoints.iter_mut().enumerate() {
                 *kp = to_px(r[4 + 2 * k] / s + ax, r[5 + 2 * k] / s + ay);
             }
-            let (hip, circle) = (keypoints[0], keypoints[1]);
-            let radius = (circle.0 - hip.0).hypot(circle.1 - hip.1);
-            // Turned so that hip -> circle points up (image -y).
-            let angle = std::f32::consts::FRAC_PI_2 + (circle.1 - hip.1).atan2(circle.0 - hip.0);
+            let Some(region) = body_region(keypoints[0], keypoints[1]) else {
+                continue;
+            };
             cands.push(Person {
                 score,
                 face_box: (p0.0, p0.1, p1.0, p1.1),
                 keypoints,
-                region: Region {
-                    centre: hip,
-                    size: 2.0 * radius * 1.25,
-                    angle,
-                },
+                region,
             });
         }
         Ok(())

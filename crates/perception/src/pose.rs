@@ -1,4 +1,5 @@
-//! BlazePose (`pose_landmark_full.onnx`, 256 x 256 RGB in [0, 1], NHWC) on a body region.
+//! BlazePose (`pose_landmark_full.onnx`, or `pose_landmark_lite.onnx`: [`BodyModel`]; 256 x 256
+//! RGB in [0, 1], NHWC) on a body region.
 //!
 //! The region (from [`crate::persons::PersonDetector`], or the whole image letterboxed for one
 //! person who fills a good part of it) is cropped and resized to 256 x 256 (bilinear, black
@@ -17,6 +18,26 @@ use crate::{PerceptionError, Result};
 
 const SIDE: u32 = 256;
 
+/// Which of BlazePose's landmark models runs (the same inputs and outputs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BodyModel {
+    /// `pose_landmark_full.onnx` (GHUM full, MediaPipe's default).
+    #[default]
+    Full,
+    /// `pose_landmark_lite.onnx` (GHUM lite: about a third of full's time on this CPU).
+    Lite,
+}
+
+impl BodyModel {
+    /// The model's file name.
+    pub fn file(self) -> &'static str {
+        match self {
+            BodyModel::Full => "pose_landmark_full.onnx",
+            BodyModel::Lite => "pose_landmark_lite.onnx",
+        }
+    }
+}
+
 /// One person's landmarks and how sure the model is that a person is there.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pose {
@@ -24,6 +45,11 @@ pub struct Pose {
     pub landmarks: [Landmark; LANDMARKS],
     /// Probability that a person is there.
     pub presence: f32,
+    /// The body region the landmarks give for the next frame (MediaPipe's
+    /// `pose_landmarks_to_roi`: the two alignment points, the mid-hip and a point on the circle
+    /// around the body, output landmarks 33 and 34, turned into a region as the detector's are);
+    /// `None` for degenerate points.
+    pub next_region: Option<Region>,
 }
 
 /// BlazePose's landmark model.
@@ -47,8 +73,13 @@ impl PoseModel {
 
     /// Loads `pose_landmark_full.onnx` of `models`.
     pub fn from_models(models: &crate::Models) -> Result<Self> {
+        Self::variant(models, BodyModel::Full)
+    }
+
+    /// Loads the body model `which` of `models`.
+    pub fn variant(models: &crate::Models, which: BodyModel) -> Result<Self> {
         Ok(Self {
-            plan: runtime::load_named(models, "pose_landmark_full.onnx")?,
+            plan: runtime::load_named(models, which.file())?,
         })
     }
 
@@ -82,7 +113,7 @@ impl PoseModel {
         let (Some(lm), Some(flag)) = (out.first(), out.get(1)) else {
             return Err(runtime::unexpected("pose"));
         };
-        if lm.len() < LANDMARKS * 5 || flag.is_empty() {
+        if lm.len() < (LANDMARKS + 2) * 5 || flag.is_empty() {
             return Err(runtime::unexpected("pose"));
         }
         let scale = region.size / SIDE as f32;
@@ -98,9 +129,11 @@ impl PoseModel {
                 presence: sigmoid(v[4]),
             };
         }
+        let aux = |i: usize| map.apply(lm[i * 5], lm[i * 5 + 1]);
         Ok(Pose {
             landmarks,
             presence: flag[0],
+            next_region: crate::persons::body_region(aux(LANDMARKS), aux(LANDMARKS + 1)),
         })
     }
 }

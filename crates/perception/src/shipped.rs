@@ -21,6 +21,7 @@ macro_rules! shipped {
 shipped!(
     "pose_detection.onnx",
     "pose_landmark_full.onnx",
+    "pose_landmark_lite.onnx",
     "face_landmarks_detector.onnx",
     "face_blendshapes.onnx",
     "face_detection_short_range.onnx",

@@ -6,6 +6,7 @@ use std::time::Instant;
 use socialteach_types::Rgb8Image;
 
 /// Median and 90th percentile.
+#[allow(dead_code)] // not every example uses it
 pub fn stats(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(f64::total_cmp);
     (v[v.len() / 2], v[(v.len() * 9 / 10).min(v.len() - 1)])
@@ -17,6 +18,7 @@ pub fn ms(t: Instant) -> f64 {
 }
 
 /// The first argument as a count of runs (at least 1), else `default`.
+#[allow(dead_code)] // not every example uses it
 pub fn runs(default: usize) -> usize {
     std::env::args()
         .nth(1)
