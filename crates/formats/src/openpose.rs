@@ -352,7 +352,7 @@ pub fn to_json(people: &[Skeleton]) -> String {
         people: people
             .iter()
             .map(|s| JsonPerson {
-                person_id: [s.id.map_or(-1, |id| i64::from(id))],
+                person_id: [s.id.map_or(-1, i64::from)],
                 pose_keypoints_2d: flat(&s.body),
                 face_keypoints_2d: s.face.as_deref().map_or_else(Vec::new, |f| flat(f)),
                 hand_left_keypoints_2d: s.hand_left.as_deref().map_or_else(Vec::new, |h| flat(h)),

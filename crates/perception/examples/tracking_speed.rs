@@ -11,7 +11,10 @@
 //! `cargo run --release -p socialteach-perception --features onnx --example tracking_speed -- 90`
 //! (frames per scene, default 90); `--body lite` runs the lite body model in the tracking mode
 //! (the per-frame mode, the reference, runs the full one);
-//! `--write DIR` also writes each scene's frames as PNG files to `DIR/SCENE/`.
+//! `--faults` prints the skeletons of every frame where someone is not found once;
+//! `--write DIR` also writes each scene's frames as PNG files to `DIR/SCENE/`, and as a session
+//! (30 frames a second, flat depth at 1.5 m, no skeletons: what a camera gives) to
+//! `DIR/SCENE-session/`, for `scripts/bench-perceive`.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark: a failure is the report
 
 use std::time::Instant;
@@ -30,6 +33,9 @@ mod sequence;
 struct Mode {
     times: Vec<f64>,
     once: usize,
+    missed: usize,
+    duplicated: usize,
+    extra: usize,
     faces: usize,
     people: usize,
     ids: Vec<Vec<Option<u32>>>,
@@ -63,6 +69,7 @@ fn main() {
         Some(other) => panic!("--body {other}: expected full or lite"),
     };
     let write = flag("--write").map(std::path::PathBuf::from);
+    let show_faults = args.iter().any(|a| a == "--faults");
     let models = Models::from_env();
     let params = PeopleParams {
         body_model,
@@ -92,7 +99,7 @@ fn main() {
         "\n{frames} frames per scene, 640 x 480, tracking with body model {body_model:?}, per frame with Full, {} threads available\n",
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
-    println!("| scene | mode | frames/s | latency median / p95 (ms) | found once | with face-70 | face-70 to per-frame, median / p95 (face widths; body points seen by both, wrists) | tracks started |");
+    println!("| scene | mode | frames/s | latency median / p95 (ms) | found once (frames with a miss / a duplicate / a skeleton on no one) | with face-70 | face-70 to per-frame, median / p95 (face widths; body points seen by both, wrists) | tracks started |");
     println!("|---|---|---|---|---|---|---|---|");
     for scene in sequence::scenes(frames) {
         tracker.reset();
@@ -116,6 +123,9 @@ fn main() {
             let mut m = Mode {
                 times: Vec::new(),
                 once: 0,
+                missed: 0,
+                duplicated: 0,
+                extra: 0,
                 faces: 0,
                 people: 0,
                 ids: Vec::new(),
@@ -131,8 +141,24 @@ fn main() {
                     per_frame.people(rgb, &what).unwrap()
                 };
                 m.times.push(ms(t));
-                let (on, once) = sequence::matches(&found.skeletons, truth);
-                m.once += usize::from(once);
+                let (on, faults) = sequence::matched(&found.skeletons, truth);
+                m.once += usize::from(faults == sequence::Faults::default());
+                if show_faults && faults != sequence::Faults::default() {
+                    let noses: Vec<String> = found
+                        .skeletons
+                        .iter()
+                        .map(|s| {
+                            let n = s.body[0];
+                            let f = s.face.as_deref().map(|f| (f[30].x, f[30].y, sequence::jaw(f)));
+                            format!("body nose ({:.0}, {:.0}) face {f:.0?} id {:?}", n.x, n.y, s.id)
+                        })
+                        .collect();
+                    let t: Vec<_> = truth.iter().map(|p| (p.nose, p.face)).collect();
+                    eprintln!("{what}: {faults:?}; truth {t:.0?}; skeletons {noses:?}");
+                }
+                m.missed += usize::from(faults.missed > 0);
+                m.duplicated += usize::from(faults.duplicates > 0);
+                m.extra += usize::from(faults.extra > 0);
                 m.faces += usize::from(
                     on.iter()
                         .all(|k| k.is_some_and(|k| found.skeletons[k].face.is_some())),
@@ -201,7 +227,7 @@ fn main() {
                 "-".into()
             };
             println!(
-                "| {} | {} | {:.1} | {:.0} / {:.0} | {}/{frames} ({:.0} %) | {}/{frames} | {d} | {tracks} |",
+                "| {} | {} | {:.1} | {:.0} / {:.0} | {}/{frames} ({:.0} %; {} / {} / {}) | {}/{frames} | {d} | {tracks} |",
                 scene.name,
                 if k == 1 { "tracking" } else { "per frame" },
                 1000.0 / mean_ms,
@@ -209,6 +235,9 @@ fn main() {
                 pct(&m.times, 0.95),
                 m.once,
                 100.0 * m.once as f64 / frames as f64,
+                m.missed,
+                m.duplicated,
+                m.extra,
                 m.faces,
             );
         }
@@ -225,7 +254,7 @@ fn main() {
     }
     let c = tracker.counts();
     println!(
-        "\ntracking: {} frames, {} searched from scratch, {} scans, {} faces embedded, {} embeddings reused, {} tracks started, {} merged or dropped",
-        c.frames, c.searches, c.scans, c.embedded, c.reused, c.started, c.merged
+        "\ntracking: {} frames, {} searched from scratch, {} scans, {} faces embedded, {} embeddings reused, {} tracks started, {} merged or dropped, {} faces looked for again from the body",
+        c.frames, c.searches, c.scans, c.embedded, c.reused, c.started, c.merged, c.faces_refound
     );
 }

@@ -137,6 +137,9 @@ pub struct TrackCounts {
     pub started: u64,
     /// Tracks merged into an older one or dropped as impossible.
     pub merged: u64,
+    /// Followed faces looked for again from the body's landmarks (the mesh lost the face, or
+    /// went off the body).
+    pub faces_refound: u64,
 }
 
 /// [`PeoplePipeline`] following people from frame to frame; every skeleton it gives has its
@@ -202,6 +205,7 @@ struct Followed {
     embedding: Option<Vec<f32>>,
     embedded: Option<Embedded>,
     reused: bool,
+    refound: bool,
 }
 
 impl PeopleTracker {
@@ -261,6 +265,7 @@ impl PeopleTracker {
         let mut embedded: Vec<Option<Embedded>> = Vec::new();
         for (i, f) in followed.into_iter().enumerate() {
             let Some(f) = f else { continue };
+            self.counts.faces_refound += u64::from(f.refound);
             if f.reused {
                 self.counts.reused += 1;
             } else if f.embedding.is_some() {
@@ -499,6 +504,7 @@ impl PeopleTracker {
                 }
             }
         }
+        let refound = face.is_none() && pose_face.is_some();
         if face.is_none() {
             if let Some(region) = &pose_face {
                 let f = faces.run(rgb, region)?;
@@ -556,6 +562,7 @@ impl PeopleTracker {
             embedding,
             embedded,
             reused,
+            refound,
         }))
     }
 }

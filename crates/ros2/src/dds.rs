@@ -647,6 +647,7 @@ impl Sink for Outputs {
                         face_x: face.iter().map(|k| k.x).collect(),
                         face_y: face.iter().map(|k| k.y).collect(),
                         face_confidence: face.iter().map(|k| k.c).collect(),
+                        id: s.id.and_then(|id| i32::try_from(id).ok()).unwrap_or(-1),
                     }
                 })
                 .collect(),

@@ -371,6 +371,8 @@ pub struct Person {
     pub face_y: Vec<f32>,
     /// Face-70 confidences.
     pub face_confidence: Vec<f32>,
+    /// The person's track (`Skeleton::id`), -1 for none.
+    pub id: i32,
 }
 
 /// `socialteach_msgs/msg/People` (ours).
@@ -695,6 +697,7 @@ mod tests {
                     face_x: vec![3.0; 70],
                     face_y: vec![4.0; 70],
                     face_confidence: vec![0.25; 70],
+                    id: 3,
                 },
                 Person::default(),
             ],

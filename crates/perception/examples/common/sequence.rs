@@ -268,6 +268,26 @@ pub fn matches(
     skeletons: &[socialteach_types::Skeleton],
     truth: &[Place],
 ) -> (Vec<Option<usize>>, bool) {
+    let (per_person, faults) = matched(skeletons, truth);
+    (per_person, faults == Faults::default())
+}
+
+/// What keeps a frame from having everyone found once.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Faults {
+    /// People with no skeleton on them.
+    pub missed: usize,
+    /// Skeletons on a person who already has one.
+    pub duplicates: usize,
+    /// Skeletons on no one (or with no nose).
+    pub extra: usize,
+}
+
+/// [`matches`]' skeleton per person, and the faults.
+pub fn matched(
+    skeletons: &[socialteach_types::Skeleton],
+    truth: &[Place],
+) -> (Vec<Option<usize>>, Faults) {
     let nose = |s: &socialteach_types::Skeleton| match s.face.as_deref() {
         Some(f) if f[30].c > 0.0 => Some((f[30].x, f[30].y)),
         _ => {
@@ -286,15 +306,19 @@ pub fn matches(
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(p, _, _)| p);
     }
-    let mut per_person = vec![None; truth.len()];
-    let mut once = owner.iter().all(Option::is_some);
+    let mut per_person: Vec<Option<usize>> = vec![None; truth.len()];
+    let mut faults = Faults {
+        extra: owner.iter().filter(|o| o.is_none()).count(),
+        ..Faults::default()
+    };
     for (k, o) in owner.iter().enumerate() {
         if let Some(p) = *o {
-            if per_person[p].replace(k).is_some() {
-                once = false;
+            match per_person[p] {
+                Some(_) => faults.duplicates += 1,
+                None => per_person[p] = Some(k),
             }
         }
     }
-    once &= per_person.iter().all(Option::is_some);
-    (per_person, once)
+    faults.missed = per_person.iter().filter(|p| p.is_none()).count();
+    (per_person, faults)
 }

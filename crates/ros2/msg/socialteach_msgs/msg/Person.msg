@@ -9,3 +9,6 @@ float32[] body_confidence
 float32[] face_x
 float32[] face_y
 float32[] face_confidence
+# The person's track: the same number from frame to frame while perception follows them;
+# -1 when frames are perceived one by one.
+int32 id
