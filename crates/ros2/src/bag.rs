@@ -253,8 +253,29 @@ pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>> {
             problem: "neither an .mcap file nor a rosbag2 folder (no metadata.yaml)".into(),
         });
     }
+    let len = std::fs::metadata(&meta)
+        .map_err(|e| Ros2Error::io(&meta, e))?
+        .len();
+    if len > MAX_METADATA_BYTES {
+        return Err(Ros2Error::Bag {
+            path: meta.display().to_string(),
+            problem: format!(
+                "{len} bytes, beyond MAX_METADATA_BYTES ({MAX_METADATA_BYTES}): not a rosbag2 metadata file"
+            ),
+        });
+    }
     let text = std::fs::read_to_string(&meta).map_err(|e| Ros2Error::io(&meta, e))?;
-    let v: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| Ros2Error::Bag {
+    metadata_files(&text, path, &meta)
+}
+
+/// A rosbag2 `metadata.yaml` is read only up to this size (ROS 2's own are a few kB; one per
+/// topic and file).
+pub const MAX_METADATA_BYTES: u64 = 1 << 20;
+
+/// The MCAP files a rosbag2 folder `dir`'s metadata (`text`, read from `meta`) lists. A file
+/// name that leaves the folder (absolute, or with `..`) is refused.
+pub fn metadata_files(text: &str, dir: &Path, meta: &Path) -> Result<Vec<PathBuf>> {
+    let v: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| Ros2Error::Bag {
         path: meta.display().to_string(),
         problem: e.to_string(),
     })?;
@@ -268,14 +289,29 @@ pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>> {
             ),
         });
     }
-    let files: Vec<PathBuf> = info["relative_file_paths"]
+    let names: Vec<&str> = info["relative_file_paths"]
         .as_sequence()
-        .map(|s| {
-            s.iter()
-                .filter_map(|f| f.as_str().map(|f| path.join(f)))
-                .collect()
-        })
+        .map(|s| s.iter().filter_map(serde_yaml::Value::as_str).collect())
         .unwrap_or_default();
+    let mut files = Vec::with_capacity(names.len());
+    for name in names {
+        let rel = Path::new(name);
+        let inside = rel.components().all(|c| {
+            matches!(
+                c,
+                std::path::Component::Normal(_) | std::path::Component::CurDir
+            )
+        });
+        if !inside || name.is_empty() {
+            return Err(Ros2Error::Bag {
+                path: meta.display().to_string(),
+                problem: format!(
+                    "relative_file_paths: {name:?} is not a file inside the bag's folder"
+                ),
+            });
+        }
+        files.push(dir.join(rel));
+    }
     if files.is_empty() {
         return Err(Ros2Error::Bag {
             path: meta.display().to_string(),
@@ -297,15 +333,23 @@ struct Msg<'a> {
 
 /// Calls `f` on every message of the MCAP file `path`, read as a stream (chunks decompressed
 /// one at a time: memory stays bounded however long the recording).
-fn each_message(path: &Path, mut f: impl FnMut(Msg<'_>) -> Result<()>) -> Result<()> {
+fn each_message(path: &Path, f: impl FnMut(Msg<'_>) -> Result<()>) -> Result<()> {
+    let file = std::fs::File::open(path).map_err(|e| Ros2Error::io(path, e))?;
+    each_message_in(file, path, f)
+}
+
+/// [`each_message`] on the MCAP bytes `file` reads; `path` names them in errors.
+fn each_message_in(
+    mut file: impl std::io::Read,
+    path: &Path,
+    mut f: impl FnMut(Msg<'_>) -> Result<()>,
+) -> Result<()> {
     use mcap::records::Record;
     use mcap::sans_io::{LinearReadEvent, LinearReader};
-    use std::io::Read;
     let bad = |n: usize, problem: String| Ros2Error::Bag {
         path: path.display().to_string(),
         problem: format!("message {n}: {problem}"),
     };
-    let mut file = std::fs::File::open(path).map_err(|e| Ros2Error::io(path, e))?;
     // A corrupt record length must not size the reader's buffer.
     let limit = usize::try_from(MAX_MCAP_RECORD_BYTES).unwrap_or(usize::MAX);
     let mut reader = LinearReader::new_with_options(
@@ -434,6 +478,53 @@ fn kind_of(m: &Msg<'_>, topics: &Topics, file: &Path) -> Result<Option<u8>> {
         });
     }
     Ok(Some(kind))
+}
+
+/// What [`scan_mcap`] found in an MCAP recording.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct McapScan {
+    /// Colour images decoded.
+    pub colour: usize,
+    /// Depth images decoded.
+    pub depth: usize,
+    /// Camera infos decoded (with usable intrinsics).
+    pub camera_info: usize,
+    /// Messages on other topics.
+    pub other: usize,
+}
+
+/// Every message of the MCAP bytes `data` decoded as [`import`] decodes them (the images of
+/// `topics` to pixels, the camera info to intrinsics), nothing written: the import's reading
+/// of outside bytes on its own, for `fuzz/` and checks. `name` names the bytes in errors.
+pub fn scan_mcap(data: &[u8], name: &Path, topics: &Topics) -> Result<McapScan> {
+    let mut scan = McapScan::default();
+    each_message_in(data, name, |m| {
+        let at = |problem: String| Ros2Error::Bag {
+            path: name.display().to_string(),
+            problem: format!("message {}: {}: {problem}", m.n, m.topic),
+        };
+        match kind_of(&m, topics, name)? {
+            None => scan.other += 1,
+            Some(k) if k < 2 => {
+                image_stamp(m.data).map_err(at)?;
+                let im: Image = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
+                if k == 0 {
+                    to_rgb(&im).map_err(at)?;
+                    scan.colour += 1;
+                } else {
+                    to_depth(&im).map_err(at)?;
+                    scan.depth += 1;
+                }
+            }
+            Some(_) => {
+                let info: CameraInfo = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
+                info.intrinsics().check().map_err(|e| at(e.to_string()))?;
+                scan.camera_info += 1;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(scan)
 }
 
 /// Turns the recording at `bag` into a session at `out` (built in a temporary folder beside it
@@ -890,6 +981,85 @@ mod tests {
         std::fs::write(&bag, mcap_claiming(0x01, MAX_MCAP_RECORD_BYTES, &[0; 64])).unwrap();
         let e = import(&bag, &dir.path().join("out"), &Topics::default()).unwrap_err();
         assert!(e.to_string().contains("truncated"), "{e}");
+    }
+
+    #[test]
+    fn a_scan_decodes_every_message_as_the_import_does_and_refuses_what_it_refuses() {
+        let dir = tempfile::tempdir().unwrap();
+        let bag = dir.path().join("b.mcap");
+        write_bag(&bag, 3, true);
+        let bytes = std::fs::read(&bag).unwrap();
+        let scan = scan_mcap(&bytes, &bag, &Topics::default()).unwrap();
+        assert_eq!(
+            scan,
+            McapScan {
+                colour: 3,
+                depth: 3,
+                camera_info: 1,
+                other: 0
+            }
+        );
+        // Cut short: refused as the import refuses it.
+        let e = scan_mcap(&bytes[..bytes.len() / 2], &bag, &Topics::default()).unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
+        let e = scan_mcap(
+            &mcap_claiming(0x05, 1 << 40, &[0; 8]),
+            &bag,
+            &Topics::default(),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("MAX_MCAP_RECORD_BYTES"), "{e}");
+    }
+
+    #[test]
+    fn the_fuzz_seed_is_a_small_bag() {
+        let seed = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fuzz/corpus/ros2_mcap/bag_2_frames.mcap");
+        let bytes = std::fs::read(&seed).unwrap();
+        assert!(bytes.len() < 4096, "{}", bytes.len());
+        let scan = scan_mcap(&bytes, &seed, &Topics::default()).unwrap();
+        assert_eq!((scan.colour, scan.depth, scan.camera_info), (2, 2, 1));
+    }
+
+    #[test]
+    fn a_rosbag2_folder_lists_only_files_inside_it() {
+        let dir = Path::new("/bags/b");
+        let meta = dir.join("metadata.yaml");
+        let yaml = |files: &str| {
+            format!("rosbag2_bagfile_information:\n  storage_identifier: mcap\n  relative_file_paths: [{files}]\n")
+        };
+        assert_eq!(
+            metadata_files(&yaml("b_0.mcap, ./b_1.mcap"), dir, &meta).unwrap(),
+            [dir.join("b_0.mcap"), dir.join("./b_1.mcap")]
+        );
+        for bad in ["../other/x.mcap", "/etc/passwd", "a/../../x.mcap", "''"] {
+            let e = metadata_files(&yaml(bad), dir, &meta)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("is not a file inside the bag's folder"),
+                "{bad}: {e}"
+            );
+        }
+        let e = metadata_files(&yaml(""), dir, &meta)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lists no file"), "{e}");
+        let e = metadata_files(
+            "rosbag2_bagfile_information: {storage_identifier: sqlite3}",
+            dir,
+            &meta,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("only MCAP bags are read"), "{e}");
+        assert!(metadata_files("[", dir, &meta).is_err());
+        // A metadata file past the limit is not read.
+        let tmp = tempfile::tempdir().unwrap();
+        let big = tmp.path().join("metadata.yaml");
+        std::fs::write(&big, vec![b'#'; (MAX_METADATA_BYTES + 1) as usize]).unwrap();
+        let e = bag_files(tmp.path()).unwrap_err().to_string();
+        assert!(e.contains("MAX_METADATA_BYTES"), "{e}");
     }
 
     /// A bag of `n` 4x4 frames, colour and depth interleaved or all the colour first.
