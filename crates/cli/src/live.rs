@@ -257,10 +257,9 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
             eprintln!(
                 "socialteach: view at http://{}/{}",
                 server.addr(),
-                if a.view_commands {
-                    " (commands on)"
-                } else {
-                    ""
+                match server.token() {
+                    Some(t) => format!(" (commands on; the page's token: {t})"),
+                    None => String::new(),
                 }
             );
             Some(server)

@@ -11,6 +11,13 @@
 //! | `/frame/ID.jpg` | frame ID's colour image, JPEG (the last few frames are kept) |
 //! | `POST /command` | with commands on: the body is an rpc request (`train mug`, `status`); the reply as text |
 //!
+//! Commands are taken only from the page itself: a `POST /command` must carry the view's token
+//! (`X-View-Token`; random per start, printed at start-up and written into the page) and, when
+//! it has an `Origin`, the page's own (`http://HOST`), and its `Host` must be the address the
+//! view listens on (an IP literal or `localhost` with the view's port): another web site open
+//! in the operator's browser can neither read the token nor post in the page's name, and a
+//! name that rebinds to this machine gets a page without the token.
+//!
 //! The loop never waits for the view: [`Hub`] is a [`Sink`] that keeps the latest snapshot
 //! and hands the image to an encoder thread only when it is free; each event stream has its
 //! own thread that sends the newest snapshot when it can (a slow or stuck browser gets fewer
@@ -375,6 +382,72 @@ pub struct ViewServer {
     addr: SocketAddr,
     server: Arc<tiny_http::Server>,
     requests: Option<Receiver<Rpc>>,
+    token: Option<String>,
+}
+
+/// 128 random bits as hex, from two of the standard library's randomly keyed hashers (seeded
+/// by the operating system): no random-number crate with OS seeding is in the build.
+fn new_token() -> String {
+    use std::hash::{BuildHasher, Hasher};
+    let part = || {
+        let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+        h.write_u128(
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos()),
+        );
+        h.finish()
+    };
+    format!("{:016x}{:016x}", part(), part())
+}
+
+/// What a request to the view may do, from its headers.
+struct Access<'a> {
+    /// The listening port.
+    port: u16,
+    /// The commands' token (commands on).
+    token: Option<&'a str>,
+}
+
+impl Access<'_> {
+    fn header<'r>(req: &'r tiny_http::Request, name: &str) -> Option<&'r str> {
+        req.headers()
+            .iter()
+            .find(|h| h.field.as_str().as_str().eq_ignore_ascii_case(name))
+            .map(|h| h.value.as_str())
+    }
+
+    /// Whether the request's `Host` names this machine by address (an IP literal or
+    /// `localhost`) and the view's port.
+    fn host_is_ours(&self, req: &tiny_http::Request) -> bool {
+        let Some(host) = Self::header(req, "Host") else {
+            return false;
+        };
+        let Some((name, port)) = host.rsplit_once(':') else {
+            return false;
+        };
+        let name = name.trim_start_matches('[').trim_end_matches(']');
+        port.parse::<u16>() == Ok(self.port)
+            && (name.eq_ignore_ascii_case("localhost") || name.parse::<std::net::IpAddr>().is_ok())
+    }
+
+    /// Why a command request is refused, or `None` to take it.
+    fn refuse_command(&self, req: &tiny_http::Request) -> Option<&'static str> {
+        let token = self.token?;
+        if !self.host_is_ours(req) {
+            return Some("commands are taken only at the view's own address (IP:PORT or localhost:PORT), not through another name");
+        }
+        if let Some(origin) = Self::header(req, "Origin") {
+            let host = Self::header(req, "Host").unwrap_or("");
+            if origin != format!("http://{host}") {
+                return Some("commands are taken only from the view's own page (Origin)");
+            }
+        }
+        if Self::header(req, "X-View-Token") != Some(token) {
+            return Some("missing or wrong view token (X-View-Token: the page sends it; it was printed at start-up)");
+        }
+        None
+    }
 }
 
 impl std::fmt::Debug for ViewServer {
@@ -406,14 +479,21 @@ impl ViewServer {
         let hub = Hub::new(commands, engage_after_s);
         let (tx, rx) = channel::<Rpc>();
         let streams = Arc::new(AtomicUsize::new(0));
+        let token = commands.then(new_token);
         {
             let (server, hub) = (server.clone(), Arc::downgrade(&hub));
+            let token = token.clone();
+            let port = bound.port();
             std::thread::Builder::new()
                 .name("view-http".into())
                 .spawn(move || {
+                    let access = Access {
+                        port,
+                        token: token.as_deref(),
+                    };
                     for req in server.incoming_requests() {
                         let Some(hub) = hub.upgrade() else { break };
-                        serve(req, &hub, &streams, commands.then_some(&tx));
+                        serve(req, &hub, &streams, commands.then_some(&tx), &access);
                     }
                 })
                 .map_err(|e| err(e.to_string()))?;
@@ -423,6 +503,7 @@ impl ViewServer {
             addr: bound,
             server,
             requests: commands.then_some(rx),
+            token,
         })
     }
 
@@ -439,6 +520,11 @@ impl ViewServer {
     /// Requests from the page's buttons (with commands on).
     pub fn requests(&self) -> Option<&Receiver<Rpc>> {
         self.requests.as_ref()
+    }
+
+    /// The token a command must carry (with commands on): the page has it.
+    pub fn token(&self) -> Option<&str> {
+        self.token.as_deref()
     }
 }
 
@@ -478,16 +564,24 @@ fn serve(
     hub: &Arc<Hub>,
     streams: &Arc<AtomicUsize>,
     commands: Option<&Sender<Rpc>>,
+    access: &Access<'_>,
 ) {
     use tiny_http::Method;
     let url = req.url().split('?').next().unwrap_or("").to_string();
     let method = req.method().clone();
     let r = match (&method, url.as_str()) {
-        (Method::Get, "/") => reply(
-            req,
-            tiny_http::Response::from_string(PAGE),
-            "text/html; charset=utf-8",
-        ),
+        (Method::Get, "/") => {
+            // The token only to a page reached at the view's own address.
+            let token = access
+                .token
+                .filter(|_| access.host_is_ours(&req))
+                .unwrap_or("");
+            reply(
+                req,
+                tiny_http::Response::from_string(PAGE.replace("__VIEW_TOKEN__", token)),
+                "text/html; charset=utf-8",
+            )
+        }
         (Method::Get, "/state.json") => {
             let (_, snap) = hub.snapshot();
             reply(
@@ -534,6 +628,11 @@ fn serve(
                 403,
                 "commands are off: start the view with --view-commands",
             ),
+            Some(_) if access.refuse_command(&req).is_some() => {
+                let why = access.refuse_command(&req).unwrap_or_default();
+                log::warn!("view: a command refused: {why}");
+                text(req, 403, why)
+            }
             Some(tx) => {
                 // Read and answered on a thread of its own: a client that never sends its
                 // body holds only that thread.

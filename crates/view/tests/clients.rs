@@ -195,3 +195,91 @@ fn a_bad_address_is_refused_with_the_reason() {
     let e = ViewServer::start("localhost", false, 1.5).unwrap_err();
     assert!(e.to_string().contains("IP:PORT"), "{e}");
 }
+
+/// Commands only from the view's own page: the token it carries, its own origin, the view's
+/// own address; another site's post, a request without the token and a page reached through
+/// another name are refused, and nothing reaches the loop.
+#[test]
+fn commands_need_the_pages_token_and_origin() {
+    let view = ViewServer::start("127.0.0.1:0", true, 1.5).unwrap();
+    let addr = view.addr();
+    let token = view.token().unwrap().to_string();
+    assert_eq!(token.len(), 32);
+    assert_ne!(
+        ViewServer::start("127.0.0.1:0", true, 1.5)
+            .unwrap()
+            .token()
+            .unwrap(),
+        token,
+        "a new token per start"
+    );
+    let host = format!("127.0.0.1:{}", addr.port());
+    let page = |host: &str| {
+        raw(
+            addr,
+            format!("GET / HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n").as_bytes(),
+        )
+        .1
+    };
+    assert!(page(&host).contains(&format!("content=\"{token}\"")));
+    assert!(page(&format!("localhost:{}", addr.port())).contains(&token));
+    // A name that resolves here (DNS rebinding) gets the page without the token.
+    let rebound = page(&format!("evil.example:{}", addr.port()));
+    assert!(rebound.contains("<canvas") && !rebound.contains(&token));
+    let post = |headers: &str| {
+        raw(
+            addr,
+            format!(
+                "POST /command HTTP/1.1\r\n{headers}Content-Length: 6\r\nConnection: close\r\n\r\nstatus"
+            )
+            .as_bytes(),
+        )
+    };
+    for (headers, why) in [
+        (format!("Host: {host}\r\n"), "missing or wrong view token"),
+        (
+            format!("Host: {host}\r\nX-View-Token: 0123\r\n"),
+            "missing or wrong view token",
+        ),
+        (
+            format!("Host: {host}\r\nOrigin: http://evil.example\r\nX-View-Token: {token}\r\n"),
+            "Origin",
+        ),
+        (
+            format!(
+                "Host: evil.example:{}\r\nX-View-Token: {token}\r\n",
+                addr.port()
+            ),
+            "not through another name",
+        ),
+        (
+            format!("X-View-Token: {token}\r\n"),
+            "not through another name",
+        ),
+    ] {
+        let (st, body) = post(&headers);
+        assert!(st.contains("403"), "{headers}: {st}");
+        assert!(body.contains(why), "{headers}: {body}");
+    }
+    let requests = view.requests().unwrap();
+    assert!(
+        requests.try_recv().is_err(),
+        "a refused command reached the loop"
+    );
+    // The page's own request: it reaches the loop, whose reply comes back.
+    let ok = std::thread::scope(|s| {
+        let h = s.spawn(|| {
+            post(&format!(
+                "Host: {host}\r\nOrigin: http://{host}\r\nX-View-Token: {token}\r\n"
+            ))
+        });
+        let rpc = requests.recv_timeout(Duration::from_secs(10)).unwrap();
+        assert_eq!(socialteach_yarp::to_text(&rpc.request), "status");
+        rpc.reply
+            .send(vec![socialteach_yarp::Value::Vocab("ok".into())])
+            .unwrap();
+        h.join().unwrap()
+    });
+    assert!(ok.0.contains("200"), "{ok:?}");
+    assert!(ok.1.contains("[ok]"), "{ok:?}");
+}
