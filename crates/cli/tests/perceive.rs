@@ -137,6 +137,18 @@ fn perceives_the_people_of_a_recorded_session() {
     );
     let s = Session::open(&out).unwrap();
     assert_eq!(s.len(), 3);
+    // A session is one video: the people are followed, each keeps their id.
+    assert_eq!(summary["tracking"], true, "{summary}");
+    assert_eq!(summary["tracks"]["searched_from_scratch"], 1, "{summary}");
+    let ids = |s: &Session, i: usize| -> Vec<Option<u32>> {
+        s.read_skeletons(i).unwrap().iter().map(|p| p.id).collect()
+    };
+    let first = ids(&s, 0);
+    assert!(
+        first.iter().all(Option::is_some) && first[0] != first[1],
+        "{first:?}"
+    );
+    assert!((1..3).all(|i| ids(&s, i) == first));
     for i in 0..3 {
         let people = s.read_skeletons(i).unwrap();
         assert_eq!(people.len(), 2);
@@ -170,6 +182,98 @@ fn perceives_the_people_of_a_recorded_session() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("refusing to overwrite"));
+    // --no-track: each frame on its own, no ids, the same people.
+    let plain = tmp.path().join("plain");
+    let o = run(&[
+        "perceive",
+        "--session",
+        rec.to_str().unwrap(),
+        "--out",
+        plain.to_str().unwrap(),
+        "--no-track",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["tracking"], false, "{summary}");
+    assert_eq!(summary["people_per_frame"], serde_json::json!([2, 2, 2]));
+    let p = Session::open(&plain).unwrap();
+    assert!((0..3).all(|i| p.read_skeletons(i).unwrap().iter().all(|s| s.id.is_none())));
+    // --track is for image folders; --no-track is not.
+    let o = run(&[
+        "perceive",
+        "--session",
+        rec.to_str().unwrap(),
+        "--out",
+        tmp.path().join("x").to_str().unwrap(),
+        "--track",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--track is for --images"));
+}
+
+/// `perceive --images DIR --track`: the folder as one video's frames, in name order; each
+/// person's id in `person_id` and in the faces file's `ids`. Without `--track` no ids.
+#[cfg(feature = "perception")]
+#[test]
+fn an_image_folder_is_one_video_with_track() {
+    let tmp = tempfile::tempdir().unwrap();
+    let frames = tmp.path().join("frames");
+    std::fs::create_dir(&frames).unwrap();
+    let photo = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../perception/tests/data/two-people.png"
+    ));
+    for i in 0..3 {
+        std::fs::copy(photo, frames.join(format!("frame_{i:02}.png"))).unwrap();
+    }
+    let ids_of = |out: &std::path::Path, i: usize| -> (Vec<serde_json::Value>, serde_json::Value) {
+        let k: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(format!("frame_{i:02}_keypoints.json"))).unwrap(),
+        )
+        .unwrap();
+        let f: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(format!("frame_{i:02}_faces.json"))).unwrap(),
+        )
+        .unwrap();
+        (
+            k["people"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["person_id"][0].clone())
+                .collect(),
+            f["ids"].clone(),
+        )
+    };
+    let tracked = tmp.path().join("tracked");
+    let o = run(&[
+        "perceive",
+        "--images",
+        frames.to_str().unwrap(),
+        "--out",
+        tracked.to_str().unwrap(),
+        "--track",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (first, faces) = ids_of(&tracked, 0);
+    assert_eq!(first.len(), 2);
+    assert!(first.iter().all(|v| v.as_i64().is_some_and(|n| n >= 0)) && first[0] != first[1]);
+    assert_eq!(faces, serde_json::Value::Array(first.clone()));
+    for i in 1..3 {
+        assert_eq!(ids_of(&tracked, i).0, first);
+    }
+    let plain = tmp.path().join("plain");
+    let o = run(&[
+        "perceive",
+        "--images",
+        frames.to_str().unwrap(),
+        "--out",
+        plain.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (ids, faces) = ids_of(&plain, 0);
+    assert_eq!(ids, vec![serde_json::json!(-1); 2]);
+    assert_eq!(faces, serde_json::Value::Null);
 }
 
 #[cfg(not(feature = "perception"))]

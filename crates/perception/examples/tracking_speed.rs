@@ -149,8 +149,14 @@ fn main() {
                         .iter()
                         .map(|s| {
                             let n = s.body[0];
-                            let f = s.face.as_deref().map(|f| (f[30].x, f[30].y, sequence::jaw(f)));
-                            format!("body nose ({:.0}, {:.0}) face {f:.0?} id {:?}", n.x, n.y, s.id)
+                            let f = s
+                                .face
+                                .as_deref()
+                                .map(|f| (f[30].x, f[30].y, sequence::jaw(f)));
+                            format!(
+                                "body nose ({:.0}, {:.0}) face {f:.0?} id {:?}",
+                                n.x, n.y, s.id
+                            )
                         })
                         .collect();
                     let t: Vec<_> = truth.iter().map(|p| (p.nose, p.face)).collect();
