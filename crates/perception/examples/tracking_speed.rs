@@ -11,11 +11,11 @@
 //! `cargo run --release -p socialteach-perception --features onnx --example tracking_speed -- 90`
 //! (frames per scene, default 90); `--body lite` runs the lite body model in the tracking mode
 //! (the per-frame mode, the reference, runs the full one);
-//! `--faults` prints the skeletons of every frame where someone is not found once;
+//! `--only SCENE` runs one scene (`two-near`, ...); `--faults` prints the skeletons of every frame where someone is not found once;
 //! `--write DIR` also writes each scene's frames as PNG files to `DIR/SCENE/`, and as a session
 //! (30 frames a second, flat depth at 1.5 m, no skeletons: what a camera gives) to
 //! `DIR/SCENE-session/`, for `scripts/bench-perceive`.
-#![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark: a failure is the report
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a benchmark: a failure is the report
 
 use std::time::Instant;
 
@@ -70,6 +70,7 @@ fn main() {
     };
     let write = flag("--write").map(std::path::PathBuf::from);
     let show_faults = args.iter().any(|a| a == "--faults");
+    let only = flag("--only");
     let models = Models::from_env();
     let params = PeopleParams {
         body_model,
@@ -101,7 +102,10 @@ fn main() {
     );
     println!("| scene | mode | frames/s | latency median / p95 (ms) | found once (frames with a miss / a duplicate / a skeleton on no one) | with face-70 | face-70 to per-frame, median / p95 (face widths; body points seen by both, wrists) | tracks started |");
     println!("|---|---|---|---|---|---|---|---|");
-    for scene in sequence::scenes(frames) {
+    for scene in sequence::scenes(frames).into_iter().filter(|s| {
+        only.as_deref()
+            .is_none_or(|o| o == s.name.replace(' ', "-"))
+    }) {
         tracker.reset();
         let started0 = tracker.counts().started;
         let frames_of: Vec<_> = (0..frames)
@@ -110,13 +114,39 @@ fn main() {
         if let Some(dir) = &write {
             let d = dir.join(scene.name.replace(' ', "-"));
             std::fs::create_dir_all(&d).unwrap();
+            let session = dir.join(format!("{}-session", scene.name.replace(' ', "-")));
+            let _ = std::fs::remove_dir_all(&session);
+            let intrinsics = socialteach_types::Intrinsics::default();
+            let mut w = socialteach_formats::session::SessionWriter::create(
+                &session,
+                scene.name,
+                Some("tracking_speed: real photos moved frame by frame"),
+                intrinsics,
+            )
+            .unwrap();
             for (i, (rgb, _)) in frames_of.iter().enumerate() {
                 socialteach_formats::images::write_rgb_png(
                     &d.join(format!("frame_{i:04}.png")),
                     rgb,
                 )
                 .unwrap();
+                let depth = socialteach_types::DepthImage::from_metres(
+                    rgb.width(),
+                    rgb.height(),
+                    vec![1.5; (rgb.width() * rgb.height()) as usize],
+                )
+                .unwrap();
+                let f = socialteach_types::Frame::new(
+                    i as u64,
+                    i as f64 / 30.0,
+                    rgb.clone(),
+                    depth,
+                    intrinsics,
+                )
+                .unwrap();
+                w.add_frame(&f, None).unwrap();
             }
+            w.finish().unwrap();
         }
         let mut modes: Vec<(Mode, Vec<Vec<Skeleton>>)> = Vec::new();
         for tracking in [false, true] {

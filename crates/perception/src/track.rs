@@ -281,7 +281,7 @@ impl PeopleTracker {
             // Someone was lost: look at the whole image now rather than at the next scan.
             let (w, h) = (rgb.width(), rgb.height());
             self.scan_square(rgb, &mut out, whole_square(w, h), what)?;
-        } else if frame % u64::from(self.params.scan_every) == 0 {
+        } else if frame.is_multiple_of(u64::from(self.params.scan_every)) {
             self.scan(rgb, &mut out, what)?;
         }
         from.resize(out.skeletons.len(), None);

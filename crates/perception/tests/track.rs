@@ -15,17 +15,18 @@ mod sequence;
 
 const FRAMES: usize = 15;
 
-/// Per frame of scene `name` (FRAMES frames): whether everyone was found once, each person's
-/// id, and the face-70 distance to the per-frame mode's in face widths (per person and frame
-/// where both have the face); and the tracker's counts.
-fn follow(
-    name: &str,
-) -> (
+/// Found once per frame, each person's id per frame, face-70 distances, the tracker's counts.
+type Followed = (
     Vec<bool>,
     Vec<Vec<Option<u32>>>,
     Vec<f32>,
     socialteach_perception::track::TrackCounts,
-) {
+);
+
+/// Per frame of scene `name` (FRAMES frames): whether everyone was found once, each person's
+/// id, and the face-70 distance to the per-frame mode's in face widths (per person and frame
+/// where both have the face); and the tracker's counts.
+fn follow(name: &str) -> Followed {
     let models = Models::from_env();
     let actors = sequence::actors(&mut sequence::measuring_pipeline());
     let background = sequence::background();
@@ -85,7 +86,7 @@ fn two_near_people_are_followed_with_their_ids_and_faces() {
     }
     let (once, ids, dist, counts) = follow("two near");
     // docs/perception.md: found once in every frame; face-70 0.005 face widths from the
-    // per-frame mode's (median).
+    // per-frame mode's (median; held with half of that again as slack).
     assert!(once.iter().all(|&o| o), "found once: {once:?}");
     let first = &ids[0];
     assert!(first[0].is_some() && first[1].is_some() && first[0] != first[1]);

@@ -9,7 +9,7 @@
 //!
 //! The people are still photos: they move, turn in the image plane and come closer as the
 //! camera would see a card do, but do not turn their heads, blink or move their arms.
-#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)] // shared by examples and tests
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)] // shared by examples and tests
 
 use std::path::Path;
 
