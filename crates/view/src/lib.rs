@@ -39,6 +39,9 @@ use socialteach_yarp::{Stamp, Value};
 
 /// At most this many event streams at once.
 pub const MAX_STREAMS: usize = 32;
+/// At most this many commands read and answered at once (each on a thread of its own, waiting
+/// for its body and the loop's reply); more are refused with 503.
+pub const MAX_COMMANDS: usize = 4;
 /// Images encoded per second at most (the panel is updated every frame): a view needs no
 /// more, and each costs the machine's cores some milliseconds.
 pub const MAX_IMAGES_PER_S: f64 = 10.0;
@@ -407,6 +410,8 @@ struct Access<'a> {
     port: u16,
     /// The commands' token (commands on).
     token: Option<&'a str>,
+    /// Commands being read and answered.
+    in_flight: Arc<AtomicUsize>,
 }
 
 impl Access<'_> {
@@ -490,6 +495,7 @@ impl ViewServer {
                     let access = Access {
                         port,
                         token: token.as_deref(),
+                        in_flight: Arc::new(AtomicUsize::new(0)),
                     };
                     for req in server.incoming_requests() {
                         let Some(hub) = hub.upgrade() else { break };
@@ -633,13 +639,25 @@ fn serve(
                 log::warn!("view: a command refused: {why}");
                 text(req, 403, why)
             }
+            Some(_) if access.in_flight.fetch_add(1, Ordering::SeqCst) >= MAX_COMMANDS => {
+                access.in_flight.fetch_sub(1, Ordering::SeqCst);
+                log::warn!("view: a command refused: {MAX_COMMANDS} already in flight");
+                text(
+                    req,
+                    503,
+                    "too many commands at once (MAX_COMMANDS); try again",
+                )
+            }
             Some(tx) => {
                 // Read and answered on a thread of its own: a client that never sends its
-                // body holds only that thread.
+                // body holds only that thread, and at most MAX_COMMANDS are held.
                 let tx = tx.clone();
+                let in_flight = access.in_flight.clone();
+                let guard = InFlight(in_flight);
                 let spawned = std::thread::Builder::new()
                     .name("view-command".into())
                     .spawn(move || {
+                        let _guard = guard;
                         let mut req = req;
                         let mut body = String::new();
                         let read = std::io::Read::read_to_string(
@@ -681,6 +699,15 @@ fn serve(
     };
     if let Err(e) = r {
         log::debug!("view: {e}");
+    }
+}
+
+/// Counts a command in flight until dropped (its thread ends, or never started).
+struct InFlight(Arc<AtomicUsize>);
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
     }
 }
 

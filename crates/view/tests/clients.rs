@@ -283,3 +283,53 @@ fn commands_need_the_pages_token_and_origin() {
     assert!(ok.0.contains("200"), "{ok:?}");
     assert!(ok.1.contains("[ok]"), "{ok:?}");
 }
+
+/// Commands the loop has not answered yet (a busy loop) hold at most MAX_COMMANDS threads:
+/// the next is refused with 503 while they wait, and commands are taken again once they are
+/// answered.
+#[test]
+fn commands_waiting_for_the_loop_hold_at_most_max_commands() {
+    use socialteach_view::MAX_COMMANDS;
+    let view = ViewServer::start("127.0.0.1:0", true, 1.5).unwrap();
+    let addr = view.addr();
+    let token = view.token().unwrap().to_string();
+    let host = format!("127.0.0.1:{}", addr.port());
+    let command = format!(
+        "POST /command HTTP/1.1\r\nHost: {host}\r\nX-View-Token: {token}\r\nContent-Length: 6\r\nConnection: close\r\n\r\nstatus"
+    );
+    let requests = view.requests().unwrap();
+    std::thread::scope(|s| {
+        let waiting: Vec<_> = (0..MAX_COMMANDS)
+            .map(|_| s.spawn(|| raw(addr, command.as_bytes())))
+            .collect();
+        // The loop takes them and does not answer yet.
+        let held: Vec<_> = (0..MAX_COMMANDS)
+            .map(|_| requests.recv_timeout(Duration::from_secs(10)).unwrap())
+            .collect();
+        let (st, body) = raw(addr, command.as_bytes());
+        assert!(st.contains("503"), "{st}");
+        assert!(body.contains("MAX_COMMANDS"), "{body}");
+        assert!(
+            requests.try_recv().is_err(),
+            "the refused command reached the loop"
+        );
+        for rpc in held {
+            rpc.reply
+                .send(vec![socialteach_yarp::Value::Vocab("ok".into())])
+                .unwrap();
+        }
+        for w in waiting {
+            assert!(w.join().unwrap().0.contains("200"));
+        }
+    });
+    // Answered: commands are taken again.
+    let ok = std::thread::scope(|s| {
+        let h = s.spawn(|| raw(addr, command.as_bytes()));
+        let rpc = requests.recv_timeout(Duration::from_secs(10)).unwrap();
+        rpc.reply
+            .send(vec![socialteach_yarp::Value::Vocab("ok".into())])
+            .unwrap();
+        h.join().unwrap()
+    });
+    assert!(ok.0.contains("200") && ok.1.contains("[ok]"), "{ok:?}");
+}
