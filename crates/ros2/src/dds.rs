@@ -331,6 +331,12 @@ struct Pairing {
     waiting_depth: VecDeque<(u64, Image)>,
     rgb_out: VecDeque<Msg>,
     depth_out: VecDeque<Msg>,
+    /// Images refused (claims beyond the limits, unknown encodings, data cut short), for the
+    /// loop's log: kept apart, so that a participant sending bad images neither replaces a
+    /// good colour image waiting for the loop nor takes a colour image's depth pairing.
+    bad_out: VecDeque<Msg>,
+    /// Images refused in all.
+    refused: u64,
     /// The stamps of the numbered frames, to stamp what goes out.
     stamps: BTreeMap<i64, Time>,
     /// The newest frame handed out.
@@ -407,6 +413,18 @@ impl Pairing {
             }
             return;
         };
+        let image = match to_rgb(&im) {
+            Ok(image) => image,
+            Err(problem) => {
+                let stamp = Stamp {
+                    seq: self.next_seq,
+                    time: im.header.stamp.secs(),
+                };
+                self.next_seq += 1;
+                self.refuse(Msg::Bad { stamp, problem });
+                return;
+            }
+        };
         let t = im.header.stamp.nanos();
         if let Some(&(prev, _, _)) = self.recent.back() {
             if t > prev {
@@ -421,13 +439,10 @@ impl Pairing {
             seq,
             time: im.header.stamp.secs(),
         };
-        let msg = match to_rgb(&im) {
-            Ok(image) => Msg::Rgb {
-                stamp,
-                image,
-                intrinsics: Some(k.scaled(im.width, im.height)),
-            },
-            Err(problem) => Msg::Bad { stamp, problem },
+        let msg = Msg::Rgb {
+            stamp,
+            image,
+            intrinsics: Some(k.scaled(im.width, im.height)),
         };
         // Latest-frame semantics: a frame the loop has not taken is replaced.
         if !self.rgb_out.is_empty() {
@@ -455,7 +470,25 @@ impl Pairing {
         }
     }
 
+    /// Keeps a refused image for the loop's log (the newest 8).
+    fn refuse(&mut self, bad: Msg) {
+        self.refused += 1;
+        self.bad_out.push_back(bad);
+        while self.bad_out.len() > 8 {
+            self.bad_out.pop_front();
+        }
+    }
+
     fn depth(&mut self, im: Image) {
+        // Checked before pairing: a bad depth image takes no colour image's place.
+        if let Err(problem) = to_depth(&im) {
+            let stamp = Stamp {
+                seq: -1,
+                time: im.header.stamp.secs(),
+            };
+            self.refuse(Msg::Bad { stamp, problem });
+            return;
+        }
         let t = im.header.stamp.nanos();
         let free = self
             .recent
@@ -529,7 +562,8 @@ impl Source for ColourSource {
         poll(timeout, || {
             self.0.pump()?;
             let mut st = self.0.state.lock().map_err(|_| poisoned("rgb"))?;
-            let m = st.rgb_out.pop_front();
+            // A good frame first; refused images when none is waiting.
+            let m = st.rgb_out.pop_front().or_else(|| st.bad_out.pop_front());
             if let Some(s) = m.as_ref().and_then(Msg::stamp) {
                 st.last = st.stamps.get(&s.seq).map(|t| (s.seq, *t));
             }
@@ -793,11 +827,12 @@ mod tests {
         p.colour(image(1066 * MS, "yuv422", 2));
         let depth: Vec<i64> = p.depth_out.iter().map(seq).collect();
         assert_eq!(depth, [0, 1]);
-        // The loop takes the newest colour image; the older ones count as dropped.
+        // The loop takes the newest good colour image; the older one counts as dropped, and
+        // the image it cannot read is kept apart for the log without replacing it.
         assert_eq!(p.rgb_out.len(), 1);
-        assert_eq!(seq(&p.rgb_out[0]), 2);
-        assert_eq!((p.received, p.dropped), (3, 2));
-        assert!(matches!(&p.rgb_out[0], Msg::Bad { problem, .. } if problem.contains("yuv422")));
+        assert_eq!(seq(&p.rgb_out[0]), 1);
+        assert_eq!((p.received, p.dropped, p.refused), (2, 1, 1));
+        assert!(matches!(&p.bad_out[0], Msg::Bad { problem, .. } if problem.contains("yuv422")));
         assert_eq!(p.waiting_depth.len(), 1);
         assert_eq!(p.stamps[&1].nanos(), 1033 * MS);
     }
@@ -819,11 +854,25 @@ mod tests {
         p.depth(d);
         let bad =
             |m: &Msg| matches!(m, Msg::Bad { problem, .. } if problem.contains("MAX_IMAGE_PIXELS"));
-        assert!(bad(&p.rgb_out[0]), "{:?}", p.rgb_out[0]);
-        assert!(bad(&p.depth_out[0]), "{:?}", p.depth_out[0]);
-        // The next honest image goes through.
+        assert!(bad(&p.bad_out[0]), "{:?}", p.bad_out[0]);
+        assert!(bad(&p.bad_out[1]), "{:?}", p.bad_out[1]);
+        assert!(p.rgb_out.is_empty() && p.depth_out.is_empty() && p.recent.is_empty());
+        // The next honest images go through, paired with each other; a flood of bad ones
+        // after them replaces neither, and at most 8 are kept for the log.
         p.colour(image(1_033_000_000, "rgb8", 3));
+        for _ in 0..100 {
+            let mut c = image(1_033_000_000, "rgb8", 3);
+            (c.width, c.height, c.step) = (65_535, 65_535, 3 * 65_535);
+            p.colour(c);
+            let mut d = image(1_033_000_000, "16UC1", 2);
+            d.data.truncate(3);
+            p.depth(d);
+        }
+        p.depth(image(1_034_000_000, "16UC1", 2));
         assert!(matches!(&p.rgb_out[0], Msg::Rgb { .. }));
+        assert_eq!(p.depth_out.len(), 1);
+        assert_eq!(seq(&p.depth_out[0]), seq(&p.rgb_out[0]));
+        assert_eq!((p.refused, p.bad_out.len()), (202, 8));
     }
 
     #[test]
