@@ -344,3 +344,117 @@ fn run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does() {
         );
     });
 }
+
+/// The peak resident memory (VmHWM, kB) of process `pid`, if it still runs.
+fn peak_rss_kb(pid: u32) -> Option<u64> {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()?
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+/// A hostile participant on the domain beside the honest camera: after every honest frame, at
+/// its stamp, 20 colour images claiming 65535 x 65535 pixels, 20 claiming u32::MAX squared, 20
+/// of an unknown encoding and 20 depth images cut short. The loop processes every honest
+/// frame (the peer waits for the state of each), logs the bad ones as bad input naming the
+/// limit, and its memory stays bounded.
+#[test]
+fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
+    const NAME: &str = "a_hostile_participant_beside_the_camera_does_not_stop_the_loop";
+    if std::env::var_os("SOCIALTEACH_IN_NETNS").is_none() && !have_peer() {
+        return;
+    }
+    in_netns(NAME, || {
+        let st = Command::new("ip")
+            .args(["link", "set", "lo", "multicast", "on"])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let p = |s: &str| d.join(s).display().to_string();
+        ok(&[
+            "sim",
+            "--scenario",
+            "constrained",
+            "--objects",
+            "025_mug",
+            "--frames",
+            "8",
+            "--seed",
+            "1",
+            "--out",
+            &p("play"),
+        ]);
+        let session = p("play/025_mug");
+        let mut run = Command::new(BIN)
+            .args(["run", "--ros2", "--tiles", "1", "--idle-stop", "5"])
+            .args(["--out", &p("ros2")])
+            .env("RUST_LOG", "error")
+            .env_remove("ROS_DOMAIN_ID")
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
+            .spawn()
+            .unwrap();
+        let pid = run.id();
+        let peak = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let watch = {
+            let peak = peak.clone();
+            std::thread::spawn(move || {
+                while let Some(kb) = peak_rss_kb(pid) {
+                    peak.fetch_max(kb, std::sync::atomic::Ordering::SeqCst);
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            })
+        };
+        let peer = Command::new("python3")
+            .arg(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../ros2/tests/dds_peer.py"
+            ))
+            .args([&session, &p("peer.json"), "--hostile", "20"])
+            .output()
+            .unwrap();
+        if !peer.status.success() {
+            let _ = run.kill();
+            panic!(
+                "dds_peer: {}\nrun --ros2: {}",
+                String::from_utf8_lossy(&peer.stderr),
+                std::fs::read_to_string(d.join("ros2.err")).unwrap_or_default()
+            );
+        }
+        wait_exit(&mut run, &d.join("ros2.err"), 60 * SEC);
+        watch.join().unwrap();
+        let peer_out = json(&d.join("peer.json"));
+        assert_eq!(peer_out["sent_bad"], 8 * 80, "{}", peer_out["sent_bad"]);
+        let states = peer_out["states"].as_array().unwrap();
+        let sum = json(&d.join("ros2/summary.json"));
+        let events = std::fs::read_to_string(d.join("ros2/events.jsonl")).unwrap();
+        let bad: Vec<&str> = events
+            .lines()
+            .filter(|l| l.contains("\"bad_input\""))
+            .collect();
+        let peak_mb = peak.load(std::sync::atomic::Ordering::SeqCst) as f64 / 1024.0;
+        eprintln!(
+            "hostile participant: {} bad images sent, {} logged as bad input, {} states for the 8 honest frames, peak RSS {peak_mb:.0} MB; summary {sum}",
+            peer_out["sent_bad"],
+            bad.len(),
+            states.len()
+        );
+        // Every honest frame was stepped (the peer waited for each one's state)...
+        assert!(states.len() >= 8, "{} states", states.len());
+        assert!(sum["frames"].as_u64().unwrap() >= 8, "{sum}");
+        // ... the bad ones were logged with the limit they broke ...
+        assert!(
+            bad.iter().any(|l| l.contains("MAX_IMAGE_PIXELS")),
+            "{bad:?}"
+        );
+        assert!(bad.iter().any(|l| l.contains("yuv-evil")), "{bad:?}");
+        // ... and no claim was allocated: the loop stays well under one such image (13 GB).
+        assert!(peak_mb > 0.0 && peak_mb < 1024.0, "peak RSS {peak_mb} MB");
+    });
+}

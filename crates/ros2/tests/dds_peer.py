@@ -203,6 +203,9 @@ def main():
     ap.add_argument("--speech")
     ap.add_argument("--speech-at", type=int, default=0)
     ap.add_argument("--wait", type=float, default=60.0, help="seconds for each bounded wait")
+    ap.add_argument("--hostile", type=int, default=0,
+                    help="a second participant on the domain sends this many bad images of each "
+                         "kind after every honest frame, at its stamp")
     a = ap.parse_args()
     pre = "rt" + a.prefix.rstrip("/")
     dp = DomainParticipant(0)
@@ -232,6 +235,28 @@ def main():
                                 xcdr1))
     people = []
     views = []
+    # The attacker: another participant on the same topics (what anyone on the domain can do).
+    if a.hostile:
+        evil = DomainParticipant(0)
+        evil_color = DataWriter(evil, Topic(evil, COLOR, Image), qos=default)
+        evil_depth = DataWriter(evil, Topic(evil, DEPTH, Image), qos=default)
+    sent_bad = 0
+
+    def attack(hdr):
+        nonlocal sent_bad
+        for _ in range(a.hostile):
+            # 65535 x 65535 (13 GB as bgr8) and u32::MAX squared with 300 bytes; an unknown
+            # encoding; a depth image cut short.
+            evil_color.write(Image(header=hdr, height=65535, width=65535, encoding="bgr8",
+                                   is_bigendian=0, step=3 * 65535, data=bytes(300)))
+            evil_color.write(Image(header=hdr, height=4294967295, width=4294967295,
+                                   encoding="rgb8", is_bigendian=0, step=4294967295,
+                                   data=bytes(300)))
+            evil_color.write(Image(header=hdr, height=2, width=2, encoding="yuv-evil",
+                                   is_bigendian=0, step=4, data=bytes(8)))
+            evil_depth.write(Image(header=hdr, height=480, width=640, encoding="16UC1",
+                                   is_bigendian=0, step=1280, data=bytes(100)))
+            sent_bad += 4
 
     def take_people_and_views():
         for m in people_r.take(N=100):
@@ -318,6 +343,8 @@ def main():
                             step=step, data=raw))
         color_w.write(Image(header=hdr, height=h, width=w, encoding="bgr8", is_bigendian=0,
                             step=3 * w, data=np.ascontiguousarray(rgb[:, :, ::-1]).tobytes()))
+        if a.hostile:
+            attack(hdr)
 
         def state():
             take_detections()
@@ -344,7 +371,7 @@ def main():
         jpg.write_bytes(v["data"])
         view = {"sec": v["sec"], "nanosec": v["nanosec"], "format": v["format"],
                 "file": str(jpg), "count": len(views)}
-    out = {"discovered_s": discovered_s, "people": people, "view": view, "first_reply": replies[0], "final_reply": final_reply[0],
+    out = {"sent_bad": sent_bad, "discovered_s": discovered_s, "people": people, "view": view, "first_reply": replies[0], "final_reply": final_reply[0],
            "states": states, "late_state": late, "detections": detections}
     Path(a.out).write_text(json.dumps(out))
     print(json.dumps({"frames": len(frames), "states": len(states),

@@ -196,6 +196,24 @@ impl Loop<'_> {
         self.last_frame = Instant::now();
         let stamp = msg.stamp();
         let seq = stamp.map(|s| s.seq);
+        // A colour image its source already refused (over the limits, an unknown encoding):
+        // logged at once, with no wait for partners it cannot use.
+        if let Msg::Bad { .. } = &msg {
+            let t = stamp.map_or(self.last_t, |s| s.time).max(self.last_t);
+            self.counter += 1;
+            let id = seq.map_or(self.counter, |s| s.max(0) as u64);
+            let error = super::transport::rgb_of(&msg)
+                .err()
+                .map_or_else(String::new, |e| e.to_string());
+            self.sum.bad_frames += 1;
+            self.log.event(
+                t,
+                id,
+                "bad_input",
+                serde_json::json!({ "port": "rgb:i", "error": error }),
+            )?;
+            return Ok(None);
+        }
         // A wait that is not a finite number of seconds (the CLI refuses them) waits not at all.
         let wait = Duration::try_from_secs_f64(self.config.pairing_wait_s).unwrap_or_default();
         let partners = self.partners.pair(inputs, seq, people, wait)?;
