@@ -56,13 +56,15 @@ pub fn identify(header: &[u8; 8]) -> Result<Carrier> {
         b"NAME_SER" => return Ok(Carrier::NameServer),
         _ => {}
     }
+    // The specifier is the number less 7777; numbers below it (down to i32::MIN) are no
+    // carrier, and the subtraction must not overflow on them.
     match parse_yarp_number(header) {
-        Some(n) if (n - 7777) & 0x7f == 3 && n >= 7777 => Ok(Carrier::Tcp {
+        Some(n) if n >= 7777 && (n - 7777) & 0x7f == 3 => Ok(Carrier::Tcp {
             acks: (n - 7777) & 128 != 0,
         }),
         Some(n) => Err(Error::Protocol(format!(
             "carrier {n} (specifier {}) is not tcp; only tcp, text and text_ack are served",
-            n - 7777
+            i64::from(n) - 7777
         ))),
         None => Err(Error::Protocol(format!(
             "connection header {:?} is not a YARP carrier",
@@ -362,6 +364,12 @@ mod tests {
         );
         assert_eq!(identify(b"CONNACK "), Ok(Carrier::TextAck));
         assert!(identify(&yarp_number(7777)).is_err());
+        // Numbers far below the carriers' (found by the fuzzer's unoptimised build, where the
+        // subtraction overflowed) are refused, not a panic.
+        for n in [i32::MIN, i32::MIN + 3, -1, 0, 7776] {
+            let e = identify(&yarp_number(n)).unwrap_err().to_string();
+            assert!(e.contains("is not tcp"), "{n}: {e}");
+        }
         assert!(identify(b"GET / HT").is_err());
     }
 
