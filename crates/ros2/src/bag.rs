@@ -373,8 +373,11 @@ fn each_message_in(
         })?;
         match event {
             LinearReadEvent::ReadRequest(need) => {
+                // In steps of at most 1 MiB: a record's claimed length sizes the reader's
+                // buffer only as far as the file really holds bytes (a corrupt length in a
+                // short file is refused as truncated without a buffer of that length).
                 let got = file
-                    .read(reader.insert(need))
+                    .read(reader.insert(need.min(1 << 20)))
                     .map_err(|e| Ros2Error::io(path, e))?;
                 if got == 0 {
                     return Err(bad(
@@ -976,7 +979,8 @@ mod tests {
             assert!(e.contains("1099511627776"), "{e}");
             assert!(!dir.path().join("out").exists());
         }
-        // At the limit: buffered (257 MiB), then refused as truncated.
+        // At the limit: read as far as the file goes (in steps of 1 MiB, not a 257 MiB
+        // buffer at once), then refused as truncated.
         let bag = dir.path().join("cut.mcap");
         std::fs::write(&bag, mcap_claiming(0x01, MAX_MCAP_RECORD_BYTES, &[0; 64])).unwrap();
         let e = import(&bag, &dir.path().join("out"), &Topics::default()).unwrap_err();
@@ -1009,6 +1013,17 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("MAX_MCAP_RECORD_BYTES"), "{e}");
+    }
+
+    #[test]
+    fn a_record_past_its_chunk_is_refused_not_a_panic() {
+        // Found by the fuzzer: an uncompressed chunk whose record claims more bytes than the
+        // chunk holds (mcap 0.26 subtracts without a check).
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/chunk-record-past-its-chunk.mcap");
+        let bytes = std::fs::read(&path).unwrap();
+        let e = scan_mcap(&bytes, &path, &Topics::default()).unwrap_err();
+        assert!(e.to_string().contains("nothing imported"), "{e}");
     }
 
     #[test]
