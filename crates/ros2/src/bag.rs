@@ -388,6 +388,14 @@ fn each_message_in(
                 reader.notify_read(got);
             }
             LinearReadEvent::Record { opcode, data } => {
+                // Only the records the import uses are parsed: mcap 0.26's parser panics on
+                // some corrupt others (an attachment shorter than its own header; found by
+                // the fuzzer), and the rest (indexes, attachments, metadata, statistics) say
+                // nothing the import needs.
+                use mcap::records::op;
+                if !matches!(opcode, op::SCHEMA | op::CHANNEL | op::MESSAGE) {
+                    continue;
+                }
                 let record = mcap::parse_record(opcode, data)
                     .map_err(|e| bad(n, format!("{e}: a corrupt record; nothing imported")))?;
                 match record {
@@ -1024,6 +1032,17 @@ mod tests {
         let bytes = std::fs::read(&path).unwrap();
         let e = scan_mcap(&bytes, &path, &Topics::default()).unwrap_err();
         assert!(e.to_string().contains("nothing imported"), "{e}");
+    }
+
+    #[test]
+    fn a_corrupt_attachment_is_skipped_not_a_panic() {
+        // Found by the fuzzer: an attachment record (0x09) of 28 bytes, shorter than its own
+        // header and CRC, which mcap 0.26's `parse_record` slices past its end.
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/attachment-shorter-than-its-header.mcap");
+        let bytes = std::fs::read(&path).unwrap();
+        let e = scan_mcap(&bytes, &path, &Topics::default()).unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
     }
 
     #[test]
