@@ -66,6 +66,45 @@ fn wait_exit(c: &mut std::process::Child, err: &Path, limit: Duration) {
     }
 }
 
+/// `f` in a network namespace of the test's own with multicast on loopback (Cyclone DDS
+/// discovers over multicast only on an interface that says it can); nothing when the peer
+/// cannot run.
+fn in_dds_netns(name: &str, f: impl FnOnce()) {
+    if std::env::var_os("SOCIALTEACH_IN_NETNS").is_none() && !have_peer() {
+        return;
+    }
+    in_netns(name, || {
+        let st = Command::new("ip")
+            .args(["link", "set", "lo", "multicast", "on"])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        f();
+    });
+}
+
+/// The Cyclone DDS peer playing `session` (its report to `out`, `extra` arguments); on its
+/// failure `run` is ended and both sides' errors reported.
+fn play_peer(session: &str, out: &str, extra: &[&str], run: &mut std::process::Child, err: &Path) {
+    let peer = Command::new("python3")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../ros2/tests/dds_peer.py"
+        ))
+        .args([session, out])
+        .args(extra)
+        .output()
+        .unwrap();
+    if !peer.status.success() {
+        let _ = run.kill();
+        panic!(
+            "dds_peer: {}\nrun --ros2: {}",
+            String::from_utf8_lossy(&peer.stderr),
+            std::fs::read_to_string(err).unwrap_or_default()
+        );
+    }
+}
+
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
@@ -107,16 +146,7 @@ fn same_detections(a: &serde_json::Value, b: &serde_json::Value, what: &str) {
 #[test]
 fn run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does() {
     const NAME: &str = "run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does";
-    if std::env::var_os("SOCIALTEACH_IN_NETNS").is_none() && !have_peer() {
-        return;
-    }
-    in_netns(NAME, || {
-        // Cyclone DDS discovers over multicast only on an interface that says it can.
-        let st = Command::new("ip")
-            .args(["link", "set", "lo", "multicast", "on"])
-            .status()
-            .unwrap();
-        assert!(st.success());
+    in_dds_netns(NAME, || {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         let p = |s: &str| d.join(s).display().to_string();
@@ -206,23 +236,13 @@ fn run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does() {
             .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
             .spawn()
             .unwrap();
-        let peer = Command::new("python3")
-            .arg(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../ros2/tests/dds_peer.py"
-            ))
-            .args([&session, &p("peer.json")])
-            .args(["--speech", "good morning", "--speech-at", "2"])
-            .output()
-            .unwrap();
-        if !peer.status.success() {
-            let _ = run.kill();
-            panic!(
-                "dds_peer: {}\nrun --ros2: {}",
-                String::from_utf8_lossy(&peer.stderr),
-                std::fs::read_to_string(d.join("ros2.err")).unwrap_or_default()
-            );
-        }
+        play_peer(
+            &session,
+            &p("peer.json"),
+            &["--speech", "good morning", "--speech-at", "2"],
+            &mut run,
+            &d.join("ros2.err"),
+        );
         wait_exit(&mut run, &d.join("ros2.err"), 60 * SEC);
         let ros_s = t_ros.elapsed().as_secs_f64();
 
@@ -365,15 +385,7 @@ fn peak_rss_kb(pid: u32) -> Option<u64> {
 #[test]
 fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
     const NAME: &str = "a_hostile_participant_beside_the_camera_does_not_stop_the_loop";
-    if std::env::var_os("SOCIALTEACH_IN_NETNS").is_none() && !have_peer() {
-        return;
-    }
-    in_netns(NAME, || {
-        let st = Command::new("ip")
-            .args(["link", "set", "lo", "multicast", "on"])
-            .status()
-            .unwrap();
-        assert!(st.success());
+    in_dds_netns(NAME, || {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         let p = |s: &str| d.join(s).display().to_string();
@@ -411,22 +423,13 @@ fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
                 }
             })
         };
-        let peer = Command::new("python3")
-            .arg(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../ros2/tests/dds_peer.py"
-            ))
-            .args([&session, &p("peer.json"), "--hostile", "20"])
-            .output()
-            .unwrap();
-        if !peer.status.success() {
-            let _ = run.kill();
-            panic!(
-                "dds_peer: {}\nrun --ros2: {}",
-                String::from_utf8_lossy(&peer.stderr),
-                std::fs::read_to_string(d.join("ros2.err")).unwrap_or_default()
-            );
-        }
+        play_peer(
+            &session,
+            &p("peer.json"),
+            &["--hostile", "20"],
+            &mut run,
+            &d.join("ros2.err"),
+        );
         wait_exit(&mut run, &d.join("ros2.err"), 60 * SEC);
         watch.join().unwrap();
         let peer_out = json(&d.join("peer.json"));

@@ -232,13 +232,7 @@ fn main() {
                     }
                 }
                 if let (Some(fa), Some(fb)) = (a.face.as_deref(), b.face.as_deref()) {
-                    let d: f32 = fa
-                        .iter()
-                        .zip(fb.iter())
-                        .map(|(x, y)| (x.x - y.x).hypot(x.y - y.y))
-                        .sum::<f32>()
-                        / 70.0;
-                    dist.push(f64::from(d / place.face));
+                    dist.push(f64::from(sequence::face_distance(fa, fb) / place.face));
                 }
             }
         }

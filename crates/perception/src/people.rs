@@ -136,14 +136,17 @@ impl PeopleFound {
 
     /// Keeps the people of `keep` (one flag per skeleton).
     pub(crate) fn keep(&mut self, keep: &[bool]) {
-        let mut k = keep.iter();
-        self.skeletons.retain(|_| *k.next().unwrap_or(&true));
-        let mut k = keep.iter();
-        self.embeddings.retain(|_| *k.next().unwrap_or(&true));
-        let mut k = keep.iter();
-        self.next.retain(|_| *k.next().unwrap_or(&true));
+        retain_flagged(&mut self.skeletons, keep);
+        retain_flagged(&mut self.embeddings, keep);
+        retain_flagged(&mut self.next, keep);
         self.rejected += keep.iter().filter(|k| !**k).count();
     }
+}
+
+/// Keeps the items of `v` whose flag in `keep` is set (those past its end are kept).
+pub(crate) fn retain_flagged<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut k = keep.iter();
+    v.retain(|_| *k.next().unwrap_or(&true));
 }
 
 /// A skeleton whose nose is more than this share of its face's width (the jaw's span) from

@@ -33,7 +33,8 @@ use crate::blazepose::to_body25;
 use crate::crop::Region;
 use crate::face::{face_region, Face};
 use crate::people::{
-    face_off_body, head_only, jaw, ms, tidy, whole_square, NextRegions, PeopleFound, PeoplePipeline,
+    face_off_body, head_only, jaw, ms, retain_flagged, tidy, whole_square, NextRegions,
+    PeopleFound, PeoplePipeline,
 };
 use crate::persons::{auto_tiles, tile_squares};
 use crate::{PeoplePerceiver, PerceptionError, Result};
@@ -109,6 +110,18 @@ struct Embedded {
     frame: u64,
     width: f32,
     forward: Option<[f32; 3]>,
+}
+
+impl Embedded {
+    /// `vector`, the embedding of `s`'s face in `frame`.
+    fn of(vector: Vec<f32>, frame: u64, s: &Skeleton) -> Self {
+        Self {
+            vector,
+            frame,
+            width: s.face.as_deref().map_or(0.0, jaw),
+            forward: forward(&s.look),
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -287,10 +300,8 @@ impl PeopleTracker {
         from.resize(out.skeletons.len(), None);
         embedded.resize(out.skeletons.len(), None);
         let keep = tidy(&out.skeletons);
-        let mut k = keep.iter();
-        from.retain(|_| *k.next().unwrap_or(&true));
-        let mut k = keep.iter();
-        embedded.retain(|_| *k.next().unwrap_or(&true));
+        retain_flagged(&mut from, &keep);
+        retain_flagged(&mut embedded, &keep);
         self.counts.merged += keep.iter().filter(|k| !**k).count() as u64;
         out.keep(&keep);
         // New people (from the scan) are embedded where their face was.
@@ -299,12 +310,7 @@ impl PeopleTracker {
             .zip(out.embeddings.iter().zip(&out.skeletons))
         {
             if e.is_none() {
-                *e = v.clone().map(|vector| Embedded {
-                    vector,
-                    frame,
-                    width: s.face.as_deref().map_or(0.0, jaw),
-                    forward: forward(&s.look),
-                });
+                *e = v.clone().map(|vector| Embedded::of(vector, frame, s));
             }
         }
         let tracks = std::mem::take(&mut self.tracks);
@@ -378,12 +384,9 @@ impl PeopleTracker {
                 .unwrap_or_else(|| self.new_id());
             let s = &mut found.skeletons[i];
             s.id = Some(id);
-            let embedded = found.embeddings[i].clone().map(|vector| Embedded {
-                vector,
-                frame,
-                width: s.face.as_deref().map_or(0.0, jaw),
-                forward: forward(&s.look),
-            });
+            let embedded = found.embeddings[i]
+                .clone()
+                .map(|vector| Embedded::of(vector, frame, s));
             if embedded.is_some() {
                 self.counts.embedded += 1;
             }

@@ -61,13 +61,7 @@ fn follow(name: &str) -> Followed {
                 tracked.skeletons[a].face.as_deref(),
                 reference.skeletons[b].face.as_deref(),
             ) {
-                let d: f32 = fa
-                    .iter()
-                    .zip(fb.iter())
-                    .map(|(x, y)| (x.x - y.x).hypot(x.y - y.y))
-                    .sum::<f32>()
-                    / 70.0;
-                dist.push(d / place.face);
+                dist.push(sequence::face_distance(fa, fb) / place.face);
             }
         }
     }

@@ -96,6 +96,18 @@ pub fn measuring_pipeline() -> PeoplePipeline {
     .unwrap()
 }
 
+/// The mean distance of two face-70s' points, pixels.
+pub fn face_distance(
+    a: &[socialteach_types::Keypoint; 70],
+    b: &[socialteach_types::Keypoint; 70],
+) -> f32 {
+    a.iter()
+        .zip(b.iter())
+        .map(|(x, y)| (x.x - y.x).hypot(x.y - y.y))
+        .sum::<f32>()
+        / 70.0
+}
+
 pub fn jaw(f: &[socialteach_types::Keypoint; 70]) -> f32 {
     (f[16].x - f[0].x).hypot(f[16].y - f[0].y)
 }
