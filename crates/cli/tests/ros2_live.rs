@@ -105,6 +105,23 @@ fn play_peer(session: &str, out: &str, extra: &[&str], run: &mut std::process::C
     }
 }
 
+/// A simulated session of the mug (constrained scenario) into `out`.
+fn sim_mug(frames: &str, seed: &str, out: &str) {
+    ok(&[
+        "sim",
+        "--scenario",
+        "constrained",
+        "--objects",
+        "025_mug",
+        "--frames",
+        frames,
+        "--seed",
+        seed,
+        "--out",
+        out,
+    ]);
+}
+
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
@@ -152,23 +169,8 @@ fn run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does() {
         let p = |s: &str| d.join(s).display().to_string();
         // A model of the mug, trained on a session whose first frames the loop plays (the
         // test is of the transport: it wants boxes on every frame).
-        let sim = |frames: &str, seed: &str, out: &str| {
-            ok(&[
-                "sim",
-                "--scenario",
-                "constrained",
-                "--objects",
-                "025_mug",
-                "--frames",
-                frames,
-                "--seed",
-                seed,
-                "--out",
-                &p(out),
-            ])
-        };
-        sim("30", "1", "train");
-        sim("8", "1", "play");
+        sim_mug("30", "1", &p("train"));
+        sim_mug("8", "1", &p("play"));
         let train = p("train/025_mug");
         ok(&[
             "train",
@@ -382,6 +384,7 @@ fn peak_rss_kb(pid: u32) -> Option<u64> {
 /// of an unknown encoding and 20 depth images cut short. The loop processes every honest
 /// frame (the peer waits for the state of each), logs the bad ones as bad input naming the
 /// limit, and its memory stays bounded.
+#[cfg(all(feature = "ros2", feature = "perception"))]
 #[test]
 fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
     const NAME: &str = "a_hostile_participant_beside_the_camera_does_not_stop_the_loop";
@@ -389,19 +392,7 @@ fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         let p = |s: &str| d.join(s).display().to_string();
-        ok(&[
-            "sim",
-            "--scenario",
-            "constrained",
-            "--objects",
-            "025_mug",
-            "--frames",
-            "8",
-            "--seed",
-            "1",
-            "--out",
-            &p("play"),
-        ]);
+        sim_mug("8", "1", &p("play"));
         let session = p("play/025_mug");
         let mut run = Command::new(BIN)
             .args(["run", "--ros2", "--tiles", "1", "--idle-stop", "5"])
