@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Vendored from the project's shared/yarp/build-yarp.sh so that a clean clone can build the test YARP.
-# Build a minimal real YARP 3.5.0 (yarpserver, the yarp CLI, yarpdev with fakeFrameGrabber)
+# Build a minimal real YARP 3.5.0 (yarpserver, the yarp CLI, yarpdev with fakeFrameGrabber, and
+# AudioRecorderWrapper over audioFromFileDevice: a WAV file played as a microphone on NAME/audio:o)
 # from the yarp-middleware source distribution on PyPI, for interoperability tests.
 # Usage: build-yarp.sh [PREFIX_DIR]   (default: ./.yarp). Idempotent: skips work already done.
 # Afterwards: export PATH=$P/build/bin:$PATH LD_LIBRARY_PATH=$P/build/lib YARP_DATA_DIRS=$P/build/share/yarp
@@ -10,7 +11,7 @@
 set -euo pipefail
 P=$(realpath -m "${1:-.yarp}")
 mkdir -p "$P"
-if [ -x "$P/build/bin/yarpserver" ] && [ -x "$P/build/bin/yarpdev" ]; then echo "yarp already built in $P"; exit 0; fi
+if [ -x "$P/build/bin/yarpserver" ] && [ -x "$P/build/bin/yarpdev" ] && [ -e "$P/build/lib/yarp/yarp_audioFromFileDevice.so" ]; then echo "yarp already built in $P"; exit 0; fi
 need=""
 for c in cmake ninja; do command -v $c >/dev/null || need="$need $c"; done
 dpkg -s ycm-cmake-modules >/dev/null 2>&1 || need="$need ycm"
@@ -38,7 +39,7 @@ cmake -S "$P/src/yarp-3.5.0" -B "$P/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DENABLE_yarpcar_unix_stream=OFF \
   -DENABLE_yarpcar_xmlrpc=OFF \
   -DENABLE_yarpmod_AudioPlayerWrapper=OFF \
-  -DENABLE_yarpmod_AudioRecorderWrapper=OFF \
+  -DENABLE_yarpmod_AudioRecorderWrapper=ON \
   -DENABLE_yarpmod_IMURosPublisher=OFF \
   -DENABLE_yarpmod_JoypadControlClient=OFF \
   -DENABLE_yarpmod_JoypadControlServer=OFF \
@@ -52,7 +53,7 @@ cmake -S "$P/src/yarp-3.5.0" -B "$P/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DENABLE_yarpmod_WrenchStampedRosPublisher=OFF \
   -DENABLE_yarpmod_analogServer=OFF \
   -DENABLE_yarpmod_analogsensorclient=OFF \
-  -DENABLE_yarpmod_audioFromFileDevice=OFF \
+  -DENABLE_yarpmod_audioFromFileDevice=ON \
   -DENABLE_yarpmod_audioToFileDevice=OFF \
   -DENABLE_yarpmod_batteryClient=OFF \
   -DENABLE_yarpmod_batteryWrapper=OFF \
@@ -106,5 +107,5 @@ cmake -S "$P/src/yarp-3.5.0" -B "$P/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DENABLE_yarpmod_transformClient=OFF \
   -DENABLE_yarpmod_transformServer=OFF \
   -DENABLE_yarpmod_virtualAnalogServer=OFF >/dev/null
-ninja -C "$P/build" -j"$(nproc)" yarp yarpserver yarpdev yarp_fakeFrameGrabber yarp_grabberDual
+ninja -C "$P/build" -j"$(nproc)" yarp yarpserver yarpdev yarp_fakeFrameGrabber yarp_grabberDual yarp_AudioRecorderWrapper yarp_audioFromFileDevice
 echo "yarp built in $P/build"

@@ -156,6 +156,20 @@ impl Image {
 
     /// Reads an image message (header and pixels), honouring the sender's quantum and row order.
     pub fn decode(bytes: &[u8]) -> Result<Image, ImageError> {
+        let (image, used) = Image::decode_prefix(bytes)?;
+        if used != bytes.len() {
+            return Err(ImageError(format!(
+                "header promises {} pixel bytes, message has {}",
+                used - HEADER_LEN,
+                bytes.len() - HEADER_LEN
+            )));
+        }
+        Ok(image)
+    }
+
+    /// Reads an image at the start of `bytes` (a Sound's samples are an image followed by a
+    /// Bottle) and how many bytes it took.
+    pub fn decode_prefix(bytes: &[u8]) -> Result<(Image, usize), ImageError> {
         if bytes.len() < HEADER_LEN {
             return Err(ImageError(format!(
                 "{} bytes is shorter than the {HEADER_LEN}-byte image header",
@@ -217,21 +231,25 @@ impl Image {
                 stride * height
             )));
         }
-        let pixels = &bytes[HEADER_LEN..];
-        if pixels.len() != stride * height {
+        let used = HEADER_LEN + stride * height;
+        if bytes.len() < used {
             return Err(ImageError(format!(
                 "header promises {} pixel bytes, message has {}",
                 stride * height,
-                pixels.len()
+                bytes.len() - HEADER_LEN
             )));
         }
+        let pixels = &bytes[HEADER_LEN..used];
         if stride == row && top_is_low == 0 {
-            return Ok(Image {
-                width,
-                height,
-                pixel,
-                data: pixels.to_vec(),
-            });
+            return Ok((
+                Image {
+                    width,
+                    height,
+                    pixel,
+                    data: pixels.to_vec(),
+                },
+                used,
+            ));
         }
         let mut data = Vec::with_capacity(row * height);
         for r in 0..height {
@@ -239,12 +257,15 @@ impl Image {
             let src = if top_is_low == 0 { r } else { height - 1 - r };
             data.extend_from_slice(&pixels[src * stride..src * stride + row]);
         }
-        Ok(Image {
-            width,
-            height,
-            pixel,
-            data,
-        })
+        Ok((
+            Image {
+                width,
+                height,
+                pixel,
+                data,
+            },
+            used,
+        ))
     }
 }
 

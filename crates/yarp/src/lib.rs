@@ -4,6 +4,7 @@
 //!   `yarp write`, text carriers).
 //! - [`binary`]: the Bottle binary codec, every YARP 3.5 tag.
 //! - [`image`]: `yarp::sig::Image` messages (rgb, bgr, mono, mono16, float depth, row padding).
+//! - [`sound`]: `yarp::sig::Sound` messages (a microphone's `audio:o`).
 //! - [`NameServer`]: the `yarpserver` client (text `NAME_SERVER` protocol, address from
 //!   `yarp.conf`, no multicast).
 //! - [`Port`]: tcp, text and text_ack carriers; buffered input, fan-out outputs, RPC, admin;
@@ -19,11 +20,13 @@ mod error;
 pub mod image;
 mod name;
 mod port;
+pub mod sound;
 pub mod wire;
 
 pub use bottle::{parse_text, to_text, BottleError, Value, MAX_DEPTH};
 pub use error::{Error, Result};
 pub use image::{Image, PixelType};
+pub use sound::Sound;
 pub use name::{check_name, conf_path, parse_registration, Contact, NameServer};
 pub use port::{
     admin_request, connect_ports, Body, Handler, Port, PortOptions, Received, Request, RpcClient,

@@ -167,6 +167,17 @@ impl Received {
         }
     }
 
+    /// The payload as a Sound (a microphone's `audio:o`).
+    pub fn sound(&self) -> Result<crate::Sound> {
+        match &self.body {
+            Body::Binary { message, start } => Ok(crate::Sound::decode(&message[*start..])?),
+            Body::Text(_) => Err(Error::Protocol(format!(
+                "{} sent text where a sound was expected",
+                self.from
+            ))),
+        }
+    }
+
     /// The envelope as a Stamp, if it is one.
     pub fn stamp(&self) -> Option<Stamp> {
         self.envelope.as_deref().and_then(Stamp::parse)
@@ -393,6 +404,14 @@ impl Port {
     ) -> Result<()> {
         let mut out = Vec::new();
         crate::image::encode_f32(width, height, depth_m, &mut out)?;
+        self.write_bytes(stamp.map(|s| s.text()), out);
+        Ok(())
+    }
+
+    /// Sends a Sound (as a microphone's `AudioRecorderWrapper` does), with a Stamp envelope
+    /// when given.
+    pub fn write_sound(&self, sound: &crate::Sound, stamp: Option<Stamp>) -> Result<()> {
+        let out = sound.encode()?;
         self.write_bytes(stamp.map(|s| s.text()), out);
         Ok(())
     }
