@@ -7,12 +7,15 @@
 //!   grammar made from it.
 //! - [`wav`]: 16 kHz mono 16-bit WAV input.
 //! - `sphinx` (feature `pocketsphinx`): offline recognition with Debian's pocketsphinx.
+//! - [`listen`]: live audio of any rate in, utterances found by voice activity, decoded as
+//!   they are spoken.
 //! - [`dialogue`]: the confirmation turn ("did you say ...?") when the recogniser is unsure.
 
 #![warn(missing_docs)]
 
 pub mod command;
 pub mod dialogue;
+pub mod listen;
 pub mod sphinx;
 mod vocabulary;
 pub mod wav;

@@ -329,18 +329,33 @@ impl Recognizer {
 
     /// Decodes one utterance of 16 kHz mono samples.
     pub fn recognize(&mut self, samples: &[i16], nbest: usize) -> Result<Hypothesis> {
-        let api = self.api;
+        // SAFETY: ps is live for &mut self.
+        if unsafe { (self.api.ps_start_utt)(self.ps) } < 0 {
+            return Err(SpeechError::Engine("ps_start_utt failed".into()));
+        }
+        self.process(samples, true)?;
+        self.finish(nbest)
+    }
+
+    /// Decodes the samples (`full`: they are the whole utterance, and pocketsphinx then
+    /// normalises over all of it at once).
+    fn process(&mut self, samples: &[i16], full: bool) -> Result<()> {
+        let full = i32::from(full);
         // SAFETY: ps is live for &mut self; samples is a valid slice for the call.
-        unsafe {
-            if (api.ps_start_utt)(self.ps) < 0 {
-                return Err(SpeechError::Engine("ps_start_utt failed".into()));
-            }
-            if (api.ps_process_raw)(self.ps, samples.as_ptr(), samples.len(), 0, 1) < 0 {
-                return Err(SpeechError::Engine("ps_process_raw failed".into()));
-            }
-            if (api.ps_end_utt)(self.ps) < 0 {
-                return Err(SpeechError::Engine("ps_end_utt failed".into()));
-            }
+        if unsafe { (self.api.ps_process_raw)(self.ps, samples.as_ptr(), samples.len(), 0, full) }
+            < 0
+        {
+            return Err(SpeechError::Engine("ps_process_raw failed".into()));
+        }
+        Ok(())
+    }
+
+    /// Ends the utterance: the best reading and up to `nbest` others.
+    fn finish(&mut self, nbest: usize) -> Result<Hypothesis> {
+        let api = self.api;
+        // SAFETY: ps is live for &mut self.
+        if unsafe { (api.ps_end_utt)(self.ps) } < 0 {
+            return Err(SpeechError::Engine("ps_end_utt failed".into()));
         }
         let mut score = 0i32;
         // SAFETY: as above; the strings are copied by `text`.
@@ -404,5 +419,11 @@ impl Drop for Recognizer {
             (self.api.ps_free)(self.ps);
             (self.api.cmd_ln_free_r)(self.config);
         }
+    }
+}
+
+impl crate::listen::Decoder for Recognizer {
+    fn decode(&mut self, utterance: &[i16], nbest: usize) -> Result<Hypothesis> {
+        self.recognize(utterance, nbest)
     }
 }

@@ -26,9 +26,9 @@ pub mod wire;
 pub use bottle::{parse_text, to_text, BottleError, Value, MAX_DEPTH};
 pub use error::{Error, Result};
 pub use image::{Image, PixelType};
-pub use sound::Sound;
 pub use name::{check_name, conf_path, parse_registration, Contact, NameServer};
 pub use port::{
     admin_request, connect_ports, Body, Handler, Port, PortOptions, Received, Request, RpcClient,
     Stamp, Stats, MAX_CONNECTIONS,
 };
+pub use sound::Sound;

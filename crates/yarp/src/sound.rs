@@ -84,7 +84,7 @@ impl Sound {
 
     /// The message YARP sends for this sound (as `AudioRecorderWrapper` writes it).
     pub fn encode(&self) -> Result<Vec<u8>, ImageError> {
-        if self.channels == 0 || self.samples.len() % self.channels != 0 {
+        if self.channels == 0 || !self.samples.len().is_multiple_of(self.channels) {
             return Err(ImageError(format!(
                 "sound: {} samples do not make whole frames of {} channels",
                 self.samples.len(),
