@@ -83,9 +83,15 @@ pub struct RunArgs {
     #[arg(long, default_value = "ours")]
     method: String,
     /// Subscribe inputs to these ports: KIND=PORT with KIND in rgb, depth, skeleton, faces,
-    /// speech (e.g. rgb=/depthCamera/rgbImage:o skeleton=/yarpOpenPose/target:o).
+    /// speech (e.g. rgb=/depthCamera/rgbImage:o skeleton=/yarpOpenPose/target:o), and audio: a
+    /// microphone's Sound (audio=/microphone/audio:o, YARP's AudioRecorderWrapper), heard here
+    /// with pocketsphinx under the command grammar.
     #[arg(long = "from", value_name = "KIND=PORT")]
     sources: Vec<String>,
+    /// The words heard from audio (objects and names; JSON as `socialteach speech
+    /// --vocabulary`); default: the YCB objects and the household ones.
+    #[arg(long, value_name = "FILE")]
+    vocabulary: Option<PathBuf>,
     /// Send outputs to these ports: KIND=PORT with KIND in detections, annotations,
     /// gaze/angles, gaze/mono, speech (e.g. gaze/angles=/iKinGazeCtrl/angles:i speech=/iSpeak).
     #[arg(long = "to", value_name = "KIND=PORT")]
@@ -147,6 +153,12 @@ pub struct RunArgs {
     /// the detections), encoded beside the loop (a frame is skipped while the last is encoding).
     #[arg(long, requires = "ros2")]
     ros2_view: bool,
+    /// With --ros2: hear a microphone's topic (`audio_common_msgs/AudioData`, e.g. /audio from
+    /// audio_common's audio_capture_node with format:=wave), its format from TOPIC_info
+    /// (`AudioInfo`; 16 kHz mono S16LE until one comes), with pocketsphinx under the command
+    /// grammar.
+    #[arg(long, value_name = "TOPIC", requires = "ros2")]
+    ros2_audio: Option<String>,
     #[command(flatten)]
     topics: crate::ros2::TopicArgs,
     /// Serve a live view of what the robot sees and decides to a browser at ADDR (IP:PORT;
@@ -168,6 +180,23 @@ fn pairs(v: &[String], what: &str) -> Result<Vec<(String, String)>, Failure> {
                 .ok_or_else(|| bad(format!("--{what} {s:?} should be KIND=PORT")))
         })
         .collect()
+}
+
+/// How the loop hears audio: the vocabulary from `--vocabulary`; when audio will be heard,
+/// pocketsphinx must be here (else the reason and what to install, before anything starts).
+fn hearing_params(
+    vocabulary: Option<&std::path::Path>,
+    audio: bool,
+) -> Result<live::HearingParams, Failure> {
+    let mut p = live::HearingParams::default();
+    if let Some(v) = vocabulary {
+        p.vocabulary = socialteach_speech::Vocabulary::load(v).map_err(bad)?;
+    }
+    if audio {
+        socialteach_speech::audio_support()
+            .map_err(|why| Failure::other(format!("hearing audio: {why}")))?;
+    }
+    Ok(p)
 }
 
 pub fn run(mut a: RunArgs) -> Result<(), Failure> {
@@ -205,7 +234,10 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
         sources.push(("skeleton".into(), format!("{p}/target:o")));
         sources.push(("faces".into(), format!("{p}/faces:o")));
     }
+    let audio = a.ros2_audio.is_some() || sources.iter().any(|(k, _)| k == "audio");
+    let hearing = hearing_params(a.vocabulary.as_deref(), audio)?;
     let config = LiveConfig {
+        hearing,
         prefix: a.prefix,
         method,
         sources,
@@ -272,8 +304,11 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     });
     let sum = if a.ros2 {
         run_ros2(
-            &a.topics,
-            a.ros2_view,
+            Ros2Args {
+                topics: &a.topics,
+                audio: a.ros2_audio.clone(),
+                view: a.ros2_view,
+            },
             &mut cues,
             &config,
             stop,
@@ -296,11 +331,22 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// Where `run --ros2` meets ROS 2: the camera's topics, the microphone's, the view.
+#[cfg_attr(not(feature = "ros2"), allow(dead_code))]
+struct Ros2Args<'a> {
+    topics: &'a crate::ros2::TopicArgs,
+    audio: Option<String>,
+    view: bool,
+}
+
 /// The loop over ROS 2 topics.
 #[cfg(feature = "ros2")]
 fn run_ros2(
-    topics: &crate::ros2::TopicArgs,
-    view: bool,
+    Ros2Args {
+        topics,
+        audio,
+        view,
+    }: Ros2Args<'_>,
     cues: &mut socialteach_social::SocialCues,
     config: &LiveConfig,
     stop: Arc<AtomicBool>,
@@ -326,6 +372,7 @@ fn run_ros2(
         prefix: config.prefix.clone(),
         topics: topics.topics(),
         view,
+        audio,
         ..Ros2Config::default()
     };
     let node = Ros2Node::open(&rc).map_err(|e| Failure::other(e.to_string()))?;
@@ -341,7 +388,12 @@ fn run_ros2(
         rc.topics.camera_info,
         if view { ", view/compressed" } else { "" }
     );
-    let inputs = node.inputs();
+    if let Some(a) = &rc.audio {
+        eprintln!("socialteach: hearing {a} (audio_common_msgs/AudioData; format from {a}_info)");
+    }
+    let inputs = node
+        .inputs(&config.hearing)
+        .map_err(|e| Failure::other(e.to_string()))?;
     live::run_on(
         live::Transport {
             inputs: &inputs,
@@ -359,8 +411,7 @@ fn run_ros2(
 
 #[cfg(not(feature = "ros2"))]
 fn run_ros2(
-    _: &crate::ros2::TopicArgs,
-    _: bool,
+    _: Ros2Args<'_>,
     _: &mut socialteach_social::SocialCues,
     _: &LiveConfig,
     _: Arc<AtomicBool>,

@@ -539,3 +539,144 @@ fn a_teacher_enrolled_on_line_from_real_faces_is_recognised_after_a_restart() {
         },
     );
 }
+
+/// The robot hears its teacher: a microphone on the robot (YARP's own AudioRecorderWrapper
+/// over audioFromFileDevice, which plays a WAV file as a microphone, in a loop) streams
+/// "this is the mug" as 44.1 kHz Sound in 50 ms chunks; `run --from
+/// audio=/microphone/audio:o` hears it, and with the simulated teacher in eye contact (the
+/// replay says nothing) the loop collects and learns the mug. Prints the latency from the end
+/// of the voice to the reading in the loop.
+#[test]
+fn run_hears_the_command_from_a_yarp_microphone() {
+    if socialteach_speech::audio_support().is_err() || !tool_works("espeak-ng") {
+        assert!(
+            std::env::var_os("SOCIALTEACH_REQUIRE_SPEECH").is_none(),
+            "pocketsphinx or espeak-ng is missing, and SOCIALTEACH_REQUIRE_SPEECH is set"
+        );
+        eprintln!("skipping: pocketsphinx or espeak-ng is missing");
+        return;
+    }
+    in_netns("run_hears_the_command_from_a_yarp_microphone", || {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        sim("constrained", 400, 1, &d.join("enrol"));
+        sim("constrained", 150, 2, &d.join("teach"));
+        // The words, then 4 s of silence: the file plays again every 5.2 s or so. Mono at
+        // 44.1 kHz (resampled here): YARP 3.5's audioFromFileDevice plays a stereo file at
+        // half speed (it steps one sample, not one frame, through the interleaved data).
+        let wav = d.join("said.wav");
+        let st = Command::new("espeak-ng")
+            .args(["-v", "en-us", "-w"])
+            .arg(d.join("raw.wav"))
+            .arg("this is the mug")
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let st = Command::new("sox")
+            .arg(d.join("raw.wav"))
+            .args(["-r", "44100", "-c", "1", "-b", "16"])
+            .arg(&wav)
+            .args(["pad", "0", "4"])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        // The device's channels and rate are its AUDIO_BASE group's (a configuration file).
+        let ini = d.join("mic.ini");
+        std::fs::write(
+            &ini,
+            format!(
+                "device AudioRecorderWrapper\nsubdevice audioFromFileDevice\nfile_name {}\n\
+                 name /microphone\nstart\nmin_samples_over_network 2205\n\
+                 max_samples_over_network 2205\n[AUDIO_BASE]\nchannels 1\nrate 44100\n",
+                wav.display()
+            ),
+        )
+        .unwrap();
+        let mut y = Yarp::start();
+        let ns = "127.0.0.1:10000";
+        let _mic = y.spawn("yarpdev", &["--from", ini.to_str().unwrap()]);
+        assert!(
+            y.wait_name("/microphone/audio:o", 20 * SEC),
+            "the microphone did not start"
+        );
+        let out = d.join("run");
+        let mut run = start_run(
+            &y,
+            d,
+            &["--idle-stop", "2", "--from", "audio=/microphone/audio:o"],
+        );
+        let replay = Command::new(BIN)
+            .args(["replay", "--yarp", "--name-server", ns])
+            .args(["--connect", "/socialteach", "--rate", "1", "--say", ""])
+            .arg("--session")
+            .arg(d.join("teach/025_mug"))
+            .env("RUST_LOG", "error")
+            .output()
+            .unwrap();
+        assert!(
+            replay.status.success(),
+            "{}",
+            String::from_utf8_lossy(&replay.stderr)
+        );
+        wait_exit(&mut run, &d.join("run.err"), 30 * SEC);
+        let sum: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let events = std::fs::read_to_string(out.join("events.jsonl")).unwrap();
+        let heard: Vec<serde_json::Value> = events
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .filter(|e| e["kind"] == "heard")
+            .map(|e| e["detail"].clone())
+            .collect();
+        for h in &heard {
+            eprintln!(
+                "heard {:?} margin {} decode {:.0} ms latency {:.0} ms",
+                h["text"], h["margin"], h["decode_ms"], h["latency_ms"]
+            );
+        }
+        // Every whole utterance is the command (one cut by the robot's own speech, or by the
+        // run's end, may not be); the first ones at least.
+        let right = heard
+            .iter()
+            .filter(|h| h["text"] == "this is the mug" && h["command"]["label"] == "025_mug")
+            .count();
+        assert!(right >= 2 && right + 1 >= heard.len(), "{heard:#?}");
+        assert!(
+            events.contains("\"utterance_start\"") && events.contains("\"utterance_end\""),
+            "no utterance events"
+        );
+        assert!(
+            !events.contains("\"audio_error\""),
+            "audio errors in the log"
+        );
+        assert_eq!(sum["audio_lost"], 0, "{sum}");
+        // What it heard made the robot collect the mug.
+        assert!(
+            events.contains("\"action\":\"collect\",\"hand\":\"left\",\"label\":\"025_mug\""),
+            "no collection"
+        );
+        assert_eq!(sum["labels"][0], "025_mug", "{sum}");
+        assert!(sum["annotations"].as_u64().unwrap() >= 20, "{sum}");
+        let mut lat: Vec<f64> = sum["heard_latency_ms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        lat.sort_by(f64::total_cmp);
+        eprintln!(
+            "{} utterances heard over YARP; latency from the voice's end to the loop: median {:.0} ms, max {:.0} ms",
+            lat.len(),
+            lat[lat.len() / 2],
+            lat[lat.len() - 1]
+        );
+    });
+}
+
+fn tool_works(name: &str) -> bool {
+    Command::new(name)
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}

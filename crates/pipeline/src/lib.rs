@@ -32,6 +32,9 @@ pub enum PipelineError {
     /// The detector failed.
     #[error(transparent)]
     Detect(#[from] socialteach_detect::DetectError),
+    /// A thread that could not be started.
+    #[error("cannot start a thread: {0}")]
+    Thread(String),
     /// A scene (a simulator, a camera) failed to give a frame.
     #[error("scene: {0}")]
     Scene(#[source] Box<dyn std::error::Error + Send + Sync>),

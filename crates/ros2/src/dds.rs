@@ -42,9 +42,12 @@ use socialteach_types::{Detection, Intrinsics};
 use socialteach_yarp::{Stamp, Value};
 
 use crate::bag::{to_depth, to_rgb, Topics};
+use socialteach_pipeline::live::{Hearing, HearingParams};
+use socialteach_speech::listen::{AudioIn, Chunk};
+
 use crate::msgs::{
-    CameraInfo, CompressedImage, Detection2D, Detection2DArray, Header, Image, People, Person,
-    Point, PointStamped, RosMessage, StringMsg, Time,
+    AudioData, AudioInfo, CameraInfo, CompressedImage, Detection2D, Detection2DArray, Header,
+    Image, People, Person, Point, PointStamped, RosMessage, StringMsg, Time,
 };
 use crate::view::{draw, jpeg, Overlay};
 use crate::{Result, Ros2Error};
@@ -63,6 +66,11 @@ pub struct Ros2Config {
     /// Whether to publish the annotated view (`PREFIX/view/compressed`, a JPEG a frame,
     /// encoded beside the loop).
     pub view: bool,
+    /// A microphone's topic (`audio_common_msgs/AudioData`, as audio_common's
+    /// `audio_capture_node` publishes on `audio`), heard by the loop's own listener; its
+    /// format comes on `TOPIC_info` (`AudioInfo`), and until one comes it is taken to be
+    /// audio_capture's default, 16 kHz mono S16LE.
+    pub audio: Option<String>,
 }
 
 impl Default for Ros2Config {
@@ -73,6 +81,7 @@ impl Default for Ros2Config {
             prefix: "/socialteach".into(),
             topics: Topics::default(),
             view: false,
+            audio: None,
         }
     }
 }
@@ -173,6 +182,14 @@ pub struct Ros2Node {
     node: Node,
     camera: Arc<Camera>,
     outputs: Outputs,
+    audio: Mutex<Option<AudioTopics>>,
+}
+
+/// A microphone's topics.
+struct AudioTopics {
+    name: String,
+    data: Subscription<AudioData>,
+    info: Subscription<AudioInfo>,
 }
 
 impl std::fmt::Debug for Ros2Node {
@@ -200,6 +217,14 @@ impl Ros2Node {
         let info = subscribe::<CameraInfo>(&mut node, &t.camera_info, sensor)?;
         let heard = subscribe::<StringMsg>(&mut node, &format!("{p}/heard"), default_qos())?;
         let command = subscribe::<StringMsg>(&mut node, &format!("{p}/command"), default_qos())?;
+        let audio = match &config.audio {
+            Some(a) => Some(AudioTopics {
+                name: a.clone(),
+                data: subscribe::<AudioData>(&mut node, a, default_qos())?,
+                info: subscribe::<AudioInfo>(&mut node, &format!("{a}_info"), default_qos())?,
+            }),
+            None => None,
+        };
         let n = &mut node;
         let outputs = Outputs {
             detections: publisher(n, &format!("{p}/detections"), default_qos())?,
@@ -232,19 +257,35 @@ impl Ros2Node {
             node,
             camera,
             outputs,
+            audio: Mutex::new(audio),
         })
     }
 
-    /// The loop's inputs: colour and depth from the camera, speech from `PREFIX/heard`;
-    /// skeletons and faces come from a perceiver in the loop (none on ROS 2's topics).
-    pub fn inputs(&self) -> Inputs {
-        Inputs {
+    /// The loop's inputs: colour and depth from the camera, speech from `PREFIX/heard` and,
+    /// with [`Ros2Config::audio`], what the loop's listener hears on the microphone's topic
+    /// (the first call takes the microphone); skeletons and faces come from a perceiver in
+    /// the loop (none on ROS 2's topics).
+    pub fn inputs(&self, hearing: &HearingParams) -> Result<Inputs> {
+        let text = Box::new(SpeechSource(self.outputs.heard.clone()));
+        let audio = self.audio.lock().ok().and_then(|mut a| a.take());
+        let speech: Box<dyn Source> = match audio {
+            Some(topics) => {
+                let mut h = Hearing::start(text, hearing.clone());
+                h.feed_with("ros2-audio", move |input, stop| {
+                    feed_audio(&topics, &input, &stop);
+                })
+                .map_err(|e| dds_err("cannot start the audio reader", e))?;
+                Box::new(h)
+            }
+            None => text,
+        };
+        Ok(Inputs {
             rgb: Box::new(ColourSource(self.camera.clone())),
             depth: Box::new(DepthSource(self.camera.clone())),
             skeleton: Box::new(Silent),
             faces: Box::new(Silent),
-            speech: Box::new(SpeechSource(self.outputs.heard.clone())),
-        }
+            speech,
+        })
     }
 
     /// Where the loop's decisions go.
@@ -606,6 +647,90 @@ impl Source for SpeechSource {
     }
     fn connected(&self) -> bool {
         false
+    }
+}
+
+/// The rate and channels an `AudioInfo` gives, or why its audio cannot be heard.
+fn audio_format(i: &AudioInfo) -> std::result::Result<(u32, usize), String> {
+    let coding = i.coding_format.to_ascii_lowercase();
+    if !(coding.is_empty() || coding == "wave" || coding == "raw") {
+        return Err(format!(
+            "the microphone sends {:?} audio; only raw samples are heard (audio_capture: format:=wave)",
+            i.coding_format
+        ));
+    }
+    if !i.sample_format.eq_ignore_ascii_case("S16LE") {
+        return Err(format!(
+            "the microphone sends {:?} samples; only S16LE is heard (audio_capture: sample_format:=S16LE)",
+            i.sample_format
+        ));
+    }
+    let channels = usize::from(i.channels);
+    if channels == 0 || channels > socialteach_speech::listen::MAX_CHANNELS {
+        return Err(format!("the microphone says {channels} channels"));
+    }
+    if i.sample_rate == 0 || i.sample_rate > socialteach_speech::listen::MAX_RATE {
+        return Err(format!("the microphone says {} Hz", i.sample_rate));
+    }
+    Ok((i.sample_rate, channels))
+}
+
+/// Reads the microphone's topics into the listener until `stop` or the listener is gone:
+/// its format from the info topic, each AudioData as a chunk; what cannot be heard is
+/// reported (once per problem) and skipped.
+fn feed_audio(t: &AudioTopics, input: &AudioIn, stop: &AtomicBool) {
+    // audio_capture's defaults, until its AudioInfo says otherwise.
+    let mut format: std::result::Result<(u32, usize), String> = Ok((16_000, 1));
+    let mut told = String::new();
+    let mut tell = |problem: String| {
+        if problem != told {
+            input.refuse(problem.clone());
+            told = problem;
+        }
+    };
+    while !stop.load(Ordering::Relaxed) && !input.stopped() {
+        let mut busy = false;
+        loop {
+            match t.info.take() {
+                Ok(Some((i, _))) => {
+                    busy = true;
+                    format = audio_format(&i).map_err(|e| format!("{}_info: {e}", t.name));
+                    if let Err(e) = &format {
+                        tell(e.clone());
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    tell(format!("{}_info: unreadable AudioInfo: {e:?}", t.name));
+                    break;
+                }
+            }
+        }
+        loop {
+            match t.data.take() {
+                Ok(Some((m, _))) => {
+                    busy = true;
+                    let arrived = Instant::now();
+                    let Ok((rate, channels)) = format else {
+                        continue;
+                    };
+                    match Chunk::from_le_bytes(rate, channels, &m.data, arrived) {
+                        Ok(c) => {
+                            input.push(c);
+                        }
+                        Err(e) => tell(format!("{}: {e}", t.name)),
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    tell(format!("{}: unreadable AudioData: {e:?}", t.name));
+                    break;
+                }
+            }
+        }
+        if !busy {
+            std::thread::sleep(Duration::from_millis(5));
+        }
     }
 }
 

@@ -356,6 +356,30 @@ pub struct CompressedImage {
     pub data: Vec<u8>,
 }
 
+/// `audio_common_msgs/msg/AudioData` (ros-drivers/audio_common, its `ros2` branch, as
+/// `audio_capture_node` publishes on `audio`): `uint8[] data`, the samples in the format its
+/// [`AudioInfo`] gives.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AudioData {
+    /// The samples' bytes.
+    pub data: Vec<u8>,
+}
+
+/// `audio_common_msgs/msg/AudioInfo` (published every 5 s on `audio_info`, beside `audio`).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AudioInfo {
+    /// Number of channels.
+    pub channels: u8,
+    /// Sampling rate, Hz.
+    pub sample_rate: u32,
+    /// Audio format (`S16LE`).
+    pub sample_format: String,
+    /// Amount of audio data per second, bits/s.
+    pub bitrate: u32,
+    /// Audio coding format (`wave`, `mp3`).
+    pub coding_format: String,
+}
+
 /// `socialteach_msgs/msg/Person` (ours: `crates/ros2/msg/socialteach_msgs`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Person {
@@ -430,6 +454,8 @@ const DETECTION2D_ARRAY: &str = "std_msgs/Header header\nDetection2D[] detection
 
 const COMPRESSED: &str = "std_msgs/Header header\nstring format\nuint8[] data\n";
 /// The `.msg` files of our package, shipped in `crates/ros2/msg/socialteach_msgs`.
+const AUDIO_DATA: &str = "uint8[] data\n";
+const AUDIO_INFO: &str = "uint8 channels\nuint32 sample_rate\nstring sample_format\nuint32 bitrate\nstring coding_format\n";
 const PERSON: &str = include_str!("../msg/socialteach_msgs/msg/Person.msg");
 const PEOPLE: &str = include_str!("../msg/socialteach_msgs/msg/People.msg");
 
@@ -530,6 +556,20 @@ impl RosMessage for CompressedImage {
                 ("builtin_interfaces/Time", TIME),
             ],
         )
+    }
+}
+
+impl RosMessage for AudioData {
+    const NAME: &'static str = "audio_common_msgs/msg/AudioData";
+    fn schema() -> String {
+        AUDIO_DATA.to_string()
+    }
+}
+
+impl RosMessage for AudioInfo {
+    const NAME: &'static str = "audio_common_msgs/msg/AudioInfo";
+    fn schema() -> String {
+        AUDIO_INFO.to_string()
     }
 }
 

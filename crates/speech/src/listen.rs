@@ -109,11 +109,13 @@ impl Chunk {
         })
     }
 
-    /// A chunk from little-endian 16-bit bytes (ROS 2's `AudioData`, a raw stream).
+    /// A chunk from little-endian 16-bit bytes (ROS 2's `AudioData`, a raw stream) that
+    /// arrived at `arrived`.
     pub fn from_le_bytes(
         rate: u32,
         channels: usize,
         bytes: &[u8],
+        arrived: Instant,
     ) -> std::result::Result<Chunk, AudioError> {
         if bytes.len() > MAX_CHUNK_SAMPLES * 2 {
             return Err(AudioError::TooLong(bytes.len() / 2));
@@ -128,7 +130,7 @@ impl Chunk {
             .chunks_exact(2)
             .map(|b| i16::from_le_bytes([b[0], b[1]]))
             .collect();
-        Chunk::new(rate, channels, samples)
+        Chunk::arrived_at(rate, channels, samples, arrived)
     }
 
     /// Frames in the chunk.
@@ -420,12 +422,15 @@ pub enum Heard {
         /// Cut at the maximum length.
         forced: bool,
     },
-    /// An utterance too short to be speech, not decoded.
+    /// An utterance not decoded: too short to be speech, or already going when the audio
+    /// began (its first words were never heard).
     UtteranceDropped {
         /// Stream time of the start, seconds.
         start_s: f64,
         /// Stream time of the end, seconds.
         end_s: f64,
+        /// Why.
+        why: &'static str,
     },
     /// An utterance decoded.
     Decoded(Box<Decoded>),
@@ -475,7 +480,7 @@ impl Default for ListenParams {
 /// Dropping it stops both (the transports' [`AudioIn`]s then refuse audio).
 pub struct Listener {
     input: SyncSender<Chunk>,
-    events: Receiver<Heard>,
+    events: Mutex<Receiver<Heard>>,
     events_tx: Sender<Heard>,
     mute: Arc<Mutex<Option<(Instant, Instant)>>>,
     lost: Arc<AtomicU64>,
@@ -568,7 +573,7 @@ impl Listener {
         }
         Listener {
             input,
-            events,
+            events: Mutex::new(events),
             events_tx,
             mute,
             lost: Arc::new(AtomicU64::new(0)),
@@ -589,12 +594,20 @@ impl Listener {
 
     /// The next report, if one is ready.
     pub fn try_next(&self) -> Option<Heard> {
-        self.events.try_recv().ok()
+        self.events
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .try_recv()
+            .ok()
     }
 
     /// Waits up to `timeout` for the next report.
     pub fn next_timeout(&self, timeout: Duration) -> Option<Heard> {
-        self.events.recv_timeout(timeout).ok()
+        self.events
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .recv_timeout(timeout)
+            .ok()
     }
 
     /// Deaf for `d` from now (the robot speaks): what is heard meanwhile is dropped, and an
@@ -654,6 +667,7 @@ fn vad_thread(
     // Stream time: samples framed so far; where the utterance began.
     let mut heard: u64 = 0;
     let mut began: Option<u64> = None;
+    let mut began_cut = false;
     let mut last_voiced_at = Instant::now();
     while !stopped.load(Ordering::Relaxed) {
         let chunk = match chunks.recv_timeout(Duration::from_millis(50)) {
@@ -711,6 +725,8 @@ fn vad_thread(
                 VadStep::Began => {
                     let start = frame_end.saturating_sub((past.len() + frame) as u64);
                     began = Some(start);
+                    // Voiced from the stream's first frame: its beginning was not heard.
+                    began_cut = frame_end <= (vad.frames(params.onset_ms) * frame) as u64;
                     last_voiced_at = at(frame_end);
                     let _ = events.send(Heard::UtteranceStart { at_s: secs(start) });
                     let _ = dec.send(ToDecoder::Begin);
@@ -738,10 +754,22 @@ fn vad_thread(
                         end_s,
                         forced,
                     });
-                    if end.saturating_sub(start) < u64::from(params.min_ms) * u64::from(RATE) / 1000
+                    let why = if end.saturating_sub(start)
+                        < u64::from(params.min_ms) * u64::from(RATE) / 1000
                     {
+                        Some("shorter than the shortest utterance")
+                    } else if began_cut {
+                        Some("already going when the audio began")
+                    } else {
+                        None
+                    };
+                    if let Some(why) = why {
                         let _ = dec.send(ToDecoder::Abort);
-                        let _ = events.send(Heard::UtteranceDropped { start_s, end_s });
+                        let _ = events.send(Heard::UtteranceDropped {
+                            start_s,
+                            end_s,
+                            why,
+                        });
                     } else {
                         let _ = dec.send(ToDecoder::End {
                             start_s,
@@ -882,11 +910,11 @@ mod tests {
             }
         );
         assert!(matches!(
-            Chunk::from_le_bytes(16_000, 1, &[0; 3]),
+            Chunk::from_le_bytes(16_000, 1, &[0; 3], Instant::now()),
             Err(AudioError::Ragged { .. })
         ));
         assert_eq!(
-            Chunk::from_le_bytes(16_000, 1, &[1, 0, 255, 255])
+            Chunk::from_le_bytes(16_000, 1, &[1, 0, 255, 255], Instant::now())
                 .unwrap()
                 .samples,
             vec![1, -1]

@@ -22,6 +22,7 @@ use super::{LiveConfig, LiveSummary, PeoplePerceiver};
 use crate::machine::{Action, Speaker, Utterance};
 use crate::teach::{Annotation, StepOut, Stepper};
 use crate::{PipelineError, Result};
+use socialteach_speech::listen::Heard;
 
 /// The loop's state between frames.
 struct Loop<'a> {
@@ -137,6 +138,13 @@ pub(super) fn run(
         )?;
         lp.timings.push(("step", ms_since(t0)));
         lp.sum.frames += 1;
+        // Deaf to its own voice: the listener (when there is one) stops hearing while the
+        // robot says this.
+        for a in &out.actions {
+            if let Action::Say { text } = a {
+                inputs.speech.robot_speaks(text);
+            }
+        }
         lp.send(
             outputs,
             &frame,
@@ -337,6 +345,10 @@ impl Loop<'_> {
             let (text, confidence) = match m {
                 Msg::Text { text, confidence } => (text, confidence),
                 Msg::Yarp(r) => r.bottle().map(|v| speech_of(&v)).unwrap_or_default(),
+                Msg::Heard(h) => {
+                    self.heard_audio(t, id, *h)?;
+                    continue;
+                }
                 _ => Default::default(),
             };
             self.sum.heard.push(text.clone());
@@ -354,6 +366,81 @@ impl Loop<'_> {
                     serde_json::json!({ "text": text }),
                 )?,
             }
+        }
+        Ok(())
+    }
+
+    /// What the loop's listener heard: each report logged; a reading that is a command queued
+    /// (sure when its margin over every other meaning is at least the configured one, else
+    /// the machine asks back); a reading that is not a command logged as not understood.
+    fn heard_audio(&mut self, t: f64, id: u64, h: Heard) -> Result<()> {
+        let d = match h {
+            Heard::Decoded(d) => d,
+            other => {
+                let kind = match &other {
+                    Heard::UtteranceStart { .. } => "utterance_start",
+                    Heard::UtteranceEnd { .. } => "utterance_end",
+                    Heard::UtteranceDropped { .. } => "utterance_dropped",
+                    Heard::Lost { .. } => "audio_lost",
+                    _ => "audio_error",
+                };
+                if let Heard::Lost { chunks } = other {
+                    self.sum.audio_lost = chunks;
+                }
+                let mut v = serde_json::to_value(&other).unwrap_or_default();
+                if let Some(o) = v.as_object_mut() {
+                    o.remove("event");
+                }
+                return self.log.event(t, id, kind, v);
+            }
+        };
+        let now = std::time::Instant::now();
+        let latency_ms = now.saturating_duration_since(d.speech_end_at).as_secs_f64() * 1e3;
+        let hyp = &d.hypothesis;
+        let sure = hyp
+            .margin
+            .is_none_or(|m| m >= self.config.hearing.min_margin);
+        let did = match (&hyp.command, sure) {
+            (Some(_), true) => "queued",
+            (Some(_), false) => "queued unsure: the robot asks back",
+            (None, _) => "not a command",
+        };
+        self.log.event(
+            t,
+            id,
+            "heard",
+            serde_json::json!({
+                "text": hyp.text,
+                "command": hyp.command,
+                "margin": hyp.margin,
+                "score": hyp.score,
+                "nbest": hyp.alternatives,
+                "start_s": d.start_s,
+                "end_s": d.end_s,
+                "decode_ms": d.finish_ms,
+                "latency_ms": latency_ms,
+                "did": did,
+            }),
+        )?;
+        self.sum.utterances += 1;
+        self.sum.heard_latency_ms.push(latency_ms);
+        self.sum.heard.push(hyp.text.clone());
+        self.heard_now.push(match hyp.margin {
+            Some(m) => format!("{} (margin {m})", hyp.text),
+            None => hyp.text.clone(),
+        });
+        match &hyp.command {
+            Some(command) => self.pending.push_back(Utterance {
+                command: command.clone(),
+                speaker: Speaker::Unknown,
+                confident: sure,
+            }),
+            None => self.log.event(
+                t,
+                id,
+                "speech_not_understood",
+                serde_json::json!({ "text": hyp.text }),
+            )?,
         }
         Ok(())
     }

@@ -9,6 +9,7 @@
 //! | `skeleton:i` | in | yarpOpenPose `target:o` bottles |
 //! | `faces:i` | in | one face embedding per skeleton, same order: `((f f ...) () ...)`, `()` = no face |
 //! | `speech:i` | in | recognised speech as text (`"this is the mug"`) |
+//! | `audio:i` | in | `yarp::sig::Sound` from a microphone (`AudioRecorderWrapper`'s `/microphone/audio:o`), heard by the loop's own listener ([`Hearing`]) when `--from audio=PORT` is given |
 //! | `detections:o` | out | `((x_min y_min x_max y_max score label) ...)`, score > 0, per frame once a class is known, with the frame's Stamp |
 //! | `annotations:o` | out | `(frame label x_min y_min x_max y_max)` for every collected frame |
 //! | `gaze/angles:o` | out | iKinGazeCtrl `angles:i`: `abs azimuth elevation vergence` |
@@ -45,6 +46,7 @@ use crate::Result;
 mod convert;
 pub(crate) mod events;
 pub(crate) mod frame;
+pub mod hearing;
 
 mod main_loop;
 mod ports;
@@ -55,6 +57,7 @@ pub mod transport;
 pub use convert::{
     detections_bottle, faces_bottle, parse_detections, parse_faces, to_depth, to_rgb, SURE_SPEECH,
 };
+pub use hearing::{Hearing, HearingParams};
 pub use socialteach_perception::{People, PeoplePerceiver};
 
 /// The default of [`LiveConfig::pairing_wait_s`], seconds.
@@ -95,6 +98,8 @@ pub struct LiveConfig {
     /// A detection module's prefix (`socialteach detect --yarp`, `/socialteach/detection`)
     /// to use instead of the in-process detector.
     pub detector_module: Option<String>,
+    /// How the loop hears audio, when an audio source is given.
+    pub hearing: HearingParams,
 }
 
 impl Default for LiveConfig {
@@ -114,6 +119,7 @@ impl Default for LiveConfig {
             model: None,
             teachers: None,
             detector_module: None,
+            hearing: HearingParams::default(),
         }
     }
 }
@@ -135,6 +141,16 @@ pub struct LiveSummary {
     pub labels: Vec<String>,
     /// Text heard on speech:i.
     pub heard: Vec<String>,
+    /// Utterances the loop's own listener decoded (audio on `audio:i`, a ROS 2 audio topic,
+    /// the sound card).
+    pub utterances: usize,
+    /// For each, from the end of the teacher's voice (as the audio's arrival tells) to the
+    /// reading in the loop, milliseconds: the listener's hangover, the decoding and the wait
+    /// for the next frame.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub heard_latency_ms: Vec<f64>,
+    /// Audio chunks lost because the listener fell behind.
+    pub audio_lost: u64,
     /// Text said on speech:o.
     pub said: Vec<String>,
     /// Frames whose detections were sent.

@@ -7,6 +7,11 @@ use std::time::{Duration, Instant};
 use socialteach_types::Detection;
 use socialteach_yarp::{NameServer, Port, PortOptions, Stamp, Value};
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use socialteach_speech::listen::{AudioIn, Chunk};
+
+use super::hearing::Hearing;
 use super::transport::{Inputs, Msg, Sink, Source};
 use super::LiveConfig;
 use crate::teach::{Annotation, GazeTarget};
@@ -60,6 +65,7 @@ pub(super) fn open_inputs(ns: &NameServer, config: &LiveConfig) -> Result<Inputs
     ]
     .map(|(name, n)| open(ns, config, name, PortOptions::input(n)));
     let (rgb, depth, skeleton, faces, speech) = (rgb?, depth?, skeleton?, faces?, speech?);
+    let mut audio = Vec::new();
     for (kind, src) in &config.sources {
         let port = match kind.as_str() {
             "rgb" => &rgb,
@@ -67,23 +73,72 @@ pub(super) fn open_inputs(ns: &NameServer, config: &LiveConfig) -> Result<Inputs
             "skeleton" => &skeleton,
             "faces" => &faces,
             "speech" => &speech,
+            "audio" => {
+                audio.push(src.as_str());
+                continue;
+            }
             other => {
                 return Err(PipelineError::PortKind {
                     role: "source",
                     kind: other.to_string(),
-                    known: "rgb, depth, skeleton, faces, speech",
+                    known: "rgb, depth, skeleton, faces, speech, audio",
                 })
             }
         };
         port.subscribe(src).map_err(yarp_err)?;
     }
+    let speech: Box<dyn Source> = if audio.is_empty() {
+        Box::new(speech)
+    } else {
+        // A microphone's Sound, heard by the loop's own listener; a reader thread takes every
+        // message at once so that none waits behind a slow frame.
+        let port = open(ns, config, "audio:i", PortOptions::input(AUDIO_QUEUE))?;
+        for src in audio {
+            port.subscribe(src).map_err(yarp_err)?;
+        }
+        let mut hearing = Hearing::start(Box::new(speech), config.hearing.clone());
+        hearing.feed_with("yarp-audio", move |input, stop| {
+            read_sound(&port, &input, &stop)
+        })?;
+        Box::new(hearing)
+    };
     Ok(Inputs {
         rgb: Box::new(rgb),
         depth: Box::new(depth),
         skeleton: Box::new(skeleton),
         faces: Box::new(faces),
-        speech: Box::new(speech),
+        speech,
     })
+}
+
+/// Sound messages `audio:i` keeps while its reader is busy (at AudioRecorderWrapper's default
+/// 11250 samples a message, over a minute).
+const AUDIO_QUEUE: usize = 256;
+
+/// Reads Sound from `port` into the listener until `stop` or the listener is gone; a message
+/// that is not a Sound is reported (the listener logs it) and skipped.
+fn read_sound(port: &Port, input: &AudioIn, stop: &AtomicBool) {
+    while !stop.load(Ordering::Relaxed) && !input.stopped() {
+        match Port::read(port, Duration::from_millis(100)) {
+            Ok(Some(r)) => {
+                let arrived = Instant::now();
+                match r.sound() {
+                    Ok(s) => match Chunk::arrived_at(s.rate, s.channels, s.samples, arrived) {
+                        Ok(c) => {
+                            input.push(c);
+                        }
+                        Err(e) => input.refuse(format!("audio:i from {}: {e}", r.from)),
+                    },
+                    Err(e) => input.refuse(format!("audio:i from {}: {e}", r.from)),
+                }
+            }
+            Ok(None) => {}
+            Err(e) => {
+                input.refuse(format!("audio:i: {e}"));
+                return;
+            }
+        }
+    }
 }
 
 impl YarpOutputs {

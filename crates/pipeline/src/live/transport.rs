@@ -56,6 +56,9 @@ pub enum Msg {
         /// The recogniser's confidence, when it gives one.
         confidence: Option<f64>,
     },
+    /// What the loop's own listener heard in the audio (an utterance began or ended, a
+    /// reading, lost or unreadable audio).
+    Heard(Box<socialteach_speech::listen::Heard>),
 }
 
 impl Msg {
@@ -66,7 +69,7 @@ impl Msg {
             Msg::Rgb { stamp, .. } | Msg::Depth { stamp, .. } | Msg::Bad { stamp, .. } => {
                 Some(*stamp)
             }
-            Msg::Text { .. } => None,
+            Msg::Text { .. } | Msg::Heard(_) => None,
         }
     }
 }
@@ -81,6 +84,8 @@ pub trait Source: Send + Sync {
     fn counts(&self) -> (u64, u64) {
         (0, 0)
     }
+    /// The robot says `text` now (a listener on this source stops hearing while it speaks).
+    fn robot_speaks(&self, _text: &str) {}
 }
 
 /// One stepped frame as the loop saw it, for views of what the robot perceives and decides.
@@ -267,6 +272,7 @@ fn kind(m: &Msg) -> &'static str {
         Msg::Rgb { .. } => "a colour image",
         Msg::Depth { .. } => "a depth image",
         Msg::Text { .. } => "text",
+        Msg::Heard(_) => "heard audio",
         Msg::Bad { .. } => "a bad image",
     }
 }
