@@ -452,3 +452,80 @@ fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
         assert!(peak_mb > 0.0 && peak_mb < 1024.0, "peak RSS {peak_mb} MB");
     });
 }
+
+/// `run --ros2 --ros2-audio /audio`: the Cyclone DDS peer is also a microphone as audio_common's
+/// audio_capture_node is (AudioInfo on /audio_info, AudioData on /audio, 48 kHz mono in 50 ms
+/// messages, in real time) and says "this is the mug" while it plays the camera; the loop hears
+/// it, logs the reading with its n-best, and prints the latency from the voice's end.
+#[cfg(all(feature = "ros2", feature = "perception"))]
+#[test]
+fn run_ros2_hears_a_microphone_topic() {
+    const NAME: &str = "run_ros2_hears_a_microphone_topic";
+    if socialteach_speech::audio_support().is_err() {
+        assert!(
+            std::env::var_os("SOCIALTEACH_REQUIRE_SPEECH").is_none(),
+            "pocketsphinx is missing, and SOCIALTEACH_REQUIRE_SPEECH is set"
+        );
+        return;
+    }
+    in_dds_netns(NAME, || {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let p = |s: &str| d.join(s).display().to_string();
+        sim_mug("30", "1", &p("play"));
+        let st = Command::new("espeak-ng")
+            .args(["-v", "en-us", "-w", &p("raw.wav"), "this is the mug"])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let st = Command::new("sox")
+            .args([&p("raw.wav"), "-r", "48000", "-c", "1", "-b", "16", &p("said.wav")])
+            .args(["pad", "0.5", "1.5"])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let mut run = Command::new(BIN)
+            .args(["run", "--ros2", "--tiles", "1", "--idle-stop", "5"])
+            .args(["--ros2-audio", "/audio", "--out", &p("ros2")])
+            .env("RUST_LOG", "error")
+            .env_remove("ROS_DOMAIN_ID")
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
+            .spawn()
+            .unwrap();
+        play_peer(
+            &p("play/025_mug"),
+            &p("peer.json"),
+            &["--audio", &p("said.wav")],
+            &mut run,
+            &d.join("ros2.err"),
+        );
+        wait_exit(&mut run, &d.join("ros2.err"), 60 * SEC);
+        let peer = json(&d.join("peer.json"));
+        let sum = json(&d.join("ros2/summary.json"));
+        let events = std::fs::read_to_string(d.join("ros2/events.jsonl")).unwrap();
+        let heard: Vec<serde_json::Value> = events
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .filter(|e| e["kind"] == "heard")
+            .map(|e| e["detail"].clone())
+            .collect();
+        eprintln!(
+            "{} audio messages sent; heard {heard:?}; summary {sum}",
+            peer["audio_messages"]
+        );
+        assert!(peer["audio_messages"].as_u64().unwrap() >= 60, "{peer}");
+        assert_eq!(heard.len(), 1, "{heard:?}");
+        assert_eq!(heard[0]["text"], "this is the mug");
+        assert_eq!(heard[0]["command"]["label"], "025_mug");
+        assert!(!heard[0]["nbest"].as_array().unwrap().is_empty());
+        assert!(!events.contains("\"audio_error\""), "audio errors in the log");
+        assert_eq!(sum["audio_lost"], 0, "{sum}");
+        assert_eq!(sum["utterances"], 1, "{sum}");
+        eprintln!(
+            "over ROS 2: latency from the voice's end to the loop {:.0} ms (decoding {:.0} ms)",
+            heard[0]["latency_ms"].as_f64().unwrap(),
+            heard[0]["decode_ms"].as_f64().unwrap()
+        );
+    });
+}

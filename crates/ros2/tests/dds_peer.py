@@ -13,10 +13,17 @@ the end joins the state topic late, as a new subscriber (transient local: it mus
 last state). Writes what it got as JSON.
 
     dds_peer.py SESSION OUT.json [--prefix /socialteach] [--speech TEXT --speech-at N]
+                [--audio WAV [--audio-topic /audio]]
+
+With --audio it is also a microphone as audio_common's audio_capture_node is (format:=wave):
+AudioInfo on AUDIO_TOPIC_info, then the WAV's samples as AudioData on AUDIO_TOPIC, 50 ms a
+message in real time, beside the frames.
 """
 import argparse
 import json
+import threading
 import time
+import wave
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -190,6 +197,22 @@ class People(IdlStruct, typename="socialteach_msgs::msg::dds_::People_"):
     state: str
 
 
+# audio_common_msgs, from ros-drivers/audio_common's ros2 branch (msg/AudioData.msg,
+# msg/AudioInfo.msg), as audio_capture_node publishes them on `audio` and `audio_info`.
+@dataclass
+class AudioData(IdlStruct, typename="audio_common_msgs::msg::dds_::AudioData_"):
+    data: sequence[uint8]
+
+
+@dataclass
+class AudioInfo(IdlStruct, typename="audio_common_msgs::msg::dds_::AudioInfo_"):
+    channels: uint8
+    sample_rate: uint32
+    sample_format: str
+    bitrate: uint32
+    coding_format: str
+
+
 COLOR = "rt/camera/camera/color/image_raw"
 DEPTH = "rt/camera/camera/aligned_depth_to_color/image_raw"
 INFO = "rt/camera/camera/color/camera_info"
@@ -203,6 +226,9 @@ def main():
     ap.add_argument("--speech")
     ap.add_argument("--speech-at", type=int, default=0)
     ap.add_argument("--wait", type=float, default=60.0, help="seconds for each bounded wait")
+    ap.add_argument("--audio", help="a 16-bit WAV played as a microphone on AUDIO_TOPIC in real "
+                                    "time, 50 ms a message, from the first frame on")
+    ap.add_argument("--audio-topic", default="/audio")
     ap.add_argument("--hostile", type=int, default=0,
                     help="a second participant on the domain sends this many bad images of each "
                          "kind after every honest frame, at its stamp")
@@ -309,6 +335,36 @@ def main():
 
     replies = bounded("reply to status (discovery)", reply)
     discovered_s = time.time() - t0
+    audio_sent = {"messages": 0, "end_of_voice": None}
+    if a.audio:
+        audio_w = writer("rt" + a.audio_topic, AudioData)
+        info_w2 = writer("rt" + a.audio_topic + "_info", AudioInfo)
+        w = wave.open(a.audio, "rb")
+        assert w.getsampwidth() == 2, "16-bit WAV expected"
+        rate, channels = w.getframerate(), w.getnchannels()
+        pcm = w.readframes(w.getnframes())
+
+        def play():
+            # As audio_capture_node: the info first (and every 5 s), then the samples.
+            info = AudioInfo(channels=channels, sample_rate=rate, sample_format="S16LE",
+                             bitrate=rate * channels * 16, coding_format="wave")
+            info_w2.write(info)
+            step = rate // 20 * 2 * channels
+            t_start, last_info = time.time(), time.time()
+            for k, off in enumerate(range(0, len(pcm), step)):
+                # Real time: message k leaves when its last sample has been "captured".
+                due = t_start + (off + step) / (2 * channels * rate)
+                time.sleep(max(0.0, due - time.time()))
+                if time.time() - last_info >= 5:
+                    info_w2.write(info)
+                    last_info = time.time()
+                audio_w.write(AudioData(data=pcm[off:off + step]))
+                audio_sent["messages"] = k + 1
+
+        # Give the loop's subscription time to match, as discovery did for the commands.
+        time.sleep(0.5)
+        player = threading.Thread(target=play, daemon=True)
+        player.start()
     time.sleep(1.0)
 
     root = Path(a.session)
@@ -371,7 +427,9 @@ def main():
         jpg.write_bytes(v["data"])
         view = {"sec": v["sec"], "nanosec": v["nanosec"], "format": v["format"],
                 "file": str(jpg), "count": len(views)}
-    out = {"sent_bad": sent_bad, "discovered_s": discovered_s, "people": people, "view": view, "first_reply": replies[0], "final_reply": final_reply[0],
+    if a.audio:
+        player.join(timeout=a.wait)
+    out = {"audio_messages": audio_sent["messages"], "sent_bad": sent_bad, "discovered_s": discovered_s, "people": people, "view": view, "first_reply": replies[0], "final_reply": final_reply[0],
            "states": states, "late_state": late, "detections": detections}
     Path(a.out).write_text(json.dumps(out))
     print(json.dumps({"frames": len(frames), "states": len(states),

@@ -117,6 +117,9 @@ pub(super) fn run(
             continue;
         };
         let (t, id) = (incoming.t, incoming.id);
+        // Heard before the frame is built (perception is the slow part): what was said
+        // reaches the machine at this frame's step, and the log says when it was heard.
+        lp.hear(inputs, t, id)?;
         let t0 = Instant::now();
         let built = lp.build(incoming, perceiver.as_deref_mut())?;
         lp.timings.clear();
@@ -125,7 +128,6 @@ pub(super) fn run(
             outputs.state(id, t, "skipped", &[]);
             continue;
         };
-        lp.hear(inputs, &frame)?;
         let said = lp.pending.pop_front();
         let t0 = Instant::now();
         let out = lp.stepper.step(
@@ -339,8 +341,7 @@ impl Loop<'_> {
 
     /// Speech heard on speech:i (no speaker localisation: accepted while engaged), queued as
     /// commands; what is not a command is logged.
-    fn hear(&mut self, inputs: &Inputs, frame: &Frame) -> Result<()> {
-        let (t, id) = (frame.timestamp_s, frame.id);
+    fn hear(&mut self, inputs: &Inputs, t: f64, id: u64) -> Result<()> {
         while let Some(m) = inputs.speech.read(Duration::ZERO)? {
             let (text, confidence) = match m {
                 Msg::Text { text, confidence } => (text, confidence),
