@@ -3,9 +3,13 @@
 //! The libraries are loaded at run time (`libloading`), so every build has the recogniser and
 //! a machine without pocketsphinx gets a clear message naming the packages to install. The
 //! prototypes of [`Api`] match `/usr/include/pocketsphinx/pocketsphinx.h`, `ps_search.h` and
-//! sphinxbase's `cmd_ln.h` / `logmath.h` of that release (the `pocketsphinx-sys` crate's are
-//! for an older API). This module is the only unsafe code of the project: each call is
-//! wrapped once, pointers never escape, and the decoder is freed on drop.
+//! sphinxbase's `cmd_ln.h` / `logmath.h` / `fe.h` of that release (the `pocketsphinx-sys`
+//! crate's are for an older API). This module is the only unsafe code of the project: each call
+//! is wrapped once, pointers never escape, and the decoder is freed on drop.
+//!
+//! [`Recognizer`] listens for the commands of a [`Vocabulary`]; [`Transcriber`] writes down
+//! free speech, with pocketsphinx-en-us's language model or any JSGF grammar, and [`testdata`]
+//! scores it on the real recordings of Debian's `pocketsphinx-testdata` (word error rate).
 #![allow(unsafe_code)]
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
@@ -128,7 +132,8 @@ pub fn library_available() -> Result<()> {
     api().map(|_| ())
 }
 
-/// Where the acoustic model and the dictionary are (Debian's `pocketsphinx-en-us`).
+/// Where the acoustic model and the dictionary are (Debian's `pocketsphinx-en-us`; its
+/// language model is beside them, [`ModelPaths::language_model`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ModelPaths {
     /// The acoustic model folder (`en-us`).
@@ -159,6 +164,12 @@ impl ModelPaths {
         }
         Ok(())
     }
+
+    /// The en-US trigram language model `pocketsphinx-en-us` ships beside the dictionary
+    /// (`en-us.lm.bin`), for [`Transcriber::add_language_model`].
+    pub fn language_model(&self) -> PathBuf {
+        self.dict.with_file_name("en-us.lm.bin")
+    }
 }
 
 /// Words of the grammar that the dictionary lacks.
@@ -186,21 +197,12 @@ enum Listen {
     Object,
 }
 
-/// A pocketsphinx decoder with the command grammar of one vocabulary (and an object-only
-/// grammar for answers).
-pub struct Recognizer {
+/// One pocketsphinx decoder with the acoustic model and the dictionary of a [`ModelPaths`]
+/// (its searches, grammars or a language model, are added by its owner); freed on drop.
+struct Decoder {
     api: &'static Api,
     ps: *mut c_void,
     config: *mut c_void,
-    vocab: Vocabulary,
-}
-
-impl std::fmt::Debug for Recognizer {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Recognizer")
-            .field("objects", &self.vocab.objects.len())
-            .finish()
-    }
 }
 
 fn cstring(s: &str) -> Result<CString> {
@@ -216,23 +218,10 @@ fn text(p: *const c_char) -> String {
     unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
 }
 
-impl Recognizer {
-    /// A decoder for the commands of `vocab` (its JSGF grammar), with the models at `paths`;
-    /// fails naming what is missing when pocketsphinx or its model is not installed.
-    pub fn new(paths: &ModelPaths, vocab: &Vocabulary) -> Result<Self> {
-        let api = api()?;
-        paths.check()?;
-        vocab.check().map_err(|problem| SpeechError::Vocabulary {
-            path: None,
-            problem,
-        })?;
-        let missing = missing_words(&paths.dict, vocab)?;
-        if !missing.is_empty() {
-            return Err(SpeechError::UnknownWords {
-                dict: paths.dict.clone(),
-                words: missing,
-            });
-        }
+impl Decoder {
+    /// The decoder every search of this module runs in: the acoustic model and dictionary of
+    /// `paths`, dithered input, the best path through the lattice.
+    fn open(api: &'static Api, paths: &ModelPaths) -> Result<Decoder> {
         let args = [
             "-hmm".to_string(),
             paths.hmm.display().to_string(),
@@ -275,42 +264,126 @@ impl Recognizer {
                 paths.hmm.display()
             )));
         }
-        let r = Recognizer {
-            api,
-            ps,
-            config,
-            vocab: vocab.clone(),
-        };
+        Ok(Decoder { api, ps, config })
+    }
+
+    /// Adds (or replaces) the JSGF grammar search `name`.
+    fn set_jsgf(&mut self, name: &str, grammar: &str) -> Result<()> {
+        let c_name = cstring(name)?;
+        let grammar = cstring(grammar)?;
+        // SAFETY: ps is live; both strings are NUL-terminated and copied by pocketsphinx.
+        if unsafe { (self.api.ps_set_jsgf_string)(self.ps, c_name.as_ptr(), grammar.as_ptr()) } != 0
+        {
+            return Err(SpeechError::Engine(format!(
+                "pocketsphinx rejected the JSGF grammar {name:?} (its syntax, or a word the \
+                 dictionary lacks)"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Makes the search `name` (added before) the one the next utterance is decoded with.
+    fn select(&mut self, name: &str) -> Result<()> {
+        let c_name = cstring(name)?;
+        // SAFETY: ps is live; pocketsphinx only looks the name up.
+        if unsafe { (self.api.ps_set_search)(self.ps, c_name.as_ptr()) } != 0 {
+            return Err(SpeechError::Engine(format!(
+                "pocketsphinx could not switch to the search {name:?}"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Decodes one whole utterance (pocketsphinx then normalises over all of it at once) with
+    /// the current search, and ends it: the hypothesis and others are read by the caller.
+    fn utterance(&mut self, samples: &[i16]) -> Result<()> {
+        // SAFETY: ps is live for &mut self.
+        if unsafe { (self.api.ps_start_utt)(self.ps) } < 0 {
+            return Err(SpeechError::Engine("ps_start_utt failed".into()));
+        }
+        // SAFETY: ps is live for &mut self; samples is a valid slice for the call.
+        if unsafe { (self.api.ps_process_raw)(self.ps, samples.as_ptr(), samples.len(), 0, 1) } < 0
+        {
+            return Err(SpeechError::Engine("ps_process_raw failed".into()));
+        }
+        // SAFETY: ps is live for &mut self.
+        if unsafe { (self.api.ps_end_utt)(self.ps) } < 0 {
+            return Err(SpeechError::Engine("ps_end_utt failed".into()));
+        }
+        Ok(())
+    }
+
+    /// The best word sequence of the last utterance and its path score.
+    fn hypothesis(&mut self) -> (String, i32) {
+        let mut score = 0i32;
+        // SAFETY: ps is live for &mut self; the string is copied by `text`.
+        let hyp = text(unsafe { (self.api.ps_get_hyp)(self.ps, &mut score) });
+        (hyp, score)
+    }
+}
+
+impl Drop for Decoder {
+    fn drop(&mut self) {
+        // SAFETY: both were created in `open` and are released once, decoder first.
+        unsafe {
+            (self.api.ps_free)(self.ps);
+            (self.api.cmd_ln_free_r)(self.config);
+        }
+    }
+}
+
+/// A pocketsphinx decoder with the command grammar of one vocabulary (and an object-only
+/// grammar for answers).
+pub struct Recognizer {
+    dec: Decoder,
+    vocab: Vocabulary,
+}
+
+impl std::fmt::Debug for Recognizer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Recognizer")
+            .field("objects", &self.vocab.objects.len())
+            .finish()
+    }
+}
+
+impl Recognizer {
+    /// A decoder for the commands of `vocab` (its JSGF grammar), with the models at `paths`;
+    /// fails naming what is missing when pocketsphinx or its model is not installed.
+    pub fn new(paths: &ModelPaths, vocab: &Vocabulary) -> Result<Self> {
+        let api = api()?;
+        paths.check()?;
+        vocab.check().map_err(|problem| SpeechError::Vocabulary {
+            path: None,
+            problem,
+        })?;
+        let missing = missing_words(&paths.dict, vocab)?;
+        if !missing.is_empty() {
+            return Err(SpeechError::UnknownWords {
+                dict: paths.dict.clone(),
+                words: missing,
+            });
+        }
+        let mut dec = Decoder::open(api, paths)?;
         for (name, grammar) in [
             ("objects", vocab.jsgf_objects()),
             ("commands", vocab.jsgf()),
         ] {
-            let name = cstring(name)?;
-            let grammar = cstring(&grammar)?;
-            // SAFETY: ps is live; both strings are NUL-terminated and copied by pocketsphinx.
-            if unsafe { (api.ps_set_jsgf_string)(r.ps, name.as_ptr(), grammar.as_ptr()) } != 0 {
-                return Err(SpeechError::Engine(
-                    "pocketsphinx rejected a JSGF grammar".into(),
-                ));
-            }
+            dec.set_jsgf(name, &grammar)?;
         }
-        let mut r = r;
+        let mut r = Recognizer {
+            dec,
+            vocab: vocab.clone(),
+        };
         r.listen_for(Listen::Commands)?;
         Ok(r)
     }
 
     fn listen_for(&mut self, what: Listen) -> Result<()> {
-        let name = cstring(match what {
+        self.dec.select(match what {
             Listen::Commands => "commands",
             Listen::Object => "objects",
-        })?;
-        // SAFETY: ps is live; the search was added in `new`.
-        if unsafe { (self.api.ps_set_search)(self.ps, name.as_ptr()) } != 0 {
-            return Err(SpeechError::Engine(
-                "pocketsphinx could not switch grammars".into(),
-            ));
-        }
-        Ok(())
+        })
     }
 
     /// Decodes an object name said alone (the answer to "which object is it?"); the label,
@@ -329,46 +402,23 @@ impl Recognizer {
 
     /// Decodes one utterance of 16 kHz mono samples.
     pub fn recognize(&mut self, samples: &[i16], nbest: usize) -> Result<Hypothesis> {
-        // SAFETY: ps is live for &mut self.
-        if unsafe { (self.api.ps_start_utt)(self.ps) } < 0 {
-            return Err(SpeechError::Engine("ps_start_utt failed".into()));
-        }
-        self.process(samples, true)?;
+        self.dec.utterance(samples)?;
         self.finish(nbest)
     }
 
-    /// Decodes the samples (`full`: they are the whole utterance, and pocketsphinx then
-    /// normalises over all of it at once).
-    fn process(&mut self, samples: &[i16], full: bool) -> Result<()> {
-        let full = i32::from(full);
-        // SAFETY: ps is live for &mut self; samples is a valid slice for the call.
-        if unsafe { (self.api.ps_process_raw)(self.ps, samples.as_ptr(), samples.len(), 0, full) }
-            < 0
-        {
-            return Err(SpeechError::Engine("ps_process_raw failed".into()));
-        }
-        Ok(())
-    }
-
-    /// Ends the utterance: the best reading and up to `nbest` others.
+    /// The ended utterance's best reading and up to `nbest` others.
     fn finish(&mut self, nbest: usize) -> Result<Hypothesis> {
-        let api = self.api;
-        // SAFETY: ps is live for &mut self.
-        if unsafe { (api.ps_end_utt)(self.ps) } < 0 {
-            return Err(SpeechError::Engine("ps_end_utt failed".into()));
-        }
-        let mut score = 0i32;
-        // SAFETY: as above; the strings are copied by `text`.
-        let hyp = text(unsafe { (api.ps_get_hyp)(self.ps, &mut score) });
-        // SAFETY: the logmath object belongs to the decoder.
+        let (hyp, score) = self.dec.hypothesis();
+        let Decoder { api, ps, .. } = self.dec;
+        // SAFETY: ps is live for &mut self; the logmath object belongs to the decoder.
         let confidence =
-            unsafe { (api.logmath_exp)((api.ps_get_logmath)(self.ps), (api.ps_get_prob)(self.ps)) };
+            unsafe { (api.logmath_exp)((api.ps_get_logmath)(ps), (api.ps_get_prob)(ps)) };
         let mut alternatives = Vec::new();
         if nbest > 0 {
             // SAFETY: the n-best iterator is advanced until null (which frees it) or freed
-            // when we stop early.
+            // when we stop early; the strings are copied by `text`.
             unsafe {
-                let mut it = (api.ps_nbest)(self.ps);
+                let mut it = (api.ps_nbest)(ps);
                 while !it.is_null() {
                     it = (api.ps_nbest_next)(it);
                     if it.is_null() {
@@ -409,16 +459,6 @@ impl Recognizer {
             },
             alternatives,
         })
-    }
-}
-
-impl Drop for Recognizer {
-    fn drop(&mut self) {
-        // SAFETY: both were created in `new` and are released once, decoder first.
-        unsafe {
-            (self.api.ps_free)(self.ps);
-            (self.api.cmd_ln_free_r)(self.config);
-        }
     }
 }
 
