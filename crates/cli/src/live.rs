@@ -88,6 +88,14 @@ pub struct RunArgs {
     /// with pocketsphinx under the command grammar.
     #[arg(long = "from", value_name = "KIND=PORT")]
     sources: Vec<String>,
+    /// Hear the sound card's microphone (ALSA's capture device DEVICE, `default` when not
+    /// named: routed through PulseAudio or PipeWire where they run; --list-mics names them),
+    /// with pocketsphinx under the command grammar.
+    #[arg(long, value_name = "DEVICE", num_args = 0..=1, default_missing_value = "default")]
+    mic: Option<String>,
+    /// List the sound card's capture devices (names for --mic) and stop.
+    #[arg(long)]
+    list_mics: bool,
     /// The words heard from audio (objects and names; JSON as `socialteach speech
     /// --vocabulary`); default: the YCB objects and the household ones.
     #[arg(long, value_name = "FILE")]
@@ -200,6 +208,16 @@ fn hearing_params(
 }
 
 pub fn run(mut a: RunArgs) -> Result<(), Failure> {
+    if a.list_mics {
+        let mics = socialteach_speech::mic::list().map_err(Failure::other)?;
+        for m in &mics {
+            outln!("{}\t{}", m.name, m.description);
+        }
+        if mics.is_empty() {
+            eprintln!("socialteach: ALSA knows no capture device here");
+        }
+        return Ok(());
+    }
     // ROS 2 carries no skeletons: the people are perceived here.
     a.perceive |= a.ros2;
     let method: Method = a.method.parse().map_err(bad)?;
@@ -234,8 +252,17 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
         sources.push(("skeleton".into(), format!("{p}/target:o")));
         sources.push(("faces".into(), format!("{p}/faces:o")));
     }
-    let audio = a.ros2_audio.is_some() || sources.iter().any(|(k, _)| k == "audio");
-    let hearing = hearing_params(a.vocabulary.as_deref(), audio)?;
+    let audio =
+        a.mic.is_some() || a.ros2_audio.is_some() || sources.iter().any(|(k, _)| k == "audio");
+    let mut hearing = hearing_params(a.vocabulary.as_deref(), audio)?;
+    if let Some(m) = &a.mic {
+        // Refused before anything starts when the device cannot capture.
+        drop(
+            socialteach_speech::mic::Mic::open(m, socialteach_speech::listen::RATE, 1)
+                .map_err(Failure::other)?,
+        );
+        hearing.microphone = Some(m.clone());
+    }
     let config = LiveConfig {
         hearing,
         prefix: a.prefix,

@@ -479,7 +479,16 @@ fn run_ros2_hears_a_microphone_topic() {
             .unwrap();
         assert!(st.success());
         let st = Command::new("sox")
-            .args([&p("raw.wav"), "-r", "48000", "-c", "1", "-b", "16", &p("said.wav")])
+            .args([
+                &p("raw.wav"),
+                "-r",
+                "48000",
+                "-c",
+                "1",
+                "-b",
+                "16",
+                &p("said.wav"),
+            ])
             .args(["pad", "0.5", "1.5"])
             .status()
             .unwrap();
@@ -519,7 +528,10 @@ fn run_ros2_hears_a_microphone_topic() {
         assert_eq!(heard[0]["text"], "this is the mug");
         assert_eq!(heard[0]["command"]["label"], "025_mug");
         assert!(!heard[0]["nbest"].as_array().unwrap().is_empty());
-        assert!(!events.contains("\"audio_error\""), "audio errors in the log");
+        assert!(
+            !events.contains("\"audio_error\""),
+            "audio errors in the log"
+        );
         assert_eq!(sum["audio_lost"], 0, "{sum}");
         assert_eq!(sum["utterances"], 1, "{sum}");
         eprintln!(

@@ -32,6 +32,9 @@ pub enum PipelineError {
     /// The detector failed.
     #[error(transparent)]
     Detect(#[from] socialteach_detect::DetectError),
+    /// The sound card could not be opened.
+    #[error("{0}")]
+    Microphone(String),
     /// A thread that could not be started.
     #[error("cannot start a thread: {0}")]
     Thread(String),

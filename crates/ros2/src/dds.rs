@@ -268,16 +268,19 @@ impl Ros2Node {
     pub fn inputs(&self, hearing: &HearingParams) -> Result<Inputs> {
         let text = Box::new(SpeechSource(self.outputs.heard.clone()));
         let audio = self.audio.lock().ok().and_then(|mut a| a.take());
-        let speech: Box<dyn Source> = match audio {
-            Some(topics) => {
-                let mut h = Hearing::start(text, hearing.clone());
+        let speech: Box<dyn Source> = if audio.is_none() && hearing.microphone.is_none() {
+            text
+        } else {
+            let mut h = Hearing::start(text, hearing.clone()).map_err(|e| Ros2Error::Dds {
+                problem: e.to_string(),
+            })?;
+            if let Some(topics) = audio {
                 h.feed_with("ros2-audio", move |input, stop| {
                     feed_audio(&topics, &input, &stop);
                 })
                 .map_err(|e| dds_err("cannot start the audio reader", e))?;
-                Box::new(h)
             }
-            None => text,
+            Box::new(h)
         };
         Ok(Inputs {
             rgb: Box::new(ColourSource(self.camera.clone())),

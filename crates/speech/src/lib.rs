@@ -9,6 +9,7 @@
 //! - `sphinx` (feature `pocketsphinx`): offline recognition with Debian's pocketsphinx.
 //! - [`listen`]: live audio of any rate in, utterances found by voice activity, decoded as
 //!   they are spoken.
+//! - [`mic`]: the sound card, through ALSA loaded at run time.
 //! - [`dialogue`]: the confirmation turn ("did you say ...?") when the recogniser is unsure.
 
 #![warn(missing_docs)]
@@ -16,6 +17,7 @@
 pub mod command;
 pub mod dialogue;
 pub mod listen;
+pub mod mic;
 pub mod sphinx;
 mod vocabulary;
 pub mod wav;

@@ -9,7 +9,8 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use serde::Serialize;
-use socialteach_speech::listen::{AudioIn, ListenParams, Listener};
+use socialteach_speech::listen::{AudioIn, Chunk, ListenParams, Listener};
+use socialteach_speech::mic::Mic;
 use socialteach_speech::sphinx::{ModelPaths, Recognizer};
 use socialteach_speech::Vocabulary;
 
@@ -31,6 +32,9 @@ pub struct HearingParams {
     pub mute_per_word_s: f64,
     /// ... plus this (the speech output's start-up and the room's echo), seconds.
     pub mute_margin_s: f64,
+    /// A sound card's capture device to hear as well (ALSA's name: `default`, `plughw:1`;
+    /// `socialteach run --list-mics`).
+    pub microphone: Option<String>,
 }
 
 impl Default for HearingParams {
@@ -42,6 +46,7 @@ impl Default for HearingParams {
             // iSpeak and espeak-ng speak about 160 words a minute.
             mute_per_word_s: 0.4,
             mute_margin_s: 0.5,
+            microphone: None,
         }
     }
 }
@@ -72,18 +77,44 @@ impl std::fmt::Debug for Hearing {
 
 impl Hearing {
     /// Starts listening (pocketsphinx loads on the listener's thread; where it is missing the
-    /// loop logs why, once, and goes on with the text input).
-    pub fn start(text: Box<dyn Source>, params: HearingParams) -> Hearing {
+    /// loop logs why, once, and goes on with the text input), and with
+    /// [`HearingParams::microphone`] opens the sound card (an error names the device).
+    pub fn start(text: Box<dyn Source>, params: HearingParams) -> Result<Hearing> {
         let vocab = params.vocabulary.clone();
         let listener = Listener::start(params.listen, move || {
             Recognizer::new(&ModelPaths::default(), &vocab)
         });
-        Hearing {
+        let mut h = Hearing {
             text,
             listener,
             params,
             feeders: Vec::new(),
+        };
+        if let Some(name) = h.params.microphone.clone() {
+            // 16 kHz mono, the recogniser's: ALSA's plug layer converts from the card's own.
+            let mut mic = Mic::open(&name, socialteach_speech::listen::RATE, 1)
+                .map_err(crate::PipelineError::Microphone)?;
+            h.feed_with("microphone", move |input, stop| {
+                // 50 ms reads: short waits, and the stop flag is seen within one.
+                let mut buf = vec![0i16; 800];
+                while !stop.load(Ordering::Relaxed) && !input.stopped() {
+                    match mic.read(&mut buf) {
+                        Ok(0) => {}
+                        Ok(n) => match Chunk::new(mic.rate, 1, buf[..n].to_vec()) {
+                            Ok(c) => {
+                                input.push(c);
+                            }
+                            Err(e) => input.refuse(format!("microphone {}: {e}", mic.name)),
+                        },
+                        Err(e) => {
+                            input.refuse(e);
+                            return;
+                        }
+                    }
+                }
+            })?;
         }
+        Ok(h)
     }
 
     /// Where a transport pushes its audio.

@@ -87,19 +87,21 @@ pub(super) fn open_inputs(ns: &NameServer, config: &LiveConfig) -> Result<Inputs
         };
         port.subscribe(src).map_err(yarp_err)?;
     }
-    let speech: Box<dyn Source> = if audio.is_empty() {
+    let speech: Box<dyn Source> = if audio.is_empty() && config.hearing.microphone.is_none() {
         Box::new(speech)
     } else {
-        // A microphone's Sound, heard by the loop's own listener; a reader thread takes every
-        // message at once so that none waits behind a slow frame.
-        let port = open(ns, config, "audio:i", PortOptions::input(AUDIO_QUEUE))?;
-        for src in audio {
-            port.subscribe(src).map_err(yarp_err)?;
+        let mut hearing = Hearing::start(Box::new(speech), config.hearing.clone())?;
+        if !audio.is_empty() {
+            // A microphone's Sound, heard by the loop's own listener; a reader thread takes
+            // every message at once so that none waits behind a slow frame.
+            let port = open(ns, config, "audio:i", PortOptions::input(AUDIO_QUEUE))?;
+            for src in audio {
+                port.subscribe(src).map_err(yarp_err)?;
+            }
+            hearing.feed_with("yarp-audio", move |input, stop| {
+                read_sound(&port, &input, &stop)
+            })?;
         }
-        let mut hearing = Hearing::start(Box::new(speech), config.hearing.clone());
-        hearing.feed_with("yarp-audio", move |input, stop| {
-            read_sound(&port, &input, &stop)
-        })?;
         Box::new(hearing)
     };
     Ok(Inputs {
