@@ -93,6 +93,10 @@ pub struct RunArgs {
     /// with pocketsphinx under the command grammar.
     #[arg(long, value_name = "DEVICE", num_args = 0..=1, default_missing_value = "default")]
     mic: Option<String>,
+    /// Silence that ends an utterance heard from audio, milliseconds: shorter answers sooner,
+    /// longer keeps a command whole in a noisy room (docs/hearing.md measures both).
+    #[arg(long, value_name = "MS", default_value_t = socialteach_speech::listen::VadParams::default().hangover_ms)]
+    vad_hangover: u32,
     /// List the sound card's capture devices (names for --mic) and stop.
     #[arg(long)]
     list_mics: bool,
@@ -255,6 +259,13 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     let audio =
         a.mic.is_some() || a.ros2_audio.is_some() || sources.iter().any(|(k, _)| k == "audio");
     let mut hearing = hearing_params(a.vocabulary.as_deref(), audio)?;
+    if !(50..=5000).contains(&a.vad_hangover) {
+        return Err(bad(format!(
+            "--vad-hangover {}: give 50 to 5000 milliseconds",
+            a.vad_hangover
+        )));
+    }
+    hearing.listen.vad.hangover_ms = a.vad_hangover;
     if let Some(m) = &a.mic {
         // Refused before anything starts when the device cannot capture.
         drop(

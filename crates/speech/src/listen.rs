@@ -249,12 +249,15 @@ impl Default for VadParams {
     fn default() -> Self {
         Self {
             frame_ms: 10,
-            above_noise_db: 12.0,
+            // Chosen on real speech in white noise (examples/vad_noise, docs/hearing.md): every
+            // utterance whole down to 15 dB SNR and no false start down to 0 dB; 12 dB split
+            // two of seven at 20 dB, a 200 ms hangover split them at 15 dB.
+            above_noise_db: 6.0,
             min_level_dbfs: -55.0,
             fricative_db: 5.0,
             fricative_zcr: 0.25,
             onset_ms: 60,
-            hangover_ms: 200,
+            hangover_ms: 300,
             pre_roll_ms: 300,
             min_ms: 250,
             max_ms: 8_000,
@@ -264,15 +267,18 @@ impl Default for VadParams {
 
 /// What the voice activity detector saw in a frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum VadStep {
+pub enum VadStep {
     /// Nothing new.
     Quiet,
-    /// An utterance began, `pre` samples before this frame's start (the pre-roll).
+    /// An utterance began: its onset frames, this one the last.
     Began,
     /// Inside an utterance.
     Going,
-    /// The utterance ended `after` samples ago (the hangover), or was cut at the maximum.
-    Ended { forced: bool },
+    /// The utterance ended a hangover ago, or was cut at the maximum length.
+    Ended {
+        /// Cut at the maximum length.
+        forced: bool,
+    },
 }
 
 /// Energy and zero-crossing voice activity, on 16 kHz mono, with an adaptive noise floor.
@@ -318,15 +324,15 @@ impl Vad {
     }
 
     /// Forgets the utterance in progress (the robot began to speak).
-    fn reset(&mut self) {
+    pub fn reset(&mut self) {
         self.voiced_run = 0;
         self.silent_run = 0;
         self.speaking = false;
         self.length = 0;
     }
 
-    /// One frame of [`Vad::frame_len`] samples.
-    fn step(&mut self, frame: &[i16]) -> VadStep {
+    /// One frame of [`Vad::frame_len`] samples (16 kHz mono).
+    pub fn step(&mut self, frame: &[i16]) -> VadStep {
         let n = frame.len().max(1) as f32;
         let energy = frame
             .iter()

@@ -60,6 +60,22 @@ fn a_file_microphone_through_alsa_is_heard() {
     if !ok && skip("espeak-ng or sox is missing") {
         return;
     }
+    // A microphone never gives digital silence: low noise (about -60 dBFS) over it all.
+    let mut seed = 11u64;
+    let noisy: Vec<u8> = std::fs::read(&raw)
+        .unwrap()
+        .chunks_exact(2)
+        .flat_map(|b| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let n = ((seed >> 33) % 64) as i16 - 32;
+            i16::from_le_bytes([b[0], b[1]])
+                .saturating_add(n)
+                .to_le_bytes()
+        })
+        .collect();
+    std::fs::write(&raw, noisy).unwrap();
     std::fs::write(
         d.join(".asoundrc"),
         format!(
