@@ -8,8 +8,7 @@
 //! is wrapped once, pointers never escape, and the decoder is freed on drop.
 //!
 //! [`Recognizer`] listens for the commands of a [`Vocabulary`]; [`Transcriber`] writes down
-//! free speech, with pocketsphinx-en-us's language model or any JSGF grammar, and [`testdata`]
-//! scores it on the real recordings of Debian's `pocketsphinx-testdata` (word error rate).
+//! free speech, with pocketsphinx-en-us's language model or any JSGF grammar.
 #![allow(unsafe_code)]
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
@@ -43,6 +42,8 @@ struct Api {
     ps_free: unsafe extern "C" fn(ps: *mut c_void) -> c_int,
     ps_set_jsgf_string:
         unsafe extern "C" fn(ps: *mut c_void, name: *const c_char, jsgf: *const c_char) -> c_int,
+    ps_set_lm_file:
+        unsafe extern "C" fn(ps: *mut c_void, name: *const c_char, path: *const c_char) -> c_int,
     ps_set_search: unsafe extern "C" fn(ps: *mut c_void, name: *const c_char) -> c_int,
     ps_start_utt: unsafe extern "C" fn(ps: *mut c_void) -> c_int,
     ps_process_raw: unsafe extern "C" fn(
@@ -61,6 +62,8 @@ struct Api {
     ps_nbest_next: unsafe extern "C" fn(nbest: *mut c_void) -> *mut c_void,
     ps_nbest_hyp: unsafe extern "C" fn(nbest: *mut c_void, out_score: *mut i32) -> *const c_char,
     ps_nbest_free: unsafe extern "C" fn(nbest: *mut c_void),
+    /// Seeds the front end's dither generator, one for the whole process (sphinxbase's `fe.h`).
+    fe_init_dither: unsafe extern "C" fn(seed: i32),
     // The libraries stay loaded for the life of the process (the `Api` is a static), so the
     // function pointers above stay valid.
     _libs: [libloading::Library; 2],
@@ -99,6 +102,7 @@ impl Api {
             ps_init: sym!(pocketsphinx, ps_init),
             ps_free: sym!(pocketsphinx, ps_free),
             ps_set_jsgf_string: sym!(pocketsphinx, ps_set_jsgf_string),
+            ps_set_lm_file: sym!(pocketsphinx, ps_set_lm_file),
             ps_set_search: sym!(pocketsphinx, ps_set_search),
             ps_start_utt: sym!(pocketsphinx, ps_start_utt),
             ps_process_raw: sym!(pocketsphinx, ps_process_raw),
@@ -111,6 +115,7 @@ impl Api {
             ps_nbest_next: sym!(pocketsphinx, ps_nbest_next),
             ps_nbest_hyp: sym!(pocketsphinx, ps_nbest_hyp),
             ps_nbest_free: sym!(pocketsphinx, ps_nbest_free),
+            fe_init_dither: sym!(sphinxbase, fe_init_dither),
             _libs: [pocketsphinx, sphinxbase],
         })
     }
@@ -459,6 +464,102 @@ impl Recognizer {
             },
             alternatives,
         })
+    }
+}
+
+/// The dither generator's seed at the start of every [`Transcriber`] utterance: the same audio
+/// then gets the same dither, so a transcript depends neither on the clock (sphinxbase's
+/// default seed) nor on what was decoded before.
+const DITHER_SEED: i32 = 1;
+
+/// A pocketsphinx decoder that writes down what was said, under named searches: the en-US
+/// language model ([`ModelPaths::language_model`]) or any JSGF grammar. It has the
+/// [`Recognizer`]'s acoustic model, dictionary and front end, and knows no commands.
+pub struct Transcriber {
+    dec: Decoder,
+    searches: Vec<String>,
+}
+
+impl std::fmt::Debug for Transcriber {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Transcriber")
+            .field("searches", &self.searches)
+            .finish()
+    }
+}
+
+impl Transcriber {
+    /// A decoder with the models at `paths` and no search yet; fails naming what is missing
+    /// when pocketsphinx or its model is not installed.
+    pub fn new(paths: &ModelPaths) -> Result<Self> {
+        let api = api()?;
+        paths.check()?;
+        Ok(Transcriber {
+            dec: Decoder::open(api, paths)?,
+            searches: Vec::new(),
+        })
+    }
+
+    /// Adds the search `name`: the statistical language model in `lm` (an ARPA or binary
+    /// file, such as [`ModelPaths::language_model`]).
+    pub fn add_language_model(&mut self, name: &str, lm: &Path) -> Result<()> {
+        self.check_new(name)?;
+        if !lm.exists() {
+            return Err(SpeechError::ModelMissing {
+                path: lm.to_path_buf(),
+            });
+        }
+        let c_name = cstring(name)?;
+        let c_path = cstring(&lm.display().to_string())?;
+        // SAFETY: ps is live; both strings are NUL-terminated and copied by pocketsphinx,
+        // which reads the file during the call.
+        if unsafe { (self.dec.api.ps_set_lm_file)(self.dec.ps, c_name.as_ptr(), c_path.as_ptr()) }
+            != 0
+        {
+            return Err(SpeechError::Engine(format!(
+                "pocketsphinx could not load the language model {}",
+                lm.display()
+            )));
+        }
+        self.searches.push(name.to_string());
+        Ok(())
+    }
+
+    /// Adds the search `name`: a JSGF grammar (its public rules are what can be said).
+    pub fn add_grammar(&mut self, name: &str, jsgf: &str) -> Result<()> {
+        self.check_new(name)?;
+        self.dec.set_jsgf(name, jsgf)?;
+        self.searches.push(name.to_string());
+        Ok(())
+    }
+
+    /// Names are unique: pocketsphinx frees a search replaced under its name, and the decoder
+    /// may still point at it.
+    fn check_new(&self, name: &str) -> Result<()> {
+        if self.searches.iter().any(|s| s == name) {
+            return Err(SpeechError::Engine(format!(
+                "a search named {name:?} was already added"
+            )));
+        }
+        Ok(())
+    }
+
+    /// The searches added, in order.
+    pub fn searches(&self) -> &[String] {
+        &self.searches
+    }
+
+    /// Decodes one utterance of 16 kHz mono samples with the search `name`: the words heard
+    /// ("" when nothing fitted).
+    pub fn transcribe(&mut self, name: &str, samples: &[i16]) -> Result<String> {
+        if !self.searches.iter().any(|s| s == name) {
+            return Err(SpeechError::Engine(format!("no search named {name:?}")));
+        }
+        self.dec.select(name)?;
+        // SAFETY: fe_init_dither only seeds sphinxbase's random number generator.
+        unsafe { (self.dec.api.fe_init_dither)(DITHER_SEED) };
+        self.dec.utterance(samples)?;
+        Ok(self.dec.hypothesis().0)
     }
 }
 
