@@ -8,7 +8,8 @@
 //! is wrapped once, pointers never escape, and the decoder is freed on drop.
 //!
 //! [`Recognizer`] listens for the commands of a [`Vocabulary`]; [`Transcriber`] writes down
-//! free speech, with pocketsphinx-en-us's language model or any JSGF grammar.
+//! free speech, with pocketsphinx-en-us's language model or any JSGF grammar, and [`testdata`]
+//! scores it on the real recordings of Debian's `pocketsphinx-testdata` (word error rate).
 #![allow(unsafe_code)]
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
@@ -474,7 +475,8 @@ const DITHER_SEED: i32 = 1;
 
 /// A pocketsphinx decoder that writes down what was said, under named searches: the en-US
 /// language model ([`ModelPaths::language_model`]) or any JSGF grammar. It has the
-/// [`Recognizer`]'s acoustic model, dictionary and front end, and knows no commands.
+/// [`Recognizer`]'s acoustic model, dictionary and front end, and knows no commands; the word
+/// error rates of [`testdata`] are measured with it.
 pub struct Transcriber {
     dec: Decoder,
     searches: Vec<String>,
@@ -566,5 +568,477 @@ impl Transcriber {
 impl crate::listen::Decoder for Recognizer {
     fn decode(&mut self, utterance: &[i16], nbest: usize) -> Result<Hypothesis> {
         self.recognize(utterance, nbest)
+    }
+}
+
+pub mod testdata {
+    //! Real recordings with their transcripts, from Debian's `pocketsphinx-testdata`
+    //! (0.8+5prealpha+1-15, BSD-2, the source package of `libpocketsphinx3`), and the word
+    //! error rate of the [`Transcriber`] on them: under the en-US language model, under a
+    //! grammar of each set's sentences, and under a loop over each set's words.
+    //!
+    //! Four sets: `goforward.raw` ("go forward ten meters"), the TIDIGITS-named
+    //! `tidigits/dhd.2934z.raw` (five digits), five card names in `cards/` and five read
+    //! sentences of a LibriVox "Sense and Sensibility" in `librivox/`. The raw files are
+    //! headerless 16 kHz 16-bit little-endian mono, the WAV files 16 kHz mono.
+
+    use std::path::{Path, PathBuf};
+    use std::time::Instant;
+
+    use super::{ModelPaths, Transcriber};
+    use crate::{wav, Result, SpeechError};
+
+    /// The Debian package with the recordings.
+    pub const PACKAGE: &str = "pocketsphinx-testdata";
+
+    /// How to get the recordings when they are missing.
+    pub const INSTALL_HINT: &str =
+        "install Debian's pocketsphinx-testdata: `apt install pocketsphinx-testdata`";
+
+    /// Where the package puts them, or `SOCIALTEACH_SPHINX_TESTDATA`.
+    pub fn default_root() -> PathBuf {
+        std::env::var_os("SOCIALTEACH_SPHINX_TESTDATA")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("/usr/share/pocketsphinx/test/data"))
+    }
+
+    /// One recording and what was said.
+    #[derive(Clone, Debug, PartialEq, Eq)]
+    pub struct Recording {
+        /// Its name in the set (the transcript's utterance id, or the file's stem).
+        pub id: String,
+        /// The audio file.
+        pub path: PathBuf,
+        /// The words said, lower case, as the package transcribes them.
+        pub reference: String,
+    }
+
+    /// Recordings of one kind, with the words of their task.
+    #[derive(Clone, Debug, PartialEq, Eq)]
+    pub struct Set {
+        /// Short name (`goforward`, `tidigits`, `cards`, `librivox`).
+        pub name: &'static str,
+        /// What it is.
+        pub about: &'static str,
+        /// The recordings, in the package's order.
+        pub recordings: Vec<Recording>,
+        /// The words the set's word-loop grammar loops over: the task's vocabulary where the
+        /// package has a grammar for it (`goforward.gram`, `cards.gram`) or the task is
+        /// digits, else the words of the transcripts.
+        pub vocabulary: Vec<String>,
+    }
+
+    /// The words of `goforward.gram`.
+    const GOFORWARD_WORDS: &str =
+        "go forward backward one two three four five six seven eight nine ten meter meters";
+    /// The TIDIGITS vocabulary ("oh" and "zero" both for 0).
+    const DIGIT_WORDS: &str = "zero oh one two three four five six seven eight nine";
+    /// The words of `cards/cards.gram`.
+    const CARD_WORDS: &str = "ace two three four five six seven eight nine ten jack queen \
+                              king lady of clubs hearts diamonds spades";
+
+    fn words(s: &str) -> Vec<String> {
+        s.split_whitespace().map(str::to_string).collect()
+    }
+
+    fn missing(path: &Path) -> SpeechError {
+        SpeechError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("not found; {INSTALL_HINT}"),
+            ),
+        }
+    }
+
+    /// The lines `<s> words </s> (id)` of a Sphinx transcription file, as (id, words).
+    fn transcription(path: &Path) -> Result<Vec<(String, String)>> {
+        if !path.exists() {
+            return Err(missing(path));
+        }
+        let text = std::fs::read_to_string(path).map_err(|source| SpeechError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let bad = |line: &str| {
+            SpeechError::Engine(format!(
+                "{}: not a transcription line: {line:?}",
+                path.display()
+            ))
+        };
+        let mut out = Vec::new();
+        for line in text.lines().filter(|l| !l.trim().is_empty()) {
+            let (said, id) = line.rsplit_once('(').ok_or_else(|| bad(line))?;
+            let id = id.trim().strip_suffix(')').ok_or_else(|| bad(line))?;
+            let said: Vec<&str> = said
+                .split_whitespace()
+                .filter(|w| *w != "<s>" && *w != "</s>")
+                .collect();
+            out.push((id.to_string(), said.join(" ").to_lowercase()));
+        }
+        Ok(out)
+    }
+
+    /// The digits a TIDIGITS file name spells (`2934z`: "two nine three four zero"; `o` is
+    /// "oh", `z` "zero").
+    pub fn tidigits_words(name: &str) -> Option<String> {
+        const DIGITS: [&str; 10] = [
+            "zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine",
+        ];
+        name.chars()
+            .map(|c| match c {
+                'z' => Some("zero"),
+                'o' => Some("oh"),
+                _ => c.to_digit(10).map(|d| DIGITS[d as usize]),
+            })
+            .collect::<Option<Vec<_>>>()
+            .map(|w| w.join(" "))
+    }
+
+    /// The four sets under `root` (the package's data folder); an error names the first file
+    /// missing.
+    pub fn sets(root: &Path) -> Result<Vec<Set>> {
+        if !root.is_dir() {
+            return Err(missing(root));
+        }
+        let file = |rel: &str| {
+            let p = root.join(rel);
+            if p.exists() {
+                Ok(p)
+            } else {
+                Err(missing(&p))
+            }
+        };
+        let listed = |dir: &str| -> Result<Vec<Recording>> {
+            transcription(&root.join(dir).join(if dir == "cards" {
+                "cards.transcription"
+            } else {
+                "transcription"
+            }))?
+            .into_iter()
+            .map(|(id, reference)| {
+                Ok(Recording {
+                    path: file(&format!("{dir}/{id}.wav"))?,
+                    id,
+                    reference,
+                })
+            })
+            .collect()
+        };
+        let digits = "2934z";
+        let cards = listed("cards")?;
+        let librivox = listed("librivox")?;
+        let mut librivox_words: Vec<String> =
+            librivox.iter().flat_map(|r| words(&r.reference)).collect();
+        librivox_words.sort();
+        librivox_words.dedup();
+        Ok(vec![
+            Set {
+                name: "goforward",
+                about: "a command to a robot (the transcript is goforward.gram's first rule, \
+                        which the package's tests decode it to)",
+                recordings: vec![Recording {
+                    id: "goforward".into(),
+                    path: file("goforward.raw")?,
+                    reference: "go forward ten meters".into(),
+                }],
+                vocabulary: words(GOFORWARD_WORDS),
+            },
+            Set {
+                name: "tidigits",
+                about: "connected digits (the transcript is the TIDIGITS file name)",
+                recordings: vec![Recording {
+                    id: format!("dhd.{digits}"),
+                    path: file(&format!("tidigits/dhd.{digits}.raw"))?,
+                    reference: tidigits_words(digits).unwrap_or_default(),
+                }],
+                vocabulary: words(DIGIT_WORDS),
+            },
+            Set {
+                name: "cards",
+                about: "playing-card names (cards.transcription)",
+                recordings: cards,
+                vocabulary: words(CARD_WORDS),
+            },
+            Set {
+                name: "librivox",
+                about: "one reader, read sentences of Sense and Sensibility, chapter 1 \
+                        (librivox/transcription)",
+                recordings: librivox,
+                vocabulary: librivox_words,
+            },
+        ])
+    }
+
+    /// A recording's samples: headerless 16 kHz 16-bit little-endian mono (`.raw`) or WAV.
+    pub fn read_samples(path: &Path) -> Result<Vec<i16>> {
+        if path.extension().is_some_and(|e| e == "raw") {
+            let bytes = std::fs::read(path).map_err(|source| SpeechError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+            if bytes.len() < 2 {
+                return Err(SpeechError::NoSamples {
+                    path: path.to_path_buf(),
+                });
+            }
+            Ok(bytes
+                .chunks_exact(2)
+                .map(|b| i16::from_le_bytes([b[0], b[1]]))
+                .collect())
+        } else {
+            wav::read(path)
+        }
+    }
+
+    /// Word errors of `hypothesis` against `reference`: substitutions, deletions and
+    /// insertions, the fewest that turn one word sequence into the other (Levenshtein over
+    /// words split at white space; case and spelling count as they are).
+    pub fn word_errors(reference: &str, hypothesis: &str) -> usize {
+        let r: Vec<&str> = reference.split_whitespace().collect();
+        let h: Vec<&str> = hypothesis.split_whitespace().collect();
+        // prev[j]: the distance between the reference so far and the first j hypothesis words.
+        let mut prev: Vec<usize> = (0..=h.len()).collect();
+        for (i, rw) in r.iter().enumerate() {
+            let mut row = Vec::with_capacity(h.len() + 1);
+            row.push(i + 1);
+            for (j, hw) in h.iter().enumerate() {
+                let substitute = prev[j] + usize::from(rw != hw);
+                row.push(substitute.min(prev[j + 1] + 1).min(row[j] + 1));
+            }
+            prev = row;
+        }
+        prev[h.len()]
+    }
+
+    /// Word error rate: the errors over the reference's word count (0 for an empty reference
+    /// and hypothesis).
+    pub fn word_error_rate(reference: &str, hypothesis: &str) -> f64 {
+        let n = reference.split_whitespace().count();
+        let e = word_errors(reference, hypothesis);
+        if n == 0 {
+            return if e == 0 { 0.0 } else { f64::INFINITY };
+        }
+        e as f64 / n as f64
+    }
+
+    /// A JSGF grammar whose one public rule is any one of `sentences`.
+    pub fn sentence_grammar(sentences: &[&str]) -> String {
+        let alternatives: Vec<&str> = sentences.iter().map(|s| s.trim()).collect();
+        format!(
+            "#JSGF V1.0;\ngrammar sentences;\npublic <sentence> = {};\n",
+            alternatives.join(" | ")
+        )
+    }
+
+    /// A JSGF grammar of one or more words of `vocabulary`, in any order.
+    pub fn word_loop_grammar(vocabulary: &[String]) -> String {
+        format!(
+            "#JSGF V1.0;\ngrammar words;\npublic <words> = ( {} )+;\n",
+            vocabulary.join(" | ")
+        )
+    }
+
+    /// What a recording is decoded with.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+    pub enum Search {
+        /// pocketsphinx-en-us's trigram language model (`en-us.lm.bin`), any English.
+        LanguageModel,
+        /// Any one of the set's transcripts ([`sentence_grammar`]).
+        Sentences,
+        /// Any sequence of the set's words ([`word_loop_grammar`] of [`Set::vocabulary`]).
+        WordLoop,
+    }
+
+    impl Search {
+        /// All three, in the order they are reported.
+        pub const ALL: [Search; 3] = [Search::LanguageModel, Search::Sentences, Search::WordLoop];
+
+        /// Short name for tables.
+        pub fn label(self) -> &'static str {
+            match self {
+                Search::LanguageModel => "language model",
+                Search::Sentences => "sentences",
+                Search::WordLoop => "word loop",
+            }
+        }
+    }
+
+    /// One recording decoded with one search.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct Decoded {
+        /// The search.
+        pub search: Search,
+        /// The words heard.
+        pub hypothesis: String,
+        /// Word errors against the reference ([`word_errors`]).
+        pub errors: usize,
+        /// Decoding time, the median over the runs, milliseconds.
+        pub ms: f64,
+    }
+
+    /// One recording's results.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct Scored {
+        /// The recording.
+        pub recording: Recording,
+        /// Its length, seconds.
+        pub seconds: f64,
+        /// Words in its reference.
+        pub words: usize,
+        /// One per [`Search::ALL`], in that order.
+        pub decoded: Vec<Decoded>,
+    }
+
+    impl Scored {
+        /// The result of `search`.
+        pub fn get(&self, search: Search) -> Option<&Decoded> {
+            self.decoded.iter().find(|d| d.search == search)
+        }
+    }
+
+    /// One set's results.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct SetResult {
+        /// The set.
+        pub set: Set,
+        /// Its recordings' results, in order.
+        pub scored: Vec<Scored>,
+    }
+
+    impl SetResult {
+        /// Reference words of the set.
+        pub fn words(&self) -> usize {
+            self.scored.iter().map(|s| s.words).sum()
+        }
+
+        /// Word errors of the set under `search`.
+        pub fn errors(&self, search: Search) -> usize {
+            self.scored
+                .iter()
+                .filter_map(|s| s.get(search))
+                .map(|d| d.errors)
+                .sum()
+        }
+
+        /// Seconds of audio in the set.
+        pub fn seconds(&self) -> f64 {
+            self.scored.iter().map(|s| s.seconds).sum()
+        }
+
+        /// Decoding time of the set under `search`, milliseconds (sum of the medians).
+        pub fn ms(&self, search: Search) -> f64 {
+            self.scored
+                .iter()
+                .filter_map(|s| s.get(search))
+                .map(|d| d.ms)
+                .sum()
+        }
+    }
+
+    /// Decodes every recording of `sets` with every [`Search`], `runs` times each (the
+    /// transcript is the same every run: the dither is reseeded), with one [`Transcriber`] of
+    /// the models at `paths`.
+    pub fn evaluate(paths: &ModelPaths, sets: &[Set], runs: usize) -> Result<Vec<SetResult>> {
+        let runs = runs.max(1);
+        let mut t = Transcriber::new(paths)?;
+        t.add_language_model("lm", &paths.language_model())?;
+        let mut out = Vec::new();
+        for set in sets {
+            let sentences: Vec<&str> = set
+                .recordings
+                .iter()
+                .map(|r| r.reference.as_str())
+                .collect();
+            let sentences_name = format!("{}/sentences", set.name);
+            let loop_name = format!("{}/words", set.name);
+            t.add_grammar(&sentences_name, &sentence_grammar(&sentences))?;
+            t.add_grammar(&loop_name, &word_loop_grammar(&set.vocabulary))?;
+            let mut scored = Vec::new();
+            for rec in &set.recordings {
+                let samples = read_samples(&rec.path)?;
+                let mut decoded = Vec::new();
+                for search in Search::ALL {
+                    let name = match search {
+                        Search::LanguageModel => "lm",
+                        Search::Sentences => &sentences_name,
+                        Search::WordLoop => &loop_name,
+                    };
+                    let mut times = Vec::with_capacity(runs);
+                    let mut hypothesis = String::new();
+                    for _ in 0..runs {
+                        let clock = Instant::now();
+                        hypothesis = t.transcribe(name, &samples)?;
+                        times.push(clock.elapsed().as_secs_f64() * 1e3);
+                    }
+                    times.sort_by(f64::total_cmp);
+                    decoded.push(Decoded {
+                        search,
+                        errors: word_errors(&rec.reference, &hypothesis),
+                        hypothesis,
+                        ms: times[times.len() / 2],
+                    });
+                }
+                scored.push(Scored {
+                    seconds: samples.len() as f64 / f64::from(wav::RATE),
+                    words: rec.reference.split_whitespace().count(),
+                    recording: rec.clone(),
+                    decoded,
+                });
+            }
+            out.push(SetResult {
+                set: set.clone(),
+                scored,
+            });
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::testdata::*;
+
+    #[test]
+    fn word_errors_count_substitutions_deletions_and_insertions() {
+        assert_eq!(
+            word_errors("go forward ten meters", "go forward ten meters"),
+            0
+        );
+        assert_eq!(
+            word_errors("go forward ten meters", "go forward two meters"),
+            1
+        );
+        assert_eq!(word_errors("go forward ten meters", "go ten meters"), 1);
+        assert_eq!(
+            word_errors("go forward ten meters", "go go forward ten meters"),
+            1
+        );
+        assert_eq!(word_errors("ten of clubs", "i've been up close"), 4);
+        assert_eq!(word_errors("ten of clubs", ""), 3);
+        assert_eq!(word_errors("", "five"), 1);
+        assert_eq!(word_errors("a b c d", "b c d e"), 2);
+        assert!((word_error_rate("five five", "five") - 0.5).abs() < 1e-12);
+        assert_eq!(word_error_rate("", ""), 0.0);
+    }
+
+    #[test]
+    fn digits_are_spelled_from_tidigits_names() {
+        assert_eq!(
+            tidigits_words("2934z").as_deref(),
+            Some("two nine three four zero")
+        );
+        assert_eq!(tidigits_words("o1").as_deref(), Some("oh one"));
+        assert_eq!(tidigits_words("2x"), None);
+    }
+
+    #[test]
+    fn grammars_are_jsgf() {
+        let g = sentence_grammar(&["ten of clubs", "five five"]);
+        assert!(g.starts_with("#JSGF V1.0;"));
+        assert!(g.contains("public <sentence> = ten of clubs | five five;"));
+        let g = word_loop_grammar(&["five".into(), "of".into()]);
+        assert!(g.contains("public <words> = ( five | of )+;"));
     }
 }
