@@ -4,7 +4,8 @@
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use socialteach_ros2::msgs::{
-    from_cdr, CameraInfo, CompressedImage, Detection2DArray, Image, People, StringMsg,
+    from_cdr, AudioData, AudioInfo, CameraInfo, CompressedImage, Detection2DArray, Image, People,
+    StringMsg,
 };
 
 fuzz_target!(|data: &[u8]| {
@@ -14,4 +15,6 @@ fuzz_target!(|data: &[u8]| {
     let _ = from_cdr::<People>(data);
     let _ = from_cdr::<Detection2DArray>(data);
     let _ = from_cdr::<CompressedImage>(data);
+    let _ = from_cdr::<AudioData>(data);
+    let _ = from_cdr::<AudioInfo>(data);
 });

@@ -123,6 +123,17 @@ mod tests {
     }
 
     #[test]
+    fn the_fuzz_seed_as_yarp_writes_it_reads() {
+        // fuzz/corpus/yarp_sound/stereo4.bin: a pair, a 4 x 2 [mo16] image with quantum 8 and
+        // the rate as a homogeneous int list (tag 257), as YARP's Sound::write sends them.
+        let bytes = include_bytes!("../../../fuzz/corpus/yarp_sound/stereo4.bin");
+        let s = Sound::decode(bytes).unwrap();
+        assert_eq!(s.rate, 16_000);
+        assert_eq!(s.channels, 2);
+        assert_eq!(s.samples, vec![1, -1, 2, -2, 3, -3, 4, -4]);
+    }
+
+    #[test]
     fn bad_sounds_are_refused_naming_what_is_wrong() {
         let s = Sound {
             rate: 16_000,
