@@ -111,7 +111,8 @@ pub struct RunArgs {
     /// Stop after this many frames.
     #[arg(long)]
     max_frames: Option<usize>,
-    /// Stop when no frame came for this many seconds (after the first).
+    /// Stop when no frame came for this many seconds (after the first) while the loop was free
+    /// to take one.
     #[arg(long)]
     idle_stop: Option<f64>,
     /// How long an image waits for the depth, skeletons and faces of its Stamp, seconds; with

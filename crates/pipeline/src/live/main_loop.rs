@@ -126,6 +126,7 @@ pub(super) fn run(
         lp.timings.push(("frame", ms_since(t0)));
         let Some((frame, skeletons, faces)) = built else {
             outputs.state(id, t, "skipped", &[]);
+            lp.last_frame = Instant::now();
             continue;
         };
         let said = lp.pending.pop_front();
@@ -154,6 +155,9 @@ pub(super) fn run(
             &out,
             cues.teacher_name.as_deref(),
         )?;
+        // Idle time counts from when the loop is free again: a long step (a training, a
+        // remote detector's rpc) is not a silent camera.
+        lp.last_frame = Instant::now();
         if out.teachers_changed {
             lp.save_teachers(cues, &frame)?;
         }

@@ -83,7 +83,8 @@ pub struct LiveConfig {
     pub sinks: Vec<(String, String)>,
     /// Stop after this many frames.
     pub max_frames: Option<usize>,
-    /// Stop when no frame came for this long (after the first).
+    /// Stop when no frame came for this long (after the first) while the loop was free to take
+    /// one.
     pub idle_stop_s: Option<f64>,
     /// How long an image waits for the depth, skeletons and faces of its Stamp, seconds
     /// (0.5 by default); longer than the people's source takes to perceive an image (a
