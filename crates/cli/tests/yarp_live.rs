@@ -680,3 +680,39 @@ fn tool_works(name: &str) -> bool {
         .output()
         .is_ok_and(|o| o.status.success())
 }
+
+/// A lockstep replay whose loop goes away (here `run --max-frames 5` ends after five frames)
+/// stops at the first frame not reported done, naming the loop's input, instead of waiting
+/// out every frame left.
+#[test]
+fn a_lockstep_replay_stops_when_the_loop_goes_away() {
+    in_netns("a_lockstep_replay_stops_when_the_loop_goes_away", || {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        sim("constrained", 400, 1, &d.join("enrol"));
+        sim("constrained", 40, 2, &d.join("teach"));
+        let y = Yarp::start();
+        let mut run = start_run(&y, d, &["--max-frames", "5"]);
+        let t = Instant::now();
+        let replay = Command::new(BIN)
+            .args(["replay", "--yarp", "--name-server", "127.0.0.1:10000"])
+            .args(["--connect", "/socialteach", "--lockstep", "3"])
+            .arg("--session")
+            .arg(d.join("teach/025_mug"))
+            .env("RUST_LOG", "error")
+            .output()
+            .unwrap();
+        let took = t.elapsed();
+        wait_exit(&mut run, &d.join("run.err"), 30 * SEC);
+        let err = String::from_utf8_lossy(&replay.stderr);
+        assert!(!replay.status.success(), "{err}");
+        assert!(
+            err.contains(
+                "the live loop went away: /socialteach/rgb:i is no longer connected after frame"
+            ),
+            "{err}"
+        );
+        // One wait of 3 s, not 35.
+        assert!(took < 20 * SEC, "{took:?}");
+    });
+}

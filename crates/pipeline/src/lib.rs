@@ -205,6 +205,16 @@ pub enum PipelineError {
         /// How long it waited, s.
         wait_s: f64,
     },
+    /// The live loop a lockstep replay feeds went away (its input no longer connected).
+    #[error("the live loop went away: {target} is no longer connected after frame {frame} (replayed {frames} frames)")]
+    PeerGone {
+        /// The loop's input the replay wrote to.
+        target: String,
+        /// The last frame it did not report done.
+        frame: u64,
+        /// Frames sent.
+        frames: usize,
+    },
     /// A frame's people that do not make a skeleton Bottle.
     #[error("skeleton bottle of frame {frame}: {source}")]
     SkeletonBottle {

@@ -249,7 +249,21 @@ pub fn replay(
         if let (Some(ack), Some(wait_s)) = (&ack, config.lockstep) {
             let done = wait_done(ack, frame.id as i64, wait_s)?;
             match done {
-                None => sum.unacknowledged += 1,
+                None => {
+                    sum.unacknowledged += 1;
+                    // No report, and the loop's colour input is gone: stop, rather than wait
+                    // out every frame left.
+                    if let Some(live) = &config.connect {
+                        let target = format!("{live}/rgb:i");
+                        if !rgb.outputs().iter().any(|(t, up)| *up && *t == target) {
+                            return Err(PipelineError::PeerGone {
+                                target,
+                                frame: frame.id,
+                                frames: sum.frames,
+                            });
+                        }
+                    }
+                }
                 Some(said) => {
                     let greeted = said.iter().any(|s| s == GREETING);
                     if greeted
