@@ -1004,6 +1004,34 @@ mod tests {
     }
 
     #[test]
+    fn a_microphone_s_info_is_heard_or_refused_naming_what_to_set() {
+        let info = |channels, rate, sample: &str, coding: &str| AudioInfo {
+            channels,
+            sample_rate: rate,
+            sample_format: sample.into(),
+            bitrate: 0,
+            coding_format: coding.into(),
+        };
+        assert_eq!(
+            audio_format(&info(2, 44_100, "S16LE", "wave")),
+            Ok((44_100, 2))
+        );
+        assert_eq!(audio_format(&info(1, 16_000, "s16le", "")), Ok((16_000, 1)));
+        // audio_capture_node's default format.
+        let e = audio_format(&info(1, 16_000, "S16LE", "mp3")).unwrap_err();
+        assert!(e.contains("\"mp3\"") && e.contains("format:=wave"), "{e}");
+        let e = audio_format(&info(1, 16_000, "S24LE", "wave")).unwrap_err();
+        assert!(e.contains("sample_format:=S16LE"), "{e}");
+        assert!(audio_format(&info(0, 16_000, "S16LE", "wave"))
+            .unwrap_err()
+            .contains("0 channels"));
+        assert!(audio_format(&info(1, 0, "S16LE", "wave"))
+            .unwrap_err()
+            .contains("0 Hz"));
+        assert!(audio_format(&info(1, u32::MAX, "S16LE", "wave")).is_err());
+    }
+
+    #[test]
     fn colour_images_wait_for_the_camera_info() {
         let mut p = Pairing::default();
         p.colour(image(5, "rgb8", 3));
