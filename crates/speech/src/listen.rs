@@ -854,6 +854,152 @@ where
     }
 }
 
+/// The voice activity detector measured on speech in noise: clips placed after 1.5 s gaps,
+/// white Gaussian noise over the whole stream at a ratio of speech power (over each clip's
+/// voiced span) to noise power, the detector run frame by frame (`examples/vad_noise`,
+/// `tests/vad_noise.rs`, docs/hearing.md).
+pub mod noise {
+    use super::{Vad, VadParams, VadStep, RATE};
+
+    /// Silence before each clip, samples (1.5 s).
+    pub const GAP: usize = 24_000;
+
+    /// What the detector made of the stream at one ratio.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct Row {
+        /// Signal-to-noise ratio, dB.
+        pub snr_db: f64,
+        /// Clips found as one utterance.
+        pub found: usize,
+        /// Clips found as more than one.
+        pub split: usize,
+        /// Clips not found.
+        pub missed: usize,
+        /// Utterances over no clip.
+        pub false_starts: usize,
+        /// Per found clip, its first utterance's start (pre-roll included) minus the voiced
+        /// span's, milliseconds.
+        pub start_ms: Vec<f64>,
+        /// Per found clip, its last utterance's end minus the voiced span's, milliseconds.
+        pub end_ms: Vec<f64>,
+    }
+
+    /// The span of 10 ms frames within 30 dB of the loudest: the voiced part of a clip.
+    pub fn voiced_span(x: &[i16]) -> (usize, usize) {
+        let db: Vec<f64> = x
+            .chunks(160)
+            .map(|f| {
+                let e = f
+                    .iter()
+                    .map(|&s| (f64::from(s) / 32768.0).powi(2))
+                    .sum::<f64>()
+                    / 160.0;
+                10.0 * (e + 1e-12).log10()
+            })
+            .collect();
+        let top = db.iter().copied().fold(f64::MIN, f64::max);
+        let first = db.iter().position(|&d| d > top - 30.0).unwrap_or(0);
+        let last = db.iter().rposition(|&d| d > top - 30.0).unwrap_or(0);
+        (first * 160, (last + 1) * 160)
+    }
+
+    /// Deterministic Gaussian noise (Box-Muller over a 64-bit LCG): every run the same draws.
+    struct Gauss(u64);
+    impl Gauss {
+        fn uniform(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        }
+        fn next(&mut self) -> f64 {
+            let (u, v) = (self.uniform(), self.uniform());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        }
+    }
+
+    /// The stream of `clips` (16 kHz mono) with their gaps, and each clip's voiced span in it.
+    pub fn stream(clips: &[Vec<i16>]) -> (Vec<i16>, Vec<(usize, usize)>) {
+        let mut clean = Vec::new();
+        let mut spans = Vec::new();
+        for c in clips {
+            clean.extend(std::iter::repeat_n(0i16, GAP));
+            let (a, b) = voiced_span(c);
+            spans.push((clean.len() + a, clean.len() + b));
+            clean.extend_from_slice(c);
+        }
+        clean.extend(std::iter::repeat_n(0i16, GAP));
+        (clean, spans)
+    }
+
+    /// The detector with `p` on `clips` in noise at `snr_db`.
+    pub fn evaluate(clips: &[Vec<i16>], p: VadParams, snr_db: f64) -> Row {
+        let (clean, spans) = stream(clips);
+        let (mut e, mut n) = (0.0, 0usize);
+        for &(a, b) in &spans {
+            e += clean[a..b]
+                .iter()
+                .map(|&s| f64::from(s).powi(2))
+                .sum::<f64>();
+            n += b - a;
+        }
+        let sigma = (e / n.max(1) as f64 / 10f64.powf(snr_db / 10.0)).sqrt();
+        let mut g = Gauss(7);
+        let x: Vec<i16> = clean
+            .iter()
+            .map(|&s| {
+                (f64::from(s) + sigma * g.next())
+                    .round()
+                    .clamp(-32768.0, 32767.0) as i16
+            })
+            .collect();
+        let mut vad = Vad::new(p);
+        let f = vad.frame_len();
+        let ms = |v: u32| (v as usize * RATE as usize / 1000).div_ceil(f) * f;
+        let (onset, pre, hang) = (ms(p.onset_ms), ms(p.pre_roll_ms), ms(p.hangover_ms));
+        let mut found = Vec::new();
+        let mut start = 0;
+        for (i, frame) in x.chunks_exact(f).enumerate() {
+            let end = (i + 1) * f;
+            match vad.step(frame) {
+                VadStep::Began => start = end.saturating_sub(onset + pre),
+                VadStep::Ended { forced } => {
+                    found.push((start, if forced { end } else { end - hang }));
+                }
+                _ => {}
+            }
+        }
+        let overlaps = |(a, b): (usize, usize), (c, d): (usize, usize)| a < d && c < b;
+        let mut row = Row {
+            snr_db,
+            found: 0,
+            split: 0,
+            missed: 0,
+            false_starts: found
+                .iter()
+                .filter(|&&u| !spans.iter().any(|&s| overlaps(u, s)))
+                .count(),
+            start_ms: Vec::new(),
+            end_ms: Vec::new(),
+        };
+        let per_ms = f64::from(RATE) / 1000.0;
+        for &s in &spans {
+            let mine: Vec<_> = found.iter().filter(|&&u| overlaps(u, s)).collect();
+            match mine.len() {
+                0 => row.missed += 1,
+                1 => row.found += 1,
+                _ => row.split += 1,
+            }
+            if let (Some(first), Some(last)) = (mine.first(), mine.last()) {
+                row.start_ms.push((first.0 as f64 - s.0 as f64) / per_ms);
+                row.end_ms.push((last.1 as f64 - s.1 as f64) / per_ms);
+            }
+        }
+        row
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
