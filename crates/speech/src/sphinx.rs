@@ -408,6 +408,9 @@ impl Recognizer {
 
     /// Decodes one utterance of 16 kHz mono samples.
     pub fn recognize(&mut self, samples: &[i16], nbest: usize) -> Result<Hypothesis> {
+        // The same audio, the same dither, the same reading (as the Transcriber's).
+        // SAFETY: fe_init_dither only seeds sphinxbase's random number generator.
+        unsafe { (self.dec.api.fe_init_dither)(DITHER_SEED) };
         self.dec.utterance(samples)?;
         self.finish(nbest)
     }
