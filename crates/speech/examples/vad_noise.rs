@@ -27,12 +27,7 @@ fn median_worst(v: &[f64]) -> (f64, f64) {
 
 fn main() {
     let sets = testdata::sets(&testdata::default_root()).unwrap();
-    let clips: Vec<Vec<i16>> = sets
-        .iter()
-        .filter(|s| s.name != "librivox")
-        .flat_map(|s| s.recordings.iter())
-        .map(|r| testdata::read_samples(&r.path).unwrap())
-        .collect();
+    let clips = testdata::short_recordings(&sets).unwrap();
     let mut p = VadParams::default();
     let arg = |i: usize| std::env::args().nth(i).and_then(|a| a.parse::<f64>().ok());
     if let (Some(db), Some(h)) = (arg(1), arg(2)) {

@@ -773,6 +773,16 @@ pub mod testdata {
         ])
     }
 
+    /// The samples of every recording but the long read sentences (librivox): the short
+    /// utterances the voice-activity measure uses (`listen::noise`).
+    pub fn short_recordings(sets: &[Set]) -> Result<Vec<Vec<i16>>> {
+        sets.iter()
+            .filter(|s| s.name != "librivox")
+            .flat_map(|s| s.recordings.iter())
+            .map(|r| read_samples(&r.path))
+            .collect()
+    }
+
     /// A recording's samples: headerless 16 kHz 16-bit little-endian mono (`.raw`) or WAV.
     pub fn read_samples(path: &Path) -> Result<Vec<i16>> {
         if path.extension().is_some_and(|e| e == "raw") {

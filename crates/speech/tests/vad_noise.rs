@@ -22,12 +22,7 @@ fn the_documented_voice_activity_table_holds() {
             return;
         }
     };
-    let clips: Vec<Vec<i16>> = sets
-        .iter()
-        .filter(|s| s.name != "librivox")
-        .flat_map(|s| s.recordings.iter())
-        .map(|r| testdata::read_samples(&r.path).unwrap())
-        .collect();
+    let clips = testdata::short_recordings(&sets).unwrap();
     assert_eq!(clips.len(), 7);
     // (SNR, found whole) as docs/hearing.md gives them.
     for (snr, whole) in [
