@@ -1,6 +1,7 @@
 //! A live view of what the robot perceives and decides, in any browser: `run --view`.
 //!
-//! A small HTTP server (tiny_http, threads of its own) on the address given (127.0.0.1 by
+//! A small HTTP/1.1 server of its own ([`http`]: every limit named, a thread per connection
+//! from a bounded number, timeouts on every socket) on the address given (127.0.0.1 by
 //! default) serves:
 //!
 //! | path | what |
@@ -27,7 +28,7 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::io::Write;
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{channel, sync_channel, Receiver, Sender, SyncSender, TrySendError};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
@@ -36,6 +37,9 @@ use socialteach_pipeline::live::transport::{Rpc, Sink, View};
 use socialteach_pipeline::teach::{Annotation, GazeTarget};
 use socialteach_types::{BBox, Detection, Rgb8Image, Skeleton};
 use socialteach_yarp::{Stamp, Value};
+
+pub mod http;
+use http::{respond, Conn, Reader, Request};
 
 /// At most this many event streams at once.
 pub const MAX_STREAMS: usize = 32;
@@ -96,6 +100,8 @@ pub struct Hub {
     commands: bool,
     /// The eye-contact episode after which the robot engages, seconds (shown as a timer).
     engage_after_s: f64,
+    /// The view has stopped: event streams end.
+    closed: AtomicBool,
 }
 
 impl std::fmt::Debug for Hub {
@@ -145,6 +151,7 @@ impl Hub {
             encoder: tx,
             commands,
             engage_after_s,
+            closed: AtomicBool::new(false),
         });
         let weak = Arc::downgrade(&hub);
         let _ = std::thread::Builder::new()
@@ -205,7 +212,9 @@ impl Hub {
         let s = self.shared.lock().ok()?;
         let (s, _) = self
             .changed
-            .wait_timeout_while(s, timeout, |s| (s.version, s.image_version) == seen)
+            .wait_timeout_while(s, timeout, |s| {
+                (s.version, s.image_version) == seen && !self.closed()
+            })
             .ok()?;
         let now = (s.version, s.image_version);
         if now == seen {
@@ -219,6 +228,16 @@ impl Hub {
             send.push(s.snapshot.clone());
         }
         Some((now, send))
+    }
+
+    fn closed(&self) -> bool {
+        self.closed.load(Ordering::SeqCst)
+    }
+
+    /// Ends the event streams.
+    fn close(&self) {
+        self.closed.store(true, Ordering::SeqCst);
+        self.changed.notify_all();
     }
 
     fn jpeg(&self, id: u64) -> Option<Arc<Vec<u8>>> {
@@ -381,11 +400,9 @@ impl Sink for Hub {
 
 /// The view's server.
 pub struct ViewServer {
-    hub: Arc<Hub>,
-    addr: SocketAddr,
-    server: Arc<tiny_http::Server>,
+    service: Arc<Service>,
+    server: http::Server,
     requests: Option<Receiver<Rpc>>,
-    token: Option<String>,
 }
 
 /// 128 random bits as hex, from two of the standard library's randomly keyed hashers (seeded
@@ -404,28 +421,37 @@ fn new_token() -> String {
     format!("{:016x}{:016x}", part(), part())
 }
 
-/// What a request to the view may do, from its headers.
-struct Access<'a> {
+/// What every connection shares: the hub, the commands' way to the loop and what a request
+/// may do.
+struct Service {
+    hub: Arc<Hub>,
+    /// Event streams open.
+    streams: AtomicUsize,
+    /// Commands being read and answered.
+    in_flight: Arc<AtomicUsize>,
+    /// To the loop (commands on).
+    commands: Option<Sender<Rpc>>,
     /// The listening port.
     port: u16,
     /// The commands' token (commands on).
-    token: Option<&'a str>,
-    /// Commands being read and answered.
-    in_flight: Arc<AtomicUsize>,
+    token: Option<String>,
 }
 
-impl Access<'_> {
-    fn header<'r>(req: &'r tiny_http::Request, name: &str) -> Option<&'r str> {
-        req.headers()
-            .iter()
-            .find(|h| h.field.as_str().as_str().eq_ignore_ascii_case(name))
-            .map(|h| h.value.as_str())
-    }
+const TEXT: &str = "text/plain; charset=utf-8";
 
+/// What a connection does after a reply.
+enum Next {
+    /// Reads the next request (when the client keeps the connection).
+    More,
+    /// Closes.
+    Close,
+}
+
+impl Service {
     /// Whether the request's `Host` names this machine by address (an IP literal or
     /// `localhost`) and the view's port.
-    fn host_is_ours(&self, req: &tiny_http::Request) -> bool {
-        let Some(host) = Self::header(req, "Host") else {
+    fn host_is_ours(&self, req: &Request) -> bool {
+        let Some(host) = req.header("Host") else {
             return false;
         };
         let Some((name, port)) = host.rsplit_once(':') else {
@@ -437,28 +463,177 @@ impl Access<'_> {
     }
 
     /// Why a command request is refused, or `None` to take it.
-    fn refuse_command(&self, req: &tiny_http::Request) -> Option<&'static str> {
-        let token = self.token?;
+    fn refuse_command(&self, req: &Request) -> Option<&'static str> {
+        let token = self.token.as_deref()?;
         if !self.host_is_ours(req) {
             return Some("commands are taken only at the view's own address (IP:PORT or localhost:PORT), not through another name");
         }
-        if let Some(origin) = Self::header(req, "Origin") {
-            let host = Self::header(req, "Host").unwrap_or("");
+        if let Some(origin) = req.header("Origin") {
+            let host = req.header("Host").unwrap_or("");
             if origin != format!("http://{host}") {
                 return Some("commands are taken only from the view's own page (Origin)");
             }
         }
-        if Self::header(req, "X-View-Token") != Some(token) {
+        if req.header("X-View-Token") != Some(token) {
             return Some("missing or wrong view token (X-View-Token: the page sends it; it was printed at start-up)");
         }
         None
+    }
+
+    /// Serves one connection's requests in order until it closes, fails or becomes an event
+    /// stream.
+    fn serve<C: Conn>(&self, c: &mut C) {
+        let mut reader = Reader::default();
+        loop {
+            let req = match reader.next(c) {
+                Ok(req) => req,
+                Err(e) => {
+                    if let Some(status) = e.status() {
+                        log::warn!("view: a request refused: {e}");
+                        if respond(c, status, TEXT, e.to_string().as_bytes(), false).is_ok() {
+                            c.finish();
+                        }
+                    }
+                    return;
+                }
+            };
+            match self.answer(&req, c) {
+                Ok(Next::More) if req.keep_alive => {}
+                Ok(_) => return,
+                Err(e) => {
+                    log::debug!("view: {e}");
+                    return;
+                }
+            }
+        }
+    }
+
+    fn reply<C: Conn>(
+        &self,
+        c: &mut C,
+        req: &Request,
+        status: u16,
+        content_type: &str,
+        body: &[u8],
+    ) -> std::io::Result<Next> {
+        respond(c, status, content_type, body, req.keep_alive)?;
+        Ok(Next::More)
+    }
+
+    fn answer<C: Conn>(&self, req: &Request, c: &mut C) -> std::io::Result<Next> {
+        let hub = &self.hub;
+        match (req.method.as_str(), req.path.as_str()) {
+            ("GET", "/") => {
+                // The token only to a page reached at the view's own address.
+                let token = self
+                    .token
+                    .as_deref()
+                    .filter(|_| self.host_is_ours(req))
+                    .unwrap_or("");
+                let page = PAGE.replace("__VIEW_TOKEN__", token);
+                self.reply(c, req, 200, "text/html; charset=utf-8", page.as_bytes())
+            }
+            ("GET", "/state.json") => {
+                let (_, snap) = hub.snapshot();
+                self.reply(c, req, 200, "application/json", snap.as_bytes())
+            }
+            ("GET", "/events") => {
+                if self.streams.fetch_add(1, Ordering::SeqCst) >= MAX_STREAMS {
+                    self.streams.fetch_sub(1, Ordering::SeqCst);
+                    // Closed after the refusal: a refused page that retries holds no
+                    // connection meanwhile.
+                    respond(
+                        c,
+                        503,
+                        TEXT,
+                        b"too many event streams (MAX_STREAMS); close some views",
+                        false,
+                    )?;
+                    return Ok(Next::Close);
+                }
+                let r = stream_events(c, hub);
+                self.streams.fetch_sub(1, Ordering::SeqCst);
+                r.map(|()| Next::Close)
+            }
+            ("GET", p) if p.starts_with("/frame/") && p.ends_with(".jpg") => {
+                match p["/frame/".len()..p.len() - 4]
+                    .parse::<u64>()
+                    .ok()
+                    .and_then(|id| hub.jpeg(id))
+                {
+                    Some(j) => self.reply(c, req, 200, "image/jpeg", &j),
+                    None => self.reply(
+                        c,
+                        req,
+                        404,
+                        TEXT,
+                        b"no such frame (only the last few are kept)",
+                    ),
+                }
+            }
+            ("POST", "/command") => self.command(req, c),
+            ("GET", _) => self.reply(c, req, 404, TEXT, b"not found"),
+            _ => self.reply(c, req, 405, TEXT, b"only GET (and POST /command)"),
+        }
+    }
+
+    /// A command: refused, or handed to the loop and its reply awaited (at most 30 s) on this
+    /// connection's thread, at most [`MAX_COMMANDS`] at once.
+    fn command<C: Conn>(&self, req: &Request, c: &mut C) -> std::io::Result<Next> {
+        let Some(tx) = &self.commands else {
+            return self.reply(
+                c,
+                req,
+                403,
+                TEXT,
+                b"commands are off: start the view with --view-commands",
+            );
+        };
+        if let Some(why) = self.refuse_command(req) {
+            log::warn!("view: a command refused: {why}");
+            return self.reply(c, req, 403, TEXT, why.as_bytes());
+        }
+        if self.in_flight.fetch_add(1, Ordering::SeqCst) >= MAX_COMMANDS {
+            self.in_flight.fetch_sub(1, Ordering::SeqCst);
+            log::warn!("view: a command refused: {MAX_COMMANDS} already in flight");
+            return self.reply(
+                c,
+                req,
+                503,
+                TEXT,
+                b"too many commands at once (MAX_COMMANDS); try again",
+            );
+        }
+        let _guard = InFlight(self.in_flight.clone());
+        let Ok(body) = std::str::from_utf8(&req.body) else {
+            return self.reply(c, req, 400, TEXT, b"the command is not UTF-8 text");
+        };
+        let request: Vec<Value> = body
+            .split_whitespace()
+            .map(|w| Value::Str(w.to_string()))
+            .collect();
+        let (rtx, rrx) = channel();
+        let answer = if tx
+            .send(Rpc {
+                request,
+                reply: rtx,
+            })
+            .is_ok()
+        {
+            rrx.recv_timeout(Duration::from_secs(30))
+                .map(|v| socialteach_yarp::to_text(&v))
+                .unwrap_or_else(|_| "[fail] \"busy for 30 s\"".into())
+        } else {
+            "[fail] \"the loop has stopped\"".into()
+        };
+        self.reply(c, req, 200, TEXT, answer.as_bytes())
     }
 }
 
 impl std::fmt::Debug for ViewServer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ViewServer")
-            .field("addr", &self.addr)
+            .field("addr", &self.server.addr())
             .finish_non_exhaustive()
     }
 }
@@ -475,52 +650,39 @@ impl ViewServer {
         let sock: SocketAddr = addr
             .parse()
             .map_err(|e| err(format!("{e}: give IP:PORT, e.g. 127.0.0.1:8080")))?;
-        let server = tiny_http::Server::http(sock).map_err(|e| err(e.to_string()))?;
-        let bound = server
-            .server_addr()
-            .to_ip()
-            .ok_or_else(|| err("not an IP address".into()))?;
-        let server = Arc::new(server);
-        let hub = Hub::new(commands, engage_after_s);
+        // Bound first (port 0 becomes a free port), then the service that knows its port.
+        let listener = std::net::TcpListener::bind(sock).map_err(|e| err(e.to_string()))?;
+        let port = listener
+            .local_addr()
+            .map_err(|e| err(e.to_string()))?
+            .port();
         let (tx, rx) = channel::<Rpc>();
-        let streams = Arc::new(AtomicUsize::new(0));
-        let token = commands.then(new_token);
-        {
-            let (server, hub) = (server.clone(), Arc::downgrade(&hub));
-            let token = token.clone();
-            let port = bound.port();
-            std::thread::Builder::new()
-                .name("view-http".into())
-                .spawn(move || {
-                    let access = Access {
-                        port,
-                        token: token.as_deref(),
-                        in_flight: Arc::new(AtomicUsize::new(0)),
-                    };
-                    for req in server.incoming_requests() {
-                        let Some(hub) = hub.upgrade() else { break };
-                        serve(req, &hub, &streams, commands.then_some(&tx), &access);
-                    }
-                })
-                .map_err(|e| err(e.to_string()))?;
-        }
+        let service = Arc::new(Service {
+            hub: Hub::new(commands, engage_after_s),
+            streams: AtomicUsize::new(0),
+            in_flight: Arc::new(AtomicUsize::new(0)),
+            commands: commands.then_some(tx),
+            port,
+            token: commands.then(new_token),
+        });
+        let svc = service.clone();
+        let server = http::Server::start(listener, move |mut conn| svc.serve(&mut conn))
+            .map_err(|e| err(e.to_string()))?;
         Ok(ViewServer {
-            hub,
-            addr: bound,
+            service,
             server,
             requests: commands.then_some(rx),
-            token,
         })
     }
 
     /// The address it listens on.
     pub fn addr(&self) -> SocketAddr {
-        self.addr
+        self.server.addr()
     }
 
     /// The loop's sink.
-    pub fn sink(&self) -> &dyn Sink {
-        self.hub.as_ref()
+    pub fn sink(&self) -> &(dyn Sink + Send + Sync) {
+        self.service.hub.as_ref()
     }
 
     /// Requests from the page's buttons (with commands on).
@@ -530,179 +692,35 @@ impl ViewServer {
 
     /// The token a command must carry (with commands on): the page has it.
     pub fn token(&self) -> Option<&str> {
-        self.token.as_deref()
+        self.service.token.as_deref()
+    }
+
+    /// Connections being served now (event streams included).
+    pub fn connections(&self) -> usize {
+        self.server.connections()
+    }
+
+    /// Answers `request` (the bytes a client would send on one connection, any number of
+    /// requests) as the server would, without a socket: what it would write back. An event
+    /// stream's request gets its head only. For fuzzing and tests.
+    pub fn answer_bytes(&self, request: &[u8]) -> Vec<u8> {
+        let mut c = http::Memory {
+            input: request,
+            output: Vec::new(),
+        };
+        self.service.serve(&mut c);
+        c.output
     }
 }
 
 impl Drop for ViewServer {
+    /// Stops accepting and ends the event streams.
     fn drop(&mut self) {
-        self.server.unblock();
+        self.service.hub.close();
     }
 }
 
-/// Sends `resp` with its content type, never cached.
-fn reply<R: std::io::Read>(
-    req: tiny_http::Request,
-    mut resp: tiny_http::Response<R>,
-    content_type: &str,
-) -> std::io::Result<()> {
-    for (k, v) in [
-        ("Content-Type", content_type),
-        ("Cache-Control", "no-store"),
-    ] {
-        if let Ok(h) = tiny_http::Header::from_bytes(k, v) {
-            resp.add_header(h);
-        }
-    }
-    req.respond(resp)
-}
-
-fn text(req: tiny_http::Request, code: u16, body: &str) -> std::io::Result<()> {
-    reply(
-        req,
-        tiny_http::Response::from_string(body).with_status_code(code),
-        "text/plain; charset=utf-8",
-    )
-}
-
-fn serve(
-    req: tiny_http::Request,
-    hub: &Arc<Hub>,
-    streams: &Arc<AtomicUsize>,
-    commands: Option<&Sender<Rpc>>,
-    access: &Access<'_>,
-) {
-    use tiny_http::Method;
-    let url = req.url().split('?').next().unwrap_or("").to_string();
-    let method = req.method().clone();
-    let r = match (&method, url.as_str()) {
-        (Method::Get, "/") => {
-            // The token only to a page reached at the view's own address.
-            let token = access
-                .token
-                .filter(|_| access.host_is_ours(&req))
-                .unwrap_or("");
-            reply(
-                req,
-                tiny_http::Response::from_string(PAGE.replace("__VIEW_TOKEN__", token)),
-                "text/html; charset=utf-8",
-            )
-        }
-        (Method::Get, "/state.json") => {
-            let (_, snap) = hub.snapshot();
-            reply(
-                req,
-                tiny_http::Response::from_string(snap.as_str()),
-                "application/json",
-            )
-        }
-        (Method::Get, "/events") => {
-            if streams.fetch_add(1, Ordering::SeqCst) >= MAX_STREAMS {
-                streams.fetch_sub(1, Ordering::SeqCst);
-                text(req, 503, "too many event streams; close some views")
-            } else {
-                let (hub, streams) = (hub.clone(), streams.clone());
-                let spawned = std::thread::Builder::new()
-                    .name("view-events".into())
-                    .spawn(move || {
-                        stream_events(req.into_writer(), &hub);
-                        streams.fetch_sub(1, Ordering::SeqCst);
-                    });
-                if spawned.is_err() {
-                    log::warn!("view: cannot start an event stream");
-                }
-                Ok(())
-            }
-        }
-        (Method::Get, p) if p.starts_with("/frame/") && p.ends_with(".jpg") => {
-            match p["/frame/".len()..p.len() - 4]
-                .parse::<u64>()
-                .ok()
-                .and_then(|id| hub.jpeg(id))
-            {
-                Some(j) => reply(
-                    req,
-                    tiny_http::Response::from_data(j.as_slice().to_vec()),
-                    "image/jpeg",
-                ),
-                None => text(req, 404, "no such frame (only the last few are kept)"),
-            }
-        }
-        (Method::Post, "/command") => match commands {
-            None => text(
-                req,
-                403,
-                "commands are off: start the view with --view-commands",
-            ),
-            Some(_) if access.refuse_command(&req).is_some() => {
-                let why = access.refuse_command(&req).unwrap_or_default();
-                log::warn!("view: a command refused: {why}");
-                text(req, 403, why)
-            }
-            Some(_) if access.in_flight.fetch_add(1, Ordering::SeqCst) >= MAX_COMMANDS => {
-                access.in_flight.fetch_sub(1, Ordering::SeqCst);
-                log::warn!("view: a command refused: {MAX_COMMANDS} already in flight");
-                text(
-                    req,
-                    503,
-                    "too many commands at once (MAX_COMMANDS); try again",
-                )
-            }
-            Some(tx) => {
-                // Read and answered on a thread of its own: a client that never sends its
-                // body holds only that thread, and at most MAX_COMMANDS are held.
-                let tx = tx.clone();
-                let in_flight = access.in_flight.clone();
-                let guard = InFlight(in_flight);
-                let spawned = std::thread::Builder::new()
-                    .name("view-command".into())
-                    .spawn(move || {
-                        let _guard = guard;
-                        let mut req = req;
-                        let mut body = String::new();
-                        let read = std::io::Read::read_to_string(
-                            &mut std::io::Read::take(req.as_reader(), 4096),
-                            &mut body,
-                        );
-                        if read.is_err() {
-                            let _ = text(req, 400, "the command is not UTF-8 text");
-                            return;
-                        }
-                        let request: Vec<Value> = body
-                            .split_whitespace()
-                            .map(|w| Value::Str(w.to_string()))
-                            .collect();
-                        let (rtx, rrx) = channel();
-                        let reply = if tx
-                            .send(Rpc {
-                                request,
-                                reply: rtx,
-                            })
-                            .is_ok()
-                        {
-                            rrx.recv_timeout(Duration::from_secs(30))
-                                .map(|v| socialteach_yarp::to_text(&v))
-                                .unwrap_or_else(|_| "[fail] \"busy for 30 s\"".into())
-                        } else {
-                            "[fail] \"the loop has stopped\"".into()
-                        };
-                        let _ = text(req, 200, &reply);
-                    });
-                if spawned.is_err() {
-                    log::warn!("view: cannot answer a command");
-                }
-                Ok(())
-            }
-        },
-        (Method::Get, _) => text(req, 404, "not found"),
-        _ => text(req, 405, "only GET (and POST /command)"),
-    };
-    if let Err(e) = r {
-        log::debug!("view: {e}");
-    }
-}
-
-/// Counts a command in flight until dropped (its thread ends, or never started).
+/// Counts a command in flight until dropped.
 struct InFlight(Arc<AtomicUsize>);
 
 impl Drop for InFlight {
@@ -712,31 +730,35 @@ impl Drop for InFlight {
 }
 
 /// Writes the event stream: the newest snapshot whenever there is one, a comment every 15 s
-/// to keep the connection, until the browser goes away.
-fn stream_events(mut w: Box<dyn Write + Send>, hub: &Hub) {
+/// to keep the connection, until the browser goes away (a write fails or waits past
+/// [`http::WRITE_TIMEOUT`]) or the view closes. In memory, the head only.
+fn stream_events<C: Conn>(w: &mut C, hub: &Hub) -> std::io::Result<()> {
     let head = "HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n";
-    if w.write_all(head.as_bytes())
-        .and_then(|()| w.flush())
-        .is_err()
-    {
-        return;
+    w.write_all(head.as_bytes())?;
+    w.flush()?;
+    if !w.streams() {
+        return Ok(());
     }
     let mut seen = (0, 0);
-    loop {
-        let r = match hub.wait_newer(seen, Duration::from_secs(15)) {
+    while !hub.closed() {
+        match hub.wait_newer(seen, Duration::from_secs(15)) {
             Some((now, send)) => {
                 seen = now;
-                send.iter().try_for_each(|snap| write_event(&mut w, snap))
+                for snap in &send {
+                    write_event(w, snap)?;
+                }
             }
-            None => w.write_all(b": still here\n\n").and_then(|()| w.flush()),
-        };
-        if r.is_err() {
-            return;
+            None if hub.closed() => break,
+            None => {
+                w.write_all(b": still here\n\n")?;
+                w.flush()?;
+            }
         }
     }
+    Ok(())
 }
 
-fn write_event(w: &mut Box<dyn Write + Send>, snap: &str) -> std::io::Result<()> {
+fn write_event<W: Write>(w: &mut W, snap: &str) -> std::io::Result<()> {
     w.write_all(b"event: frame\ndata: ")?;
     w.write_all(snap.as_bytes())?;
     w.write_all(b"\n\n")?;

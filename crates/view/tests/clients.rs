@@ -101,7 +101,7 @@ fn bad_clients_do_not_stop_the_view_or_the_loop() {
     assert!(body.contains("<canvas"), "the page");
     // Malformed and unknown requests get an answer and change nothing.
     let (st, _) = raw(addr, b"\x00\x01garbage\r\n\r\n");
-    assert!(st.is_empty() || st.contains(" 400"), "{st}");
+    assert!(st.contains(" 400"), "{st}");
     assert!(get(addr, "/nothing").0.contains("404"));
     assert!(get(addr, "/frame/abc.jpg").0.contains("404"));
     assert!(get(addr, "/frame/99.jpg").0.contains("404"));
