@@ -453,6 +453,119 @@ fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
     });
 }
 
+/// A participant flooding our topics at a steady 400 messages a second for the whole session
+/// (`dds_flood.py`): images claiming 65535^2 and u32::MAX^2 pixels, garbage under the Image
+/// and CameraInfo type names, `std_msgs/String` on the colour topic, an Image on the heard
+/// topic, a string claiming 4 GiB and non-UTF-8 bytes on the heard and command topics. The
+/// loop steps every honest frame of a 30-frame session (the peer waits for each one's state),
+/// logs what it cannot read as bad input with the reason, answers the peer's `status`, and its
+/// memory stays bounded (peak RSS printed).
+#[cfg(all(feature = "ros2", feature = "perception"))]
+#[test]
+fn a_flood_of_garbage_and_wrong_types_does_not_stop_the_loop() {
+    const NAME: &str = "a_flood_of_garbage_and_wrong_types_does_not_stop_the_loop";
+    in_dds_netns(NAME, || {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let p = |s: &str| d.join(s).display().to_string();
+        sim_mug("30", "1", &p("play"));
+        let session = p("play/025_mug");
+        let mut flood = Command::new("python3")
+            .arg(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../ros2/tests/dds_flood.py"
+            ))
+            .args([&p("flood.json"), "--rate", "400", "--seconds", "300"])
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(d.join("flood.err")).unwrap())
+            .spawn()
+            .unwrap();
+        let mut run = Command::new(BIN)
+            .args(["run", "--ros2", "--tiles", "1", "--idle-stop", "5"])
+            .args(["--out", &p("ros2")])
+            .env("RUST_LOG", "warn")
+            .env_remove("ROS_DOMAIN_ID")
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
+            .spawn()
+            .unwrap();
+        let pid = run.id();
+        let peak = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let watch = {
+            let peak = peak.clone();
+            std::thread::spawn(move || {
+                while let Some(kb) = peak_rss_kb(pid) {
+                    peak.fetch_max(kb, std::sync::atomic::Ordering::SeqCst);
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            })
+        };
+        let started = Instant::now();
+        play_peer(
+            &session,
+            &p("peer.json"),
+            &[],
+            &mut run,
+            &d.join("ros2.err"),
+        );
+        let played_s = started.elapsed().as_secs_f64();
+        // The flooder is ours: ended by its PID, it writes what it sent.
+        let st = Command::new("kill")
+            .args(["-TERM", &flood.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        assert!(
+            flood.wait().unwrap().success(),
+            "{}",
+            std::fs::read_to_string(d.join("flood.err")).unwrap_or_default()
+        );
+        wait_exit(&mut run, &d.join("ros2.err"), 60 * SEC);
+        watch.join().unwrap();
+        let sent = json(&d.join("flood.json"));
+        let peer_out = json(&d.join("peer.json"));
+        let states = peer_out["states"].as_array().unwrap();
+        let sum = json(&d.join("ros2/summary.json"));
+        let events = std::fs::read_to_string(d.join("ros2/events.jsonl")).unwrap();
+        let bad: Vec<&str> = events
+            .lines()
+            .filter(|l| l.contains("\"bad_input\""))
+            .collect();
+        let err = std::fs::read_to_string(d.join("ros2.err")).unwrap();
+        let peak_mb = peak.load(std::sync::atomic::Ordering::SeqCst) as f64 / 1024.0;
+        eprintln!(
+            "flood: {} messages at {:.0}/s over {:.1} s ({played_s:.1} s to play 30 frames); {} states; {} logged as bad input; peak RSS {peak_mb:.0} MB; sent {}",
+            sent["total"], sent["rate"].as_f64().unwrap(), sent["seconds"].as_f64().unwrap(),
+            states.len(), bad.len(), sent["sent"]
+        );
+        // The flood ran through the whole session (both start Python and wait a second for
+        // discovery) ...
+        assert!(sent["rate"].as_f64().unwrap() > 300.0, "{sent}");
+        assert!(
+            sent["seconds"].as_f64().unwrap() >= played_s - 5.0,
+            "{sent}"
+        );
+        // ... every honest frame was stepped and the command answered ...
+        assert!(states.len() >= 30, "{} states", states.len());
+        assert!(sum["frames"].as_u64().unwrap() >= 30, "{sum}");
+        assert!(
+            peer_out["final_reply"].as_str().unwrap().contains("[ok]"),
+            "{}",
+            peer_out["final_reply"]
+        );
+        // ... what it could not read was logged, by reason ...
+        assert!(
+            bad.iter().any(|l| l.contains("MAX_IMAGE_PIXELS")),
+            "{bad:?}"
+        );
+        assert!(bad.iter().any(|l| l.contains("does not decode")), "{bad:?}");
+        assert!(err.contains("heard topic does not decode"), "{err}");
+        assert!(err.contains("command topic does not decode"), "{err}");
+        // ... and memory stayed bounded.
+        assert!(peak_mb > 0.0 && peak_mb < 1024.0, "peak RSS {peak_mb} MB");
+    });
+}
+
 /// `run --ros2 --ros2-audio /audio`: the Cyclone DDS peer is also a microphone as audio_common's
 /// audio_capture_node is (AudioInfo on /audio_info, AudioData on /audio, 48 kHz mono in 50 ms
 /// messages, in real time) and says "this is the mug" twice while it plays the camera; the loop

@@ -266,7 +266,10 @@ impl Ros2Node {
     /// (the first call takes the microphone); skeletons and faces come from a perceiver in
     /// the loop (none on ROS 2's topics).
     pub fn inputs(&self, hearing: &HearingParams) -> Result<Inputs> {
-        let text = Box::new(SpeechSource(self.outputs.heard.clone()));
+        let text = Box::new(SpeechSource(
+            self.outputs.heard.clone(),
+            Throttle::default(),
+        ));
         let audio = self.audio.lock().ok().and_then(|mut a| a.take());
         let speech: Box<dyn Source> = if audio.is_none() && hearing.microphone.is_none() {
             text
@@ -311,10 +314,18 @@ impl Ros2Node {
         std::thread::Builder::new()
             .name("ros2-commands".into())
             .spawn(move || {
+                let throttle = Throttle::default();
                 while !stop.load(Ordering::SeqCst) {
-                    let Ok(Some((cmd, _))) = command.take() else {
-                        std::thread::sleep(Duration::from_millis(20));
-                        continue;
+                    let cmd = match command.take() {
+                        Ok(Some((cmd, _))) => cmd,
+                        Ok(None) => {
+                            std::thread::sleep(Duration::from_millis(20));
+                            continue;
+                        }
+                        Err(e) => {
+                            throttle.warn(&format!("a message on the command topic does not decode as std_msgs/String: {e:?}"));
+                            continue;
+                        }
                     };
                     let request: Vec<Value> = cmd
                         .data
@@ -427,22 +438,27 @@ impl Camera {
         };
         let mut st = self.state.lock().map_err(|_| lock_err())?;
         if let Ok(info) = self.info.lock() {
-            while let Ok(Some((ci, _))) = info.take() {
-                let k = ci.intrinsics();
-                if k.check().is_ok() {
-                    st.intrinsics = Some(k);
+            drain(&info, "camera info", |m| match m {
+                Ok(ci) => {
+                    let k = ci.intrinsics();
+                    if k.check().is_ok() {
+                        st.intrinsics = Some(k);
+                    }
                 }
-            }
+                Err(problem) => st.undecodable(problem),
+            });
         }
         if let Ok(colour) = self.colour.lock() {
-            while let Ok(Some((im, _))) = colour.take() {
-                st.colour(im);
-            }
+            drain(&colour, "colour", |m| match m {
+                Ok(im) => st.colour(im),
+                Err(problem) => st.undecodable(problem),
+            });
         }
         if let Ok(depth) = self.depth.lock() {
-            while let Ok(Some((im, _))) = depth.take() {
-                st.depth(im);
-            }
+            drain(&depth, "depth", |m| match m {
+                Ok(im) => st.depth(im),
+                Err(problem) => st.undecodable(problem),
+            });
         }
         Ok(())
     }
@@ -515,6 +531,17 @@ impl Pairing {
     }
 
     /// Keeps a refused image for the loop's log (the newest 8).
+    /// A message on a camera topic that does not decode as its type (garbage, cut short,
+    /// another type under the same name): refused as bad input, as an image that breaks a
+    /// limit is.
+    fn undecodable(&mut self, problem: String) {
+        let time = self.last.map_or(0.0, |(_, t)| t.secs());
+        self.refuse(Msg::Bad {
+            stamp: Stamp { seq: -1, time },
+            problem,
+        });
+    }
+
     fn refuse(&mut self, bad: Msg) {
         self.refused += 1;
         self.bad_out.push_back(bad);
@@ -582,7 +609,48 @@ fn nearest(values: impl Iterator<Item = u64>, t: u64, tol: u64) -> Option<usize>
 
 struct ColourSource(Arc<Camera>);
 struct DepthSource(Arc<Camera>);
-struct SpeechSource(Arc<Mutex<Subscription<StringMsg>>>);
+struct SpeechSource(Arc<Mutex<Subscription<StringMsg>>>, Throttle);
+
+/// Warnings about one topic at most once a second, with the count since the last: a flood of
+/// undecodable messages neither fills the log nor goes unsaid.
+#[derive(Default)]
+struct Throttle(Mutex<(Option<Instant>, u64)>);
+
+impl Throttle {
+    fn warn(&self, what: &str) {
+        let Ok(mut t) = self.0.lock() else { return };
+        t.1 += 1;
+        if t.0
+            .is_none_or(|last| last.elapsed() >= Duration::from_secs(1))
+        {
+            log::warn!("ros2: {what} ({} since the last such warning)", t.1);
+            *t = (Some(Instant::now()), 0);
+        }
+    }
+}
+
+/// Messages taken from one topic per pump at most: a flood on one topic cannot hold the loop
+/// in the pump; the rest wait in the reader's history (bounded by its QoS depth).
+pub const MAX_TAKE_PER_PUMP: usize = 64;
+
+/// Takes what has arrived on `sub` (at most [`MAX_TAKE_PER_PUMP`]), each message decoded or
+/// why it does not decode. RustDDS moves past a sample that fails to decode, so one bad
+/// message never blocks those after it.
+fn drain<M: serde::de::DeserializeOwned + 'static>(
+    sub: &Subscription<M>,
+    topic: &str,
+    mut each: impl FnMut(std::result::Result<M, String>),
+) {
+    for _ in 0..MAX_TAKE_PER_PUMP {
+        match sub.take() {
+            Ok(Some((m, _))) => each(Ok(m)),
+            Ok(None) => break,
+            Err(e) => each(Err(format!(
+                "a message on the {topic} topic does not decode as its type: {e:?}"
+            ))),
+        }
+    }
+}
 
 /// Waits up to `timeout` for `f` to give something, polling every 2 ms.
 fn poll<T>(
@@ -644,7 +712,13 @@ impl Source for SpeechSource {
                     text: m.data,
                     confidence: None,
                 }),
-                _ => None,
+                Ok(None) => None,
+                Err(e) => {
+                    self.1.warn(&format!(
+                        "a message on the heard topic does not decode as std_msgs/String: {e:?}"
+                    ));
+                    None
+                }
             })
         })
     }
