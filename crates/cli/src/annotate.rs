@@ -201,11 +201,11 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
         gt.images.retain(|i| keep.contains(&i.id));
         gt.annotations.retain(|x| keep.contains(&x.image_id));
         let text = serde_json::to_string(&gt).map_err(|e| Failure::other(e.to_string()))?;
-        std::fs::write(path, text)
+        socialteach_types::fs::write_atomic(path, text.as_bytes())
             .map_err(|e| Failure::other(format!("{}: {e}", path.display())))?;
     }
     let text = serde_json::to_string(&dets).map_err(|e| Failure::other(e.to_string()))?;
-    std::fs::write(&a.out, text)
+    socialteach_types::fs::write_atomic(&a.out, text.as_bytes())
         .map_err(|e| Failure::other(format!("{}: {e}", a.out.display())))?;
     outln!(
         "{}",

@@ -389,7 +389,7 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
     }
     pb.finish_and_clear();
     let text = serde_json::to_string(&out).map_err(|e| Failure::other(e.to_string()))?;
-    std::fs::write(out_path, text)
+    socialteach_types::fs::write_atomic(out_path, text.as_bytes())
         .map_err(|e| Failure::other(format!("{}: {e}", out_path.display())))?;
     outln!(
         "{}",

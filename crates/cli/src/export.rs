@@ -186,10 +186,6 @@ fn copy_image(s: &Session, rel: &str, id: u64, dir: &Path) -> Result<String, Fai
     Ok(name)
 }
 
-fn write_atomic(path: &Path, text: &str) -> Result<(), Failure> {
-    socialteach_types::fs::write_atomic(path, text.as_bytes()).map_err(|e| io(path, e))
-}
-
 pub fn run(a: ExportArgs) -> Result<(), Failure> {
     if a.format == "mcap" {
         let sum = crate::ros2::export(&a.session, &a.out, &a.topics.topics())?;
@@ -221,7 +217,8 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
                 categories: data.categories.clone(),
             };
             let text = serde_json::to_string(&out).map_err(|e| Failure::other(e.to_string()))?;
-            write_atomic(&a.out.join("annotations.json"), &text)?;
+            let p = a.out.join("annotations.json");
+            socialteach_types::fs::write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))?;
             serde_json::json!({"format": "coco", "images": out.images.len(), "boxes": out.annotations.len(), "categories": out.categories.len(), "out": a.out.display().to_string()})
         }
         "yolo" => {
@@ -266,7 +263,8 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
                     boxes += 1;
                 }
                 let stem = Path::new(&name).with_extension("txt");
-                write_atomic(&lab_dir.join(stem), &lines)?;
+                let p = lab_dir.join(stem);
+                socialteach_types::fs::write_atomic(&p, lines.as_bytes()).map_err(|e| io(&p, e))?;
             }
             let abs = std::fs::canonicalize(&a.out).map_err(|e| io(&a.out, e))?;
             let mut yaml = format!(
@@ -278,7 +276,8 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
             for (i, c) in data.categories.iter().enumerate() {
                 yaml.push_str(&format!("  {i}: {}\n", c.name));
             }
-            write_atomic(&a.out.join("data.yaml"), &yaml)?;
+            let p = a.out.join("data.yaml");
+            socialteach_types::fs::write_atomic(&p, yaml.as_bytes()).map_err(|e| io(&p, e))?;
             serde_json::json!({"format": "yolo", "images": data.images.len(), "boxes": boxes, "categories": data.categories.len(), "out": a.out.display().to_string()})
         }
         other => return Err(bad(format!("--format {other}: expected coco or yolo"))),

@@ -458,10 +458,10 @@ pub fn run(a: SocialArgs) -> Result<(), Failure> {
     let session = Session::open(&a.session).map_err(bad)?;
     warn_keypoints(&cues, session_keypoints(&session)?);
     let mut out = match &a.out {
-        Some(p) => Some(std::io::BufWriter::new(
-            std::fs::File::create(p)
+        Some(p) => Some(
+            socialteach_types::fs::AtomicFile::create(p)
                 .map_err(|e| Failure::other(format!("{}: {e}", p.display())))?,
-        )),
+        ),
         None => None,
     };
     let mut tally = Tally::default();
@@ -525,8 +525,8 @@ pub fn run(a: SocialArgs) -> Result<(), Failure> {
         }
     }
     let elapsed = timer.elapsed().as_secs_f64();
-    if let Some(mut w) = out {
-        w.flush().map_err(|e| Failure::other(e.to_string()))?;
+    if let Some(w) = out {
+        w.commit().map_err(|e| Failure::other(e.to_string()))?;
     }
     let ratio = |a: usize, b: usize| (b > 0).then(|| a as f64 / b as f64);
     // Each event against the eye-contact episode it belongs to (the last start before it).

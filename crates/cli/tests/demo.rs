@@ -1,6 +1,7 @@
 //! `socialteach demo --quick` end to end, and the detector commands.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 mod common;
 use common::run;

@@ -1,6 +1,7 @@
 //! `socialteach eval` on the golden COCO files.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use std::path::Path;
 use std::process::Command;

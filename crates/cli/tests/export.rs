@@ -1,6 +1,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 //! `socialteach export`: COCO that pycocotools loads and YOLO that an independent checker
 //! (`scripts/check_yolo.py`) accepts, from ground truth and from the loop's annotations.
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use std::path::Path;
 use std::process::{Command, Output};

@@ -3,6 +3,7 @@
 //! file-backed PCM in the user's `.asoundrc` stands in for a microphone: this machine has
 //! none), and `run --mic DEVICE` refuses a device that cannot capture before anything starts,
 //! naming it.
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use std::process::Command;
 

@@ -1,6 +1,7 @@
 //! `socialteach inspect` as a user runs it: on the shipped samples and on broken copies.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,6 +1,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 //! `socialteach perceive` on a real photo: OpenPose JSON that our own reader accepts, a drawing,
 //! and clear errors on bad input. Without the `perception` feature the command says how to get it.
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use std::process::{Command, Output};
 

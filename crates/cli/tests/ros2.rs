@@ -4,6 +4,7 @@
 //! recording written by rosbags from a simulated session imported with `import --mcap`, its
 //! frames and stamps equal to the session's; bad bags refused with a clear error and nothing
 //! written.
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

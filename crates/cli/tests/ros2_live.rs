@@ -4,6 +4,7 @@
 //! layouts of its own, plays a simulated session as realsense2_camera would; the loop's
 //! detections reach it equal to those of `run --yarp` on the same session replayed over a
 //! real yarpserver. In a network namespace of the test's own (multicast on loopback).
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 #[path = "../../yarp/tests/common/mod.rs"]
 mod common;

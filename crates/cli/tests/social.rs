@@ -2,6 +2,7 @@
 //! models.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 mod common;
 use common::run;

@@ -3,6 +3,7 @@
 //! yarpOpenPose and face embedder into `socialteach run`, which engages, hears the command,
 //! collects annotations, trains and publishes detections, read by C++ `yarp read` and driven by
 //! C++ `yarp rpc`. A real yarpserver, in a network namespace of the test's own.
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 #[path = "../../yarp/tests/common/mod.rs"]
 mod common;

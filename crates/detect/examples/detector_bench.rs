@@ -6,6 +6,7 @@
 //!
 //! FRAMES per training sequence (default 300); sessions are cached in WORKDIR
 //! (default: a temporary folder).
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

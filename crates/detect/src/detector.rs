@@ -915,7 +915,7 @@ impl OnlineDetector {
 
     /// Writes the model atomically (temporary file, fsync, rename).
     pub fn save(&self, path: &Path) -> Result<()> {
-        model_file::write_atomic(path, &self.to_json()?)
+        socialteach_types::fs::write_atomic(path, self.to_json()?.as_bytes())
             .map_err(|e| DetectError::ModelFile(format!("{}: {e}", path.display())))
     }
 }

@@ -2,6 +2,7 @@
 //! files, adding and forgetting classes, bad inputs.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use socialteach_detect::detector::{ClassData, Runtime};
 use socialteach_detect::proposals::{DepthProposalParams, DepthProposals};

@@ -1,6 +1,7 @@
 //! `evaluate_files` against pycocotools on the golden cases of `oracles/eval/make_golden.py`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use std::path::{Path, PathBuf};
 

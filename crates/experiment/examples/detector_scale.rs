@@ -18,6 +18,7 @@
 //! taught so far. The data (rendering, proposals, features) is made two objects at a time on two
 //! threads; the objects are then added one by one with nothing else running, so the times to add
 //! them are the detector's alone.
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -825,7 +825,9 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             .filter_map(|e| serde_json::to_string(e).ok())
             .map(|l| l + "\n")
             .collect();
-        std::fs::write(dir.join("events.jsonl"), log).map_err(|e| ExperimentError::io(&dir, e))?;
+        let p = dir.join("events.jsonl");
+        socialteach_types::fs::write_atomic(&p, log.as_bytes())
+            .map_err(|e| ExperimentError::io(&p, e))?;
     }
 
     // 3. Table I, and the collected datasets as COCO.

@@ -681,7 +681,7 @@ pub fn write_seeds(dir: &Path, rs: &[DemoResults], runs: &[(u64, String)]) -> Re
         let _ = writeln!(md, "- {l}");
     }
     let p = dir.join("seeds.md");
-    std::fs::write(&p, md).map_err(|e| ExperimentError::io(&p, e))
+    socialteach_types::fs::write_atomic(&p, md.as_bytes()).map_err(|e| ExperimentError::io(&p, e))
 }
 
 fn draw_box(img: &mut RgbImage, b: &BBox, c: [u8; 3], thick: u32) {
@@ -895,7 +895,8 @@ pub fn write(
     }
     md.push_str("\nFiles: `results.json` (all numbers), `datasets/` (collected annotations as COCO), `annotation-quality/` and `detection/` (the COCO files each number was computed from), `models/` (the detectors), `sequences/*/*/*/{trace.json,events.jsonl}` (state trace and millisecond event log of every sequence).\n");
     let p = dir.join("report.md");
-    std::fs::write(&p, &md).map_err(|e| ExperimentError::io(&p, e))?;
+    socialteach_types::fs::write_atomic(&p, md.as_bytes())
+        .map_err(|e| ExperimentError::io(&p, e))?;
 
     let mut html = String::from("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>socialteach demo report</title><style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #999;padding:4px 8px;text-align:right}th{background:#eee}img{max-width:100%}pre{background:#f6f6f6;padding:8px;overflow:auto}</style></head><body>\n<h1>socialteach demo report</h1>\n");
     let _ = writeln!(
@@ -972,7 +973,7 @@ pub fn write(
     }
     html.push_str("</body></html>\n");
     let p = dir.join("report.html");
-    std::fs::write(&p, html).map_err(|e| ExperimentError::io(&p, e))
+    socialteach_types::fs::write_atomic(&p, html.as_bytes()).map_err(|e| ExperimentError::io(&p, e))
 }
 
 /// The profile's parts, most time first: (part, seconds, share %), and the total.

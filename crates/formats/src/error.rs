@@ -55,8 +55,3 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
         )
     })
 }
-
-/// Writes a file atomically and durably ([`socialteach_types::fs::write_atomic`]).
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    socialteach_types::fs::write_atomic(path, bytes).map_err(|e| FormatError::io(path, &e))
-}

@@ -80,7 +80,8 @@ pub fn write_rgb_png(path: &Path, img: &Rgb8Image) -> Result<()> {
     )
 }
 
-/// PNG with fast compression (sessions are written at frame rate; size matters less).
+/// PNG with fast compression (sessions are written at frame rate; size matters less), put in
+/// place atomically and durably.
 fn write_png(
     path: &Path,
     bytes: &[u8],
@@ -93,13 +94,14 @@ fn write_png(
     let err = |e: &dyn std::fmt::Display| {
         FormatError::new(path, "(image)", format!("cannot write PNG: {e}"))
     };
-    let file = std::fs::File::create(path).map_err(|e| FormatError::io(path, &e))?;
-    let mut out = std::io::BufWriter::new(file);
+    // Streamed to a temporary sibling, synced and renamed: a crash leaves the old file or the
+    // new one whole, never a torn PNG.
+    let mut out =
+        socialteach_types::fs::AtomicFile::create(path).map_err(|e| FormatError::io(path, &e))?;
     PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Sub)
         .write_image(bytes, w, h, ct)
         .map_err(|e| err(&e))?;
-    use std::io::Write as _;
-    out.flush().map_err(|e| err(&e))
+    out.commit().map_err(|e| FormatError::io(path, &e))
 }
 
 /// Reads depth in the given encoding. `expected` checks the size.
@@ -219,6 +221,7 @@ pub fn probe(path: &Path) -> Result<(u32, u32, ColorType)> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // fixtures are written directly
 mod tests {
     use super::*;
 

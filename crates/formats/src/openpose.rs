@@ -22,7 +22,7 @@ use serde_json::Value;
 use socialteach_types::skeleton::{BODY_25, FACE_70, HAND_21};
 use socialteach_types::{FaceLook, Keypoint, Skeleton};
 
-use crate::error::{read_text, write_atomic, FormatError, Result};
+use crate::error::{read_text, FormatError, Result};
 
 /// Suffix OpenPose gives its per-frame JSON files.
 pub const FILE_SUFFIX: &str = "_keypoints.json";
@@ -385,7 +385,8 @@ pub fn write_file(path: &Path, people: &[Skeleton]) -> Result<()> {
             ));
         }
     }
-    write_atomic(path, to_json(people).as_bytes())
+    socialteach_types::fs::write_atomic(path, to_json(people).as_bytes())
+        .map_err(|e| FormatError::io(path, &e))
 }
 
 /// The `*_keypoints.json` files of a folder, in name order (OpenPose zero-pads frame numbers).
@@ -411,6 +412,7 @@ pub fn list_folder(dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // fixtures are written directly
 mod tests {
     use super::*;
     use proptest::prelude::*;

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use socialteach_types::{Frame, Intrinsics, Skeleton};
 
 use crate::coco::{parse_json, CocoGroundTruth};
-use crate::error::{read_text, write_atomic, FormatError, Result};
+use crate::error::{read_text, FormatError, Result};
 use crate::images::{self, DepthEncoding};
 use crate::openpose;
 
@@ -460,7 +460,8 @@ pub fn write_faces_tracked(
     }
     let text =
         serde_json::to_string(&v).map_err(|e| FormatError::new(path, "(json)", e.to_string()))?;
-    write_atomic(path, text.as_bytes())
+    socialteach_types::fs::write_atomic(path, text.as_bytes())
+        .map_err(|e| FormatError::io(path, &e))
 }
 
 /// A faces file: one embedding per skeleton, and optionally the embedder that made them.
@@ -547,7 +548,8 @@ impl SessionWriter {
                 create_parent(&path)?;
                 let text = serde_json::to_string(v)
                     .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
-                write_atomic(&path, text.as_bytes())?;
+                socialteach_types::fs::write_atomic(&path, text.as_bytes())
+                    .map_err(|e| FormatError::io(&path, &e))?;
                 Some(rel)
             }
             None => None,
@@ -608,7 +610,8 @@ impl SessionWriter {
         let path = self.root.join(rel);
         let text = serde_json::to_string(gt)
             .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
-        write_atomic(&path, text.as_bytes())?;
+        socialteach_types::fs::write_atomic(&path, text.as_bytes())
+            .map_err(|e| FormatError::io(&path, &e))?;
         self.manifest.ground_truth = Some(rel.into());
         Ok(())
     }
@@ -618,12 +621,14 @@ impl SessionWriter {
         let path = self.root.join(MANIFEST);
         let text = serde_json::to_string_pretty(&self.manifest)
             .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
-        write_atomic(&path, text.as_bytes())?;
+        socialteach_types::fs::write_atomic(&path, text.as_bytes())
+            .map_err(|e| FormatError::io(&path, &e))?;
         Session::open(&self.root)
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // fixtures are written directly
 mod tests {
     use super::*;
     use socialteach_types::{DepthImage, Keypoint, Rgb8Image};

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use socialteach_types::{BBox, Frame, Intrinsics, Skeleton};
 
-use crate::error::{write_atomic, FormatError, Result};
+use crate::error::{FormatError, Result};
 use crate::images::{self, DepthEncoding};
 use crate::openpose;
 use crate::session::{
@@ -82,11 +82,6 @@ const SUBDIRS: [&str; 3] = ["rgb", "depth", "skeletons"];
 
 fn sync_dir(dir: &Path) -> Result<()> {
     socialteach_types::fs::sync_dir(dir).map_err(|e| FormatError::io(dir, &e))
-}
-
-/// Moves a finished temporary file into place durably.
-fn publish(tmp: &Path, path: &Path) -> Result<()> {
-    socialteach_types::fs::persist(tmp, path).map_err(|e| FormatError::io(path, &e))
 }
 
 impl Store {
@@ -242,7 +237,8 @@ impl Store {
         let path = self.root.join(MANIFEST);
         let text = serde_json::to_string_pretty(&self.manifest)
             .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
-        write_atomic(&path, text.as_bytes())?;
+        socialteach_types::fs::write_atomic(&path, text.as_bytes())
+            .map_err(|e| FormatError::io(&path, &e))?;
         sync_dir(&self.root)?;
         self.since_manifest = 0;
         Ok(())
@@ -278,11 +274,9 @@ impl Store {
             mask: None,
             faces: None,
         };
-        let tmp = |rel: &str| self.root.join(format!("{rel}.tmp"));
-        images::write_rgb_png(&tmp(&entry.rgb), &frame.rgb)?;
-        publish(&tmp(&entry.rgb), &self.root.join(&entry.rgb))?;
-        images::write_depth_png16_mm(&tmp(&entry.depth), &frame.depth)?;
-        publish(&tmp(&entry.depth), &self.root.join(&entry.depth))?;
+        // Each image streamed to a temporary sibling, synced and renamed into place.
+        images::write_rgb_png(&self.root.join(&entry.rgb), &frame.rgb)?;
+        images::write_depth_png16_mm(&self.root.join(&entry.depth), &frame.depth)?;
         if let Some(s) = &entry.skeletons {
             openpose::write_file(&self.root.join(s), skeletons)?;
         }
@@ -321,12 +315,14 @@ impl Store {
         let path = self.root.join(ANNOTATIONS);
         let text = serde_json::to_string_pretty(&anns)
             .map_err(|e| FormatError::new(&path, "(json)", e.to_string()))?;
-        write_atomic(&path, text.as_bytes())?;
+        socialteach_types::fs::write_atomic(&path, text.as_bytes())
+            .map_err(|e| FormatError::io(&path, &e))?;
         Session::open(&self.root)
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // fixtures are written directly
 mod tests {
     use super::*;
     use socialteach_types::{DepthImage, Rgb8Image};

@@ -101,11 +101,6 @@ pub fn check_header(
     Ok(())
 }
 
-/// Writes `text` to `path` atomically and durably ([`socialteach_types::fs::write_atomic`]).
-pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
-    socialteach_types::fs::write_atomic(path, text.as_bytes())
-}
-
 /// Parses model file text, checking format and version first.
 pub fn from_str(text: &str) -> Result<ModelFile> {
     check_header(text, "model file", FORMAT_NAME, FORMAT_VERSION).map_err(LearnError::ModelFile)?;
@@ -117,7 +112,7 @@ pub fn from_str(text: &str) -> Result<ModelFile> {
 /// Writes a model file atomically (temporary file, fsync, rename).
 pub fn save(file: &ModelFile, path: &Path) -> std::io::Result<()> {
     let text = to_string(file).map_err(|e| std::io::Error::other(e.to_string()))?;
-    write_atomic(path, &text)
+    socialteach_types::fs::write_atomic(path, text.as_bytes())
 }
 
 /// Serde for `faer::Mat<T>`: `{"rows": r, "cols": c, "data": [row-major values]}`.

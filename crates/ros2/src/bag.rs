@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use socialteach_formats::session::{Session, SessionWriter};
+use socialteach_types::fs::AtomicFile;
 use socialteach_types::{DepthImage, Frame, Intrinsics, Rgb8Image};
 
 use crate::msgs::{from_cdr, to_cdr, CameraInfo, Header, Image, RosMessage, Time};
@@ -99,23 +100,12 @@ pub struct ImportSummary {
     pub pending_dropped: usize,
 }
 
-/// The session's frames as an MCAP file at `out` (written to a temporary file beside it and
-/// renamed: a failed export leaves nothing): colour `rgb8`, aligned depth `16UC1` millimetres
-/// (the session's own precision) and the camera info, stamped with each frame's time.
+/// The session's frames as an MCAP file at `out` (streamed to a temporary file beside it,
+/// synced and renamed: a failed export leaves nothing): colour `rgb8`, aligned depth `16UC1`
+/// millimetres (the session's own precision) and the camera info, stamped with each frame's
+/// time.
 pub fn export(session: &Session, out: &Path, topics: &Topics) -> Result<ExportSummary> {
-    let tmp = partial(out);
-    let result = write_mcap(session, &tmp, topics);
-    match result {
-        Ok(mut sum) => {
-            std::fs::rename(&tmp, out).map_err(|e| Ros2Error::io(out, e))?;
-            sum.path = out.display().to_string();
-            Ok(sum)
-        }
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(e)
-        }
-    }
+    write_mcap(session, out, topics)
 }
 
 fn partial(p: &Path) -> PathBuf {
@@ -125,7 +115,7 @@ fn partial(p: &Path) -> PathBuf {
 }
 
 fn write_mcap(session: &Session, path: &Path, topics: &Topics) -> Result<ExportSummary> {
-    let file = std::fs::File::create(path).map_err(|e| Ros2Error::io(path, e))?;
+    let file = AtomicFile::create(path).map_err(|e| Ros2Error::io(path, e))?;
     let mcap_err = |e: mcap::McapError| Ros2Error::Mcap {
         path: path.display().to_string(),
         problem: e.to_string(),
@@ -133,7 +123,7 @@ fn write_mcap(session: &Session, path: &Path, topics: &Topics) -> Result<ExportS
     let mut w = mcap::WriteOptions::new()
         .profile("ros2")
         .library("socialteach")
-        .create(std::io::BufWriter::new(file))
+        .create(file)
         .map_err(mcap_err)?;
     let image_schema = w
         .add_schema(Image::NAME, "ros2msg", Image::schema().as_bytes())
@@ -204,12 +194,8 @@ fn write_mcap(session: &Session, path: &Path, topics: &Topics) -> Result<ExportS
         }
     }
     w.finish().map_err(mcap_err)?;
-    let mut inner = w.into_inner();
-    use std::io::Write;
-    inner.flush().map_err(|e| Ros2Error::io(path, e))?;
-    inner
-        .get_ref()
-        .sync_all()
+    w.into_inner()
+        .commit()
         .map_err(|e| Ros2Error::io(path, e))?;
     Ok(ExportSummary {
         path: path.display().to_string(),
@@ -760,7 +746,7 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
     })();
     match result {
         Ok(sum) => {
-            std::fs::rename(&tmp, out).map_err(|e| Ros2Error::io(out, e))?;
+            socialteach_types::fs::persist_dir(&tmp, out).map_err(|e| Ros2Error::io(out, e))?;
             Ok(sum)
         }
         Err(e) => {
@@ -885,7 +871,7 @@ pub(crate) fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), S
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used)]
+    #![allow(clippy::unwrap_used, clippy::disallowed_methods)] // fixtures are written directly
     use super::*;
 
     fn image(width: u32, height: u32, encoding: &str, step: u32, data: Vec<u8>) -> Image {

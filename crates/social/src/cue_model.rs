@@ -271,7 +271,7 @@ impl CueModel {
 
     /// Writes the model atomically (temporary file, fsync, rename).
     pub fn save(&self, path: &Path) -> Result<()> {
-        model_file::write_atomic(path, &self.to_json()?)
+        socialteach_types::fs::write_atomic(path, self.to_json()?.as_bytes())
             .map_err(|e| SocialError::ModelFile(format!("{}: {e}", path.display())))
     }
 }

@@ -166,6 +166,7 @@ pub fn load(recognizer: &mut TeacherRecognizer, path: &Path) -> Result<Vec<Strin
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // fixtures are written directly
 mod tests {
     use super::*;
     use crate::teacher::RecognizerParams;

@@ -1,6 +1,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Teacher recognition on synthetic face embeddings (the simulator's embedding model), and
 //! the cue-model file.
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use rand::{Rng, SeedableRng};
 use socialteach_sim::faces::{identity_mean, negative_bank, observe, recogniser_negatives};

@@ -281,6 +281,7 @@ impl Vocabulary {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // fixtures are written directly
 mod tests {
     use super::*;
     use crate::Command;

@@ -49,6 +49,7 @@ pub fn read(path: &Path) -> Result<Vec<i16>> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // fixtures are written directly
 mod tests {
     use super::*;
 

@@ -13,6 +13,7 @@
 //! (`bench/yarp_peer.cpp`) once into the YARP cache folder, then runs everything inside a
 //! network namespace of its own. `yarp_bench peer write|read PREFIX SECONDS [HZ]` is the Rust
 //! peer, with the same output as the C++ one.
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use socialteach_yarp::{connect_ports, NameServer, PixelType, Port, PortOptions, Stamp};
 use std::path::{Path, PathBuf};

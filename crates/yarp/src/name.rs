@@ -267,6 +267,7 @@ pub fn parse_registration(line: &str) -> Option<Contact> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_methods)] // fixtures are written directly
 mod tests {
     use super::*;
 

@@ -1,5 +1,6 @@
 //! Hosts for the tests across machines: network namespaces joined by veth pairs to a bridge in
 //! the test's own, each with an address of its own on 10.77.0.0/24, as hosts on one switch.
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
 
 use super::Tool;
 use std::path::Path;
