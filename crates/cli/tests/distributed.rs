@@ -254,8 +254,12 @@ fn the_loop_spread_over_three_hosts_learns_and_detects_as_in_one_process() {
             json(&single.join("annotations.json")),
             json(&dist.join("annotations.json")),
         );
+        // README and docs/yarp.md: the same 60 annotations (one of slack).
         let n = a1.as_array().unwrap().len();
-        assert!(n >= 20, "{n} annotations");
+        assert!(
+            (59..=61).contains(&n),
+            "{n} annotations, where the docs say 60"
+        );
         assert_eq!(a1, a2, "the annotations differ");
         let (s1, s2) = (
             json(&single.join("summary.json")),
@@ -295,9 +299,11 @@ fn the_loop_spread_over_three_hosts_learns_and_detects_as_in_one_process() {
             d2.len(),
             dm.len()
         );
+        // docs/yarp.md: 34 to 40 of the loop's 50 (the module skips the images that come while
+        // it is busy, so the count follows the machine's load).
         assert!(
-            dm.len() >= 10,
-            "only {} frames detected by the module",
+            dm.len() >= 30,
+            "only {} frames detected by the module, where the docs say 34 to 40",
             dm.len()
         );
         // The loop's own detector skips the frames it collects; the module, which does not
@@ -397,12 +403,37 @@ fn the_loop_spread_over_three_hosts_learns_and_detects_as_in_one_process() {
         let ev = events(&again.join("events.jsonl"));
         let back = ev.iter().find(|e| e.0 == "module_back").unwrap();
         let missed = back.1["missed_frames"].as_u64().unwrap();
-        assert!(missed >= 1, "{back:?}");
+        // docs/yarp.md: 5 to 10 frames missed while the module was away (a restart takes a
+        // few seconds of frames).
+        assert!((1..=20).contains(&missed), "{missed} missed: {back:?}");
         let sum = json(&again.join("summary.json"));
         assert_eq!(sum["frames"], 150, "{sum}");
         let after = detections(&again.join("detections.jsonl"));
+        // The restarted module detects as before: on every frame that both it and the loop's
+        // own detector (the first run) detected, the same detections.
+        let back_frame = std::fs::read_to_string(again.join("events.jsonl"))
+            .unwrap()
+            .lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .find(|v| v["kind"] == "module_back")
+            .and_then(|v| v["frame"].as_u64())
+            .unwrap();
+        let mut compared = 0;
+        for (frame, dets) in after.iter().filter(|(f, _)| **f >= back_frame) {
+            if let Some(d) = d1.get(frame) {
+                assert_eq!(
+                    d, dets,
+                    "frame {frame}: the restarted module's detections differ"
+                );
+                compared += 1;
+            }
+        }
+        assert!(
+            compared >= 5,
+            "{compared} frames compared after the restart"
+        );
         eprintln!(
-            "module killed and restarted: the loop stepped all 150 frames, missed detections on {missed}, got {} frames' detections in all; failed requests: {}",
+            "module killed and restarted: the loop stepped all 150 frames, missed detections on {missed}, got {} frames' detections in all, {compared} after the restart equal to the loop's own; failed requests: {}",
             after.len(),
             ev.iter().filter(|e| e.0 == "detector_failed").count()
         );

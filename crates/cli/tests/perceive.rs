@@ -69,8 +69,19 @@ fn writes_openpose_json_for_a_photo() {
         128,
         "{faces}"
     );
-    // The gaze features can be computed from these real keypoints.
-    assert!(socialteach_social::features::face_feature(&people[0]).is_some());
+    // The gaze features can be computed from these real keypoints; the shipped mutual-gaze
+    // SVM, trained on simulated keypoints, gives her (looking into the camera) 0.14 (README,
+    // docs/perception.md): it does not transfer to real keypoints, which is why eye contact on
+    // perceived people is judged by the face look.
+    let x = socialteach_social::features::face_feature(&people[0]).expect("gaze features");
+    let svm =
+        socialteach_social::shipped::cue_model(socialteach_social::CueKind::MutualGaze).unwrap();
+    let p = svm.probability_one(&x).unwrap();
+    eprintln!("the shipped mutual-gaze SVM on the astronaut: {p:.3}");
+    assert!(
+        (p - 0.14).abs() < 0.01,
+        "the shipped SVM gives the astronaut {p:.3}, the docs 0.14"
+    );
     let png = image::open(draw.join("astronaut.png")).unwrap();
     assert_eq!((png.width(), png.height()), (512, 512));
 

@@ -258,6 +258,37 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
             yellow[0] > 200 && yellow[1] > 170 && yellow[2] < 90,
             "teacher box pixel {yellow:?}"
         );
+        // The screenshot once trained: the detector's best box, drawn in orange, where the
+        // session's truth has the mug on that frame.
+        let shot = &seen["shots"]["trained"];
+        let snap = &shot["snapshot"];
+        let tframe = snap["frame"].as_u64().unwrap();
+        let det = &shot["detection"];
+        assert_eq!(det["label"], "025_mug", "{shot}");
+        let db: Vec<f64> = (0..4).map(|i| det["bbox"][i].as_f64().unwrap()).collect();
+        let g = gt["annotations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|g| g["image_id"].as_u64() == Some(tframe))
+            .expect("the truth of the trained frame shown");
+        let tb: Vec<f64> = (0..4).map(|i| g["bbox"][i].as_f64().unwrap()).collect();
+        let tb = [tb[0], tb[1], tb[0] + tb[2], tb[1] + tb[3]];
+        let det_overlap = iou(&db, &tb);
+        assert!(
+            det_overlap > 0.5,
+            "frame {tframe}: detection {db:?}, truth {tb:?}"
+        );
+        let orange: Vec<u64> = shot["detection_px"]
+            .as_array()
+            .unwrap_or_else(|| panic!("detection_px: {shot}"))
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        assert!(
+            orange[0] > 200 && (80..170).contains(&orange[1]) && orange[2] < 70,
+            "detection box pixel {orange:?}"
+        );
         if let Some(keep) = std::env::var_os("SOCIALTEACH_KEEP_SHOTS") {
             let keep = Path::new(&keep);
             std::fs::create_dir_all(keep).unwrap();
@@ -266,7 +297,7 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
             }
         }
         eprintln!(
-            "the view in Chromium: states {states:?}; collected box on frame {frame} IoU {overlap:.2} with the truth; {n} collected, trained in {train_s:.2} s"
+            "the view in Chromium: states {states:?}; collected box on frame {frame} IoU {overlap:.2} with the truth; {n} collected, trained in {train_s:.2} s; the detection drawn on frame {tframe} IoU {det_overlap:.2} with the truth"
         );
     });
 }

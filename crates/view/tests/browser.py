@@ -72,7 +72,8 @@ def main():
 
 def shoot(d, path):
     """Screenshot now; the pixels on the top edge of the collected box and the teacher box
-    (the page's own drawing, 4 px lines), in page coordinates."""
+    (the page's own drawing, 4 px lines) and of the best detection's box (3 px), in page
+    coordinates."""
     # What the overlay was drawn from, the same before and after the screenshot.
     for _ in range(20):
         before = d.execute_script("return window.drawnSnapshot;")
@@ -88,16 +89,20 @@ def shoot(d, path):
     img = Image.open(path).convert("RGB")
     sx, sy = rect[2] / s["width"], rect[3] / s["height"]
 
-    def edge(b):
+    def edge(b, inset=2):
         if not b:
             return None
         x = rect[0] + (b[0] + b[2]) / 2 * sx
-        y = rect[1] + (b[1] + 2) * sy
+        y = rect[1] + (b[1] + inset) * sy
         return list(img.getpixel((round(x), round(y))))
+
+    best = max(s.get("detections") or [], key=lambda d: d["score"], default=None)
 
     teacher = next((p["box"] for p in s["people"] if p["teacher"]), None)
     return {"snapshot": s, "collected_px": edge(s.get("collecting_box")),
-            "teacher_px": edge(teacher), "rect": rect, "file": str(path)}
+            "teacher_px": edge(teacher),
+            "detection": best, "detection_px": edge(best["bbox"], 1.5) if best else None,
+            "rect": rect, "file": str(path)}
 
 
 if __name__ == "__main__":
