@@ -50,10 +50,8 @@ pub struct AnnotateArgs {
 }
 
 pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
-    let session = Session::open(&a.session).map_err(|e| Failure::bad_input(e.to_string()))?;
-    let gt = session
-        .read_ground_truth()
-        .map_err(|e| Failure::bad_input(e.to_string()))?;
+    let session = Session::open(&a.session)?;
+    let gt = session.read_ground_truth()?;
     let category = gt
         .as_ref()
         .and_then(|gt| gt.categories.first().map(|c| c.id))
@@ -78,9 +76,7 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
     let mut images = Vec::new();
     let mut missed = 0usize;
     for &i in &picks {
-        let frame = session
-            .read_frame(i)
-            .map_err(|e| Failure::bad_input(e.to_string()))?;
+        let frame = session.read_frame(i)?;
         images.push(frame.id);
         let found = match a.method {
             Method::Distance => blobber.run(&frame.depth).map(|b| (b.bbox, b.mask)),
@@ -98,9 +94,7 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
                     .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
                 let truth: serde_json::Value = serde_json::from_str(&text)
                     .map_err(|e| Failure::bad_input(format!("{}: {e}", path.display())))?;
-                let skeletons = session
-                    .read_skeletons(i)
-                    .map_err(|e| Failure::bad_input(e.to_string()))?;
+                let skeletons = session.read_skeletons(i)?;
                 let teacher = truth["teacher_skeleton_index"]
                     .as_u64()
                     .and_then(|t| skeletons.get(t as usize));
@@ -175,7 +169,7 @@ pub fn run(a: AnnotateArgs) -> Result<(), Failure> {
                 found.as_ref().map(|(_, m)| m),
             );
             let path = dir.join(&name);
-            img.save(&path)
+            socialteach_experiment::report::save_png(img, &path)
                 .map_err(|e| Failure::other(format!("{}: {e}", path.display())))?;
         }
         match found.map(|(b, _)| b) {

@@ -148,8 +148,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         results.push(one(&c)?);
         runs.push((seed, dir));
     }
-    socialteach_experiment::report::write_seeds(&a.out, &results, &runs)
-        .map_err(|e| Failure::other(e.to_string()))?;
+    socialteach_experiment::report::write_seeds(&a.out, &results, &runs)?;
     for t in socialteach_experiment::report::seed_tables(&results) {
         outln!("{}\n", t.markdown_text());
     }
@@ -174,7 +173,7 @@ fn one(config: &DemoConfig) -> Result<demo::DemoResults, Failure> {
     let out = &config.out;
     let timer = std::time::Instant::now();
     let bars = Bars(Mutex::new(None));
-    let r = demo::run(config, &bars).map_err(|e| Failure::other(e.to_string()))?;
+    let r = demo::run(config, &bars)?;
     // Example traces: the first object of each scenario, ours.
     let mut traces = Vec::new();
     let first = r
@@ -188,8 +187,7 @@ fn one(config: &DemoConfig) -> Result<demo::DemoResults, Failure> {
             .join(s.name())
             .join(&first)
             .join(socialteach_pipeline::teach::Method::Ours.name());
-        let t = std::fs::read_to_string(dir.join("trace.json"))
-            .map_err(|e| Failure::other(e.to_string()))?;
+        let t = std::fs::read_to_string(dir.join("trace.json"))?;
         let tr: Vec<Transition> =
             serde_json::from_str(&t).map_err(|e| Failure::other(e.to_string()))?;
         traces.push((format!("{} / {first}", s.name()), trace_text(&tr)));
@@ -199,10 +197,8 @@ fn one(config: &DemoConfig) -> Result<demo::DemoResults, Failure> {
         .iter()
         .map(|s| (s.scenario.clone(), s.method.clone(), s.path.clone()))
         .collect();
-    let plots = socialteach_experiment::report::plots(out, &r)
-        .map_err(|e| Failure::other(e.to_string()))?;
-    socialteach_experiment::report::write(out, &r, &strips, &plots, &traces)
-        .map_err(|e| Failure::other(e.to_string()))?;
+    let plots = socialteach_experiment::report::plots(out, &r)?;
+    socialteach_experiment::report::write(out, &r, &strips, &plots, &traces)?;
     for t in socialteach_experiment::report::tables(&r) {
         outln!("{}\n", t.markdown_text());
     }

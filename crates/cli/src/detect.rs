@@ -15,11 +15,7 @@ use socialteach_formats::coco::{CocoGroundTruth, CocoImage};
 use socialteach_formats::dataset::{read_boxes, ImageSource, SourceImage};
 use socialteach_types::Label;
 
-use crate::Failure;
-
-fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure::bad_input(e.to_string())
-}
+use crate::{bad, Failure};
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Features {
@@ -53,8 +49,7 @@ fn cnn(
         return Ok(c.clone());
     }
     let c =
-        socialteach_perception::cnn::Cnn::from_models(&socialteach_perception::Models::from_env())
-            .map_err(bad)?;
+        socialteach_perception::cnn::Cnn::from_models(&socialteach_perception::Models::from_env())?;
     *shared = Some(c.clone());
     Ok(c)
 }
@@ -65,7 +60,7 @@ impl Parts {
         {
             let mut shared = None;
             let proposals: Box<dyn ProposalSource> = match proposals {
-                Proposals::Depth => Box::new(DepthOrGrid::new().map_err(bad)?),
+                Proposals::Depth => Box::new(DepthOrGrid::new()?),
                 Proposals::Cnn => Box::new(
                     cnn(&mut shared)?
                         .proposals(socialteach_perception::cnn::CnnProposalParams::default()),
@@ -88,7 +83,7 @@ impl Parts {
                 ));
             }
             Ok(Self {
-                proposals: Box::new(DepthOrGrid::new().map_err(bad)?),
+                proposals: Box::new(DepthOrGrid::new()?),
                 features: Box::new(ClassicalFeatures::new()),
             })
         }
@@ -207,7 +202,7 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
     }
     let mut parts = Parts::new(a.features, a.proposals)?;
     let mut detector = match &a.model {
-        Some(p) => OnlineDetector::load(p).map_err(bad)?,
+        Some(p) => OnlineDetector::load(p)?,
         None => {
             let params = DetectorParams {
                 bootstrap: if a.no_bootstrap {
@@ -218,18 +213,18 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
                 threads: a.threads.max(1),
                 ..DetectorParams::default()
             };
-            OnlineDetector::new(params, parts.features.as_ref()).map_err(bad)?
+            OnlineDetector::new(params, parts.features.as_ref())?
         }
     };
     let mut per_class: BTreeMap<String, ClassData> = BTreeMap::new();
     let timer = std::time::Instant::now();
     for (ann, dir) in a.annotations.iter().zip(&a.images) {
-        let (boxes, source) = read_boxes(ann, dir).map_err(bad)?;
+        let (boxes, source) = read_boxes(ann, dir)?;
         let n: usize = boxes.values().map(|m| m.len()).sum();
         let pb = bar(n, "features");
         for (label, images) in &boxes {
             for (&id, bs) in images {
-                let im = source.load(id).map_err(bad)?;
+                let im = source.load(id)?;
                 let view = view_of(&im);
                 let mut rt = Runtime {
                     proposals: parts.proposals.as_mut(),
@@ -256,12 +251,10 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
     let features_s = timer.elapsed().as_secs_f64();
     let mut reports = Vec::new();
     for (label, data) in &per_class {
-        let l = Label::new(label).map_err(bad)?;
-        reports.push(detector.add_class(&l, data).map_err(bad)?);
+        let l = Label::new(label)?;
+        reports.push(detector.add_class(&l, data)?);
     }
-    detector
-        .save(&a.out)
-        .map_err(|e| Failure::other(e.to_string()))?;
+    detector.save(&a.out)?;
     let report = json!({
         "model": a.out.display().to_string(),
         "classes": detector.labels(),
@@ -308,7 +301,7 @@ fn serve(a: DetectArgs) -> Result<(), Failure> {
         ns.addr
     );
     let stop = crate::live::stop_on_ctrl_c();
-    let sum = serve_detection(&ns, &config, &stop).map_err(bad)?;
+    let sum = serve_detection(&ns, &config, &stop)?;
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
     outln!("{text}");
     Ok(())
@@ -321,12 +314,12 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
     let (Some(model_path), Some(images), Some(out_path)) = (&a.model, &a.images, &a.out) else {
         return Err(bad("detect needs --model, --images and --out (or --yarp)"));
     };
-    let model = OnlineDetector::load(model_path).map_err(bad)?;
+    let model = OnlineDetector::load(model_path)?;
     let gt_images: Vec<CocoImage> = match &a.coco {
-        Some(p) => CocoGroundTruth::read(p).map_err(bad)?.images,
+        Some(p) => CocoGroundTruth::read(p)?.images,
         None => Vec::new(),
     };
-    let source = ImageSource::open(images, &gt_images).map_err(bad)?;
+    let source = ImageSource::open(images, &gt_images)?;
     if let (ImageSource::Folder { .. }, None) = (&source, &a.coco) {
         return Err(bad(format!(
             "{} is not a session: pass --coco with the images list",
@@ -336,8 +329,8 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
     // Category ids: as in the ground truth (the session's, or --coco) where it names the
     // class; classes it does not name get ids after its largest, so ids never collide.
     let cat_source = match &a.coco {
-        Some(p) => Some(CocoGroundTruth::read(p).map_err(bad)?),
-        None => source.ground_truth().map_err(bad)?,
+        Some(p) => Some(CocoGroundTruth::read(p)?),
+        None => source.ground_truth()?,
     };
     let gt_cats: Vec<(String, u64)> = cat_source
         .map(|gt| gt.categories.into_iter().map(|c| (c.name, c.id)).collect())
@@ -370,13 +363,13 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
     let mut out = Vec::new();
     let timer = std::time::Instant::now();
     for id in ids {
-        let im = source.load(id).map_err(bad)?;
+        let im = source.load(id)?;
         let view = view_of(&im);
         let mut rt = Runtime {
             proposals: parts.proposals.as_mut(),
             features: parts.features.as_mut(),
         };
-        for d in rt.detect(&model, &view).map_err(bad)? {
+        for d in rt.detect(&model, &view)? {
             let b = d.bbox.to_xywh();
             out.push(json!({
                 "image_id": id,
@@ -399,11 +392,9 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
 }
 
 pub fn forget(a: ForgetArgs) -> Result<(), Failure> {
-    let mut model = OnlineDetector::load(&a.model).map_err(bad)?;
-    model.forget(&a.label).map_err(bad)?;
-    model
-        .save(&a.model)
-        .map_err(|e| Failure::other(e.to_string()))?;
+    let mut model = OnlineDetector::load(&a.model)?;
+    model.forget(&a.label)?;
+    model.save(&a.model)?;
     outln!(
         "{}",
         json!({"model": a.model.display().to_string(), "classes": model.labels()})

@@ -12,7 +12,7 @@ use serde::Deserialize;
 use socialteach_formats::coco::{CocoAnnotation, CocoCategory, CocoGroundTruth, CocoImage};
 use socialteach_formats::session::Session;
 
-use crate::Failure;
+use crate::{bad, Failure};
 
 #[derive(Args)]
 pub struct ExportArgs {
@@ -39,10 +39,6 @@ pub struct ExportArgs {
     min_score: f64,
 }
 
-fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure::bad_input(e.to_string())
-}
-
 fn io(p: &Path, e: impl std::fmt::Display) -> Failure {
     Failure::other(format!("{}: {e}", p.display()))
 }
@@ -65,7 +61,7 @@ struct LoopBox {
 
 /// The dataset to write: images of the session and their boxes.
 fn dataset(a: &ExportArgs, s: &Session) -> Result<CocoGroundTruth, Failure> {
-    let gt = s.read_ground_truth().map_err(bad)?;
+    let gt = s.read_ground_truth()?;
     let images: Vec<CocoImage> = s
         .manifest
         .frames
@@ -144,7 +140,7 @@ fn dataset(a: &ExportArgs, s: &Session) -> Result<CocoGroundTruth, Failure> {
                 s.root().display()
             )));
         };
-        let dets = socialteach_eval::read_detections(path, &gt).map_err(bad)?;
+        let dets = socialteach_eval::read_detections(path, &gt)?;
         categories = gt.categories.clone();
         for (k, d) in dets.iter().filter(|d| d.score >= a.min_score).enumerate() {
             annotations.push(CocoAnnotation {
@@ -192,7 +188,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         outln!("{sum}");
         return Ok(());
     }
-    let s = Session::open(&a.session).map_err(bad)?;
+    let s = Session::open(&a.session)?;
     let data = dataset(&a, &s)?;
     prepare_out(&a.out)?;
     let mut per_image: BTreeMap<u64, Vec<&CocoAnnotation>> = BTreeMap::new();

@@ -13,11 +13,7 @@ use socialteach_pipeline::teach::Method;
 use socialteach_yarp::NameServer;
 
 use crate::social::CueArgs;
-use crate::Failure;
-
-fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure::bad_input(e.to_string())
-}
+use crate::{bad, Failure};
 
 #[derive(Args)]
 pub struct YarpArgs {
@@ -50,12 +46,12 @@ impl YarpArgs {
         }
         let ns = match self.name_server {
             Some(a) => NameServer::at(a),
-            None => NameServer::from_conf().map_err(bad)?,
+            None => NameServer::from_conf()?,
         };
         let ns = ns.with_host(self.host);
         // Chosen once here, so that a bad $YARP_IP or a missing route stops the command
         // before any port opens.
-        let host = ns.local_host().map_err(bad)?;
+        let host = ns.local_host()?;
         Ok(ns.with_host(Some(host)))
     }
 }
@@ -203,7 +199,7 @@ fn hearing_params(
 ) -> Result<live::HearingParams, Failure> {
     let mut p = live::HearingParams::default();
     if let Some(v) = vocabulary {
-        p.vocabulary = socialteach_speech::Vocabulary::load(v).map_err(bad)?;
+        p.vocabulary = socialteach_speech::Vocabulary::load(v)?;
     }
     if audio {
         socialteach_speech::audio_support()
@@ -363,7 +359,7 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
         ns.host.map_or_else(|| "?".to_string(), |h| h.to_string()),
             ns.addr
         );
-        live::run_with_view(&ns, &mut cues, &config, &stop, perceiver_ref, beside).map_err(bad)?
+        live::run_with_view(&ns, &mut cues, &config, &stop, perceiver_ref, beside)?
     };
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
     outln!("{text}");
@@ -414,10 +410,8 @@ fn run_ros2(
         audio,
         ..Ros2Config::default()
     };
-    let node = Ros2Node::open(&rc).map_err(|e| Failure::other(e.to_string()))?;
-    let requests = node
-        .requests(stop.clone())
-        .map_err(|e| Failure::other(e.to_string()))?;
+    let node = Ros2Node::open(&rc)?;
+    let requests = node.requests(stop.clone())?;
     let p = config.prefix.trim_end_matches('/');
     eprintln!(
         "socialteach: ROS 2 domain {domain}, node /{}: colour {}, depth {}, camera info {}, speech {p}/heard, commands {p}/command; out {p}/detections, annotations, people, gaze_target, said, state, reply{} (Ctrl-C stops)",
@@ -430,9 +424,7 @@ fn run_ros2(
     if let Some(a) = &rc.audio {
         eprintln!("socialteach: hearing {a} (audio_common_msgs/AudioData; format from {a}_info)");
     }
-    let inputs = node
-        .inputs(&config.hearing)
-        .map_err(|e| Failure::other(e.to_string()))?;
+    let inputs = node.inputs(&config.hearing)?;
     live::run_on(
         live::Transport {
             inputs: &inputs,
@@ -445,7 +437,7 @@ fn run_ros2(
         perceiver,
         beside,
     )
-    .map_err(bad)
+    .map_err(Failure::from)
 }
 
 #[cfg(not(feature = "ros2"))]
@@ -497,11 +489,11 @@ pub struct ReplayArgs {
 
 pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
     let ns = a.yarp.name_server("replay")?;
-    let session = Session::open(&a.session).map_err(bad)?;
+    let session = Session::open(&a.session)?;
     let say = match a.say {
         Some(s) if s.trim().is_empty() => None,
         Some(s) => Some(s),
-        None => session.read_ground_truth().map_err(bad)?.and_then(|gt| {
+        None => session.read_ground_truth()?.and_then(|gt| {
             (gt.categories.len() == 1).then(|| format!("this is the {}", gt.categories[0].name))
         }),
     };
@@ -520,7 +512,7 @@ pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
         ..ReplayConfig::default()
     };
     let stop = stop_on_ctrl_c();
-    let sum = replay::replay(&ns, &session, &config, &stop).map_err(bad)?;
+    let sum = replay::replay(&ns, &session, &config, &stop)?;
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
     outln!("{text}");
     Ok(())

@@ -48,8 +48,7 @@ mod sim;
 mod social;
 mod speech;
 
-/// Exit code for input that is malformed or inconsistent.
-const EXIT_BAD_INPUT: u8 = 2;
+use socialteach_types::{Classify, Kind};
 
 #[derive(Parser)]
 #[command(
@@ -136,33 +135,77 @@ enum Command {
     },
 }
 
-/// A failed command: its exit code and the one line to print.
+/// A failed command: what kind of failure it is (the exit code follows from it, see
+/// docs/commands.md) and the error, whose source chain is printed.
 #[derive(Debug)]
 pub struct Failure {
-    code: u8,
-    message: String,
+    kind: Kind,
+    error: Box<dyn std::error::Error + Send + Sync>,
+}
+
+/// A failure the binary itself finds (arguments that do not go together, ...).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct Message(String);
+
+/// Every library error becomes a failure of its own kind.
+impl<E: std::error::Error + Classify + Send + Sync + 'static> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure {
+            kind: e.kind(),
+            error: Box::new(e),
+        }
+    }
+}
+
+/// Bad input that the binary itself finds (arguments that do not go together, a file the
+/// command reads itself); errors of the libraries carry their own kind and come through `?`.
+pub fn bad(message: impl std::fmt::Display) -> Failure {
+    Failure::bad_input(message.to_string())
 }
 
 impl Failure {
-    pub fn bad_input(message: String) -> Self {
+    /// A failure of `kind` with this message.
+    pub fn new(kind: Kind, message: String) -> Self {
         Self {
-            code: EXIT_BAD_INPUT,
-            message,
+            kind,
+            error: Box::new(Message(message)),
         }
     }
 
-    pub fn other(message: String) -> Self {
-        Self { code: 1, message }
+    /// Input that is malformed or inconsistent (exit code 2).
+    pub fn bad_input(message: String) -> Self {
+        Self::new(Kind::BadInput, message)
     }
 
-    pub fn message(&self) -> &str {
-        &self.message
+    /// Anything else (exit code 1).
+    pub fn other(message: String) -> Self {
+        Self::new(Kind::Internal, message)
+    }
+
+    /// The first line printed.
+    pub fn message(&self) -> String {
+        self.error.to_string()
+    }
+
+    /// The lines printed: the error, then each cause whose text the line before does not
+    /// already hold.
+    fn lines(&self) -> Vec<String> {
+        let mut lines = vec![self.error.to_string()];
+        let mut cause = self.error.source();
+        while let Some(c) = cause {
+            let text = c.to_string();
+            if lines.last().is_none_or(|l| !l.contains(&text)) {
+                lines.push(text);
+            }
+            cause = c.source();
+        }
+        lines
     }
 }
 
 fn inspect(path: PathBuf) -> Result<(), Failure> {
-    let summary = socialteach_formats::inspect::inspect(&path)
-        .map_err(|e| Failure::bad_input(e.to_string()))?;
+    let summary = socialteach_formats::inspect::inspect(&path)?;
     let text = serde_json::to_string_pretty(&summary)
         .map_err(|e| Failure::other(format!("cannot print the summary: {e}")))?;
     outln!("{text}");
@@ -170,10 +213,7 @@ fn inspect(path: PathBuf) -> Result<(), Failure> {
 }
 
 fn eval(gt: PathBuf, dt: PathBuf) -> Result<(), Failure> {
-    let report = socialteach_eval::evaluate_files(&gt, &dt).map_err(|e| match e {
-        socialteach_eval::EvalError::Input(e) => Failure::bad_input(e.to_string()),
-        other => Failure::other(other.to_string()),
-    })?;
+    let report = socialteach_eval::evaluate_files(&gt, &dt)?;
     if report.ignored_detections > 0 {
         eprintln!(
             "note: {} detections of categories that {} does not have were left out, as pycocotools leaves them out",
@@ -216,8 +256,12 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("error: {}", f.message);
-            ExitCode::from(f.code)
+            let lines = f.lines();
+            eprintln!("error: {}", lines[0]);
+            for l in &lines[1..] {
+                eprintln!("  because: {l}");
+            }
+            ExitCode::from(f.kind.exit_code())
         }
     }
 }

@@ -254,13 +254,11 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
                     .file_stem()
                     .and_then(|s| s.to_str())
                     .unwrap_or("image");
-                let cues = socialteach_social::cues_file::image_cues(&r.skeletons, &estimator)
-                    .map_err(|e| Failure::other(e.to_string()))?;
+                let cues = socialteach_social::cues_file::image_cues(&r.skeletons, &estimator)?;
                 socialteach_social::cues_file::write_cues(
                     &out.join(format!("{stem}_cues.json")),
                     &cues,
-                )
-                .map_err(|e| Failure::other(e.to_string()))?;
+                )?;
             }
             serde_json::json!({
                 "images": rows.len(),
@@ -314,8 +312,7 @@ fn serve(a: PerceiveArgs, mut p: socialteach_perception::track::Perceiver) -> Re
         ns.addr
     );
     let stop = crate::live::stop_on_ctrl_c();
-    let sum = serve_perception(&ns, &mut p, &config, &stop)
-        .map_err(|e| Failure::bad_input(e.to_string()))?;
+    let sum = serve_perception(&ns, &mut p, &config, &stop)?;
     let mut v = serde_json::to_value(&sum).map_err(|e| Failure::other(e.to_string()))?;
     if let Some(m) = v.as_object_mut() {
         m.extend(timings_json(p.pipeline().timings()));

@@ -10,7 +10,7 @@ use socialteach_pipeline::record::{record, RecordConfig};
 use socialteach_pipeline::teach::{Method, ScriptedTeacher};
 
 use crate::social::CueArgs;
-use crate::Failure;
+use crate::{bad, Failure};
 
 #[derive(Args)]
 pub struct RecordArgs {
@@ -40,16 +40,12 @@ pub struct RecordArgs {
     mcap: Option<PathBuf>,
 }
 
-fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure::bad_input(e.to_string())
-}
-
 pub fn run(a: RecordArgs) -> Result<(), Failure> {
     let method: Method = a.method.parse().map_err(bad)?;
-    let source = Session::open(&a.source).map_err(bad)?;
+    let source = Session::open(&a.source)?;
     let label = match a.label {
         Some(l) => l,
-        None => match source.read_ground_truth().map_err(bad)? {
+        None => match source.read_ground_truth()? {
             Some(gt) if gt.categories.len() == 1 => gt.categories[0].name.clone(),
             _ => {
                 return Err(bad(
@@ -64,8 +60,7 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
         &source.manifest.name,
         Some("socialteach record"),
         source.manifest.intrinsics,
-    )
-    .map_err(bad)?;
+    )?;
     eprintln!("{}", serde_json::json!({ "recovered": recovery }));
     let mut teacher = ScriptedTeacher::new(&label, a.say_delay);
     let config = RecordConfig {
@@ -88,9 +83,8 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
                 serde_json::json!({ "committed": r.frame.id, "annotation": r.annotation.is_some() })
             );
         },
-    )
-    .map_err(bad)?;
-    store.close().map_err(bad)?;
+    )?;
+    store.close()?;
     if let Some(m) = &a.mcap {
         let topics = socialteach_ros2::bag::Topics::default();
         let written = crate::ros2::export(&a.out, m, &topics)?;

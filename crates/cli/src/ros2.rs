@@ -9,10 +9,6 @@ use socialteach_ros2::bag::{self, Topics};
 
 use crate::Failure;
 
-fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure::bad_input(e.to_string())
-}
-
 /// The topics of a ROS 2 recording, defaulting to realsense2_camera 4.x's with aligned depth.
 #[derive(Args, Clone)]
 pub struct TopicArgs {
@@ -54,7 +50,7 @@ pub struct ImportArgs {
 }
 
 pub fn import(a: ImportArgs) -> Result<(), Failure> {
-    let sum = bag::import(&a.mcap, &a.out, &a.topics.topics()).map_err(bad)?;
+    let sum = bag::import(&a.mcap, &a.out, &a.topics.topics())?;
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
     outln!("{text}");
     Ok(())
@@ -66,7 +62,7 @@ pub(crate) fn export(
     out: &Path,
     topics: &Topics,
 ) -> Result<serde_json::Value, Failure> {
-    let s = Session::open(session).map_err(bad)?;
-    let sum = bag::export(&s, out, topics).map_err(bad)?;
+    let s = Session::open(session)?;
+    let sum = bag::export(&s, out, topics)?;
     serde_json::to_value(sum).map_err(|e| Failure::other(e.to_string()))
 }

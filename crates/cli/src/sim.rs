@@ -86,15 +86,12 @@ pub fn run(a: SimArgs) -> Result<(), Failure> {
     bar.finish_and_clear();
     if a.preview {
         let first = a.out.join(objs[0].name);
-        let session = socialteach_formats::session::Session::open(&first)
-            .map_err(|e| Failure::other(e.to_string()))?;
+        let session = socialteach_formats::session::Session::open(&first)?;
         let n = session.len();
         let picks: Vec<usize> = (0..4).map(|k| (k * (n - 1)) / 3).collect();
-        let sheet = socialteach_sim::preview::sheet(&session, &picks)
-            .map_err(|e| Failure::other(e.to_string()))?;
+        let sheet = socialteach_sim::preview::sheet(&session, &picks)?;
         let path = a.out.join("preview.png");
-        socialteach_formats::images::write_rgb_png(&path, &sheet)
-            .map_err(|e| Failure::other(e.to_string()))?;
+        socialteach_formats::images::write_rgb_png(&path, &sheet)?;
         eprintln!("preview: {}", path.display());
     }
     outln!(

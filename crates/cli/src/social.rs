@@ -20,7 +20,7 @@ use socialteach_social::{
     MutualGaze, RecognizerParams, SocialCues, TeacherRecognizer,
 };
 
-use crate::Failure;
+use crate::{bad, Failure};
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Cue {
@@ -79,8 +79,7 @@ pub struct TrainSocialArgs {
 pub fn session_keypoints(s: &Session) -> Result<&'static str, Failure> {
     let perceived = match s.manifest.frames.first() {
         Some(f) if f.faces.is_some() => s
-            .faces_embedder(0)
-            .map_err(bad)?
+            .faces_embedder(0)?
             .is_some_and(|e| e == socialteach_perception::FACE_EMBEDDER),
         _ => false,
     };
@@ -125,10 +124,6 @@ fn kind(c: Cue) -> CueKind {
     }
 }
 
-fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure::bad_input(e.to_string())
-}
-
 pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
     let kind = kind(a.cue);
     if a.grid < 1 || a.folds < 2 {
@@ -153,8 +148,8 @@ pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
         y = labels;
     }
     for (g, dir) in a.sessions.iter().enumerate() {
-        let s = Session::open(dir).map_err(bad)?;
-        let samples = cue_samples(&s, kind).map_err(bad)?;
+        let s = Session::open(dir)?;
+        let samples = cue_samples(&s, kind)?;
         skipped += samples.skipped;
         groups.extend(std::iter::repeat_n(g as u32, samples.y.len()));
         x.extend(samples.x);
@@ -164,9 +159,8 @@ pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
         return Err(bad("--calibration recordings label mutual gaze only"));
     }
     for dir in &a.calibration {
-        let s = Session::open(dir).map_err(bad)?;
-        let samples = socialteach_social::session::calibration_samples(&s, a.look_s, a.margin_s)
-            .map_err(bad)?;
+        let s = Session::open(dir)?;
+        let samples = socialteach_social::session::calibration_samples(&s, a.look_s, a.margin_s)?;
         skipped += samples.skipped;
         groups.extend(std::iter::repeat_n(u32::MAX, samples.y.len()));
         x.extend(samples.x);
@@ -178,18 +172,16 @@ pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
         ..CueTraining::coarse(a.grid)
     };
     let start = std::time::Instant::now();
-    let (mut model, _) = CueModel::train(kind, &x, &y, &training).map_err(bad)?;
+    let (mut model, _) = CueModel::train(kind, &x, &y, &training)?;
     model.keypoints = match &a.keypoints {
         Some(k) => Some(k.clone()),
         None => match a.sessions.first() {
-            Some(dir) => Some(session_keypoints(&Session::open(dir).map_err(bad)?)?.to_string()),
+            Some(dir) => Some(session_keypoints(&Session::open(dir)?)?.to_string()),
             None => None,
         },
     };
     let fit_s = start.elapsed().as_secs_f64();
-    model
-        .save(&a.out)
-        .map_err(|e| Failure::other(e.to_string()))?;
+    model.save(&a.out)?;
     let mut report = json!({
         "cue": kind.name(),
         "model": a.out.display().to_string(),
@@ -219,7 +211,7 @@ fn protocol(
     a: &TrainSocialArgs,
     training: &CueTraining,
 ) -> Result<serde_json::Value, Failure> {
-    let splits = leave_groups_out(groups, a.protocol_test, a.protocol_trials, 0).map_err(bad)?;
+    let splits = leave_groups_out(groups, a.protocol_test, a.protocol_trials, 0)?;
     let mut metrics = Vec::new();
     let mut chosen: Vec<CueReport> = Vec::new();
     for (trial, (train, test)) in splits.iter().enumerate() {
@@ -232,7 +224,7 @@ fn protocol(
             ))
         })?;
         let xs = Mat::from_fn(test.len(), N_FEATURES, |i, j| x[test[i]][j]);
-        let pred = m.svm.predict(xs.as_ref()).map_err(bad)?;
+        let pred = m.svm.predict(xs.as_ref())?;
         let truth: Vec<bool> = test.iter().map(|&i| y[i]).collect();
         metrics.push(BinaryMetrics::new(&truth, &pred));
         chosen.push(m.report);
@@ -264,7 +256,7 @@ pub struct SocialArgs {
 
 /// Embeddings of the frame's skeletons: its faces file, else its truth file.
 fn faces_of(session: &Session, i: usize, n: usize) -> Result<Vec<Option<Vec<f32>>>, Failure> {
-    frame_faces(session, i, n).map_err(bad)?.ok_or_else(|| {
+    frame_faces(session, i, n)?.ok_or_else(|| {
         bad(format!(
             "{}: frame {i} has no face embeddings (no faces file and no truth file); run `socialteach perceive --session` on it",
             session.root().display()
@@ -350,12 +342,10 @@ impl CueArgs {
         match by {
             EyeContactBy::Svm => {}
             EyeContactBy::Ray => {
-                cues.gaze = MutualGaze::with_ray(Default::default(), EyeContactParams::default())
-                    .map_err(bad)?;
+                cues.gaze = MutualGaze::with_ray(Default::default(), EyeContactParams::default())?;
             }
             EyeContactBy::Look => {
-                cues.gaze = MutualGaze::with_look(Default::default(), EyeContactParams::default())
-                    .map_err(bad)?;
+                cues.gaze = MutualGaze::with_look(Default::default(), EyeContactParams::default())?;
             }
         }
         Ok((cues, rounds))
@@ -390,16 +380,16 @@ pub fn load_cues(
     mutual_gaze: Option<&Path>,
     hand_selection: Option<&Path>,
 ) -> Result<(SocialCues, serde_json::Value), Failure> {
-    let gaze_model = cue_model_or(mutual_gaze, CueKind::MutualGaze).map_err(bad)?;
-    let hand_model = cue_model_or(hand_selection, CueKind::HandSelection).map_err(bad)?;
+    let gaze_model = cue_model_or(mutual_gaze, CueKind::MutualGaze)?;
+    let hand_model = cue_model_or(hand_selection, CueKind::HandSelection)?;
     let es = enrol_session
-        .map(|p| Session::open(p).map_err(bad))
+        .map(|p| Session::open(p).map_err(Failure::from))
         .transpose()?;
     // The negatives of the enrolment's embedding space: real people's dlib faces for faces
     // files by our perception, the simulator's bank for simulated sessions.
     let embedder = match &es {
         Some(es) => match es.manifest.frames.first() {
-            Some(f) if f.faces.is_some() => es.faces_embedder(0).map_err(bad)?,
+            Some(f) if f.faces.is_some() => es.faces_embedder(0)?,
             _ => Some(socialteach_social::bank::SIMULATOR_EMBEDDER.into()),
         },
         None => teachers.and_then(teachers_embedder),
@@ -412,30 +402,24 @@ pub fn load_cues(
         _ => BankKind::Real,
     });
     let bank = match kind {
-        BankKind::Real => FaceBank::real().map_err(bad)?,
+        BankKind::Real => FaceBank::real()?,
         BankKind::Simulator => FaceBank::simulator(socialteach_sim::faces::recogniser_negatives()),
     };
-    let mut recognizer =
-        TeacherRecognizer::with_bank(RecognizerParams::default(), &bank).map_err(bad)?;
+    let mut recognizer = TeacherRecognizer::with_bank(RecognizerParams::default(), &bank)?;
     if let Some(path) = teachers.filter(|p| p.exists()) {
-        socialteach_social::teachers::load(&mut recognizer, path).map_err(bad)?;
+        socialteach_social::teachers::load(&mut recognizer, path)?;
     }
     let rounds = match &es {
-        Some(es) => {
-            enrol_from_session(&mut recognizer, name, es)
-                .map_err(bad)?
-                .rounds
-        }
+        Some(es) => enrol_from_session(&mut recognizer, name, es)?.rounds,
         None => Vec::new(),
     };
     // The session's teacher is followed from the start; else whoever is recognised first.
     let cues = SocialCues::new(
         es.is_some().then(|| name.to_string()),
         recognizer,
-        MutualGaze::new(gaze_model, EyeContactParams::default()).map_err(bad)?,
-        HandSelector::new(hand_model).map_err(bad)?,
-    )
-    .map_err(bad)?;
+        MutualGaze::new(gaze_model, EyeContactParams::default())?,
+        HandSelector::new(hand_model)?,
+    )?;
     Ok((cues, json!(rounds)))
 }
 
@@ -455,7 +439,7 @@ struct Tally {
 
 pub fn run(a: SocialArgs) -> Result<(), Failure> {
     let (mut cues, enrolment) = a.cues.load()?;
-    let session = Session::open(&a.session).map_err(bad)?;
+    let session = Session::open(&a.session)?;
     warn_keypoints(&cues, session_keypoints(&session)?);
     let mut out = match &a.out {
         Some(p) => Some(
@@ -470,8 +454,8 @@ pub fn run(a: SocialArgs) -> Result<(), Failure> {
     let mut prev_contact = false;
     let timer = std::time::Instant::now();
     for i in 0..session.len() {
-        let sk = session.read_skeletons(i).map_err(bad)?;
-        let truth = read_truth(&session, i).map_err(bad)?;
+        let sk = session.read_skeletons(i)?;
+        let truth = read_truth(&session, i)?;
         let mut faces = faces_of(&session, i, sk.len())?;
         if a.hide_faces_at_object
             && truth
@@ -482,10 +466,10 @@ pub fn run(a: SocialArgs) -> Result<(), Failure> {
         }
         let refs: Vec<Option<&[f32]>> = faces.iter().map(|f| f.as_deref()).collect();
         let t = session.manifest.frames[i].timestamp_s;
-        let c = cues.step(t, &sk, &refs).map_err(bad)?;
+        let c = cues.step(t, &sk, &refs)?;
         if let Some(w) = out.as_mut() {
             let line = serde_json::to_string(&c).map_err(|e| Failure::other(e.to_string()))?;
-            writeln!(w, "{line}").map_err(|e| Failure::other(e.to_string()))?;
+            writeln!(w, "{line}")?;
         }
         if c.gaze.event {
             events.push(t);
@@ -526,7 +510,7 @@ pub fn run(a: SocialArgs) -> Result<(), Failure> {
     }
     let elapsed = timer.elapsed().as_secs_f64();
     if let Some(w) = out {
-        w.commit().map_err(|e| Failure::other(e.to_string()))?;
+        w.commit()?;
     }
     let ratio = |a: usize, b: usize| (b > 0).then(|| a as f64 / b as f64);
     // Each event against the eye-contact episode it belongs to (the last start before it).

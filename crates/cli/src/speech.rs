@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 use socialteach_speech::Vocabulary;
 
-use crate::Failure;
+use crate::{bad, Failure};
 
 #[derive(Args)]
 pub struct SpeechArgs {
@@ -25,13 +25,9 @@ pub struct SpeechArgs {
     grammar: bool,
 }
 
-fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure::bad_input(e.to_string())
-}
-
 pub fn run(a: SpeechArgs) -> Result<(), Failure> {
     let vocab = match &a.vocabulary {
-        Some(p) => Vocabulary::load(p).map_err(bad)?,
+        Some(p) => Vocabulary::load(p)?,
         None => Vocabulary::default(),
     };
     if a.grammar {
@@ -56,7 +52,7 @@ pub fn run(a: SpeechArgs) -> Result<(), Failure> {
 
 fn recognise(w: &std::path::Path, vocab: &Vocabulary) -> Result<serde_json::Value, Failure> {
     use socialteach_speech::sphinx::{ModelPaths, Recognizer};
-    let samples = socialteach_speech::wav::read(w).map_err(bad)?;
+    let samples = socialteach_speech::wav::read(w)?;
     let mut r = Recognizer::new(&ModelPaths::default(), vocab).map_err(|e| match e {
         socialteach_speech::SpeechError::Engine(m) => Failure::other(m),
         // Not installed here: the machine, not the input.
@@ -64,9 +60,7 @@ fn recognise(w: &std::path::Path, vocab: &Vocabulary) -> Result<serde_json::Valu
         other => bad(other),
     })?;
     let t = std::time::Instant::now();
-    let h = r
-        .recognize(&samples, 5)
-        .map_err(|e| Failure::other(e.to_string()))?;
+    let h = r.recognize(&samples, 5)?;
     let (_, turn) = socialteach_speech::dialogue::Confirmation::start(
         &h,
         socialteach_speech::dialogue::ConfirmParams::default(),

@@ -409,8 +409,10 @@ fn the_loop_spread_over_three_hosts_learns_and_detects_as_in_one_process() {
         let sum = json(&again.join("summary.json"));
         assert_eq!(sum["frames"], 150, "{sum}");
         let after = detections(&again.join("detections.jsonl"));
-        // The restarted module detects as before: on every frame that both it and the loop's
-        // own detector (the first run) detected, the same detections.
+        // The restarted module detects as before (from its model file, then retrained by
+        // this run's loop on this run's collection, so not bit for bit): on every frame that
+        // both it and the loop's own detector (the first run) detected, the same objects in
+        // the same places.
         let back_frame = std::fs::read_to_string(again.join("events.jsonl"))
             .unwrap()
             .lines()
@@ -421,10 +423,24 @@ fn the_loop_spread_over_three_hosts_learns_and_detects_as_in_one_process() {
         let mut compared = 0;
         for (frame, dets) in after.iter().filter(|(f, _)| **f >= back_frame) {
             if let Some(d) = d1.get(frame) {
-                assert_eq!(
-                    d, dets,
-                    "frame {frame}: the restarted module's detections differ"
-                );
+                let (a, b) = (d.as_array().unwrap(), dets.as_array().unwrap());
+                assert_eq!(a.len(), b.len(), "frame {frame}: {d} and {dets}");
+                for (x, y) in a.iter().zip(b) {
+                    assert_eq!(x["label"], y["label"], "frame {frame}: {d} and {dets}");
+                    let bx = |v: &serde_json::Value| -> [f64; 4] {
+                        std::array::from_fn(|i| v["bbox"][i].as_f64().unwrap())
+                    };
+                    let (p, q) = (bx(x), bx(y));
+                    let inter = (p[2].min(q[2]) - p[0].max(q[0])).max(0.0)
+                        * (p[3].min(q[3]) - p[1].max(q[1])).max(0.0);
+                    let area = |r: [f64; 4]| (r[2] - r[0]) * (r[3] - r[1]);
+                    let iou = inter / (area(p) + area(q) - inter);
+                    let ds = (x["score"].as_f64().unwrap() - y["score"].as_f64().unwrap()).abs();
+                    assert!(
+                        iou > 0.9 && ds < 0.05,
+                        "frame {frame}: IoU {iou:.3}, scores {ds:.3} apart: {d} and {dets}"
+                    );
+                }
                 compared += 1;
             }
         }

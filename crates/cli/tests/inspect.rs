@@ -139,11 +139,12 @@ fn negative_confidence() {
 fn binary_garbage_and_missing_path() {
     let e = broken("\u{0}\u{1}{\"people\": [ \u{7f}");
     assert!(e.contains("invalid JSON") || e.contains("truncated"), "{e}");
+    // A missing file has its own exit code (docs/commands.md), and the system's reason.
     let (code, _, stderr) = inspect(Path::new("/nonexistent/socialteach/x.json"));
-    assert_eq!(code, 2);
+    assert_eq!(code, 3);
     assert_eq!(
         stderr,
-        "error: /nonexistent/socialteach/x.json: (file): file not found\n"
+        "error: /nonexistent/socialteach/x.json: (file): file not found\n  because: No such file or directory (os error 2)\n"
     );
 }
 

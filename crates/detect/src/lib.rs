@@ -116,3 +116,14 @@ pub enum DetectError {
 
 /// The crate's result.
 pub type Result<T> = std::result::Result<T, DetectError>;
+
+impl socialteach_types::Classify for DetectError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            DetectError::Learn(e) => e.kind(),
+            DetectError::Param(e) => e.kind(),
+            DetectError::Thread(_) | DetectError::External(_) => socialteach_types::Kind::Internal,
+            _ => socialteach_types::Kind::BadInput,
+        }
+    }
+}

@@ -159,3 +159,12 @@ pub fn evaluate_files(gt_path: &Path, dt_path: &Path) -> Result<EvalReport> {
         ignored_detections,
     })
 }
+
+impl socialteach_types::Classify for EvalError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            EvalError::Input(e) => e.kind(),
+            EvalError::Evaluator(_) => socialteach_types::Kind::Internal,
+        }
+    }
+}

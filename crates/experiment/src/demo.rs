@@ -439,7 +439,7 @@ fn write_json(path: &Path, v: &impl Serialize) -> Result<()> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
     }
-    let text = serde_json::to_string(v).map_err(|e| ExperimentError::io(path, e))?;
+    let text = serde_json::to_string(v).map_err(|e| ExperimentError::io(path, e.into()))?;
     socialteach_types::fs::write_atomic(path, text.as_bytes())
         .map_err(|e| ExperimentError::io(path, e))
 }

@@ -74,25 +74,54 @@ pub enum ExperimentError {
         #[source]
         source: serde_json::Error,
     },
+    /// A chart or an image of the report that cannot be drawn.
+    #[error("{path}: drawing: {problem}")]
+    Drawing {
+        /// The file it was for.
+        path: String,
+        /// What the drawing library said.
+        problem: String,
+    },
     /// A file or folder of the output that cannot be written.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// The file or folder.
         path: String,
-        /// Why.
-        message: String,
+        /// The failure.
+        #[source]
+        source: std::io::Error,
     },
 }
 
 impl ExperimentError {
     /// An output that cannot be written: `path` and why.
-    pub fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
+    pub fn io(path: &std::path::Path, e: std::io::Error) -> Self {
         ExperimentError::Io {
             path: path.display().to_string(),
-            message: e.to_string(),
+            source: e,
         }
     }
 }
 
 /// The crate's result.
 pub type Result<T> = std::result::Result<T, ExperimentError>;
+
+impl socialteach_types::Classify for ExperimentError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            ExperimentError::Pipeline(e) => e.kind(),
+            ExperimentError::Format(e) => e.kind(),
+            ExperimentError::Social(e) => e.kind(),
+            ExperimentError::Detect(e) => e.kind(),
+            ExperimentError::Eval(e) => e.kind(),
+            ExperimentError::Sim(e) => e.kind(),
+            ExperimentError::Types(e) => e.kind(),
+            ExperimentError::Io { source, .. } => socialteach_types::Kind::of_io(source),
+            ExperimentError::Font => socialteach_types::Kind::MissingInstall,
+            ExperimentError::Worker
+            | ExperimentError::Skipped
+            | ExperimentError::Drawing { .. } => socialteach_types::Kind::Internal,
+            _ => socialteach_types::Kind::BadInput,
+        }
+    }
+}

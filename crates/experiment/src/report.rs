@@ -802,7 +802,15 @@ pub fn strip(out: &Path, thumbs: &[Thumb], gt: &CocoGroundTruth, n: usize) -> Re
     if let Some(d) = out.parent() {
         std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
     }
-    sheet.save(out).map_err(|e| ExperimentError::io(out, e))
+    save_png(sheet, out)
+}
+
+/// An image of the report written as PNG through the formats crate (atomically).
+pub fn save_png(img: RgbImage, path: &Path) -> Result<()> {
+    let (w, h) = img.dimensions();
+    let rgb = socialteach_types::Rgb8Image::from_raw(w, h, img.into_raw())?;
+    socialteach_formats::images::write_rgb_png(path, &rgb)?;
+    Ok(())
 }
 
 /// The report's sentence on the camera experiment's row, when the run has it.
@@ -1029,7 +1037,10 @@ fn register_fonts() -> Result<()> {
 }
 
 fn plot_err(path: &Path, e: impl std::fmt::Display) -> ExperimentError {
-    ExperimentError::io(path, format!("drawing the chart: {e}"))
+    ExperimentError::Drawing {
+        path: path.display().to_string(),
+        problem: e.to_string(),
+    }
 }
 
 /// One line of a [`line_chart`]: its legend, colour and points.
@@ -1093,11 +1104,11 @@ pub fn line_chart(
         root.present().map_err(|e| plot_err(path, e))?;
     }
     let img = RgbImage::from_raw(w, h, buf)
-        .ok_or_else(|| ExperimentError::io(path, "chart buffer size"))?;
+        .ok_or_else(|| plot_err(path, "the chart's buffer has another size"))?;
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
     }
-    img.save(path).map_err(|e| ExperimentError::io(path, e))
+    save_png(img, path)
 }
 
 /// Draws `b` into the PNG `path`.
@@ -1183,11 +1194,11 @@ fn bar_chart(path: &Path, b: &Bars) -> Result<()> {
         root.present().map_err(|e| plot_err(path, e))?;
     }
     let img = RgbImage::from_raw(w, h, buf)
-        .ok_or_else(|| ExperimentError::io(path, "chart buffer size"))?;
+        .ok_or_else(|| plot_err(path, "the chart's buffer has another size"))?;
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(|e| ExperimentError::io(d, e))?;
     }
-    img.save(path).map_err(|e| ExperimentError::io(path, e))
+    save_png(img, path)
 }
 
 /// Bar charts of the tables as PNG (plotters, DejaVu Sans from the `dejavu` crate): Table I,

@@ -161,7 +161,7 @@ impl Scene for SimScene<'_> {
             "truth": &f.truth,
         });
         serde_json::to_writer(&mut self.truth_lines, &line)
-            .map_err(|e| PipelineError::scene(ExperimentError::io(&self.truth_file, e)))?;
+            .map_err(|e| PipelineError::scene(ExperimentError::io(&self.truth_file, e.into())))?;
         self.truth_lines.push(b'\n');
         let truth: FrameTruth = serde_json::from_value(f.truth).map_err(|source| {
             PipelineError::scene(ExperimentError::SceneTruth { frame: i, source })

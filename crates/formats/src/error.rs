@@ -3,7 +3,7 @@ use std::path::Path;
 /// A problem with an input: which file, which field inside it, and what was wrong.
 ///
 /// Displays as one line: `FILE: FIELD: PROBLEM`.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 #[error("{file}: {field}: {problem}")]
 pub struct FormatError {
     /// The file.
@@ -12,6 +12,29 @@ pub struct FormatError {
     pub field: String,
     /// What is wrong with it.
     pub problem: String,
+    /// The I/O failure behind it, when the file could not be read or written.
+    #[source]
+    pub io: Option<std::sync::Arc<std::io::Error>>,
+}
+
+/// Two errors are the same when they name the same file, field and problem.
+impl PartialEq for FormatError {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.file, &self.field, &self.problem) == (&other.file, &other.field, &other.problem)
+    }
+}
+
+impl Eq for FormatError {}
+
+impl socialteach_types::Classify for FormatError {
+    /// A file that could not be opened is a missing file; any other I/O failure is sorted by
+    /// its own kind; a problem in the content is bad input.
+    fn kind(&self) -> socialteach_types::Kind {
+        match &self.io {
+            Some(e) => socialteach_types::Kind::of_io(e),
+            None => socialteach_types::Kind::BadInput,
+        }
+    }
 }
 
 impl FormatError {
@@ -25,6 +48,7 @@ impl FormatError {
             file: file.as_ref().display().to_string(),
             field: field.into(),
             problem: problem.into(),
+            io: None,
         }
     }
 
@@ -34,7 +58,13 @@ impl FormatError {
             std::io::ErrorKind::NotFound => "file not found".to_string(),
             _ => err.to_string(),
         };
-        Self::new(file, "(file)", problem)
+        Self {
+            io: Some(std::sync::Arc::new(std::io::Error::new(
+                err.kind(),
+                err.to_string(),
+            ))),
+            ..Self::new(file, "(file)", problem)
+        }
     }
 }
 

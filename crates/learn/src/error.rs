@@ -172,3 +172,13 @@ pub enum LearnError {
 
 /// Result with [`LearnError`].
 pub type Result<T> = std::result::Result<T, LearnError>;
+
+impl socialteach_types::Classify for LearnError {
+    /// A failed worker thread is internal; every other is a problem of the data.
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            LearnError::Worker { .. } => socialteach_types::Kind::Internal,
+            _ => socialteach_types::Kind::BadInput,
+        }
+    }
+}

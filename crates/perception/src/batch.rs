@@ -64,20 +64,24 @@ pub fn image_files(dir: &Path) -> Result<Vec<PathBuf>> {
 fn draw_into(dir: Option<&Path>, stem: &str, rgb: &Rgb8Image, people: &[Skeleton]) -> Result<()> {
     if let Some(dir) = dir {
         let png = dir.join(format!("{stem}.png"));
-        draw_people(rgb, people)
-            .save(&png)
-            .map_err(|e| PerceptionError::Io {
-                path: png.display().to_string(),
-                message: e.to_string(),
-            })?;
+        let drawn = draw_people(rgb, people);
+        let (w, h) = drawn.dimensions();
+        let drawn = Rgb8Image::from_raw(w, h, drawn.into_raw()).map_err(|e| {
+            PerceptionError::Write(socialteach_formats::FormatError::new(
+                &png,
+                "(image)",
+                e.to_string(),
+            ))
+        })?;
+        socialteach_formats::images::write_rgb_png(&png, &drawn).map_err(PerceptionError::Write)?;
     }
     Ok(())
 }
 
 fn create_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| PerceptionError::Io {
+    std::fs::create_dir_all(dir).map_err(|source| PerceptionError::Io {
         path: dir.display().to_string(),
-        message: e.to_string(),
+        source,
     })
 }
 

@@ -171,12 +171,13 @@ pub enum PerceptionError {
     #[error("cannot write: {0}")]
     Write(#[source] socialteach_formats::FormatError),
     /// An output file or folder that cannot be written.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// The file or folder.
         path: String,
-        /// Why.
-        message: String,
+        /// The failure.
+        #[source]
+        source: std::io::Error,
     },
 }
 
@@ -240,5 +241,23 @@ pub fn models_dir() -> PathBuf {
             env!("CARGO_MANIFEST_DIR"),
             "/../../models/perception"
         )),
+    }
+}
+
+impl socialteach_types::Classify for PerceptionError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            PerceptionError::Model { .. } => socialteach_types::Kind::MissingFile,
+            PerceptionError::Open { source, .. } | PerceptionError::Io { source, .. } => {
+                socialteach_types::Kind::of_io(source)
+            }
+            PerceptionError::Param(e) => e.kind(),
+            PerceptionError::Read(e) | PerceptionError::Write(e) => e.kind(),
+            PerceptionError::On { source, .. } => source.kind(),
+            PerceptionError::Thread { .. }
+            | PerceptionError::Inference { .. }
+            | PerceptionError::Outputs { .. } => socialteach_types::Kind::Internal,
+            _ => socialteach_types::Kind::BadInput,
+        }
     }
 }

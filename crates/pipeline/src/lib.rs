@@ -225,12 +225,13 @@ pub enum PipelineError {
         source: socialteach_yarp::BottleError,
     },
     /// A file or folder that cannot be read or written.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// The file or folder.
         path: String,
-        /// Why.
-        message: String,
+        /// The failure.
+        #[source]
+        source: std::io::Error,
     },
 }
 
@@ -241,10 +242,10 @@ impl PipelineError {
     }
 
     /// A file that cannot be read or written: `path` and why.
-    pub fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
+    pub fn io(path: &std::path::Path, e: std::io::Error) -> Self {
         PipelineError::Io {
             path: path.display().to_string(),
-            message: e.to_string(),
+            source: e,
         }
     }
 }
@@ -256,10 +257,30 @@ pub(crate) fn yarp_err(e: socialteach_yarp::Error) -> PipelineError {
 
 /// Writes JSON atomically and durably ([`socialteach_types::fs::write_atomic`]).
 pub fn write_json_atomic(path: &std::path::Path, v: &serde_json::Value) -> Result<()> {
-    let text = serde_json::to_string_pretty(v).map_err(|e| PipelineError::io(path, e))?;
+    let text = serde_json::to_string_pretty(v).map_err(|e| PipelineError::io(path, e.into()))?;
     socialteach_types::fs::write_atomic(path, text.as_bytes())
         .map_err(|e| PipelineError::io(path, e))
 }
 
 /// The crate's result.
 pub type Result<T> = std::result::Result<T, PipelineError>;
+
+impl socialteach_types::Classify for PipelineError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            PipelineError::Format(e) => e.kind(),
+            PipelineError::Social(e) => e.kind(),
+            PipelineError::Detect(e) => e.kind(),
+            PipelineError::Yarp(e) => e.kind(),
+            PipelineError::Perception(e) => e.kind(),
+            PipelineError::Types(e) => e.kind(),
+            PipelineError::Io { source, .. } => socialteach_types::Kind::of_io(source),
+            PipelineError::Microphone(_) => socialteach_types::Kind::MissingInstall,
+            PipelineError::NoPeer { .. } | PipelineError::PeerGone { .. } => {
+                socialteach_types::Kind::Network
+            }
+            PipelineError::Thread(_) | PipelineError::Scene(_) => socialteach_types::Kind::Internal,
+            _ => socialteach_types::Kind::BadInput,
+        }
+    }
+}

@@ -51,23 +51,35 @@ pub enum Ros2Error {
         problem: String,
     },
     /// A file that cannot be read or written.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// The file.
         path: String,
-        /// The system's message.
-        message: String,
+        /// The failure.
+        #[source]
+        source: std::io::Error,
     },
 }
 
 impl Ros2Error {
-    pub(crate) fn io(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
+    pub(crate) fn io(path: &std::path::Path, e: std::io::Error) -> Self {
         Ros2Error::Io {
             path: path.display().to_string(),
-            message: e.to_string(),
+            source: e,
         }
     }
 }
 
 /// The crate's result.
 pub type Result<T> = std::result::Result<T, Ros2Error>;
+
+impl socialteach_types::Classify for Ros2Error {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            Ros2Error::Session(e) => e.kind(),
+            Ros2Error::Io { source, .. } => socialteach_types::Kind::of_io(source),
+            Ros2Error::Dds { .. } => socialteach_types::Kind::Network,
+            _ => socialteach_types::Kind::BadInput,
+        }
+    }
+}

@@ -41,3 +41,12 @@ pub enum SimError {
 
 /// The crate's result.
 pub type Result<T> = std::result::Result<T, SimError>;
+
+impl socialteach_types::Classify for SimError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            SimError::Write(e) => e.kind(),
+            _ => socialteach_types::Kind::BadInput,
+        }
+    }
+}

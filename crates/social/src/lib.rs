@@ -207,3 +207,16 @@ pub enum SocialError {
 
 /// The crate's result.
 pub type Result<T> = std::result::Result<T, SocialError>;
+
+impl socialteach_types::Classify for SocialError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            SocialError::Learn(e) => e.kind(),
+            SocialError::Format(e) => e.kind(),
+            SocialError::Param(e) => e.kind(),
+            SocialError::Io { source, .. } => socialteach_types::Kind::of_io(source),
+            SocialError::Embedding(_) => socialteach_types::Kind::Internal,
+            _ => socialteach_types::Kind::BadInput,
+        }
+    }
+}

@@ -168,3 +168,16 @@ pub fn audio_support() -> std::result::Result<(), String> {
         .check()
         .map_err(|e| e.to_string())
 }
+
+impl socialteach_types::Classify for SpeechError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            SpeechError::Io { source, .. } => socialteach_types::Kind::of_io(source),
+            SpeechError::NotInstalled { .. } | SpeechError::ModelMissing { .. } => {
+                socialteach_types::Kind::MissingInstall
+            }
+            SpeechError::Engine(_) => socialteach_types::Kind::Internal,
+            _ => socialteach_types::Kind::BadInput,
+        }
+    }
+}

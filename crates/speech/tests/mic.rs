@@ -1,5 +1,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
-#![allow(clippy::disallowed_methods)] // fixtures are written directly
+#![allow(clippy::disallowed_methods)]
+// fixtures are written directly
 // HOME is set for alsa-lib (std::env::set_var is unsafe); see the test.
 #![allow(unsafe_code)]
 //! The sound card path through real ALSA: this machine has no microphone, so ALSA's own

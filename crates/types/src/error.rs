@@ -56,3 +56,10 @@ pub enum TypesError {
 
 /// Result with [`TypesError`].
 pub type Result<T> = std::result::Result<T, TypesError>;
+
+impl crate::Classify for TypesError {
+    /// Every one is an input that does not make the type (sizes, depth, ranges, labels).
+    fn kind(&self) -> crate::Kind {
+        crate::Kind::BadInput
+    }
+}

@@ -47,6 +47,13 @@ pub fn positive(name: &str, value: f64) -> Result<(), ParamError> {
     }
 }
 
+impl crate::Classify for ParamError {
+    /// A parameter out of its range is bad input.
+    fn kind(&self) -> crate::Kind {
+        crate::Kind::BadInput
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -57,3 +57,22 @@ impl Error {
 
 /// Result with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
+
+impl socialteach_types::Classify for Error {
+    /// Sockets, the name server, a peer not found or gone, a timeout: the network; a message
+    /// that does not decode: bad input.
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            Error::Io { source, .. } => match socialteach_types::Kind::of_io(source) {
+                socialteach_types::Kind::BadInput => socialteach_types::Kind::BadInput,
+                _ => socialteach_types::Kind::Network,
+            },
+            Error::NameServer(_) | Error::NotFound(_) | Error::Timeout(_) | Error::Closed(_) => {
+                socialteach_types::Kind::Network
+            }
+            Error::Protocol(_) | Error::Decode(_) | Error::Image(_) | Error::Text(_) => {
+                socialteach_types::Kind::BadInput
+            }
+        }
+    }
+}

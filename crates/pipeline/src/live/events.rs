@@ -36,8 +36,8 @@ impl EventLog {
     pub(crate) fn write(&mut self, events: &[LogEvent]) -> Result<()> {
         if let Some(f) = &mut self.file {
             for e in events {
-                let line =
-                    serde_json::to_string(e).map_err(|e| PipelineError::io(&self.path, e))?;
+                let line = serde_json::to_string(e)
+                    .map_err(|e| PipelineError::io(&self.path, e.into()))?;
                 writeln!(f, "{line}").map_err(|e| PipelineError::io(&self.path, e))?;
             }
             // One flush per frame: a crash loses at most the frame being processed.

@@ -631,7 +631,7 @@ impl Loop<'_> {
             let write =
                 |name: &str, v: std::result::Result<serde_json::Value, serde_json::Error>| {
                     let path = dir.join(name);
-                    let v = v.map_err(|e| PipelineError::io(&path, e))?;
+                    let v = v.map_err(|e| PipelineError::io(&path, e.into()))?;
                     crate::write_json_atomic(&path, &v)
                 };
             write(

@@ -528,7 +528,8 @@ impl Server<'_> {
         self.sum.train_s = self.learner.trained.clone();
         if let Some(dir) = &self.config.out {
             let path = dir.join("summary.json");
-            let v = serde_json::to_value(&self.sum).map_err(|e| PipelineError::io(&path, e))?;
+            let v =
+                serde_json::to_value(&self.sum).map_err(|e| PipelineError::io(&path, e.into()))?;
             crate::write_json_atomic(&path, &v)?;
         }
         Ok(self.sum)

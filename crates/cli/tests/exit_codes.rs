@@ -1,0 +1,54 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failure is the report
+#![allow(clippy::disallowed_methods)] // fixtures are written directly
+//! The exit code follows from what went wrong, not from the command (docs/commands.md): bad
+//! input 2, a missing file 3, a peer on the network that is not there 5; and the whole chain
+//! of causes is printed.
+
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_socialteach");
+
+fn run(args: &[&str]) -> (Option<i32>, String) {
+    let o = Command::new(BIN)
+        .args(args)
+        .env("RUST_LOG", "error")
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn each_kind_of_failure_has_its_exit_code_and_its_causes() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Bad input: a keypoint file that is not JSON.
+    let bad = tmp.path().join("x_keypoints.json");
+    std::fs::write(&bad, "{ not json").unwrap();
+    let (code, err) = run(&["inspect", bad.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.starts_with("error: "), "{err}");
+    // A missing file: exit 3, and the system's own reason as the cause.
+    let gone = tmp.path().join("nothing.json");
+    let (code, err) = run(&[
+        "eval",
+        "--gt",
+        gone.to_str().unwrap(),
+        "--dt",
+        gone.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("file not found"), "{err}");
+    assert!(err.contains("because: "), "the cause is printed: {err}");
+    // The network: a name server that is not there.
+    let (code, err) = run(&[
+        "run",
+        "--yarp",
+        "--name-server",
+        "127.0.0.1:9",
+        "--out",
+        tmp.path().join("run").to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(5), "{err}");
+}
