@@ -138,7 +138,7 @@ pub struct DetectArgs {
     // on PREFIX/annotations:i, detections out on PREFIX/detections:o with the image's Stamp,
     // rpc on PREFIX/rpc; classical features and depth proposals, as the loop's own detector.
     #[command(flatten)]
-    yarp: crate::live::YarpArgs,
+    yarp: crate::args::YarpArgs,
     /// With --yarp: port name prefix.
     #[arg(long, default_value = "/socialteach/detection")]
     prefix: String,
@@ -300,7 +300,7 @@ fn serve(a: DetectArgs) -> Result<(), Failure> {
         ns.host.map_or_else(|| "?".to_string(), |h| h.to_string()),
         ns.addr
     );
-    let stop = crate::live::stop_on_ctrl_c();
+    let stop = crate::args::stop_on_ctrl_c();
     let sum = serve_detection(&ns, &config, &stop)?;
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
     outln!("{text}");

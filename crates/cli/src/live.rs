@@ -2,7 +2,7 @@
 //! session played as camera + yarpOpenPose + face embeddings).
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use clap::Args;
@@ -10,61 +10,9 @@ use socialteach_formats::session::Session;
 use socialteach_pipeline::live::{self, LiveConfig};
 use socialteach_pipeline::replay::{self, ReplayConfig};
 use socialteach_pipeline::teach::Method;
-use socialteach_yarp::NameServer;
 
-use crate::social::CueArgs;
+use crate::args::{stop_on_ctrl_c, CueArgs, YarpArgs};
 use crate::{bad, Failure};
-
-#[derive(Args)]
-pub struct YarpArgs {
-    /// Talk over YARP (`run` and `replay` always do; `perceive --yarp` and `detect --yarp`
-    /// serve perception and the detector as modules).
-    #[arg(long)]
-    yarp: bool,
-    /// The name server as IP:PORT; default: from yarp.conf ($YARP_CONFIG_HOME, then
-    /// ~/.config/yarp), as every YARP tool finds it.
-    #[arg(long, value_name = "IP:PORT")]
-    name_server: Option<std::net::SocketAddr>,
-    /// The address this process's ports listen on and register with the name server, for
-    /// peers on other machines; default: $YARP_IP, else loopback when the name server is on
-    /// loopback, else the address of the interface that routes to the name server.
-    #[arg(long, value_name = "IP")]
-    host: Option<std::net::IpAddr>,
-}
-
-impl YarpArgs {
-    /// Whether `--yarp` was given.
-    pub(crate) fn enabled(&self) -> bool {
-        self.yarp
-    }
-
-    pub(crate) fn name_server(&self, cmd: &str) -> Result<NameServer, Failure> {
-        if !self.yarp {
-            return Err(bad(format!(
-                "`socialteach {cmd}` talks to the robot over YARP: add --yarp (and start yarpserver)"
-            )));
-        }
-        let ns = match self.name_server {
-            Some(a) => NameServer::at(a),
-            None => NameServer::from_conf()?,
-        };
-        let ns = ns.with_host(self.host);
-        // Chosen once here, so that a bad $YARP_IP or a missing route stops the command
-        // before any port opens.
-        let host = ns.local_host()?;
-        Ok(ns.with_host(Some(host)))
-    }
-}
-
-pub(crate) fn stop_on_ctrl_c() -> Arc<AtomicBool> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = stop.clone();
-    // Without a handler Ctrl-C would kill the process before the trace and model are saved.
-    if let Err(e) = ctrlc::set_handler(move || s.store(true, Ordering::SeqCst)) {
-        eprintln!("note: Ctrl-C will not stop cleanly ({e})");
-    }
-    stop
-}
 
 #[derive(Args)]
 pub struct RunArgs {
@@ -129,14 +77,14 @@ pub struct RunArgs {
     /// With --perceive: where the person detector looks, `auto` or 1 to 4 (see `socialteach
     /// perceive --tiles`).
     #[arg(long, default_value = "auto")]
-    tiles: crate::perceive::Tiles,
+    tiles: crate::args::Tiles,
     /// With --perceive: a folder of converted models (default: $SOCIALTEACH_MODELS, else the
     /// models built into the binary).
     #[arg(long)]
     models: Option<PathBuf>,
     /// With --perceive: the body landmark model (see `socialteach perceive --body-model`).
-    #[arg(long, value_enum, default_value_t = crate::perceive::BodyModelArg::Full)]
-    body_model: crate::perceive::BodyModelArg,
+    #[arg(long, value_enum, default_value_t = crate::args::BodyModelArg::Full)]
+    body_model: crate::args::BodyModelArg,
     /// With --perceive: perceive each image on its own, from scratch, instead of following the
     /// people from frame to frame (the default; see `socialteach perceive --track`).
     #[arg(long)]
@@ -233,9 +181,9 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     // module's bottles carry the face look as a `FaceLook` part).
     let ours = a.perceive || a.perception.is_some();
     let default = if ours {
-        crate::social::EyeContactBy::Look
+        crate::args::EyeContactBy::Look
     } else {
-        crate::social::EyeContactBy::Svm
+        crate::args::EyeContactBy::Svm
     };
     let (mut cues, _) = a.cues.load_with(default)?;
     if ours && cues.recognizer.embedder() != Some(socialteach_perception::FACE_EMBEDDER) {
@@ -246,7 +194,7 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
         );
     }
     if ours {
-        crate::social::warn_keypoints(&cues, socialteach_perception::KEYPOINTS);
+        crate::args::warn_keypoints(&cues, socialteach_perception::KEYPOINTS);
     }
     let mut sources = pairs(&a.sources, "from")?;
     if let Some(p) = &a.perception {

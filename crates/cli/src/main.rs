@@ -36,6 +36,7 @@ fn write_stdout(args: std::fmt::Arguments<'_>, newline: bool) {
 }
 
 mod annotate;
+mod args;
 mod classifier;
 mod demo;
 mod detect;

@@ -6,39 +6,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use crate::args::{BodyModelArg, Tiles};
 use crate::Failure;
-
-/// `--body-model`: BlazePose's full or lite landmark model.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
-#[cfg_attr(not(feature = "perception"), allow(dead_code))]
-pub enum BodyModelArg {
-    /// `pose_landmark_full` (MediaPipe's default).
-    #[default]
-    Full,
-    /// `pose_landmark_lite`: a third of full's time; the same face-70 and face look, body
-    /// keypoints about twice as far from full's (docs/perception.md).
-    Lite,
-}
-
-/// `--tiles`: `auto` or a grid of 1 to 4.
-#[derive(Clone, Copy, Debug)]
-// Read by the perception pipeline only, which the lean build lacks.
-#[cfg_attr(not(feature = "perception"), allow(dead_code))]
-pub struct Tiles(pub Option<u32>);
-
-impl std::str::FromStr for Tiles {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, String> {
-        if s == "auto" {
-            return Ok(Tiles(None));
-        }
-        match s.parse::<u32>() {
-            Ok(n @ 1..=4) => Ok(Tiles(Some(n))),
-            _ => Err(format!("{s:?}: give auto or 1 to 4")),
-        }
-    }
-}
 
 #[derive(Args)]
 pub struct PerceiveArgs {
@@ -55,7 +24,7 @@ pub struct PerceiveArgs {
     /// embeddings), both with the image's Stamp, for `socialteach run --from
     /// skeleton=PREFIX/target:o --from faces=PREFIX/faces:o` on another machine.
     #[command(flatten)]
-    yarp: crate::live::YarpArgs,
+    yarp: crate::args::YarpArgs,
     /// With --yarp: port name prefix.
     #[arg(long, default_value = "/socialteach/perception")]
     prefix: String,
@@ -121,16 +90,6 @@ pub fn run(_a: PerceiveArgs) -> Result<(), Failure> {
 #[cfg(feature = "perception")]
 use socialteach_perception::people::{PeopleParams, PeoplePipeline, PersonReport, StageMedians};
 
-/// A perception failure: bad input (exit 2) or an output that could not be written (exit 1).
-#[cfg(feature = "perception")]
-pub(crate) fn failure(e: socialteach_perception::PerceptionError) -> Failure {
-    if e.is_input() {
-        Failure::bad_input(e.to_string())
-    } else {
-        Failure::other(e.to_string())
-    }
-}
-
 /// The people pipeline from the folder `models` (default: `$SOCIALTEACH_MODELS`, else the
 /// models built into the binary).
 #[cfg(feature = "perception")]
@@ -156,7 +115,7 @@ pub(crate) fn pipeline(
             ..Default::default()
         },
     )
-    .map_err(failure)
+    .map_err(Failure::from)
 }
 
 /// `pipeline`, following people from frame to frame when `track` (with the default tracking
@@ -170,7 +129,7 @@ pub(crate) fn perceiver(
         pipeline,
         track.then(socialteach_perception::track::TrackParams::default),
     )
-    .map_err(failure)
+    .map_err(Failure::from)
 }
 
 /// What the tracker did, for the summaries.
@@ -245,7 +204,7 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
     };
     let mut summary = match (&a.images, &a.session) {
         (Some(images), _) => {
-            let rows = perceive_images(&mut p, images, &out, draw).map_err(failure)?;
+            let rows = perceive_images(&mut p, images, &out, draw)?;
             // The estimator the loop uses on perceived people.
             let estimator = socialteach_social::GazeEstimator::Look(Default::default());
             for r in &rows {
@@ -272,7 +231,7 @@ pub fn run(a: PerceiveArgs) -> Result<(), Failure> {
             })
         }
         (None, Some(session)) => {
-            let r = perceive_session(&mut p, session, &out, draw).map_err(failure)?;
+            let r = perceive_session(&mut p, session, &out, draw)?;
             serde_json::json!({
                 "session": session.display().to_string(),
                 "frames": r.frames,
@@ -311,7 +270,7 @@ fn serve(a: PerceiveArgs, mut p: socialteach_perception::track::Perceiver) -> Re
         ns.host.map_or_else(|| "?".to_string(), |h| h.to_string()),
         ns.addr
     );
-    let stop = crate::live::stop_on_ctrl_c();
+    let stop = crate::args::stop_on_ctrl_c();
     let sum = serve_perception(&ns, &mut p, &config, &stop)?;
     let mut v = serde_json::to_value(&sum).map_err(|e| Failure::other(e.to_string()))?;
     if let Some(m) = v.as_object_mut() {

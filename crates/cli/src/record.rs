@@ -9,7 +9,7 @@ use socialteach_pipeline::machine::MachineParams;
 use socialteach_pipeline::record::{record, RecordConfig};
 use socialteach_pipeline::teach::{Method, ScriptedTeacher};
 
-use crate::social::CueArgs;
+use crate::args::CueArgs;
 use crate::{bad, Failure};
 
 #[derive(Args)]

@@ -2,7 +2,7 @@
 //! (all social cues over a recorded session, scored against its truth when it has one).
 
 use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use faer::Mat;
@@ -13,13 +13,10 @@ use socialteach_learn::Predict;
 use socialteach_social::cue_model::CueReport;
 use socialteach_social::features::N_FEATURES;
 use socialteach_social::session::{cue_samples, frame_faces, read_truth};
-use socialteach_social::shipped::cue_model_or;
 use socialteach_social::teacher::Found;
-use socialteach_social::{
-    enrol_from_session, CueKind, CueModel, CueTraining, EyeContactParams, FaceBank, HandSelector,
-    MutualGaze, RecognizerParams, SocialCues, TeacherRecognizer,
-};
+use socialteach_social::{CueKind, CueModel, CueTraining};
 
+use crate::args::{session_keypoints, warn_keypoints, CueArgs};
 use crate::{bad, Failure};
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -72,49 +69,6 @@ pub struct TrainSocialArgs {
     /// sessions, none for --data and --calibration alone.
     #[arg(long)]
     keypoints: Option<String>,
-}
-
-/// The keypoint source of a session: our perception's when its faces are by our embedder
-/// (a session perceived by `socialteach perceive --session`), else the simulator's.
-pub fn session_keypoints(s: &Session) -> Result<&'static str, Failure> {
-    let perceived = match s.manifest.frames.first() {
-        Some(f) if f.faces.is_some() => s
-            .faces_embedder(0)?
-            .is_some_and(|e| e == socialteach_perception::FACE_EMBEDDER),
-        _ => false,
-    };
-    Ok(if perceived {
-        socialteach_perception::KEYPOINTS
-    } else {
-        socialteach_social::cue_model::SIMULATOR_KEYPOINTS
-    })
-}
-
-/// Warns (once per model) when a cue model runs on keypoints of another source than the one it
-/// was trained on, and when the face look judges eye contact on keypoints without one.
-pub fn warn_keypoints(cues: &SocialCues, source: &str) {
-    if matches!(
-        cues.gaze.estimator(),
-        socialteach_social::GazeEstimator::Look(_)
-    ) && source != socialteach_perception::KEYPOINTS
-    {
-        log::warn!(
-            "--eye-contact look needs people our perception measured (a face look per person); these keypoints come from {source}, which has none: no eye contact will be seen (use --eye-contact ray or svm)"
-        );
-    }
-    let models = [
-        match cues.gaze.estimator() {
-            socialteach_social::GazeEstimator::Svm(m) => Some(&**m),
-            socialteach_social::GazeEstimator::Ray(_)
-            | socialteach_social::GazeEstimator::Look(_) => None,
-        },
-        Some(cues.hands.model()),
-    ];
-    for m in models.into_iter().flatten() {
-        if let Some(w) = m.keypoint_mismatch(source) {
-            log::warn!("{w}");
-        }
-    }
 }
 
 fn kind(c: Cue) -> CueKind {
@@ -262,165 +216,6 @@ fn faces_of(session: &Session, i: usize, n: usize) -> Result<Vec<Option<Vec<f32>
             session.root().display()
         ))
     })
-}
-
-/// The teacher's enrolment and the cue models, as every command running the cues takes them.
-#[derive(Args)]
-pub struct CueArgs {
-    /// A session of the teacher alone in front of the robot: their visible faces enrol them
-    /// (as "teacher").
-    #[arg(long)]
-    pub enrol: Option<PathBuf>,
-    /// A teachers file (written by `socialteach run` as teachers enrol on line): the teachers
-    /// it holds are known from the start; `run` rewrites it after each enrolment.
-    #[arg(long, value_name = "FILE")]
-    pub teachers: Option<PathBuf>,
-    /// The negatives of teacher recognition: `real` (dlib embeddings of real people, for faces
-    /// by `socialteach perceive`) or `simulator` (for simulated sessions). Default: the
-    /// embedding space of the --enrol session, else of the --teachers file, else `real`.
-    #[arg(long, value_enum)]
-    pub face_bank: Option<BankKind>,
-    /// Mutual-gaze model (`socialteach train-social mutual-gaze`; default: the shipped
-    /// models/mutual-gaze.json, built into the binary).
-    #[arg(long)]
-    pub mutual_gaze: Option<PathBuf>,
-    /// Hand-selection model (default: the shipped models/hand-selection.json).
-    #[arg(long)]
-    pub hand_selection: Option<PathBuf>,
-    /// What judges eye contact: `svm`, the paper's classifier on the 19 face keypoints (the
-    /// `--mutual-gaze` model; the shipped one is trained on the simulator's keypoints), `look`,
-    /// the face landmarker's head pose and eye blend shapes (FaceMesh V2; people our perception
-    /// measured, here or in a perception module), or `ray`, the geometric gaze ray on face-70
-    /// with pupils (head pose and pupils; OpenPose's faces). Default: `svm` when
-    /// `--mutual-gaze` is given, else `look` with `run --perceive` and `run --perception`, and
-    /// `svm` otherwise.
-    #[arg(long, value_enum)]
-    pub eye_contact: Option<EyeContactBy>,
-}
-
-/// The negative face banks.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum BankKind {
-    Real,
-    Simulator,
-}
-
-/// The eye-contact estimators a command can use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum EyeContactBy {
-    Svm,
-    Ray,
-    Look,
-}
-
-impl CueArgs {
-    /// The cues with the teacher enrolled, and the enrolment's rounds; eye contact by
-    /// `--eye-contact`, else by `default`.
-    pub fn load_with(
-        &self,
-        default: EyeContactBy,
-    ) -> Result<(SocialCues, serde_json::Value), Failure> {
-        let (mut cues, rounds) = load_cues(
-            "teacher",
-            self.enrol.as_deref(),
-            self.teachers.as_deref(),
-            self.face_bank,
-            self.mutual_gaze.as_deref(),
-            self.hand_selection.as_deref(),
-        )?;
-        // A model given by path asks for the SVM; the default applies when neither is given.
-        let by = self.eye_contact.unwrap_or(if self.mutual_gaze.is_some() {
-            EyeContactBy::Svm
-        } else {
-            default
-        });
-        if by != EyeContactBy::Svm && self.mutual_gaze.is_some() {
-            return Err(Failure::bad_input(
-                "--mutual-gaze is a model for --eye-contact svm; `ray` and `look` take none".into(),
-            ));
-        }
-        match by {
-            EyeContactBy::Svm => {}
-            EyeContactBy::Ray => {
-                cues.gaze = MutualGaze::with_ray(Default::default(), EyeContactParams::default())?;
-            }
-            EyeContactBy::Look => {
-                cues.gaze = MutualGaze::with_look(Default::default(), EyeContactParams::default())?;
-            }
-        }
-        Ok((cues, rounds))
-    }
-
-    /// [`CueArgs::load_with`] with the SVM by default, for commands that need a teacher known
-    /// from the start (`--enrol` or `--teachers`).
-    pub fn load(&self) -> Result<(SocialCues, serde_json::Value), Failure> {
-        if self.enrol.is_none() && self.teachers.is_none() {
-            return Err(bad(
-                "no teacher: give --enrol SESSION (a recording of the teacher alone) or --teachers FILE",
-            ));
-        }
-        self.load_with(EyeContactBy::Svm)
-    }
-}
-
-/// The embedder named by a teachers file (`None`: not recorded, or no file yet).
-fn teachers_embedder(path: &Path) -> Option<String> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v.get("embedder")?.as_str().map(String::from)
-}
-
-/// The cues: the teacher enrolled from `enrol_session` as `name` and those of the `teachers`
-/// file (a missing file is a new one), with the negatives of their embedding space.
-pub fn load_cues(
-    name: &str,
-    enrol_session: Option<&Path>,
-    teachers: Option<&Path>,
-    bank: Option<BankKind>,
-    mutual_gaze: Option<&Path>,
-    hand_selection: Option<&Path>,
-) -> Result<(SocialCues, serde_json::Value), Failure> {
-    let gaze_model = cue_model_or(mutual_gaze, CueKind::MutualGaze)?;
-    let hand_model = cue_model_or(hand_selection, CueKind::HandSelection)?;
-    let es = enrol_session
-        .map(|p| Session::open(p).map_err(Failure::from))
-        .transpose()?;
-    // The negatives of the enrolment's embedding space: real people's dlib faces for faces
-    // files by our perception, the simulator's bank for simulated sessions.
-    let embedder = match &es {
-        Some(es) => match es.manifest.frames.first() {
-            Some(f) if f.faces.is_some() => es.faces_embedder(0)?,
-            _ => Some(socialteach_social::bank::SIMULATOR_EMBEDDER.into()),
-        },
-        None => teachers.and_then(teachers_embedder),
-    };
-    let kind = bank.unwrap_or(match embedder.as_deref() {
-        Some(socialteach_social::bank::SIMULATOR_EMBEDDER) => BankKind::Simulator,
-        Some(e) if e == socialteach_perception::FACE_EMBEDDER => BankKind::Real,
-        // Older faces files name no embedder: they came from the simulator's sessions.
-        _ if es.is_some() => BankKind::Simulator,
-        _ => BankKind::Real,
-    });
-    let bank = match kind {
-        BankKind::Real => FaceBank::real()?,
-        BankKind::Simulator => FaceBank::simulator(socialteach_sim::faces::recogniser_negatives()),
-    };
-    let mut recognizer = TeacherRecognizer::with_bank(RecognizerParams::default(), &bank)?;
-    if let Some(path) = teachers.filter(|p| p.exists()) {
-        socialteach_social::teachers::load(&mut recognizer, path)?;
-    }
-    let rounds = match &es {
-        Some(es) => enrol_from_session(&mut recognizer, name, es)?.rounds,
-        None => Vec::new(),
-    };
-    // The session's teacher is followed from the start; else whoever is recognised first.
-    let cues = SocialCues::new(
-        es.is_some().then(|| name.to_string()),
-        recognizer,
-        MutualGaze::new(gaze_model, EyeContactParams::default())?,
-        HandSelector::new(hand_model)?,
-    )?;
-    Ok((cues, json!(rounds)))
 }
 
 #[derive(Default)]

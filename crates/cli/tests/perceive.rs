@@ -105,7 +105,7 @@ fn writes_openpose_json_for_a_photo() {
         "--models",
         "/nonexistent",
     ]);
-    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(o.status.code(), Some(3), "a missing model file");
     assert!(String::from_utf8_lossy(&o.stderr).contains("pose_landmark_full.onnx"));
 }
 
