@@ -121,15 +121,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         sizes: a.sizes,
         still_ceiling: a.still_ceiling,
     };
-    if !(config.reaction_delay_s.is_finite() && config.reaction_delay_s >= 0.0)
-        || config
-            .gaze_aversion_s
-            .is_some_and(|g| !(g.is_finite() && g > 0.0))
-    {
-        return Err(Failure::bad_input(
-            "--reaction-delay must be >= 0 and --gaze-aversion > 0 seconds".into(),
-        ));
-    }
+    socialteach_types::params::ParamGuard::check(&config)?;
     let Some(seeds) = a.seeds.clone() else {
         one(&config)?;
         return Ok(());

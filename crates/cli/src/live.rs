@@ -170,12 +170,6 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     // ROS 2 carries no skeletons: the people are perceived here.
     a.perceive |= a.ros2;
     let method: Method = a.method.parse().map_err(bad)?;
-    if !(a.pairing_wait.is_finite() && a.pairing_wait >= 0.0) {
-        return Err(bad(format!(
-            "--pairing-wait {}: give a number of seconds, 0 or more",
-            a.pairing_wait
-        )));
-    }
     // People perceived here or by a perception module (ours) are real faces: the face
     // landmarker's head pose and blend shapes judge their eye contact by default (the
     // module's bottles carry the face look as a `FaceLook` part).
@@ -239,6 +233,7 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
         model: a.model,
         ..LiveConfig::default()
     };
+    socialteach_types::params::ParamGuard::check(&config)?;
     let stop = stop_on_ctrl_c();
     #[cfg(feature = "perception")]
     let mut perceiver = if a.perceive {
@@ -445,11 +440,6 @@ pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
             (gt.categories.len() == 1).then(|| format!("this is the {}", gt.categories[0].name))
         }),
     };
-    if let Some(w) = a.lockstep.filter(|w| !(w.is_finite() && *w > 0.0)) {
-        return Err(bad(format!(
-            "--lockstep {w}: give the longest wait per frame in seconds, more than 0"
-        )));
-    }
     let config = ReplayConfig {
         prefix: a.prefix,
         rate: a.rate,
@@ -459,6 +449,7 @@ pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
         lockstep: a.lockstep,
         ..ReplayConfig::default()
     };
+    socialteach_types::params::ParamGuard::check(&config)?;
     let stop = stop_on_ctrl_c();
     let sum = replay::replay(&ns, &session, &config, &stop)?;
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;

@@ -29,6 +29,19 @@ fn each_kind_of_failure_has_its_exit_code_and_its_causes() {
     let (code, err) = run(&["inspect", bad.to_str().unwrap()]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.starts_with("error: "), "{err}");
+    // A parameter out of its range, checked by the configuration's own guard.
+    let (code, err) = run(&[
+        "demo",
+        "--quick",
+        "--reaction-delay=-1",
+        "--out",
+        tmp.path().join("demo").to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("reaction_delay_s (--reaction-delay) = -1: must be finite and >= 0"),
+        "{err}"
+    );
     // A missing file: exit 3, and the system's own reason as the cause.
     let gone = tmp.path().join("nothing.json");
     let (code, err) = run(&[

@@ -96,6 +96,24 @@ pub struct DemoConfig {
     pub still_ceiling: bool,
 }
 
+impl socialteach_types::params::ParamGuard for DemoConfig {
+    type Checked = ();
+
+    /// The teacher's reaction delay 0 or more seconds, the gaze aversion more than 0, at least
+    /// one thread.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{non_negative, positive, ParamError};
+        non_negative("reaction_delay_s (--reaction-delay)", self.reaction_delay_s)?;
+        if let Some(g) = self.gaze_aversion_s {
+            positive("gaze_aversion_s (--gaze-aversion)", g)?;
+        }
+        if self.threads == 0 {
+            return Err(ParamError::new("threads", 0, "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
 /// The frames of a run, when not the paper's.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DemoSizes {

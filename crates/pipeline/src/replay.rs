@@ -48,6 +48,22 @@ pub struct ReplayConfig {
     pub lockstep: Option<f64>,
 }
 
+impl socialteach_types::params::ParamGuard for ReplayConfig {
+    type Checked = ();
+
+    /// The rate more than 0, the waits 0 or more, the lockstep wait more than 0.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{non_negative, positive};
+        positive("rate (--rate)", self.rate)?;
+        non_negative("wait_s", self.wait_s)?;
+        non_negative("say_delay_s", self.say_delay_s)?;
+        if let Some(w) = self.lockstep {
+            positive("lockstep (--lockstep)", w)?;
+        }
+        Ok(())
+    }
+}
+
 impl Default for ReplayConfig {
     fn default() -> Self {
         Self {

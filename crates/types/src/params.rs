@@ -38,6 +38,15 @@ pub trait ParamGuard {
     fn check(&self) -> Result<Self::Checked, ParamError>;
 }
 
+/// `value` is finite and >= 0.
+pub fn non_negative(name: &str, value: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::new(name, value, "must be finite and >= 0"))
+    }
+}
+
 /// `value` is finite and > 0.
 pub fn positive(name: &str, value: f64) -> Result<(), ParamError> {
     if value.is_finite() && value > 0.0 {
