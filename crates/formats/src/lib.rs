@@ -14,9 +14,11 @@
 
 #![warn(missing_docs)]
 
+pub mod annotations;
 pub mod coco;
 pub mod dataset;
 mod error;
+pub mod export;
 pub mod images;
 pub mod inspect;
 pub mod openpose;

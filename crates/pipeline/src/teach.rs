@@ -8,7 +8,7 @@ use socialteach_annotate::hand::{extract, HandParams};
 use socialteach_annotate::quality::{Implausible, QualityFilter, QualityParams};
 use socialteach_social::SocialCues;
 use socialteach_types::skeleton::body;
-use socialteach_types::{BBox, Frame, Hand, Skeleton};
+use socialteach_types::{Frame, Hand, Skeleton};
 
 use crate::gaze_ctrl::{GazeController, GazeParams};
 use crate::machine::{
@@ -76,18 +76,9 @@ pub struct LogEvent {
     pub detail: serde_json::Value,
 }
 
-/// A collected annotation.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Annotation {
-    /// The frame's index in the sequence.
-    pub frame_index: usize,
-    /// The frame's id.
-    pub frame_id: u64,
-    /// The object.
-    pub label: String,
-    /// Its box.
-    pub bbox: BBox,
-}
+/// A collected annotation: the loop's `annotations.json` holds them (the file's type lives
+/// with the other file formats).
+pub use socialteach_formats::annotations::Annotation;
 
 /// What one teaching sequence gave.
 #[derive(Clone, Debug, Serialize, Deserialize)]
