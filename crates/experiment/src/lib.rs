@@ -1,6 +1,8 @@
 //! The paper's experiment on the simulator (`socialteach demo`), apart from the robot's runtime
 //! (`socialteach-pipeline`), which it drives like any other scene:
 //!
+//! - [`annotation`]: `socialteach annotate`, boxes for a recorded session's frames by the
+//!   baseline or the hand-seeded extractor with the session's truth as the cues.
 //! - [`sim_scene`]: the simulator as a scene the robot takes part in (the camera follows the
 //!   gaze controller, the teacher reacts to being heard).
 //! - [`demo`]: every scenario through the whole loop with ours and the distance-based
@@ -10,6 +12,7 @@
 
 #![warn(missing_docs)]
 
+pub mod annotation;
 pub mod demo;
 pub mod profile;
 pub mod report;
@@ -54,6 +57,9 @@ pub enum ExperimentError {
     /// A value the shared types refuse (a label).
     #[error(transparent)]
     Types(#[from] socialteach_types::TypesError),
+    /// A parameter out of its range.
+    #[error(transparent)]
+    Param(#[from] socialteach_types::params::ParamError),
     /// The embedded chart font did not load.
     #[error("charts: the embedded DejaVu Sans font did not load")]
     Font,
