@@ -449,8 +449,9 @@ fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
             "{bad:?}"
         );
         assert!(bad.iter().any(|l| l.contains("yuv-evil")), "{bad:?}");
-        // ... and no claim was allocated: the loop stays well under one such image (13 GB).
-        assert!(peak_mb > 0.0 && peak_mb < 1024.0, "peak RSS {peak_mb} MB");
+        // ... and no claim was allocated: the loop stays well under one such image (13 GB),
+        // near its 212-216 MB without the attacker (docs/ros2.md: under 400 MB).
+        assert!(peak_mb > 0.0 && peak_mb < 400.0, "peak RSS {peak_mb} MB");
     });
 }
 
@@ -560,10 +561,13 @@ fn a_flood_of_garbage_and_wrong_types_does_not_stop_the_loop() {
             "{bad:?}"
         );
         assert!(bad.iter().any(|l| l.contains("does not decode")), "{bad:?}");
+        // docs/ros2.md: 1 100 to 1 500 logged in three runs (the newest 8 refused images
+        // wait for the loop's log at any time, so the count follows the loop's pace).
+        assert!(bad.len() >= 800, "{} bad inputs logged", bad.len());
         assert!(err.contains("heard topic does not decode"), "{err}");
         assert!(err.contains("command topic does not decode"), "{err}");
-        // ... and memory stayed bounded.
-        assert!(peak_mb > 0.0 && peak_mb < 1024.0, "peak RSS {peak_mb} MB");
+        // ... and memory stayed bounded (docs/ros2.md: 233-237 MB, under 400 MB).
+        assert!(peak_mb > 0.0 && peak_mb < 400.0, "peak RSS {peak_mb} MB");
     });
 }
 
