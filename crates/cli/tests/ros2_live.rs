@@ -368,6 +368,26 @@ fn run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does() {
     });
 }
 
+/// A thread that follows process `pid`'s peak resident memory (kB) until it ends.
+fn watch_peak_rss(
+    pid: u32,
+) -> (
+    std::sync::Arc<std::sync::atomic::AtomicU64>,
+    std::thread::JoinHandle<()>,
+) {
+    let peak = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let watch = {
+        let peak = peak.clone();
+        std::thread::spawn(move || {
+            while let Some(kb) = peak_rss_kb(pid) {
+                peak.fetch_max(kb, std::sync::atomic::Ordering::SeqCst);
+                std::thread::sleep(Duration::from_millis(50));
+            }
+        })
+    };
+    (peak, watch)
+}
+
 /// The peak resident memory (VmHWM, kB) of process `pid`, if it still runs.
 fn peak_rss_kb(pid: u32) -> Option<u64> {
     std::fs::read_to_string(format!("/proc/{pid}/status"))
@@ -404,17 +424,7 @@ fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
             .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
             .spawn()
             .unwrap();
-        let pid = run.id();
-        let peak = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
-        let watch = {
-            let peak = peak.clone();
-            std::thread::spawn(move || {
-                while let Some(kb) = peak_rss_kb(pid) {
-                    peak.fetch_max(kb, std::sync::atomic::Ordering::SeqCst);
-                    std::thread::sleep(Duration::from_millis(50));
-                }
-            })
-        };
+        let (peak, watch) = watch_peak_rss(run.id());
         play_peer(
             &session,
             &p("peer.json"),
@@ -491,17 +501,7 @@ fn a_flood_of_garbage_and_wrong_types_does_not_stop_the_loop() {
             .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
             .spawn()
             .unwrap();
-        let pid = run.id();
-        let peak = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
-        let watch = {
-            let peak = peak.clone();
-            std::thread::spawn(move || {
-                while let Some(kb) = peak_rss_kb(pid) {
-                    peak.fetch_max(kb, std::sync::atomic::Ordering::SeqCst);
-                    std::thread::sleep(Duration::from_millis(50));
-                }
-            })
-        };
+        let (peak, watch) = watch_peak_rss(run.id());
         let started = Instant::now();
         play_peer(
             &session,
@@ -561,9 +561,15 @@ fn a_flood_of_garbage_and_wrong_types_does_not_stop_the_loop() {
             "{bad:?}"
         );
         assert!(bad.iter().any(|l| l.contains("does not decode")), "{bad:?}");
-        // docs/ros2.md: 1 100 to 1 500 logged in three runs (the newest 8 refused images
-        // wait for the loop's log at any time, so the count follows the loop's pace).
-        assert!(bad.len() >= 800, "{} bad inputs logged", bad.len());
+        // docs/ros2.md: 40 to 47 logged a second of the session in five runs (the newest 8
+        // refused images wait for the loop's log at any time, so the count follows the
+        // loop's pace and the session's length).
+        let per_s = bad.len() as f64 / played_s;
+        assert!(
+            per_s >= 30.0,
+            "{} bad inputs logged, {per_s:.1} a second",
+            bad.len()
+        );
         assert!(err.contains("heard topic does not decode"), "{err}");
         assert!(err.contains("command topic does not decode"), "{err}");
         // ... and memory stayed bounded (docs/ros2.md: 233-237 MB, under 400 MB).

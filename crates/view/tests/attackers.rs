@@ -9,40 +9,15 @@ use std::net::{SocketAddr, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use socialteach_pipeline::live::transport::{Sink, View};
-use socialteach_types::{BBox, DepthImage, Detection, Frame, Intrinsics, Label, Rgb8Image};
+use socialteach_types::{BBox, Detection, Label};
 use socialteach_view::http::{
     IDLE_TIMEOUT, MAX_BODY_BYTES, MAX_CONNECTIONS, MAX_HEADERS, MAX_HEAD_BYTES, REQUEST_TIMEOUT,
     WRITE_TIMEOUT,
 };
 use socialteach_view::{ViewServer, MAX_COMMANDS, MAX_STREAMS};
 
-fn frame(id: u64) -> Frame {
-    let rgb = Rgb8Image::new(640, 480);
-    let depth = DepthImage::from_metres(640, 480, vec![1.0; 640 * 480]).unwrap();
-    Frame::new(id, id as f64 / 30.0, rgb, depth, Intrinsics::default()).unwrap()
-}
-
-fn step(sink: &dyn Sink, f: &Frame) {
-    step_with(sink, f, &[]);
-}
-
-/// A frame with these detections (a large snapshot when there are many).
-fn step_with(sink: &dyn Sink, f: &Frame, detections: &[Detection]) {
-    sink.seen(&View {
-        frame: f,
-        skeletons: &[],
-        cues: None,
-        teacher_name: None,
-        state: "Idle",
-        annotation: None,
-        detections,
-        rejected: None,
-        heard: &[],
-        trained: &[],
-        timings_ms: &[("frame", 1.0)],
-    });
-}
+mod common;
+use common::{frame, step, step_with};
 
 /// Everything a connection answers to `request` until it closes (at most 20 s).
 fn exchange(addr: SocketAddr, request: &[u8]) -> String {

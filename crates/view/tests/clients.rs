@@ -7,31 +7,10 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::Duration;
 
-use socialteach_pipeline::live::transport::{Sink, View};
-use socialteach_types::{DepthImage, Frame, Intrinsics, Rgb8Image};
 use socialteach_view::{ViewServer, MAX_STREAMS};
 
-fn frame(id: u64) -> Frame {
-    let rgb = Rgb8Image::new(640, 480);
-    let depth = DepthImage::from_metres(640, 480, vec![1.0; 640 * 480]).unwrap();
-    Frame::new(id, id as f64 / 30.0, rgb, depth, Intrinsics::default()).unwrap()
-}
-
-fn step(sink: &dyn Sink, f: &Frame) {
-    sink.seen(&View {
-        frame: f,
-        skeletons: &[],
-        cues: None,
-        teacher_name: None,
-        state: "Idle",
-        annotation: None,
-        detections: &[],
-        rejected: None,
-        heard: &[],
-        trained: &[],
-        timings_ms: &[("frame", 1.0)],
-    });
-}
+mod common;
+use common::{frame, step};
 
 /// The status line and body of one request sent raw.
 fn raw(addr: std::net::SocketAddr, request: &[u8]) -> (String, String) {
