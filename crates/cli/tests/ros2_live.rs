@@ -368,6 +368,20 @@ fn run_ros2_with_a_cyclone_dds_peer_detects_as_run_yarp_does() {
     });
 }
 
+/// `run --ros2` into `D/ros2`, its stderr in `D/ros2.err`, logging at `log`, as the hostile
+/// tests start it.
+fn start_run_ros2(d: &Path, log: &str) -> std::process::Child {
+    Command::new(BIN)
+        .args(["run", "--ros2", "--tiles", "1", "--idle-stop", "5"])
+        .args(["--out", &d.join("ros2").display().to_string()])
+        .env("RUST_LOG", log)
+        .env_remove("ROS_DOMAIN_ID")
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
+        .spawn()
+        .unwrap()
+}
+
 /// A thread that follows process `pid`'s peak resident memory (kB) until it ends.
 fn watch_peak_rss(
     pid: u32,
@@ -415,15 +429,7 @@ fn a_hostile_participant_beside_the_camera_does_not_stop_the_loop() {
         let p = |s: &str| d.join(s).display().to_string();
         sim_mug("8", "1", &p("play"));
         let session = p("play/025_mug");
-        let mut run = Command::new(BIN)
-            .args(["run", "--ros2", "--tiles", "1", "--idle-stop", "5"])
-            .args(["--out", &p("ros2")])
-            .env("RUST_LOG", "error")
-            .env_remove("ROS_DOMAIN_ID")
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
-            .spawn()
-            .unwrap();
+        let mut run = start_run_ros2(d, "error");
         let (peak, watch) = watch_peak_rss(run.id());
         play_peer(
             &session,
@@ -492,15 +498,7 @@ fn a_flood_of_garbage_and_wrong_types_does_not_stop_the_loop() {
             .stderr(std::fs::File::create(d.join("flood.err")).unwrap())
             .spawn()
             .unwrap();
-        let mut run = Command::new(BIN)
-            .args(["run", "--ros2", "--tiles", "1", "--idle-stop", "5"])
-            .args(["--out", &p("ros2")])
-            .env("RUST_LOG", "warn")
-            .env_remove("ROS_DOMAIN_ID")
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(d.join("ros2.err")).unwrap())
-            .spawn()
-            .unwrap();
+        let mut run = start_run_ros2(d, "warn");
         let (peak, watch) = watch_peak_rss(run.id());
         let started = Instant::now();
         play_peer(

@@ -231,17 +231,22 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
             .map(|i| snap["collecting_box"][i].as_f64().unwrap())
             .collect();
         let gt = json(&d.join("teach/025_mug/ground_truth.json"));
-        let g = gt["annotations"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|g| g["image_id"].as_u64() == Some(frame))
-            .expect("the truth of the frame shown");
-        let gb: Vec<f64> = (0..4).map(|i| g["bbox"][i].as_f64().unwrap()).collect();
-        let gb = [gb[0], gb[1], gb[0] + gb[2], gb[1] + gb[3]];
+        // The session's truth box of a frame, corners.
+        let truth_of = |frame: u64| -> [f64; 4] {
+            let g = gt["annotations"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|g| g["image_id"].as_u64() == Some(frame))
+                .unwrap_or_else(|| panic!("no truth of frame {frame}, which the page shows"));
+            let b: Vec<f64> = (0..4).map(|i| g["bbox"][i].as_f64().unwrap()).collect();
+            [b[0], b[1], b[0] + b[2], b[1] + b[3]]
+        };
+        let gb = truth_of(frame);
         let overlap = iou(&b, &gb);
         assert!(overlap > 0.5, "frame {frame}: shown {b:?}, truth {gb:?}");
-        let px = |k: &str| -> Vec<u64> {
+        // A pixel a screenshot's record holds.
+        let px = |shot: &serde_json::Value, k: &str| -> Vec<u64> {
             shot[k]
                 .as_array()
                 .unwrap_or_else(|| panic!("{k}: {shot}"))
@@ -249,7 +254,7 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
                 .map(|v| v.as_u64().unwrap())
                 .collect()
         };
-        let (green, yellow) = (px("collected_px"), px("teacher_px"));
+        let (green, yellow) = (px(shot, "collected_px"), px(shot, "teacher_px"));
         assert!(
             green[1] > 150 && green[0] < 90 && green[2] < 120,
             "collected box pixel {green:?}"
@@ -266,25 +271,13 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
         let det = &shot["detection"];
         assert_eq!(det["label"], "025_mug", "{shot}");
         let db: Vec<f64> = (0..4).map(|i| det["bbox"][i].as_f64().unwrap()).collect();
-        let g = gt["annotations"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|g| g["image_id"].as_u64() == Some(tframe))
-            .expect("the truth of the trained frame shown");
-        let tb: Vec<f64> = (0..4).map(|i| g["bbox"][i].as_f64().unwrap()).collect();
-        let tb = [tb[0], tb[1], tb[0] + tb[2], tb[1] + tb[3]];
+        let tb = truth_of(tframe);
         let det_overlap = iou(&db, &tb);
         assert!(
             det_overlap > 0.5,
             "frame {tframe}: detection {db:?}, truth {tb:?}"
         );
-        let orange: Vec<u64> = shot["detection_px"]
-            .as_array()
-            .unwrap_or_else(|| panic!("detection_px: {shot}"))
-            .iter()
-            .map(|v| v.as_u64().unwrap())
-            .collect();
+        let orange = px(shot, "detection_px");
         assert!(
             orange[0] > 200 && (80..170).contains(&orange[1]) && orange[2] < 70,
             "detection box pixel {orange:?}"
