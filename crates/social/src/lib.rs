@@ -17,6 +17,9 @@
 //! - [`teachers`]: the teachers file (every enrolled teacher, kept between runs).
 //! - [`shipped`]: the cue models built into every binary.
 //! - [`session`]: cue datasets and per-frame observations read from recorded sessions.
+//! - [`training`]: the cue models' training samples from every source, and the
+//!   leave-participants-out protocol.
+//! - [`scoring`]: the cues over a recorded session, scored against its truth.
 
 #![warn(missing_docs)]
 
@@ -32,10 +35,12 @@ pub mod features;
 pub mod gaze;
 pub mod gaze_ray;
 pub mod hand;
+pub mod scoring;
 pub mod session;
 pub mod shipped;
 pub mod teacher;
 pub mod teachers;
+pub mod training;
 
 pub use bank::FaceBank;
 pub use cue_model::{CueKind, CueModel, CueTraining};
@@ -195,6 +200,29 @@ pub enum SocialError {
     /// A teacher asked for that has no recognition model.
     #[error("teacher {0:?} has no recognition model yet")]
     NoModel(String),
+    /// A CSV of training samples that does not parse.
+    #[error("{}: {source}", path.display())]
+    Csv {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Where and why.
+        #[source]
+        source: socialteach_learn::LearnError,
+    },
+    /// Calibration recordings given for a cue they do not label.
+    #[error("calibration recordings label mutual gaze only, not {0}")]
+    CalibrationCue(&'static str),
+    /// A trial of the leave-participants-out protocol whose training failed.
+    #[error("protocol trial {trial} ({held_out} participants held out): {source}; use more participants or hold fewer out")]
+    ProtocolTrial {
+        /// The trial.
+        trial: usize,
+        /// Participants held out per trial.
+        held_out: usize,
+        /// Why its training failed.
+        #[source]
+        source: Box<SocialError>,
+    },
     /// Frames whose times go backwards.
     #[error("time went from {last_s} s to {t_s} s: frames must come in time order")]
     TimeOrder {
@@ -216,6 +244,8 @@ impl socialteach_types::Classify for SocialError {
             SocialError::Param(e) => e.kind(),
             SocialError::Io { source, .. } => socialteach_types::Kind::of_io(source),
             SocialError::Embedding(_) => socialteach_types::Kind::Internal,
+            SocialError::Csv { source, .. } => source.kind(),
+            SocialError::ProtocolTrial { source, .. } => source.kind(),
             _ => socialteach_types::Kind::BadInput,
         }
     }
