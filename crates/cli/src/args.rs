@@ -1,18 +1,15 @@
 //! Argument groups that several commands share (YARP, the social cues, perception's models),
 //! and the small helpers that go with them; each command's own arguments stay in its module.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use clap::Args;
 use serde_json::json;
+use socialteach_experiment::cues::{load_cues, Bank, CueSetup};
 use socialteach_formats::session::Session;
-use socialteach_social::shipped::cue_model_or;
-use socialteach_social::{
-    enrol_from_session, CueKind, EyeContactParams, FaceBank, HandSelector, MutualGaze,
-    RecognizerParams, SocialCues, TeacherRecognizer,
-};
+use socialteach_social::{EyeContactParams, MutualGaze, SocialCues};
 use socialteach_yarp::NameServer;
 
 use crate::{bad, Failure};
@@ -124,14 +121,18 @@ impl CueArgs {
         &self,
         default: EyeContactBy,
     ) -> Result<(SocialCues, serde_json::Value), Failure> {
-        let (mut cues, rounds) = load_cues(
-            "teacher",
-            self.enrol.as_deref(),
-            self.teachers.as_deref(),
-            self.face_bank,
-            self.mutual_gaze.as_deref(),
-            self.hand_selection.as_deref(),
-        )?;
+        let (mut cues, rounds) = load_cues(&CueSetup {
+            name: "teacher",
+            enrol_session: self.enrol.as_deref(),
+            teachers: self.teachers.as_deref(),
+            bank: self.face_bank.map(|b| match b {
+                BankKind::Real => Bank::Real,
+                BankKind::Simulator => Bank::Simulator,
+            }),
+            mutual_gaze: self.mutual_gaze.as_deref(),
+            hand_selection: self.hand_selection.as_deref(),
+        })?;
+        let rounds = json!(rounds);
         // A model given by path asks for the SVM; the default applies when neither is given.
         let by = self.eye_contact.unwrap_or(if self.mutual_gaze.is_some() {
             EyeContactBy::Svm
@@ -165,66 +166,6 @@ impl CueArgs {
         }
         self.load_with(EyeContactBy::Svm)
     }
-}
-
-/// The embedder named by a teachers file (`None`: not recorded, or no file yet).
-fn teachers_embedder(path: &Path) -> Option<String> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v.get("embedder")?.as_str().map(String::from)
-}
-
-/// The cues: the teacher enrolled from `enrol_session` as `name` and those of the `teachers`
-/// file (a missing file is a new one), with the negatives of their embedding space.
-pub fn load_cues(
-    name: &str,
-    enrol_session: Option<&Path>,
-    teachers: Option<&Path>,
-    bank: Option<BankKind>,
-    mutual_gaze: Option<&Path>,
-    hand_selection: Option<&Path>,
-) -> Result<(SocialCues, serde_json::Value), Failure> {
-    let gaze_model = cue_model_or(mutual_gaze, CueKind::MutualGaze)?;
-    let hand_model = cue_model_or(hand_selection, CueKind::HandSelection)?;
-    let es = enrol_session
-        .map(|p| Session::open(p).map_err(Failure::from))
-        .transpose()?;
-    // The negatives of the enrolment's embedding space: real people's dlib faces for faces
-    // files by our perception, the simulator's bank for simulated sessions.
-    let embedder = match &es {
-        Some(es) => match es.manifest.frames.first() {
-            Some(f) if f.faces.is_some() => es.faces_embedder(0)?,
-            _ => Some(socialteach_social::bank::SIMULATOR_EMBEDDER.into()),
-        },
-        None => teachers.and_then(teachers_embedder),
-    };
-    let kind = bank.unwrap_or(match embedder.as_deref() {
-        Some(socialteach_social::bank::SIMULATOR_EMBEDDER) => BankKind::Simulator,
-        Some(e) if e == socialteach_perception::FACE_EMBEDDER => BankKind::Real,
-        // Older faces files name no embedder: they came from the simulator's sessions.
-        _ if es.is_some() => BankKind::Simulator,
-        _ => BankKind::Real,
-    });
-    let bank = match kind {
-        BankKind::Real => FaceBank::real()?,
-        BankKind::Simulator => FaceBank::simulator(socialteach_sim::faces::recogniser_negatives()),
-    };
-    let mut recognizer = TeacherRecognizer::with_bank(RecognizerParams::default(), &bank)?;
-    if let Some(path) = teachers.filter(|p| p.exists()) {
-        socialteach_social::teachers::load(&mut recognizer, path)?;
-    }
-    let rounds = match &es {
-        Some(es) => enrol_from_session(&mut recognizer, name, es)?.rounds,
-        None => Vec::new(),
-    };
-    // The session's teacher is followed from the start; else whoever is recognised first.
-    let cues = SocialCues::new(
-        es.is_some().then(|| name.to_string()),
-        recognizer,
-        MutualGaze::new(gaze_model, EyeContactParams::default())?,
-        HandSelector::new(hand_model)?,
-    )?;
-    Ok((cues, json!(rounds)))
 }
 
 /// The keypoint source of a session: our perception's when its faces are by our embedder

@@ -1,19 +1,15 @@
 //! `socialteach train`, `socialteach detect`, `socialteach forget`: the on-line detector on
 //! COCO annotations and image folders or sessions.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
-use socialteach_detect::detector::{ClassData, Runtime};
 use socialteach_detect::features::{ClassicalFeatures, FeatureExtractor};
 use socialteach_detect::proposals::DepthOrGrid;
-use socialteach_detect::{DetectorParams, OnlineDetector, ProposalSource, TrainImage, View};
-use socialteach_formats::coco::{CocoGroundTruth, CocoImage};
-use socialteach_formats::dataset::{read_boxes, ImageSource, SourceImage};
-use socialteach_types::Label;
+use socialteach_detect::{DetectorParams, OnlineDetector, ProposalSource};
+use socialteach_experiment::detection::{self, detect_images, train_detector};
 
 use crate::{bad, Failure};
 
@@ -173,14 +169,6 @@ pub struct ForgetArgs {
     label: String,
 }
 
-fn view_of(im: &SourceImage) -> View<'_> {
-    View {
-        rgb: &im.rgb,
-        depth: im.depth.as_ref(),
-        intrinsics: &im.intrinsics,
-    }
-}
-
 fn bar(n: usize, what: &str) -> ProgressBar {
     let pb = ProgressBar::new(n as u64);
     if let Ok(style) =
@@ -216,53 +204,35 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
             OnlineDetector::new(params, parts.features.as_ref())?
         }
     };
-    let mut per_class: BTreeMap<String, ClassData> = BTreeMap::new();
-    let timer = std::time::Instant::now();
-    for (ann, dir) in a.annotations.iter().zip(&a.images) {
-        let (boxes, source) = read_boxes(ann, dir)?;
-        let n: usize = boxes.values().map(|m| m.len()).sum();
-        let pb = bar(n, "features");
-        for (label, images) in &boxes {
-            for (&id, bs) in images {
-                let im = source.load(id)?;
-                let view = view_of(&im);
-                let mut rt = Runtime {
-                    proposals: parts.proposals.as_mut(),
-                    features: parts.features.as_mut(),
-                };
-                let d = rt
-                    .prepare(
-                        &[TrainImage {
-                            view,
-                            boxes: bs.clone(),
-                        }],
-                        &detector.params,
-                    )
-                    .map_err(|e| bad(format!("{} image {id}: {e}", ann.display())))?;
-                per_class.entry(label.clone()).or_default().append(d);
-                pb.inc(1);
-            }
-        }
-        pb.finish_and_clear();
-    }
-    if per_class.is_empty() {
-        return Err(bad("the annotations hold no boxes: nothing to train"));
-    }
-    let features_s = timer.elapsed().as_secs_f64();
-    let mut reports = Vec::new();
-    for (label, data) in &per_class {
-        let l = Label::new(label)?;
-        reports.push(detector.add_class(&l, data)?);
-    }
+    let sets: Vec<(PathBuf, PathBuf)> = a
+        .annotations
+        .iter()
+        .cloned()
+        .zip(a.images.iter().cloned())
+        .collect();
+    let pb = bar(0, "features");
+    let trained = train_detector(
+        &mut detector,
+        &sets,
+        &mut detection::Parts {
+            proposals: parts.proposals.as_mut(),
+            features: parts.features.as_mut(),
+        },
+        &mut |done, total| {
+            pb.set_length(total as u64);
+            pb.set_position(done as u64);
+        },
+    )?;
+    pb.finish_and_clear();
     detector.save(&a.out)?;
     let report = json!({
         "model": a.out.display().to_string(),
         "classes": detector.labels(),
         "features": parts.features.name(),
         "proposals": parts.proposals.name(),
-        "trained": reports,
-        "features_s": features_s,
-        "train_s": reports.iter().map(|r| r.train_s).sum::<f64>(),
+        "trained": trained.trained,
+        "features_s": trained.features_s,
+        "train_s": trained.trained.iter().map(|r| r.train_s).sum::<f64>(),
     });
     outln!(
         "{}",
@@ -315,38 +285,6 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
         return Err(bad("detect needs --model, --images and --out (or --yarp)"));
     };
     let model = OnlineDetector::load(model_path)?;
-    let gt_images: Vec<CocoImage> = match &a.coco {
-        Some(p) => CocoGroundTruth::read(p)?.images,
-        None => Vec::new(),
-    };
-    let source = ImageSource::open(images, &gt_images)?;
-    if let (ImageSource::Folder { .. }, None) = (&source, &a.coco) {
-        return Err(bad(format!(
-            "{} is not a session: pass --coco with the images list",
-            images.display()
-        )));
-    }
-    // Category ids: as in the ground truth (the session's, or --coco) where it names the
-    // class; classes it does not name get ids after its largest, so ids never collide.
-    let cat_source = match &a.coco {
-        Some(p) => Some(CocoGroundTruth::read(p)?),
-        None => source.ground_truth()?,
-    };
-    let gt_cats: Vec<(String, u64)> = cat_source
-        .map(|gt| gt.categories.into_iter().map(|c| (c.name, c.id)).collect())
-        .unwrap_or_default();
-    let mut next = gt_cats.iter().map(|c| c.1).max().unwrap_or(0) + 1;
-    let mut cat_ids: BTreeMap<String, u64> = BTreeMap::new();
-    for l in model.labels() {
-        let id = match gt_cats.iter().find(|c| c.0 == l) {
-            Some(c) => c.1,
-            None => {
-                next += 1;
-                next - 1
-            }
-        };
-        cat_ids.insert(l.to_string(), id);
-    }
     let features = match model.features.as_str() {
         "classical" => Features::Classical,
         "centernet-roi" => Features::Cnn,
@@ -358,35 +296,25 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
         }
     };
     let mut parts = Parts::new(features, a.proposals)?;
-    let ids = source.ids();
-    let pb = bar(ids.len(), "detect");
-    let mut out = Vec::new();
-    let timer = std::time::Instant::now();
-    for id in ids {
-        let im = source.load(id)?;
-        let view = view_of(&im);
-        let mut rt = Runtime {
+    let pb = bar(0, "detect");
+    let got = detect_images(
+        &model,
+        images,
+        a.coco.as_deref(),
+        &mut detection::Parts {
             proposals: parts.proposals.as_mut(),
             features: parts.features.as_mut(),
-        };
-        for d in rt.detect(&model, &view)? {
-            let b = d.bbox.to_xywh();
-            out.push(json!({
-                "image_id": id,
-                "category_id": cat_ids.get(d.label.as_str()).copied().unwrap_or(next),
-                "bbox": b,
-                "score": d.score,
-            }));
-        }
-        pb.inc(1);
-    }
+        },
+        out_path,
+        &mut |done, total| {
+            pb.set_length(total as u64);
+            pb.set_position(done as u64);
+        },
+    )?;
     pb.finish_and_clear();
-    let text = serde_json::to_string(&out).map_err(|e| Failure::other(e.to_string()))?;
-    socialteach_types::fs::write_atomic(out_path, text.as_bytes())
-        .map_err(|e| Failure::other(format!("{}: {e}", out_path.display())))?;
     outln!(
         "{}",
-        json!({"detections": out.len(), "category_ids": cat_ids, "seconds": timer.elapsed().as_secs_f64(), "out": out_path.display().to_string()})
+        json!({"detections": got.detections.len(), "category_ids": got.category_ids, "seconds": got.seconds, "out": out_path.display().to_string()})
     );
     Ok(())
 }

@@ -4,8 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use socialteach_sim::objects::{self, ObjectModel};
-use socialteach_sim::{simulate, Scenario, SimConfig};
+use socialteach_experiment::sessions::{write_sim_sessions, SimSessions};
 
 use crate::Failure;
 
@@ -30,32 +29,8 @@ pub struct SimArgs {
     preview: bool,
 }
 
-fn parse_objects(list: &str) -> Result<Vec<ObjectModel>, Failure> {
-    if list == "all" {
-        return Ok(objects::OBJECTS.to_vec());
-    }
-    list.split(',')
-        .map(|n| {
-            objects::by_name(n.trim()).ok_or_else(|| {
-                Failure::bad_input(socialteach_sim::SimError::Object(n.into()).to_string())
-            })
-        })
-        .collect()
-}
-
 pub fn run(a: SimArgs) -> Result<(), Failure> {
-    let scenario: Scenario = a
-        .scenario
-        .parse()
-        .map_err(|e: socialteach_sim::SimError| Failure::bad_input(e.to_string()))?;
-    let objs = parse_objects(&a.objects)?;
-    let frames = a.frames.unwrap_or_else(|| scenario.default_frames());
-    if frames == 0 {
-        return Err(Failure::bad_input("--frames must be at least 1".into()));
-    }
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| Failure::other(format!("{}: {e}", a.out.display())))?;
-    let bar = ProgressBar::new((frames * objs.len()) as u64);
+    let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template(
             "{prefix:>24} [{bar:30}] {pos}/{len} frames, {elapsed} (eta {eta})",
@@ -63,40 +38,28 @@ pub fn run(a: SimArgs) -> Result<(), Failure> {
         .unwrap_or_else(|_| ProgressStyle::default_bar())
         .progress_chars("=> "),
     );
-    let mut summaries = Vec::new();
-    for (i, obj) in objs.iter().enumerate() {
-        bar.set_prefix(obj.name);
-        let cfg = SimConfig {
-            scenario,
-            object: *obj,
-            frames,
-            seed: a.seed.wrapping_add(i as u64),
-        };
-        let dir = a.out.join(obj.name);
-        let done = (i * frames) as u64;
-        let s =
-            simulate(&cfg, &dir, &mut |n| bar.set_position(done + n as u64)).map_err(
-                |e| match e {
-                    socialteach_sim::SimError::Write(w) => Failure::other(w.to_string()),
-                    other => Failure::bad_input(other.to_string()),
-                },
-            )?;
-        summaries.push(s);
-    }
+    let written = write_sim_sessions(
+        &SimSessions {
+            scenario: &a.scenario,
+            objects: &a.objects,
+            frames: a.frames,
+            seed: a.seed,
+            out: &a.out,
+            preview: a.preview,
+        },
+        &mut |object, done, total| {
+            bar.set_length(total as u64);
+            bar.set_prefix(object.to_string());
+            bar.set_position(done as u64);
+        },
+    )?;
     bar.finish_and_clear();
-    if a.preview {
-        let first = a.out.join(objs[0].name);
-        let session = socialteach_formats::session::Session::open(&first)?;
-        let n = session.len();
-        let picks: Vec<usize> = (0..4).map(|k| (k * (n - 1)) / 3).collect();
-        let sheet = socialteach_sim::preview::sheet(&session, &picks)?;
-        let path = a.out.join("preview.png");
-        socialteach_formats::images::write_rgb_png(&path, &sheet)?;
+    if let Some(path) = &written.preview {
         eprintln!("preview: {}", path.display());
     }
     outln!(
         "{}",
-        serde_json::to_string_pretty(&summaries).unwrap_or_default()
+        serde_json::to_string_pretty(&written.sessions).unwrap_or_default()
     );
     Ok(())
 }

@@ -3,6 +3,12 @@
 //!
 //! - [`annotation`]: `socialteach annotate`, boxes for a recorded session's frames by the
 //!   baseline or the hand-seeded extractor with the session's truth as the cues.
+//! - [`cues`]: the social cues a command starts from (the teacher enrolled from a session or a
+//!   teachers file, with the face bank of their embedding space: real people's or the
+//!   simulator's).
+//! - [`detection`]: `socialteach train` and `detect`, the on-line detector on recorded data
+//!   (COCO annotations in, COCO results out).
+//! - [`sessions`]: `socialteach sim`, simulated sessions written as recorded ones.
 //! - [`sim_scene`]: the simulator as a scene the robot takes part in (the camera follows the
 //!   gaze controller, the teacher reacts to being heard).
 //! - [`demo`]: every scenario through the whole loop with ours and the distance-based
@@ -13,9 +19,12 @@
 #![warn(missing_docs)]
 
 pub mod annotation;
+pub mod cues;
 pub mod demo;
+pub mod detection;
 pub mod profile;
 pub mod report;
+pub mod sessions;
 pub mod sim_scene;
 
 /// What can go wrong in the experiment.
@@ -88,6 +97,35 @@ pub enum ExperimentError {
         /// What the drawing library said.
         problem: String,
     },
+    /// An image of a training set whose proposals or features failed.
+    #[error("{} image {image}: {source}", annotations.display())]
+    TrainImage {
+        /// The annotations file.
+        annotations: std::path::PathBuf,
+        /// The image's id.
+        image: u64,
+        /// Why.
+        #[source]
+        source: socialteach_detect::DetectError,
+    },
+    /// Training annotations without a box.
+    #[error("the annotations hold no boxes: nothing to train")]
+    NoBoxes,
+    /// An image folder given without the ground truth that lists its images.
+    #[error("{} is not a session: pass --coco with the images list", path.display())]
+    NotSession {
+        /// The folder.
+        path: std::path::PathBuf,
+    },
+    /// An output that does not serialise.
+    #[error("{}: {source}", path.display())]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: serde_json::Error,
+    },
     /// A file or folder of the output that cannot be written.
     #[error("{path}: {source}")]
     Io {
@@ -124,9 +162,11 @@ impl socialteach_types::Classify for ExperimentError {
             ExperimentError::Types(e) => e.kind(),
             ExperimentError::Io { source, .. } => socialteach_types::Kind::of_io(source),
             ExperimentError::Font => socialteach_types::Kind::MissingInstall,
+            ExperimentError::TrainImage { source, .. } => source.kind(),
             ExperimentError::Worker
             | ExperimentError::Skipped
-            | ExperimentError::Drawing { .. } => socialteach_types::Kind::Internal,
+            | ExperimentError::Drawing { .. }
+            | ExperimentError::Json { .. } => socialteach_types::Kind::Internal,
             _ => socialteach_types::Kind::BadInput,
         }
     }

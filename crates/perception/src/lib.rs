@@ -261,3 +261,14 @@ impl socialteach_types::Classify for PerceptionError {
         }
     }
 }
+
+#[cfg(all(test, feature = "onnx"))]
+mod tests {
+    #[test]
+    fn the_real_face_bank_is_in_this_embedders_space() {
+        assert_eq!(
+            super::FACE_EMBEDDER,
+            socialteach_social::bank::REAL_EMBEDDER
+        );
+    }
+}

@@ -31,9 +31,21 @@ pub enum SimError {
     /// An object name that is neither one of the nine YCB objects nor a procedural one.
     #[error("unknown object {0:?}; use one of the nine YCB names (e.g. 025_mug), a procedural object proc-000 to proc-199, or all")]
     Object(String),
-    /// A configuration that cannot be simulated.
-    #[error("{0}")]
-    Config(String),
+    /// A sequence of no frames.
+    #[error("a sequence needs at least 1 frame")]
+    NoFrames,
+    /// A sensor image of the wrong size (a bug of the renderer).
+    #[error("the rendered sensor image: {0}")]
+    Image(#[from] socialteach_types::TypesError),
+    /// A session's file that could not be read.
+    #[error("{}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
     /// The session could not be written.
     #[error(transparent)]
     Write(#[from] socialteach_formats::FormatError),
@@ -46,6 +58,8 @@ impl socialteach_types::Classify for SimError {
     fn kind(&self) -> socialteach_types::Kind {
         match self {
             SimError::Write(e) => e.kind(),
+            SimError::Image(_) => socialteach_types::Kind::Internal,
+            SimError::Read { source, .. } => socialteach_types::Kind::of_io(source),
             _ => socialteach_types::Kind::BadInput,
         }
     }

@@ -91,8 +91,9 @@ pub fn sheet(session: &Session, frames: &[usize]) -> Result<Rgb8Image> {
         let skeletons = session.read_skeletons(f)?;
         let truth: Option<serde_json::Value> = match &session.manifest.frames[f].truth {
             Some(rel) => {
-                let text = std::fs::read_to_string(session.path(rel))
-                    .map_err(|e| SimError::Config(format!("{rel}: {e}")))?;
+                let path = session.path(rel);
+                let text = std::fs::read_to_string(&path)
+                    .map_err(|source| SimError::Read { path, source })?;
                 serde_json::from_str(&text).ok()
             }
             None => None,

@@ -398,7 +398,7 @@ impl Teaching {
     /// A teaching sequence of `config` (checked).
     pub fn new(config: &SimConfig) -> Result<Self> {
         if config.frames == 0 {
-            return Err(SimError::Config("--frames must be at least 1".into()));
+            return Err(SimError::NoFrames);
         }
         let k = Intrinsics::default();
         let s = config.scenario;
@@ -747,12 +747,9 @@ impl Teaching {
             truth["named_at_frame"] = json!(n);
         }
 
-        let rgb = Rgb8Image::from_raw(k.width, k.height, sensor_rgb(buffers, rng))
-            .map_err(|e| SimError::Config(e.to_string()))?;
-        let depth = DepthImage::from_metres(k.width, k.height, sensor_depth(buffers, rng))
-            .map_err(|e| SimError::Config(e.to_string()))?;
-        let frame =
-            Frame::new(f as u64, t, rgb, depth, k).map_err(|e| SimError::Config(e.to_string()))?;
+        let rgb = Rgb8Image::from_raw(k.width, k.height, sensor_rgb(buffers, rng))?;
+        let depth = DepthImage::from_metres(k.width, k.height, sensor_depth(buffers, rng))?;
+        let frame = Frame::new(f as u64, t, rgb, depth, k)?;
         Ok(Some(SimFrame {
             frame,
             skeletons,

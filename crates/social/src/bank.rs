@@ -13,6 +13,9 @@ use crate::{Result, SocialError};
 
 /// The embedder name of the simulator's synthetic embeddings.
 pub const SIMULATOR_EMBEDDER: &str = "socialteach-sim";
+/// The embedder of the real bank's faces (and of `socialteach perceive`'s): dlib's ResNet as
+/// ported by face-api.js 1.7.15.
+pub const REAL_EMBEDDER: &str = "dlib-resnet/face-api-1.7.15";
 
 const REAL: &str = include_str!("../../../models/face-negatives-dlib.json");
 
