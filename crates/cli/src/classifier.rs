@@ -1,22 +1,11 @@
 //! `socialteach classifier fit|predict`: train the learning core's classifiers on a CSV.
 
-use socialteach_types::params::ParamGuard;
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::PathBuf;
 
 use clap::{Args, Subcommand, ValueEnum};
-use faer::Mat;
-use serde_json::json;
-use socialteach_learn::cv::{
-    fold_metrics, out_of_fold_decisions, stratified_kfold, MetricsSummary,
-};
-use socialteach_learn::dataset::{parse_csv, Table};
-use socialteach_learn::falkon::{Centres, FalkonParams, Precision};
-use socialteach_learn::grid::GridSearch;
-use socialteach_learn::model_file::{self, AnyModel, ModelFile};
-use socialteach_learn::platt::Platt;
-use socialteach_learn::svm::{select_rows, ClassWeight, SvmParams};
-use socialteach_learn::{Fit, Kernel, LearnError, Predict};
+use socialteach_learn::falkon::Precision;
+use socialteach_learn::svm::ClassWeight;
+use socialteach_learn::table;
 
 use crate::Failure;
 
@@ -103,15 +92,6 @@ pub struct PredictArgs {
     data: PathBuf,
 }
 
-fn bad(file: &Path, e: impl std::fmt::Display) -> Failure {
-    Failure::bad_input(format!("{}: {e}", file.display()))
-}
-
-fn read_table(path: &Path, n_features: Option<usize>) -> Result<Table, Failure> {
-    let text = std::fs::read_to_string(path).map_err(|e| bad(path, e))?;
-    parse_csv(&text, n_features).map_err(|e| bad(path, e))
-}
-
 fn parse_range(spec: &str) -> Result<Vec<f64>, String> {
     let parts: Vec<&str> = spec.split(':').collect();
     let [lo, hi, n] = parts.as_slice() else {
@@ -157,13 +137,6 @@ fn parse_class_weight(s: &str) -> Result<ClassWeight, String> {
     }
 }
 
-fn learn_err(data: &Path, e: LearnError) -> Failure {
-    match e {
-        LearnError::Param { .. } => Failure::bad_input(format!("{e}")),
-        _ => bad(data, e),
-    }
-}
-
 pub fn run(cmd: ClassifierCmd) -> Result<(), Failure> {
     match cmd {
         ClassifierCmd::Fit(a) => fit(a),
@@ -179,165 +152,50 @@ fn fit(a: FitArgs) -> Result<(), Failure> {
         .map(parse_grid)
         .transpose()
         .map_err(|e| Failure::bad_input(format!("--grid {e}")))?;
-    let table = read_table(&a.data, None)?;
-    let y = table
-        .y
-        .clone()
-        .ok_or_else(|| bad(&a.data, "no label column"))?;
-    let x = table.x;
     let class_weight = parse_class_weight(&a.class_weight)
         .map_err(|e| Failure::bad_input(format!("--class-weight {e}")))?;
-    let test_fold = stratified_kfold(&y, a.folds, None).map_err(|e| learn_err(&a.data, e))?;
-    let started = Instant::now();
-    let mut report = serde_json::Map::new();
-    report.insert("data".into(), json!(a.data.display().to_string()));
-    report.insert("samples".into(), json!(x.nrows()));
-    report.insert("features".into(), json!(x.ncols()));
-    report.insert("positives".into(), json!(y.iter().filter(|&&b| b).count()));
-
-    // fit_decide(train, test) for cross-validated decisions, and the final model.
-    let (model, oof): (AnyModel, Option<Vec<f64>>) = match a.method {
+    let method = match a.method {
         Method::Svm => {
             if a.sigma.is_some() {
                 return Err(Failure::bad_input(
                     "--sigma is a FALKON parameter; the SVM takes --gamma".into(),
                 ));
             }
-            let (c, gamma) = if let Some((cs, gammas)) = grid {
-                let t = Instant::now();
-                let search = GridSearch {
-                    cs,
-                    gammas,
-                    test_fold: test_fold.clone(),
-                    tol: a.tol,
-                    class_weight,
-                    threads: a.threads,
-                };
-                let rep = search
-                    .run(x.as_ref(), &y)
-                    .map_err(|e| learn_err(&a.data, e))?;
-                let best = rep.best().clone();
-                report.insert(
-                    "grid".into(),
-                    json!({
-                        "points": rep.points.len(),
-                        "folds": a.folds,
-                        "seconds": t.elapsed().as_secs_f64(),
-                        "best": {"c": best.c, "gamma": best.gamma, "mean_accuracy": best.mean_accuracy, "std_accuracy": best.std_accuracy},
-                    }),
-                );
-                (best.c, best.gamma)
-            } else {
-                (
-                    a.c.unwrap_or(1.0),
-                    a.gamma
-                        .unwrap_or_else(|| socialteach_learn::kernel::gamma_scale(x.as_ref())),
-                )
-            };
-            let params = SvmParams {
-                c,
-                kernel: Kernel::rbf_gamma(gamma).map_err(|e| learn_err(&a.data, e))?,
+            table::Method::Svm {
+                grid,
+                c: a.c,
+                gamma: a.gamma,
                 tol: a.tol,
                 class_weight,
-                ..Default::default()
+                class_weight_name: a.class_weight.clone(),
             }
-            .check()
-            .map_err(|e| learn_err(&a.data, e.into()))?;
-            report.insert("params".into(), json!({"method": "svm", "c": c, "gamma": gamma, "tol": a.tol, "class_weight": a.class_weight}));
-            let t = Instant::now();
-            let mut model = params
-                .fit(x.as_ref(), &y)
-                .map_err(|e| learn_err(&a.data, e))?;
-            report.insert("fit_seconds".into(), json!(t.elapsed().as_secs_f64()));
-            report.insert("support_vectors".into(), json!(model.support.len()));
-            let oof = if a.no_probability {
-                None
-            } else {
-                let dec = out_of_fold_decisions(&test_fold, |train, test| {
-                    let yt: Vec<bool> = train.iter().map(|&i| y[i]).collect();
-                    params
-                        .fit(select_rows(x.as_ref(), train).as_ref(), &yt)?
-                        .decision_function(select_rows(x.as_ref(), test).as_ref())
-                })
-                .map_err(|e| learn_err(&a.data, e))?;
-                model.platt = Some(Platt::fit(&dec, &y));
-                Some(dec)
-            };
-            (AnyModel::Svm(model), oof)
         }
         Method::Falkon => {
             if a.grid.is_some() || a.c.is_some() || a.gamma.is_some() {
                 return Err(Failure::bad_input("--grid, --c and --gamma are SVM parameters; FALKON takes --sigma --lambda --centers --maxiter".into()));
             }
-            let sigma = a
-                .sigma
-                .ok_or_else(|| Failure::bad_input("--method falkon needs --sigma".into()))?;
-            let params = FalkonParams {
-                sigma,
+            table::Method::Falkon {
+                sigma: a
+                    .sigma
+                    .ok_or_else(|| Failure::bad_input("--method falkon needs --sigma".into()))?,
                 lambda: a.lambda,
-                centres: Centres::Uniform {
-                    m: a.centers,
-                    seed: a.seed,
-                },
+                centres: a.centers,
                 maxiter: a.maxiter,
                 precision: match a.precision {
                     PrecisionArg::F32 => Precision::F32,
                     PrecisionArg::F64 => Precision::F64,
                 },
-                threads: a.threads,
-                ..Default::default()
+                seed: a.seed,
             }
-            .check()
-            .map_err(|e| learn_err(&a.data, e.into()))?;
-            report.insert("params".into(), json!({"method": "falkon", "sigma": sigma, "lambda": a.lambda, "centers": a.centers.min(x.nrows()), "maxiter": a.maxiter, "precision": format!("{:?}", params.params().precision).to_lowercase(), "seed": a.seed}));
-            let targets = |idx: &[usize]| {
-                Mat::from_fn(idx.len(), 1, |i, _| if y[idx[i]] { 1.0 } else { -1.0 })
-            };
-            let all: Vec<usize> = (0..y.len()).collect();
-            let t = Instant::now();
-            let model = params
-                .fit(x.as_ref(), targets(&all).as_ref())
-                .map_err(|e| learn_err(&a.data, e))?;
-            report.insert("fit_seconds".into(), json!(t.elapsed().as_secs_f64()));
-            report.insert("cg_iterations".into(), json!(model.iterations));
-            let oof = if a.no_probability {
-                None
-            } else {
-                let dec = out_of_fold_decisions(&test_fold, |train, test| {
-                    params
-                        .fit(
-                            select_rows(x.as_ref(), train).as_ref(),
-                            targets(train).as_ref(),
-                        )?
-                        .decision_function(select_rows(x.as_ref(), test).as_ref())
-                })
-                .map_err(|e| learn_err(&a.data, e))?;
-                Some(dec)
-            };
-            // FALKON has no Platt field of its own: keep the sigmoid in the training record.
-            if let Some(dec) = &oof {
-                let p = Platt::fit(dec, &y);
-                report.insert("platt".into(), json!({"a": p.a, "b": p.b}));
-            }
-            (AnyModel::Falkon(model), oof)
         }
     };
-    if let Some(dec) = &oof {
-        let m = MetricsSummary::of(&fold_metrics(&y, &test_fold, dec));
-        report.insert("cv".into(), json!({"folds": a.folds, "metrics": m}));
-    }
-    report.insert(
-        "total_seconds".into(),
-        json!(started.elapsed().as_secs_f64()),
-    );
-    let training = serde_json::Value::Object(report);
-    let file = ModelFile {
-        model,
-        label_coding: table.coding,
-        training: Some(training.clone()),
+    let spec = table::FitSpec {
+        method,
+        folds: a.folds,
+        threads: a.threads,
+        probability: !a.no_probability,
     };
-    model_file::save(&file, &a.out)
-        .map_err(|e| Failure::other(format!("{}: cannot write: {e}", a.out.display())))?;
+    let training = table::fit_csv(&a.data, &spec, &a.out)?;
     outln!(
         "{}",
         serde_json::to_string_pretty(&training).unwrap_or_default()
@@ -346,52 +204,23 @@ fn fit(a: FitArgs) -> Result<(), Failure> {
 }
 
 fn predict(a: PredictArgs) -> Result<(), Failure> {
-    let text = std::fs::read_to_string(&a.model).map_err(|e| bad(&a.model, e))?;
-    let file = model_file::from_str(&text).map_err(|e| bad(&a.model, e))?;
-    let n_features = match &file.model {
-        AnyModel::Svm(m) => m.n_features(),
-        AnyModel::Falkon(m) => m.centres.ncols(),
-        AnyModel::BoxRegressor(_) => {
-            return Err(bad(&a.model, "a box regressor is not a classifier"));
-        }
-    };
-    let table = read_table(&a.data, Some(n_features))?;
-    let x = table.x.as_ref();
-    let (dec, prob): (Vec<f64>, Option<Vec<f64>>) = match &file.model {
-        AnyModel::Svm(m) => (
-            m.decision_function(x).map_err(|e| bad(&a.data, e))?,
-            m.probability(x).map_err(|e| bad(&a.data, e))?,
-        ),
-        AnyModel::Falkon(m) => {
-            let d = m.decision_function(x).map_err(|e| bad(&a.data, e))?;
-            let platt = file
-                .training
-                .as_ref()
-                .and_then(|t| t.get("platt"))
-                .and_then(|p| {
-                    Some(Platt {
-                        a: p.get("a")?.as_f64()?,
-                        b: p.get("b")?.as_f64()?,
-                    })
-                });
-            let p = platt.map(|p| d.iter().map(|&v| p.probability(v)).collect());
-            (d, p)
-        }
-        AnyModel::BoxRegressor(_) => {
-            return Err(bad(&a.model, "a box regressor is not a classifier"))
-        }
-    };
-    let coding = file
-        .label_coding
-        .unwrap_or(socialteach_learn::dataset::LabelCoding::ZeroOne);
+    let p = table::predict_csv(&a.model, &a.data)?;
     let mut out = String::from("label,decision,probability\n");
-    for (i, d) in dec.iter().enumerate() {
-        let p = prob.as_ref().map_or(String::new(), |p| format!("{}", p[i]));
-        out.push_str(&format!("{},{d},{p}\n", coding.write(*d > 0.0)));
+    for (i, d) in p.decisions.iter().enumerate() {
+        let prob = p
+            .probabilities
+            .as_ref()
+            .map_or(String::new(), |q| format!("{}", q[i]));
+        out.push_str(&format!("{},{d},{prob}\n", p.coding.write(*d > 0.0)));
     }
     out!("{out}");
-    if let Some(y) = &table.y {
-        let correct = dec.iter().zip(y).filter(|(d, &l)| (**d > 0.0) == l).count();
+    if let Some(y) = &p.labels {
+        let correct = p
+            .decisions
+            .iter()
+            .zip(y)
+            .filter(|(d, &l)| (**d > 0.0) == l)
+            .count();
         eprintln!(
             "accuracy {:.4} ({correct} of {})",
             correct as f64 / y.len() as f64,

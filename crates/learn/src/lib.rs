@@ -19,6 +19,7 @@ pub mod model_file;
 pub mod platt;
 pub mod rls;
 pub mod svm;
+pub mod table;
 
 pub use error::{LearnError, Result};
 pub use kernel::Kernel;
