@@ -262,8 +262,7 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
                 addr,
                 a.view_commands,
                 socialteach_social::EyeContactParams::default().window_s,
-            )
-            .map_err(|e| bad(e.to_string()))?;
+            )?;
             eprintln!(
                 "socialteach: view at http://{}/{}",
                 server.addr(),

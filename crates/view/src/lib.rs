@@ -57,12 +57,34 @@ const MIN_CONFIDENCE: f32 = 0.3;
 
 /// Why the view could not start.
 #[derive(Debug, thiserror::Error)]
-#[error("view on {addr}: {problem}")]
-pub struct ViewError {
-    /// The address asked for.
-    pub addr: String,
-    /// Why.
-    pub problem: String,
+pub enum ViewError {
+    /// An address that is not `IP:PORT`.
+    #[error("view on {addr}: {source}: give IP:PORT, e.g. 127.0.0.1:8080")]
+    Address {
+        /// The address asked for.
+        addr: String,
+        /// Why it does not parse.
+        #[source]
+        source: std::net::AddrParseError,
+    },
+    /// The address could not be listened on (in use, not this machine's).
+    #[error("view on {addr}: {source}")]
+    Listen {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl socialteach_types::Classify for ViewError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            ViewError::Address { .. } => socialteach_types::Kind::BadInput,
+            ViewError::Listen { .. } => socialteach_types::Kind::Network,
+        }
+    }
 }
 
 /// What the view shows, kept between frames.
@@ -643,19 +665,14 @@ impl ViewServer {
     /// the view; with `commands`, `POST /command` requests reach the loop through
     /// [`Self::requests`].
     pub fn start(addr: &str, commands: bool, engage_after_s: f64) -> Result<ViewServer, ViewError> {
-        let err = |problem: String| ViewError {
+        let sock: SocketAddr = addr.parse().map_err(|source| ViewError::Address {
             addr: addr.to_string(),
-            problem,
-        };
-        let sock: SocketAddr = addr
-            .parse()
-            .map_err(|e| err(format!("{e}: give IP:PORT, e.g. 127.0.0.1:8080")))?;
+            source,
+        })?;
+        let listen = |source| ViewError::Listen { addr: sock, source };
         // Bound first (port 0 becomes a free port), then the service that knows its port.
-        let listener = std::net::TcpListener::bind(sock).map_err(|e| err(e.to_string()))?;
-        let port = listener
-            .local_addr()
-            .map_err(|e| err(e.to_string()))?
-            .port();
+        let listener = std::net::TcpListener::bind(sock).map_err(listen)?;
+        let port = listener.local_addr().map_err(listen)?.port();
         let (tx, rx) = channel::<Rpc>();
         let service = Arc::new(Service {
             hub: Hub::new(commands, engage_after_s),
@@ -666,8 +683,8 @@ impl ViewServer {
             token: commands.then(new_token),
         });
         let svc = service.clone();
-        let server = http::Server::start(listener, move |mut conn| svc.serve(&mut conn))
-            .map_err(|e| err(e.to_string()))?;
+        let server =
+            http::Server::start(listener, move |mut conn| svc.serve(&mut conn)).map_err(listen)?;
         Ok(ViewServer {
             service,
             server,
