@@ -158,7 +158,7 @@ fn hearing_params(
 
 pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     if a.list_mics {
-        let mics = socialteach_speech::mic::list().map_err(Failure::other)?;
+        let mics = socialteach_speech::mic::list()?;
         for m in &mics {
             outln!("{}\t{}", m.name, m.description);
         }
@@ -207,10 +207,11 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     hearing.listen.vad.hangover_ms = a.vad_hangover;
     if let Some(m) = &a.mic {
         // Refused before anything starts when the device cannot capture.
-        drop(
-            socialteach_speech::mic::Mic::open(m, socialteach_speech::listen::RATE, 1)
-                .map_err(Failure::other)?,
-        );
+        drop(socialteach_speech::mic::Mic::open(
+            m,
+            socialteach_speech::listen::RATE,
+            1,
+        )?);
         hearing.microphone = Some(m.clone());
     }
     let config = LiveConfig {

@@ -123,7 +123,8 @@ impl CocoGroundTruth {
                     format!("no category has id {}", a.category_id),
                 ));
             }
-            check_xywh(&a.bbox).map_err(|why| FormatError::new(file, here("bbox"), why))?;
+            check_xywh(&a.bbox)
+                .map_err(|why| FormatError::new(file, here("bbox"), why.to_string()))?;
             if let Some(area) = a.area {
                 if !(area.is_finite() && area >= 0.0) {
                     return Err(FormatError::new(
@@ -160,15 +161,18 @@ impl CocoGroundTruth {
     }
 }
 
+/// A COCO box that is not one: a value not finite, or a negative width or height.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("{0:?} is not a box: values must be finite, width and height >= 0")]
+pub struct NotABox(pub [f64; 4]);
+
 /// A COCO `[x, y, width, height]` box: finite values, width and height `>= 0`.
-pub fn check_xywh(b: &[f64; 4]) -> std::result::Result<(), String> {
+pub fn check_xywh(b: &[f64; 4]) -> std::result::Result<(), NotABox> {
     let [x, y, w, h] = *b;
     if x.is_finite() && y.is_finite() && w.is_finite() && h.is_finite() && w >= 0.0 && h >= 0.0 {
         Ok(())
     } else {
-        Err(format!(
-            "{b:?} is not a box: values must be finite, width and height >= 0"
-        ))
+        Err(NotABox(*b))
     }
 }
 
@@ -292,7 +296,7 @@ fn read_detections_with(
                 format!("{} is not a category of the ground truth", d.category_id),
             ));
         }
-        check_xywh(&d.bbox).map_err(|why| FormatError::new(path, here("bbox"), why))?;
+        check_xywh(&d.bbox).map_err(|why| FormatError::new(path, here("bbox"), why.to_string()))?;
         if !d.score.is_finite() {
             return Err(FormatError::new(
                 path,

@@ -33,11 +33,17 @@ pub enum PipelineError {
     #[error(transparent)]
     Detect(#[from] socialteach_detect::DetectError),
     /// The sound card could not be opened.
-    #[error("{0}")]
-    Microphone(String),
+    #[error(transparent)]
+    Microphone(#[from] socialteach_speech::mic::MicError),
     /// A thread that could not be started.
-    #[error("cannot start a thread: {0}")]
-    Thread(String),
+    #[error("cannot start a thread: {name}: {source}")]
+    Thread {
+        /// The thread's name.
+        name: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
     /// A scene (a simulator, a camera) failed to give a frame.
     #[error("scene: {0}")]
     Scene(#[source] Box<dyn std::error::Error + Send + Sync>),
@@ -275,11 +281,13 @@ impl socialteach_types::Classify for PipelineError {
             PipelineError::Perception(e) => e.kind(),
             PipelineError::Types(e) => e.kind(),
             PipelineError::Io { source, .. } => socialteach_types::Kind::of_io(source),
-            PipelineError::Microphone(_) => socialteach_types::Kind::MissingInstall,
+            PipelineError::Microphone(e) => e.kind(),
             PipelineError::NoPeer { .. } | PipelineError::PeerGone { .. } => {
                 socialteach_types::Kind::Network
             }
-            PipelineError::Thread(_) | PipelineError::Scene(_) => socialteach_types::Kind::Internal,
+            PipelineError::Thread { .. } | PipelineError::Scene(_) => {
+                socialteach_types::Kind::Internal
+            }
             _ => socialteach_types::Kind::BadInput,
         }
     }

@@ -162,11 +162,9 @@ pub struct Hypothesis {
 
 /// Whether this machine can decode audio (pocketsphinx's libraries and its en-US model), and if
 /// not, why and what to install.
-pub fn audio_support() -> std::result::Result<(), String> {
-    sphinx::library_available().map_err(|e| e.to_string())?;
-    sphinx::ModelPaths::default()
-        .check()
-        .map_err(|e| e.to_string())
+pub fn audio_support() -> Result<()> {
+    sphinx::library_available()?;
+    sphinx::ModelPaths::default().check()
 }
 
 impl socialteach_types::Classify for SpeechError {

@@ -77,10 +77,74 @@ impl Api {
 
 static API: OnceLock<std::result::Result<Api, String>> = OnceLock::new();
 
-fn api() -> Result<&'static Api, String> {
-    API.get_or_init(Api::load).as_ref().map_err(|why| {
-        format!("the sound card needs ALSA, which is not here ({why}): {INSTALL_HINT}")
-    })
+fn api() -> Result<&'static Api, MicError> {
+    API.get_or_init(Api::load)
+        .as_ref()
+        .map_err(|why| MicError::NoAlsa { why: why.clone() })
+}
+
+/// What went wrong with the sound card. The `alsa` fields are ALSA's own words
+/// (`snd_strerror`).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum MicError {
+    /// ALSA's library is not on this machine.
+    #[error("the sound card needs ALSA, which is not here ({why}): {INSTALL_HINT}")]
+    NoAlsa {
+        /// Why it did not load.
+        why: String,
+    },
+    /// ALSA could not list its devices.
+    #[error("ALSA lists no devices: {alsa}")]
+    NoDevices {
+        /// ALSA's reason.
+        alsa: String,
+    },
+    /// A device name with a NUL byte.
+    #[error("{name:?} holds a NUL byte")]
+    Name {
+        /// The name.
+        name: String,
+    },
+    /// A device that does not open for capture.
+    #[error("microphone {name:?}: {alsa} (see --list-mics)")]
+    Open {
+        /// The device.
+        name: String,
+        /// ALSA's reason.
+        alsa: String,
+    },
+    /// A device that cannot capture in the format asked for.
+    #[error("microphone {name:?}: cannot capture {rate} Hz x{channels} 16-bit: {alsa}")]
+    Format {
+        /// The device.
+        name: String,
+        /// Sample rate asked for.
+        rate: u32,
+        /// Channels asked for.
+        channels: usize,
+        /// ALSA's reason.
+        alsa: String,
+    },
+    /// A read that failed and could not be recovered from (the device went away).
+    #[error("microphone {name:?}: {alsa}")]
+    Read {
+        /// The device.
+        name: String,
+        /// ALSA's reason.
+        alsa: String,
+    },
+}
+
+impl socialteach_types::Classify for MicError {
+    fn kind(&self) -> socialteach_types::Kind {
+        match self {
+            MicError::NoAlsa { .. } => socialteach_types::Kind::MissingInstall,
+            MicError::NoDevices { .. } | MicError::Read { .. } => socialteach_types::Kind::Internal,
+            MicError::Name { .. } | MicError::Open { .. } | MicError::Format { .. } => {
+                socialteach_types::Kind::BadInput
+            }
+        }
+    }
 }
 
 /// A capture device ALSA knows.
@@ -94,14 +158,16 @@ pub struct MicInfo {
 
 /// The devices that can capture (ALSA's hints: the cards, and the PCMs of the configuration
 /// that show a hint).
-pub fn list() -> Result<Vec<MicInfo>, String> {
+pub fn list() -> Result<Vec<MicInfo>, MicError> {
     let api = api()?;
     let mut hints: *mut *mut c_void = std::ptr::null_mut();
     let pcm = c"pcm";
     // SAFETY: hints receives an array that alsa allocates and is freed below.
     let rc = unsafe { (api.snd_device_name_hint)(-1, pcm.as_ptr(), &mut hints) };
     if rc < 0 || hints.is_null() {
-        return Err(format!("ALSA lists no devices: {}", api.error(rc)));
+        return Err(MicError::NoDevices {
+            alsa: api.error(rc),
+        });
     }
     let take = |hint: *const c_void, id: &CStr| -> Option<String> {
         // SAFETY: hint is an element of the array; the returned string is malloc'ed and
@@ -174,17 +240,17 @@ impl std::fmt::Debug for Api {
 
 impl Mic {
     /// Opens `name` for capture at `rate` Hz, `channels` channels.
-    pub fn open(name: &str, rate: u32, channels: usize) -> Result<Mic, String> {
+    pub fn open(name: &str, rate: u32, channels: usize) -> Result<Mic, MicError> {
         let api = api()?;
-        let cname = CString::new(name).map_err(|_| format!("{name:?} holds a NUL byte"))?;
+        let cname = CString::new(name).map_err(|_| MicError::Name { name: name.into() })?;
         let mut pcm: *mut c_void = std::ptr::null_mut();
         // SAFETY: pcm receives a handle that Drop closes; cname outlives the call.
         let rc = unsafe { (api.snd_pcm_open)(&mut pcm, cname.as_ptr(), SND_PCM_STREAM_CAPTURE, 0) };
         if rc < 0 || pcm.is_null() {
-            return Err(format!(
-                "microphone {name:?}: {} (see --list-mics)",
-                api.error(rc)
-            ));
+            return Err(MicError::Open {
+                name: name.into(),
+                alsa: api.error(rc),
+            });
         }
         let mic = Mic {
             pcm,
@@ -207,17 +273,19 @@ impl Mic {
             )
         };
         if rc < 0 {
-            return Err(format!(
-                "microphone {name:?}: cannot capture {rate} Hz x{channels} 16-bit: {}",
-                api.error(rc)
-            ));
+            return Err(MicError::Format {
+                name: name.into(),
+                rate,
+                channels,
+                alsa: api.error(rc),
+            });
         }
         Ok(mic)
     }
 
     /// Reads up to `buf.len() / channels` frames, waiting for them; the frames read. An
     /// overrun (the reader was late) is recovered from and reported as `Ok(0)`.
-    pub fn read(&mut self, buf: &mut [i16]) -> Result<usize, String> {
+    pub fn read(&mut self, buf: &mut [i16]) -> Result<usize, MicError> {
         let frames = buf.len() / self.channels.max(1);
         // SAFETY: buf holds frames * channels samples; pcm is open.
         let n = unsafe {
@@ -231,11 +299,10 @@ impl Mic {
         if unsafe { (self.api.snd_pcm_recover)(self.pcm, code, 1) } >= 0 {
             return Ok(0);
         }
-        Err(format!(
-            "microphone {:?}: {}",
-            self.name,
-            self.api.error(code)
-        ))
+        Err(MicError::Read {
+            name: self.name.clone(),
+            alsa: self.api.error(code),
+        })
     }
 }
 

@@ -128,7 +128,7 @@ struct Tally {
 
 #[test]
 fn spoken_commands_are_recognised() {
-    if let Err(why) = socialteach_speech::audio_support() {
+    if let Err(why) = socialteach_speech::audio_support().map_err(|e| e.to_string()) {
         if skip(&why) {
             return;
         }

@@ -22,7 +22,7 @@ fn skip(why: &str) -> bool {
 }
 
 fn ready() -> bool {
-    if let Err(why) = socialteach_speech::audio_support() {
+    if let Err(why) = socialteach_speech::audio_support().map_err(|e| e.to_string()) {
         return !skip(&why);
     }
     let ok = |t: &str| {

@@ -27,7 +27,7 @@ fn skip(why: &str) -> bool {
 
 #[test]
 fn a_file_microphone_through_alsa_is_heard() {
-    if let Err(why) = socialteach_speech::audio_support() {
+    if let Err(why) = socialteach_speech::audio_support().map_err(|e| e.to_string()) {
         if skip(&why) {
             return;
         }
@@ -93,7 +93,7 @@ fn a_file_microphone_through_alsa_is_heard() {
     let devices = match mic::list() {
         Ok(d) => d,
         Err(why) => {
-            if skip(&why) {
+            if skip(&why.to_string()) {
                 return;
             }
             unreachable!()
@@ -132,5 +132,9 @@ fn a_file_microphone_through_alsa_is_heard() {
     );
     // A device that does not exist is refused naming it.
     let e = Mic::open("no-such-microphone", 16_000, 1).unwrap_err();
-    assert!(e.contains("no-such-microphone"), "{e}");
+    assert!(
+        matches!(&e, mic::MicError::Open { name, .. } if name == "no-such-microphone"),
+        "{e}"
+    );
+    assert!(e.to_string().contains("no-such-microphone"), "{e}");
 }

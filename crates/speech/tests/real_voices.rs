@@ -32,7 +32,7 @@ const SLACK: usize = 1;
 
 #[test]
 fn real_voices_are_transcribed_as_documented() {
-    if let Err(why) = socialteach_speech::audio_support() {
+    if let Err(why) = socialteach_speech::audio_support().map_err(|e| e.to_string()) {
         if skip(&why) {
             return;
         }

@@ -92,8 +92,7 @@ impl Hearing {
         };
         if let Some(name) = h.params.microphone.clone() {
             // 16 kHz mono, the recogniser's: ALSA's plug layer converts from the card's own.
-            let mut mic = Mic::open(&name, socialteach_speech::listen::RATE, 1)
-                .map_err(crate::PipelineError::Microphone)?;
+            let mut mic = Mic::open(&name, socialteach_speech::listen::RATE, 1)?;
             h.feed_with("microphone", move |input, stop| {
                 // 50 ms reads: short waits, and the stop flag is seen within one.
                 let mut buf = vec![0i16; 800];
@@ -107,7 +106,7 @@ impl Hearing {
                             Err(e) => input.refuse(format!("microphone {}: {e}", mic.name)),
                         },
                         Err(e) => {
-                            input.refuse(e);
+                            input.refuse(e.to_string());
                             return;
                         }
                     }
@@ -134,7 +133,10 @@ impl Hearing {
         let handle = std::thread::Builder::new()
             .name(name.into())
             .spawn(move || feed(input, s))
-            .map_err(|e| crate::PipelineError::Thread(format!("{name}: {e}")))?;
+            .map_err(|source| crate::PipelineError::Thread {
+                name: name.into(),
+                source,
+            })?;
         self.feeders.push((stop, handle));
         Ok(())
     }
