@@ -100,6 +100,197 @@ pub struct ImportSummary {
     pub pending_dropped: usize,
 }
 
+/// Why the records of an MCAP file cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordProblem {
+    /// The reader's error where the file is cut short or corrupt.
+    #[error("{source}{}: the file is truncated or corrupt here; nothing imported", if *.beyond_limit { format!(" (beyond MAX_MCAP_RECORD_BYTES, {MAX_MCAP_RECORD_BYTES} bytes)") } else { String::new() })]
+    Corrupt {
+        /// The reader's error.
+        #[source]
+        source: mcap::McapError,
+        /// Whether a record claims more than [`MAX_MCAP_RECORD_BYTES`].
+        beyond_limit: bool,
+    },
+    /// The file ends inside a record.
+    #[error("the file ends in the middle of a record: truncated (a recording cut short?); nothing imported")]
+    Truncated,
+    /// A record that does not parse.
+    #[error("{source}: a corrupt record; nothing imported")]
+    BadRecord {
+        /// The parser's error.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// A message on a channel no record described.
+    #[error("channel {0} was never described")]
+    UnknownChannel(u16),
+    /// A message of a topic the import reads, with another schema or encoding.
+    #[error("{topic} carries {schema:?} in {encoding:?}; expected {want} in cdr")]
+    Schema {
+        /// The topic.
+        topic: String,
+        /// Its schema.
+        schema: String,
+        /// Its encoding.
+        encoding: String,
+        /// The schema expected.
+        want: &'static str,
+    },
+}
+
+/// Why a message of a topic the import reads cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum MessageProblem {
+    /// Its pixels.
+    #[error(transparent)]
+    Image(#[from] ImageProblem),
+    /// It does not decode as its type.
+    #[error(transparent)]
+    Decode(Box<Ros2Error>),
+    /// A camera info whose intrinsics cannot be used.
+    #[error(transparent)]
+    Intrinsics(#[from] socialteach_types::TypesError),
+}
+
+/// Why an Image message's pixels cannot be read (each size checked before anything is
+/// allocated for it).
+#[derive(Debug, thiserror::Error)]
+pub enum ImageProblem {
+    /// Too few bytes for an Image's header.
+    #[error("a {0}-byte message is too short for an Image")]
+    TooShort(usize),
+    /// No pixels.
+    #[error("an empty {width}x{height} image")]
+    Empty {
+        /// Width.
+        width: u64,
+        /// Height.
+        height: u64,
+    },
+    /// More pixels than [`MAX_IMAGE_PIXELS`].
+    #[error("a {width}x{height} image claims {pixels} pixels, beyond MAX_IMAGE_PIXELS ({MAX_IMAGE_PIXELS}, 8192 x 8192)")]
+    TooManyPixels {
+        /// Width.
+        width: u64,
+        /// Height.
+        height: u64,
+        /// Their product.
+        pixels: u64,
+    },
+    /// A row step shorter than a row.
+    #[error("step {step} is shorter than a row of {width} {encoding} pixels")]
+    Step {
+        /// The step.
+        step: u64,
+        /// Width.
+        width: u64,
+        /// The encoding.
+        encoding: String,
+    },
+    /// More bytes than [`MAX_IMAGE_BYTES`].
+    #[error("{height} rows of {step} bytes claim {bytes} bytes, beyond MAX_IMAGE_BYTES ({MAX_IMAGE_BYTES})")]
+    TooManyBytes {
+        /// Height.
+        height: u64,
+        /// The step.
+        step: u64,
+        /// Their product.
+        bytes: u64,
+    },
+    /// Fewer bytes of data than the rows claim.
+    #[error("{got} bytes of data for {height} rows of {step} (cut short?)")]
+    CutShort {
+        /// Bytes of data.
+        got: usize,
+        /// Height.
+        height: u64,
+        /// The step.
+        step: u64,
+    },
+    /// A colour encoding the import does not read.
+    #[error("colour encoding {0:?}: expected rgb8, bgr8, rgba8, bgra8 or mono8")]
+    ColourEncoding(String),
+    /// A depth encoding the import does not read.
+    #[error("depth encoding {0:?}: expected 16UC1 or mono16 (millimetres) or 32FC1 (metres)")]
+    DepthEncoding(String),
+    /// The pixels do not make an image (a bug: the sizes were checked).
+    #[error(transparent)]
+    Pixels(#[from] socialteach_types::TypesError),
+}
+
+/// Why a recording cannot be read as a session.
+#[derive(Debug, thiserror::Error)]
+pub enum BagProblem {
+    /// Neither a file nor a rosbag2 folder.
+    #[error("neither an .mcap file nor a rosbag2 folder (no metadata.yaml)")]
+    NotARecording,
+    /// A metadata file larger than [`MAX_METADATA_BYTES`].
+    #[error(
+        "{0} bytes, beyond MAX_METADATA_BYTES ({MAX_METADATA_BYTES}): not a rosbag2 metadata file"
+    )]
+    MetadataTooLarge(u64),
+    /// Metadata that is not YAML.
+    #[error(transparent)]
+    Yaml(#[from] serde_yaml::Error),
+    /// A bag of another storage than MCAP.
+    #[error(
+        "storage {0:?}: only MCAP bags are read (ros2 bag convert turns a sqlite3 bag into one)"
+    )]
+    Storage(String),
+    /// A file name that leaves the bag's folder.
+    #[error("relative_file_paths: {0:?} is not a file inside the bag's folder")]
+    FileOutside(String),
+    /// Metadata that lists no file.
+    #[error("relative_file_paths lists no file")]
+    NoFiles,
+    /// The output exists.
+    #[error("already exists; refusing to overwrite it")]
+    Exists,
+    /// No camera info on its topic.
+    #[error(
+        "no camera info on {0}: the intrinsics are needed (give the topic with --camera-info)"
+    )]
+    NoCameraInfo(String),
+    /// No colour image on its topic.
+    #[error("no colour image on {0} (give the topic with --color)")]
+    NoColour(String),
+    /// No depth image on its topic.
+    #[error("no depth image on {0} (record with align_depth.enable:=true, or give the topic with --depth)")]
+    NoDepth(String),
+    /// A camera info whose intrinsics cannot be used.
+    #[error("camera info on {topic}: {source}")]
+    CameraInfo {
+        /// Its topic.
+        topic: String,
+        /// Why.
+        #[source]
+        source: socialteach_types::TypesError,
+    },
+    /// Colour, depth and camera info of different sizes.
+    #[error("colour {}x{}, depth {}x{}, camera info {}x{}: the depth must be aligned to the colour image (align_depth.enable:=true)", .colour.0, .colour.1, .depth.0, .depth.1, .info.0, .info.1)]
+    NotAligned {
+        /// The colour image's size.
+        colour: (u32, u32),
+        /// The depth image's.
+        depth: (u32, u32),
+        /// The camera info's.
+        info: (u32, u32),
+    },
+    /// A frame that cannot be made.
+    #[error("frame at {secs:.6} s: {source}")]
+    Frame {
+        /// Its time.
+        secs: f64,
+        /// Why.
+        #[source]
+        source: socialteach_types::TypesError,
+    },
+    /// The file changed between the import's two readings.
+    #[error("the images of {0:.6} s changed between the two readings of the file")]
+    Changed(f64),
+}
+
 /// The session's frames as an MCAP file at `out` (streamed to a temporary file beside it,
 /// synced and renamed: a failed export leaves nothing): colour `rgb8`, aligned depth `16UC1`
 /// millimetres (the session's own precision) and the camera info, stamped with each frame's
@@ -116,9 +307,9 @@ fn partial(p: &Path) -> PathBuf {
 
 fn write_mcap(session: &Session, path: &Path, topics: &Topics) -> Result<ExportSummary> {
     let file = AtomicFile::create(path).map_err(|e| Ros2Error::io(path, e))?;
-    let mcap_err = |e: mcap::McapError| Ros2Error::Mcap {
-        path: path.display().to_string(),
-        problem: e.to_string(),
+    let mcap_err = |source: mcap::McapError| Ros2Error::Mcap {
+        path: path.to_path_buf(),
+        source,
     };
     let mut w = mcap::WriteOptions::new()
         .profile("ros2")
@@ -234,21 +425,13 @@ pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>> {
     }
     let meta = path.join("metadata.yaml");
     if !meta.is_file() {
-        return Err(Ros2Error::Bag {
-            path: path.display().to_string(),
-            problem: "neither an .mcap file nor a rosbag2 folder (no metadata.yaml)".into(),
-        });
+        return Err(Ros2Error::bag(path, BagProblem::NotARecording));
     }
     let len = std::fs::metadata(&meta)
         .map_err(|e| Ros2Error::io(&meta, e))?
         .len();
     if len > MAX_METADATA_BYTES {
-        return Err(Ros2Error::Bag {
-            path: meta.display().to_string(),
-            problem: format!(
-                "{len} bytes, beyond MAX_METADATA_BYTES ({MAX_METADATA_BYTES}): not a rosbag2 metadata file"
-            ),
-        });
+        return Err(Ros2Error::bag(&meta, BagProblem::MetadataTooLarge(len)));
     }
     let text = std::fs::read_to_string(&meta).map_err(|e| Ros2Error::io(&meta, e))?;
     metadata_files(&text, path, &meta)
@@ -261,19 +444,12 @@ pub const MAX_METADATA_BYTES: u64 = 1 << 20;
 /// The MCAP files a rosbag2 folder `dir`'s metadata (`text`, read from `meta`) lists. A file
 /// name that leaves the folder (absolute, or with `..`) is refused.
 pub fn metadata_files(text: &str, dir: &Path, meta: &Path) -> Result<Vec<PathBuf>> {
-    let v: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| Ros2Error::Bag {
-        path: meta.display().to_string(),
-        problem: e.to_string(),
-    })?;
+    let v: serde_yaml::Value =
+        serde_yaml::from_str(text).map_err(|e| Ros2Error::bag(meta, e.into()))?;
     let info = &v["rosbag2_bagfile_information"];
     let storage = info["storage_identifier"].as_str().unwrap_or("");
     if storage != "mcap" {
-        return Err(Ros2Error::Bag {
-            path: meta.display().to_string(),
-            problem: format!(
-                "storage {storage:?}: only MCAP bags are read (ros2 bag convert turns a sqlite3 bag into one)"
-            ),
-        });
+        return Err(Ros2Error::bag(meta, BagProblem::Storage(storage.into())));
     }
     let names: Vec<&str> = info["relative_file_paths"]
         .as_sequence()
@@ -289,20 +465,12 @@ pub fn metadata_files(text: &str, dir: &Path, meta: &Path) -> Result<Vec<PathBuf
             )
         });
         if !inside || name.is_empty() {
-            return Err(Ros2Error::Bag {
-                path: meta.display().to_string(),
-                problem: format!(
-                    "relative_file_paths: {name:?} is not a file inside the bag's folder"
-                ),
-            });
+            return Err(Ros2Error::bag(meta, BagProblem::FileOutside(name.into())));
         }
         files.push(dir.join(rel));
     }
     if files.is_empty() {
-        return Err(Ros2Error::Bag {
-            path: meta.display().to_string(),
-            problem: "relative_file_paths lists no file".into(),
-        });
+        return Err(Ros2Error::bag(meta, BagProblem::NoFiles));
     }
     Ok(files)
 }
@@ -332,9 +500,10 @@ fn each_message_in(
 ) -> Result<()> {
     use mcap::records::Record;
     use mcap::sans_io::{LinearReadEvent, LinearReader};
-    let bad = |n: usize, problem: String| Ros2Error::Bag {
-        path: path.display().to_string(),
-        problem: format!("message {n}: {problem}"),
+    let bad = |n: usize, problem: RecordProblem| Ros2Error::Record {
+        path: path.to_path_buf(),
+        n,
+        problem,
     };
     // A corrupt record length must not size the reader's buffer.
     let limit = usize::try_from(MAX_MCAP_RECORD_BYTES).unwrap_or(usize::MAX);
@@ -345,16 +514,17 @@ fn each_message_in(
     let mut channels: BTreeMap<u16, (String, u16, String)> = BTreeMap::new();
     let mut n = 0;
     while let Some(event) = reader.next_event() {
-        let event = event.map_err(|e| {
-            let limit = match e {
-                mcap::McapError::RecordTooLarge { .. } | mcap::McapError::ChunkTooLarge(_) => {
-                    format!(" (beyond MAX_MCAP_RECORD_BYTES, {MAX_MCAP_RECORD_BYTES} bytes)")
-                }
-                _ => String::new(),
-            };
+        let event = event.map_err(|source| {
+            let beyond_limit = matches!(
+                source,
+                mcap::McapError::RecordTooLarge { .. } | mcap::McapError::ChunkTooLarge(_)
+            );
             bad(
                 n,
-                format!("{e}{limit}: the file is truncated or corrupt here; nothing imported"),
+                RecordProblem::Corrupt {
+                    source,
+                    beyond_limit,
+                },
             )
         })?;
         match event {
@@ -366,10 +536,7 @@ fn each_message_in(
                     .read(reader.insert(need.min(1 << 20)))
                     .map_err(|e| Ros2Error::io(path, e))?;
                 if got == 0 {
-                    return Err(bad(
-                        n,
-                        "the file ends in the middle of a record: truncated (a recording cut short?); nothing imported".into(),
-                    ));
+                    return Err(bad(n, RecordProblem::Truncated));
                 }
                 reader.notify_read(got);
             }
@@ -383,7 +550,7 @@ fn each_message_in(
                     continue;
                 }
                 let record = mcap::parse_record(opcode, data)
-                    .map_err(|e| bad(n, format!("{e}: a corrupt record; nothing imported")))?;
+                    .map_err(|source| bad(n, RecordProblem::BadRecord { source }))?;
                 match record {
                     Record::Schema { header, .. } => {
                         schemas.insert(header.id, header.name);
@@ -394,10 +561,7 @@ fn each_message_in(
                     Record::Message { header, data } => {
                         let Some((topic, schema_id, encoding)) = channels.get(&header.channel_id)
                         else {
-                            return Err(bad(
-                                n,
-                                format!("channel {} was never described", header.channel_id),
-                            ));
+                            return Err(bad(n, RecordProblem::UnknownChannel(header.channel_id)));
                         };
                         let schema = schemas.get(schema_id).map_or("", String::as_str);
                         f(Msg {
@@ -419,12 +583,9 @@ fn each_message_in(
 
 /// The stamp of an Image's header without decoding its pixels: `sec` and `nanosec` right after
 /// the CDR encapsulation (either endianness).
-fn image_stamp(data: &[u8]) -> std::result::Result<u64, String> {
+fn image_stamp(data: &[u8]) -> std::result::Result<u64, ImageProblem> {
     if data.len() < 12 {
-        return Err(format!(
-            "a {}-byte message is too short for an Image",
-            data.len()
-        ));
+        return Err(ImageProblem::TooShort(data.len()));
     }
     let big = data[1] == 0;
     let word = |b: &[u8]| -> [u8; 4] { [b[0], b[1], b[2], b[3]] };
@@ -466,12 +627,15 @@ fn kind_of(m: &Msg<'_>, topics: &Topics, file: &Path) -> Result<Option<u8>> {
         Image::NAME
     };
     if m.schema != want || m.encoding != "cdr" {
-        return Err(Ros2Error::Bag {
-            path: file.display().to_string(),
-            problem: format!(
-                "message {}: {} carries {:?} in {:?}; expected {want} in cdr",
-                m.n, m.topic, m.schema, m.encoding
-            ),
+        return Err(Ros2Error::Record {
+            path: file.to_path_buf(),
+            n: m.n,
+            problem: RecordProblem::Schema {
+                topic: m.topic.to_string(),
+                schema: m.schema.to_string(),
+                encoding: m.encoding.to_string(),
+                want,
+            },
         });
     }
     Ok(Some(kind))
@@ -496,26 +660,30 @@ pub struct McapScan {
 pub fn scan_mcap(data: &[u8], name: &Path, topics: &Topics) -> Result<McapScan> {
     let mut scan = McapScan::default();
     each_message_in(data, name, |m| {
-        let at = |problem: String| Ros2Error::Bag {
-            path: name.display().to_string(),
-            problem: format!("message {}: {}: {problem}", m.n, m.topic),
+        let at = |problem: MessageProblem| Ros2Error::Message {
+            path: name.to_path_buf(),
+            n: m.n,
+            topic: m.topic.to_string(),
+            problem,
         };
         match kind_of(&m, topics, name)? {
             None => scan.other += 1,
             Some(k) if k < 2 => {
-                image_stamp(m.data).map_err(at)?;
-                let im: Image = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
+                image_stamp(m.data).map_err(|e| at(e.into()))?;
+                let im: Image =
+                    from_cdr(m.data).map_err(|e| at(MessageProblem::Decode(Box::new(e))))?;
                 if k == 0 {
-                    to_rgb(&im).map_err(at)?;
+                    to_rgb(&im).map_err(|e| at(e.into()))?;
                     scan.colour += 1;
                 } else {
-                    to_depth(&im).map_err(at)?;
+                    to_depth(&im).map_err(|e| at(e.into()))?;
                     scan.depth += 1;
                 }
             }
             Some(_) => {
-                let info: CameraInfo = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
-                info.intrinsics().check().map_err(|e| at(e.to_string()))?;
+                let info: CameraInfo =
+                    from_cdr(m.data).map_err(|e| at(MessageProblem::Decode(Box::new(e))))?;
+                info.intrinsics().check().map_err(|e| at(e.into()))?;
                 scan.camera_info += 1;
             }
         }
@@ -530,30 +698,33 @@ pub fn scan_mcap(data: &[u8], name: &Path, topics: &Topics) -> Result<McapScan> 
 /// frame by frame as their pairs complete.
 pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> {
     if out.exists() {
-        return Err(Ros2Error::Bag {
-            path: out.display().to_string(),
-            problem: "already exists; refusing to overwrite it".into(),
-        });
+        return Err(Ros2Error::bag(out, BagProblem::Exists));
     }
     let files = bag_files(bag)?;
     let bag_name = bag.display().to_string();
+    let in_bag = |problem| Ros2Error::bag(bag, problem);
     // Pass 1: stamps and the camera info.
     let (mut colour, mut depth): (Vec<u64>, Vec<u64>) = (Vec::new(), Vec::new());
     let mut info: Option<CameraInfo> = None;
     let mut other = 0;
     for file in &files {
         each_message(file, |m| {
-            let at = |problem: String| Ros2Error::Bag {
-                path: file.display().to_string(),
-                problem: format!("message {}: {}: {problem}", m.n, m.topic),
+            let at = |problem: MessageProblem| Ros2Error::Message {
+                path: file.to_path_buf(),
+                n: m.n,
+                topic: m.topic.to_string(),
+                problem,
             };
             match kind_of(&m, topics, file)? {
                 None => other += 1,
-                Some(0) => colour.push(image_stamp(m.data).map_err(at)?),
-                Some(1) => depth.push(image_stamp(m.data).map_err(at)?),
+                Some(0) => colour.push(image_stamp(m.data).map_err(|e| at(e.into()))?),
+                Some(1) => depth.push(image_stamp(m.data).map_err(|e| at(e.into()))?),
                 Some(_) => {
                     if info.is_none() {
-                        info = Some(from_cdr(m.data).map_err(|e| at(e.to_string()))?);
+                        info = Some(
+                            from_cdr(m.data)
+                                .map_err(|e| at(MessageProblem::Decode(Box::new(e))))?,
+                        );
                     }
                 }
             }
@@ -561,36 +732,20 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
         })?;
     }
     let Some(info) = info else {
-        return Err(Ros2Error::Bag {
-            path: bag_name,
-            problem: format!(
-                "no camera info on {}: the intrinsics are needed (give the topic with --camera-info)",
-                topics.camera_info
-            ),
-        });
+        return Err(in_bag(BagProblem::NoCameraInfo(topics.camera_info.clone())));
     };
     if colour.is_empty() {
-        return Err(Ros2Error::Bag {
-            path: bag_name,
-            problem: format!(
-                "no colour image on {} (give the topic with --color)",
-                topics.color
-            ),
-        });
+        return Err(in_bag(BagProblem::NoColour(topics.color.clone())));
     }
     if depth.is_empty() {
-        return Err(Ros2Error::Bag {
-            path: bag_name,
-            problem: format!(
-                "no depth image on {} (record with align_depth.enable:=true, or give the topic with --depth)",
-                topics.depth
-            ),
-        });
+        return Err(in_bag(BagProblem::NoDepth(topics.depth.clone())));
     }
     let intrinsics = info.intrinsics();
-    intrinsics.check().map_err(|e| Ros2Error::Bag {
-        path: bag_name.clone(),
-        problem: format!("camera info on {}: {e}", topics.camera_info),
+    intrinsics.check().map_err(|source| {
+        in_bag(BagProblem::CameraInfo {
+            topic: topics.camera_info.clone(),
+            source,
+        })
     })?;
     colour.sort_unstable();
     colour.dedup();
@@ -633,32 +788,36 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
         let (mut frames, mut replaced, mut pending_dropped) = (0u64, 0usize, 0usize);
         for file in &files {
             each_message(file, |m| {
-                let at = |problem: String| Ros2Error::Bag {
-                    path: file.display().to_string(),
-                    problem: format!("message {}: {}: {problem}", m.n, m.topic),
+                let at = |problem: MessageProblem| Ros2Error::Message {
+                    path: file.to_path_buf(),
+                    n: m.n,
+                    topic: m.topic.to_string(),
+                    problem,
                 };
                 // The frame to write next: images of frames before it are no longer wanted
                 // (written, or left out below).
                 let head = next.peek().map(|(&c, &d)| (c, d));
                 match kind_of(&m, topics, file)? {
                     Some(0) => {
-                        let t = image_stamp(m.data).map_err(at)?;
+                        let t = image_stamp(m.data).map_err(|e| at(e.into()))?;
                         if head.is_some_and(|(c, _)| t >= c)
                             && pairs.contains_key(&t)
                             && !colours.contains_key(&t)
                         {
-                            let im: Image = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
-                            colours.insert(t, to_rgb(&im).map_err(at)?);
+                            let im: Image = from_cdr(m.data)
+                                .map_err(|e| at(MessageProblem::Decode(Box::new(e))))?;
+                            colours.insert(t, to_rgb(&im).map_err(|e| at(e.into()))?);
                         }
                     }
                     Some(1) => {
-                        let t = image_stamp(m.data).map_err(at)?;
+                        let t = image_stamp(m.data).map_err(|e| at(e.into()))?;
                         if head.is_some_and(|(_, d)| t >= d)
                             && wanted_depth.contains(&t)
                             && !depths.contains_key(&t)
                         {
-                            let im: Image = from_cdr(m.data).map_err(|e| at(e.to_string()))?;
-                            depths.insert(t, to_depth(&im).map_err(at)?);
+                            let im: Image = from_cdr(m.data)
+                                .map_err(|e| at(MessageProblem::Decode(Box::new(e))))?;
+                            depths.insert(t, to_depth(&im).map_err(|e| at(e.into()))?);
                         }
                     }
                     _ => return Ok(()),
@@ -695,21 +854,15 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
                     if (dimg.width(), dimg.height()) != (c.width(), c.height())
                         || (c.width(), c.height()) != (intrinsics.width, intrinsics.height)
                     {
-                        return Err(Ros2Error::Bag {
-                            path: bag_name.clone(),
-                            problem: format!(
-                                "colour {}x{}, depth {}x{}, camera info {}x{}: the depth must be aligned to the colour image (align_depth.enable:=true)",
-                                c.width(), c.height(), dimg.width(), dimg.height(), intrinsics.width, intrinsics.height
-                            ),
-                        });
+                        return Err(in_bag(BagProblem::NotAligned {
+                            colour: (c.width(), c.height()),
+                            depth: (dimg.width(), dimg.height()),
+                            info: (intrinsics.width, intrinsics.height),
+                        }));
                     }
                     let secs = secs_of(tc);
-                    let f = Frame::new(frames, secs, c.clone(), dimg.clone(), intrinsics).map_err(
-                        |e| Ros2Error::Bag {
-                            path: bag_name.clone(),
-                            problem: format!("frame at {secs:.6} s: {e}"),
-                        },
-                    )?;
+                    let f = Frame::new(frames, secs, c.clone(), dimg.clone(), intrinsics)
+                        .map_err(|source| in_bag(BagProblem::Frame { secs, source }))?;
                     w.add_frame(&f, None)?;
                     replaced += r;
                     frames += 1;
@@ -724,13 +877,7 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
             })?;
         }
         if let Some((&tc, _)) = next.peek() {
-            return Err(Ros2Error::Bag {
-                path: bag_name.clone(),
-                problem: format!(
-                    "the images of {:.6} s changed between the two readings of the file",
-                    secs_of(tc)
-                ),
-            });
+            return Err(in_bag(BagProblem::Changed(secs_of(tc))));
         }
         w.finish()?;
         Ok(ImportSummary {
@@ -760,39 +907,48 @@ pub fn import(bag: &Path, out: &Path, topics: &Topics) -> Result<ImportSummary> 
 /// message claims is checked (in `u64`: `u32::MAX` squared does not overflow it) against
 /// [`MAX_IMAGE_PIXELS`], [`MAX_IMAGE_BYTES`] and the data present before anything is allocated
 /// for the image, so an output sized by the claim is at most 3 bytes for each byte present.
-fn rows(im: &Image, bpp: usize) -> std::result::Result<Vec<&[u8]>, String> {
+fn rows(im: &Image, bpp: usize) -> std::result::Result<Vec<&[u8]>, ImageProblem> {
     let (w, h, step) = (
         u64::from(im.width),
         u64::from(im.height),
         u64::from(im.step),
     );
     if w == 0 || h == 0 {
-        return Err(format!("an empty {w}x{h} image"));
+        return Err(ImageProblem::Empty {
+            width: w,
+            height: h,
+        });
     }
     let pixels = w * h;
     if pixels > MAX_IMAGE_PIXELS {
-        return Err(format!(
-            "a {w}x{h} image claims {pixels} pixels, beyond MAX_IMAGE_PIXELS ({MAX_IMAGE_PIXELS}, 8192 x 8192)"
-        ));
+        return Err(ImageProblem::TooManyPixels {
+            width: w,
+            height: h,
+            pixels,
+        });
     }
     let row = w * bpp as u64;
     if step < row {
-        return Err(format!(
-            "step {step} is shorter than a row of {w} {} pixels",
-            im.encoding
-        ));
+        return Err(ImageProblem::Step {
+            step,
+            width: w,
+            encoding: im.encoding.clone(),
+        });
     }
     let bytes = step * h;
     if bytes > MAX_IMAGE_BYTES {
-        return Err(format!(
-            "{h} rows of {step} bytes claim {bytes} bytes, beyond MAX_IMAGE_BYTES ({MAX_IMAGE_BYTES})"
-        ));
+        return Err(ImageProblem::TooManyBytes {
+            height: h,
+            step,
+            bytes,
+        });
     }
     if (im.data.len() as u64) < bytes {
-        return Err(format!(
-            "{} bytes of data for {h} rows of {step} (cut short?)",
-            im.data.len()
-        ));
+        return Err(ImageProblem::CutShort {
+            got: im.data.len(),
+            height: h,
+            step,
+        });
     }
     // Each value is at most `bytes`, itself at most the data's length: they fit a usize.
     let (step, row) = (step as usize, row as usize);
@@ -804,18 +960,14 @@ fn rows(im: &Image, bpp: usize) -> std::result::Result<Vec<&[u8]>, String> {
         .collect())
 }
 
-pub(crate) fn to_rgb(im: &Image) -> std::result::Result<Rgb8Image, String> {
+pub(crate) fn to_rgb(im: &Image) -> std::result::Result<Rgb8Image, ImageProblem> {
     let (bpp, order): (usize, [usize; 3]) = match im.encoding.as_str() {
         "rgb8" => (3, [0, 1, 2]),
         "bgr8" => (3, [2, 1, 0]),
         "rgba8" => (4, [0, 1, 2]),
         "bgra8" => (4, [2, 1, 0]),
         "mono8" | "8UC1" => (1, [0, 0, 0]),
-        other => {
-            return Err(format!(
-                "colour encoding {other:?}: expected rgb8, bgr8, rgba8, bgra8 or mono8"
-            ))
-        }
+        other => return Err(ImageProblem::ColourEncoding(other.into())),
     };
     // The size is checked before the output is allocated.
     let rows = rows(im, bpp)?;
@@ -825,10 +977,10 @@ pub(crate) fn to_rgb(im: &Image) -> std::result::Result<Rgb8Image, String> {
             out.extend(order.iter().map(|&k| px[k]));
         }
     }
-    Rgb8Image::from_raw(im.width, im.height, out).map_err(|e| e.to_string())
+    Ok(Rgb8Image::from_raw(im.width, im.height, out)?)
 }
 
-pub(crate) fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), String> {
+pub(crate) fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), ImageProblem> {
     let big = im.is_bigendian != 0;
     match im.encoding.as_str() {
         "16UC1" | "mono16" => {
@@ -844,9 +996,7 @@ pub(crate) fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), S
                     });
                 }
             }
-            DepthImage::from_millimetres(im.width, im.height, &mm)
-                .map(|d| (d, 0))
-                .map_err(|e| e.to_string())
+            Ok(DepthImage::from_millimetres(im.width, im.height, &mm).map(|d| (d, 0))?)
         }
         "32FC1" => {
             let rows = rows(im, 4)?;
@@ -861,11 +1011,9 @@ pub(crate) fn to_depth(im: &Image) -> std::result::Result<(DepthImage, usize), S
                     });
                 }
             }
-            DepthImage::from_metres_sanitised(im.width, im.height, m).map_err(|e| e.to_string())
+            Ok(DepthImage::from_metres_sanitised(im.width, im.height, m)?)
         }
-        other => Err(format!(
-            "depth encoding {other:?}: expected 16UC1 or mono16 (millimetres) or 32FC1 (metres)"
-        )),
+        other => Err(ImageProblem::DepthEncoding(other.into())),
     }
 }
 
@@ -894,17 +1042,20 @@ mod tests {
             for (enc, bpp) in [("rgb8", 3), ("mono8", 1), ("bgra8", 4)] {
                 let im = image(side, side, enc, side.saturating_mul(bpp), vec![0; 300]);
                 let e = to_rgb(&im).unwrap_err();
+                let e = e.to_string();
                 assert!(e.contains("MAX_IMAGE_PIXELS"), "{e}");
                 assert!(e.contains(&format!("{side}x{side}")), "{e}");
             }
             for (enc, bpp) in [("16UC1", 2), ("32FC1", 4)] {
                 let im = image(side, side, enc, side.saturating_mul(bpp), vec![0; 300]);
                 let e = to_depth(&im).unwrap_err();
+                let e = e.to_string();
                 assert!(e.contains("MAX_IMAGE_PIXELS"), "{e}");
             }
         }
         // One row the full width of a u32: the pixels are over the limit too.
         let e = to_rgb(&image(u32::MAX, 1, "mono8", u32::MAX, vec![0; 300])).unwrap_err();
+        let e = e.to_string();
         assert!(e.contains("MAX_IMAGE_PIXELS"), "{e}");
     }
 
@@ -913,15 +1064,19 @@ mod tests {
         // Within the pixel limit, but rows of u32::MAX bytes.
         let im = image(8192, 8192, "rgb8", u32::MAX, vec![0; 300]);
         let e = to_rgb(&im).unwrap_err();
+        let e = e.to_string();
         assert!(e.contains("MAX_IMAGE_BYTES"), "{e}");
         assert!(e.contains(&(u64::from(u32::MAX) * 8192).to_string()), "{e}");
         // Within both limits, but with less data than it claims.
         let e = to_depth(&image(640, 480, "16UC1", 1280, vec![0; 300])).unwrap_err();
+        let e = e.to_string();
         assert!(e.contains("300 bytes of data for 480 rows of 1280"), "{e}");
         let e = to_rgb(&image(4, 2, "rgb8", 11, vec![0; 24])).unwrap_err();
+        let e = e.to_string();
         assert!(e.contains("step 11 is shorter"), "{e}");
         // The largest image allowed is only refused for its missing data.
         let e = to_rgb(&image(8192, 8192, "rgba8", 4 * 8192, vec![0; 300])).unwrap_err();
+        let e = e.to_string();
         assert!(e.contains("300 bytes of data"), "{e}");
     }
 

@@ -88,7 +88,8 @@ impl Default for Ros2Config {
 
 fn dds_err(what: &str, e: impl std::fmt::Debug) -> Ros2Error {
     Ros2Error::Dds {
-        problem: format!("{what}: {e:?}"),
+        what: what.into(),
+        detail: format!("{e:?}"),
     }
 }
 
@@ -124,7 +125,8 @@ fn topic<M: RosMessage>(
     qos: &QosProfile,
 ) -> Result<ros2_client::dds::rustdds::Topic> {
     let n = Name::parse(name).map_err(|e| Ros2Error::Dds {
-        problem: format!("topic {name:?}: {e:?}"),
+        what: format!("topic {name:?}"),
+        detail: format!("{e:?}"),
     })?;
     node.create_topic(&n, type_name(M::NAME), qos)
         .map_err(|e| dds_err(&format!("topic {name}"), e))
@@ -275,7 +277,8 @@ impl Ros2Node {
             text
         } else {
             let mut h = Hearing::start(text, hearing.clone()).map_err(|e| Ros2Error::Dds {
-                problem: e.to_string(),
+                what: "hearing".into(),
+                detail: e.to_string(),
             })?;
             if let Some(topics) = audio {
                 h.feed_with("ros2-audio", move |input, stop| {
@@ -481,7 +484,10 @@ impl Pairing {
                     time: im.header.stamp.secs(),
                 };
                 self.next_seq += 1;
-                self.refuse(Msg::Bad { stamp, problem });
+                self.refuse(Msg::Bad {
+                    stamp,
+                    problem: problem.to_string(),
+                });
                 return;
             }
         };
@@ -557,7 +563,10 @@ impl Pairing {
                 seq: -1,
                 time: im.header.stamp.secs(),
             };
-            self.refuse(Msg::Bad { stamp, problem });
+            self.refuse(Msg::Bad {
+                stamp,
+                problem: problem.to_string(),
+            });
             return;
         }
         let t = im.header.stamp.nanos();
@@ -588,7 +597,10 @@ impl Pairing {
         };
         let msg = match to_depth(im) {
             Ok((image, _)) => Msg::Depth { stamp, image },
-            Err(problem) => Msg::Bad { stamp, problem },
+            Err(problem) => Msg::Bad {
+                stamp,
+                problem: problem.to_string(),
+            },
         };
         self.depth_out.push_back(msg);
         while self.depth_out.len() > 8 {

@@ -591,7 +591,7 @@ impl RosMessage for People {
 pub fn to_cdr<M: RosMessage>(msg: &M) -> crate::Result<Vec<u8>> {
     cdr::serialize::<_, _, cdr::CdrLe>(msg, cdr::Infinite).map_err(|e| crate::Ros2Error::Cdr {
         what: M::NAME,
-        problem: e.to_string(),
+        source: Box::new(e),
     })
 }
 
@@ -602,7 +602,7 @@ pub fn to_cdr<M: RosMessage>(msg: &M) -> crate::Result<Vec<u8>> {
 pub fn from_cdr<M: RosMessage>(bytes: &[u8]) -> crate::Result<M> {
     crate::cdr_read::from_bytes::<M>(bytes).map_err(|e| crate::Ros2Error::Cdr {
         what: M::NAME,
-        problem: e.to_string(),
+        source: Box::new(e),
     })
 }
 
