@@ -246,12 +246,6 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
 fn serve(a: DetectArgs) -> Result<(), Failure> {
     use socialteach_pipeline::modules::{serve_detection, DetectionModule};
     let ns = a.yarp.name_server("detect --yarp")?;
-    if !(a.pairing_wait.is_finite() && a.pairing_wait >= 0.0) {
-        return Err(bad(format!(
-            "--pairing-wait {}: give a number of seconds, 0 or more",
-            a.pairing_wait
-        )));
-    }
     let config = DetectionModule {
         prefix: a.prefix,
         rgb_sources: a.rgb_sources,
@@ -264,6 +258,7 @@ fn serve(a: DetectArgs) -> Result<(), Failure> {
         idle_stop_s: a.idle_stop,
         ..DetectionModule::default()
     };
+    socialteach_types::params::ParamGuard::check(&config)?;
     eprintln!(
         "socialteach detect: images in on {0}/img:i and {0}/depth:i, annotations on {0}/annotations:i, detections out on {0}/detections:o, rpc {0}/rpc; ports on {1} registered with the name server at {2} (Ctrl-C stops)",
         config.prefix,

@@ -150,8 +150,7 @@ fn hearing_params(
         p.vocabulary = socialteach_speech::Vocabulary::load(v)?;
     }
     if audio {
-        socialteach_speech::audio_support()
-            .map_err(|why| Failure::other(format!("hearing audio: {why}")))?;
+        socialteach_speech::audio_support()?;
     }
     Ok(p)
 }
@@ -198,12 +197,6 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
     let audio =
         a.mic.is_some() || a.ros2_audio.is_some() || sources.iter().any(|(k, _)| k == "audio");
     let mut hearing = hearing_params(a.vocabulary.as_deref(), audio)?;
-    if !(50..=5000).contains(&a.vad_hangover) {
-        return Err(bad(format!(
-            "--vad-hangover {}: give 50 to 5000 milliseconds",
-            a.vad_hangover
-        )));
-    }
     hearing.listen.vad.hangover_ms = a.vad_hangover;
     if let Some(m) = &a.mic {
         // Refused before anything starts when the device cannot capture.

@@ -11,7 +11,7 @@ use socialteach_social::training::{leave_participants_out, Samples, Sources};
 use socialteach_social::{CueKind, CueModel, CueTraining};
 
 use crate::args::{session_keypoints, warn_keypoints, CueArgs};
-use crate::{bad, Failure};
+use crate::Failure;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Cue {
@@ -74,9 +74,13 @@ fn kind(c: Cue) -> CueKind {
 
 pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
     let kind = kind(a.cue);
-    if a.grid < 1 || a.folds < 2 {
-        return Err(bad("--grid must be at least 1 and --folds at least 2"));
-    }
+    // Arguments first, so a typo fails before any work.
+    let training = CueTraining {
+        folds: a.folds,
+        threads: a.threads.max(1),
+        ..CueTraining::coarse(a.grid)
+    };
+    socialteach_types::params::ParamGuard::check(&training)?;
     let samples = Samples::gather(
         kind,
         &Sources {
@@ -87,11 +91,6 @@ pub fn train(a: TrainSocialArgs) -> Result<(), Failure> {
             margin_s: a.margin_s,
         },
     )?;
-    let training = CueTraining {
-        folds: a.folds,
-        threads: a.threads.max(1),
-        ..CueTraining::coarse(a.grid)
-    };
     let start = std::time::Instant::now();
     let (mut model, _) = CueModel::train(kind, &samples.x, &samples.y, &training)?;
     model.keypoints = match &a.keypoints {

@@ -78,6 +78,43 @@ impl CueTraining {
     }
 }
 
+impl socialteach_types::params::ParamGuard for CueTraining {
+    type Checked = ();
+
+    /// A grid of at least one point, every value finite and > 0; at least 2 folds and 1 thread.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{positive, ParamError};
+        if self.cs.is_empty() || self.gammas.is_empty() {
+            return Err(ParamError::new(
+                "cs, gammas (--grid)",
+                format!("{} x {}", self.cs.len(), self.gammas.len()),
+                "the grid needs at least one point",
+            ));
+        }
+        for &c in &self.cs {
+            positive("cs", c)?;
+        }
+        for &g in &self.gammas {
+            positive("gammas", g)?;
+        }
+        if self.folds < 2 {
+            return Err(ParamError::new(
+                "folds (--folds)",
+                self.folds,
+                "must be at least 2",
+            ));
+        }
+        if self.threads < 1 {
+            return Err(ParamError::new(
+                "threads (--threads)",
+                self.threads,
+                "must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Cross-validation summary stored with the model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CueReport {
@@ -140,6 +177,7 @@ impl CueModel {
         y: &[bool],
         training: &CueTraining,
     ) -> Result<(CueModel, GridReport)> {
+        socialteach_types::params::ParamGuard::check(training)?;
         if x.len() != y.len() {
             return Err(SocialError::Samples {
                 features: x.len(),

@@ -265,6 +265,41 @@ impl Default for VadParams {
     }
 }
 
+impl socialteach_types::params::ParamGuard for VadParams {
+    type Checked = VadParams;
+
+    fn check(&self) -> std::result::Result<VadParams, socialteach_types::params::ParamError> {
+        use socialteach_types::params::{non_negative, within, ParamError};
+        within("vad.frame_ms", self.frame_ms, 5..=100)?;
+        non_negative("vad.above_noise_db", f64::from(self.above_noise_db))?;
+        if !(self.min_level_dbfs.is_finite() && self.min_level_dbfs <= 0.0) {
+            return Err(ParamError::new(
+                "vad.min_level_dbfs",
+                self.min_level_dbfs,
+                "must be finite and <= 0 (dB full scale)",
+            ));
+        }
+        non_negative("vad.fricative_db", f64::from(self.fricative_db))?;
+        if !(0.0..=1.0).contains(&self.fricative_zcr) {
+            return Err(ParamError::new(
+                "vad.fricative_zcr",
+                self.fricative_zcr,
+                "must be 0 to 1 (crossings per sample)",
+            ));
+        }
+        within("vad.onset_ms", self.onset_ms, 0..=5000)?;
+        within(
+            "vad.hangover_ms (--vad-hangover)",
+            self.hangover_ms,
+            50..=5000,
+        )?;
+        within("vad.pre_roll_ms", self.pre_roll_ms, 0..=5000)?;
+        within("vad.max_ms", self.max_ms, 100..=60_000)?;
+        within("vad.min_ms", self.min_ms, 0..=self.max_ms)?;
+        Ok(*self)
+    }
+}
+
 /// What the voice activity detector saw in a frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum VadStep {
@@ -479,6 +514,17 @@ impl Default for ListenParams {
             vad: VadParams::default(),
             nbest: 10,
         }
+    }
+}
+
+impl socialteach_types::params::ParamGuard for ListenParams {
+    type Checked = ListenParams;
+
+    fn check(&self) -> std::result::Result<ListenParams, socialteach_types::params::ParamError> {
+        use socialteach_types::params::within;
+        self.vad.check()?;
+        within("nbest", self.nbest, 1..=100)?;
+        Ok(*self)
     }
 }
 

@@ -56,6 +56,22 @@ pub fn positive(name: &str, value: f64) -> Result<(), ParamError> {
     }
 }
 
+/// `value` lies in `range` (integers: counts, milliseconds).
+pub fn within<T>(name: &str, value: T, range: std::ops::RangeInclusive<T>) -> Result<(), ParamError>
+where
+    T: PartialOrd + Display,
+{
+    if range.contains(&value) {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            name,
+            &value,
+            format!("must be {} to {}", range.start(), range.end()),
+        ))
+    }
+}
+
 impl crate::Classify for ParamError {
     /// A parameter out of its range is bad input.
     fn kind(&self) -> crate::Kind {

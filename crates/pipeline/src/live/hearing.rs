@@ -51,6 +51,18 @@ impl Default for HearingParams {
     }
 }
 
+impl socialteach_types::params::ParamGuard for HearingParams {
+    type Checked = HearingParams;
+
+    fn check(&self) -> std::result::Result<HearingParams, socialteach_types::params::ParamError> {
+        use socialteach_types::params::non_negative;
+        self.listen.check()?;
+        non_negative("mute_per_word_s", self.mute_per_word_s)?;
+        non_negative("mute_margin_s", self.mute_margin_s)?;
+        Ok(self.clone())
+    }
+}
+
 impl HearingParams {
     /// How long the robot is deaf after it starts to say `text`.
     pub fn mute_for(&self, text: &str) -> Duration {

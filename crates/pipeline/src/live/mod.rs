@@ -106,8 +106,8 @@ pub struct LiveConfig {
 impl socialteach_types::params::ParamGuard for LiveConfig {
     type Checked = ();
 
-    /// The waits in seconds (the pairing wait 0 or more, the idle stop more than 0) and the
-    /// detector's parameters.
+    /// The waits in seconds (the pairing wait 0 or more, the idle stop more than 0), the
+    /// detector's parameters and the hearing's.
     fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
         use socialteach_types::params::{non_negative, positive};
         non_negative("pairing_wait_s (--pairing-wait)", self.pairing_wait_s)?;
@@ -115,6 +115,7 @@ impl socialteach_types::params::ParamGuard for LiveConfig {
             positive("idle_stop_s (--idle-stop)", s)?;
         }
         self.detector.check()?;
+        self.hearing.check()?;
         Ok(())
     }
 }

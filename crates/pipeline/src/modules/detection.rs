@@ -71,6 +71,22 @@ pub struct DetectionModule {
     pub idle_stop_s: Option<f64>,
 }
 
+impl socialteach_types::params::ParamGuard for DetectionModule {
+    type Checked = ();
+
+    /// The waits in seconds (the pairing wait 0 or more, the idle stop more than 0) and the
+    /// detector's parameters.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{non_negative, positive};
+        non_negative("pairing_wait_s (--pairing-wait)", self.pairing_wait_s)?;
+        if let Some(s) = self.idle_stop_s {
+            positive("idle_stop_s (--idle-stop)", s)?;
+        }
+        self.detector.check()?;
+        Ok(())
+    }
+}
+
 impl Default for DetectionModule {
     fn default() -> Self {
         Self {
