@@ -192,13 +192,13 @@ pub fn annotate_session(session: &Session, opts: Options<'_>) -> Result<Annotate
                     png: name.clone(),
                 });
             }
-            let img = crate::report::annotated_frame(
+            let img = crate::frames::annotated_frame(
                 &frame.rgb,
                 &truth,
                 found.as_ref().map(|(b, _)| b),
                 found.as_ref().map(|(_, m)| m),
             );
-            crate::report::save_png(img, &dir.join(&name))?;
+            crate::frames::save_png(img, &dir.join(&name))?;
         }
         if let Some((b, _)) = found {
             out.found.push(Found {

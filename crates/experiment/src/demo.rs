@@ -33,8 +33,8 @@ use socialteach_social::{
 };
 use socialteach_types::{BBox, Frame, Hand, Intrinsics, Label};
 
+use crate::frames::{self, Thumb};
 use crate::profile::{part, Profile, Timed};
-use crate::report::{self, Thumb};
 use crate::sim_scene::{ObjectBox, SimScene};
 use crate::{ExperimentError, Result};
 use socialteach_pipeline::machine::MachineParams;
@@ -621,13 +621,102 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
     let objects = config.objects();
     let cats = category_ids(&objects);
-    let mut timings = BTreeMap::new();
-    let threads = config.threads.max(1);
     let profile = Profile::default();
-    let k = Intrinsics::default();
+    let run = Run {
+        config,
+        out,
+        objects: &objects,
+        cats: &cats,
+        threads: config.threads.max(1),
+        profile: &profile,
+        progress,
+        k: Intrinsics::default(),
+    };
+    let mut timings = BTreeMap::new();
 
     // 1. Social cues, enrolment from the `test` sequences.
     let clock = std::time::Instant::now();
+    let (recognizer, gaze_model, hand_model) = enrol(&run)?;
+    timings.insert("enrol".into(), clock.elapsed().as_secs_f64());
+
+    // 2. The loop on every training sequence, both methods, and the detectors.
+    let clock = std::time::Instant::now();
+    let lessons = teach_and_train(&run, &recognizer, &gaze_model, &hand_model)?;
+    timings.insert("teach + train".into(), clock.elapsed().as_secs_f64());
+    timings.insert(
+        "train detectors (FALKON + RLS only)".into(),
+        lessons.train_secs,
+    );
+    let sequences = write_sequences(&run, &lessons)?;
+
+    // 3. Table I, and the collected datasets as COCO.
+    let clock = std::time::Instant::now();
+    let annotation_map = annotation_quality(&run, &lessons)?;
+    timings.insert("annotation quality".into(), clock.elapsed().as_secs_f64());
+    save_models(&run, &lessons)?;
+
+    // 4. The test sets, and the detectors evaluated on them.
+    let clock = std::time::Instant::now();
+    let tested = test_sets(&run, &lessons)?;
+    timings.insert(
+        "test (render, features, detect)".into(),
+        clock.elapsed().as_secs_f64(),
+    );
+    let clock = std::time::Instant::now();
+    let detection_map = evaluate_detectors(&run, &lessons, &tested)?;
+    timings.insert("evaluate".into(), clock.elapsed().as_secs_f64());
+    let res = DemoResults {
+        config: RunConfig {
+            demo: config.clone(),
+            train_frames: config.train_frames(),
+            test_frames: config.test_frames(),
+            target_frames: config.target_frames(),
+        },
+        annotation_map,
+        detection_map,
+        sequences,
+        timings_s: timings,
+        profile_s: profile.seconds(),
+        strips: lessons.strips,
+        proposal_recall: tested.proposal_recall,
+    };
+    write_json(&out.join("results.json"), &res)?;
+    Ok(res)
+}
+
+/// What every stage of a run shares.
+#[derive(Clone, Copy)]
+struct Run<'a> {
+    config: &'a DemoConfig,
+    out: &'a Path,
+    objects: &'a [ObjectModel],
+    cats: &'a BTreeMap<String, u64>,
+    threads: usize,
+    profile: &'a Profile,
+    progress: &'a dyn Progress,
+    k: Intrinsics,
+}
+
+/// The COCO categories of the run's objects.
+fn coco_categories(cats: &BTreeMap<String, u64>) -> Vec<CocoCategory> {
+    cats.iter()
+        .map(|(n, &id)| CocoCategory {
+            id,
+            name: n.clone(),
+        })
+        .collect()
+}
+
+/// Stage 1: the teacher enrolled on line from the `test` sequences; the recogniser and the
+/// two cue models.
+fn enrol(run: &Run) -> Result<(TeacherRecognizer, CueModel, CueModel)> {
+    let Run {
+        config,
+        out,
+        objects,
+        profile,
+        ..
+    } = *run;
     let gaze_model = socialteach_social::shipped::cue_model_or(
         config.mutual_gaze_model.as_deref(),
         CueKind::MutualGaze,
@@ -652,7 +741,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     // frame until the recogniser knows them.
     let enrolment = enrol_on_line(
         config,
-        &objects,
+        objects,
         recognizer,
         (&gaze_model, &hand_model),
         // The simulated teacher stands there as long as it takes.
@@ -660,21 +749,52 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             enrol_timeout_s: 600.0,
             ..MachineParams::default()
         },
-        &profile,
+        profile,
     )?;
     let recognizer = enrolment.0;
     write_json(
         &out.join("sequences").join("enrolment-trace.json"),
         &enrolment.1,
     )?;
-    timings.insert("enrol".into(), clock.elapsed().as_secs_f64());
+    Ok((recognizer, gaze_model, hand_model))
+}
 
-    // 2. The loop on every training sequence, both methods, each in its own simulation: the
-    //    camera follows that robot's gaze, so the two robots see different frames. Each
-    //    collected frame's proposals and features are taken as it comes; the detectors are
-    //    trained a scenario and object size at a time (one per method), so only that group's
-    //    training data is held at once.
-    let clock = std::time::Instant::now();
+/// The training sequences taught, and the detectors trained on what each robot collected.
+struct Lessons {
+    /// Every (scenario, object, method) taught.
+    seqs: Vec<(Scenario, ObjectModel, Method)>,
+    /// Every detector: its scenario, object size and the boxes it was trained on.
+    train_jobs: Vec<(Scenario, Size, Boxes)>,
+    /// Each sequence's loop result and its ground truth, in `seqs`' order.
+    taught: Vec<(TeachResult, CocoGroundTruth)>,
+    /// The detectors, in `train_jobs`' order.
+    detectors: Vec<OnlineDetector>,
+    /// The strips of annotated frames drawn.
+    strips: Vec<StripFile>,
+    /// Seconds of FALKON and RLS training.
+    train_secs: f64,
+}
+
+/// Stage 2: the loop on every training sequence, both methods, each in its own simulation:
+/// the camera follows that robot's gaze, so the two robots see different frames. Each
+/// collected frame's proposals and features are taken as it comes; the detectors are trained
+/// a scenario and object size at a time (one per method), so only that group's training data
+/// is held at once.
+fn teach_and_train(
+    run: &Run,
+    recognizer: &TeacherRecognizer,
+    gaze_model: &CueModel,
+    hand_model: &CueModel,
+) -> Result<Lessons> {
+    let Run {
+        config,
+        out,
+        objects,
+        threads,
+        profile,
+        progress,
+        ..
+    } = *run;
     let seqs: Vec<(Scenario, ObjectModel, Method)> = TRAIN_SCENARIOS
         .iter()
         .flat_map(|&s| {
@@ -738,7 +858,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                         config,
                         machine: &machine,
                         params: &params,
-                        profile: &profile,
+                        profile,
                         cues: &make_cues,
                     };
                     teach_one(&ctx, seqs[i], o.name == first)
@@ -749,7 +869,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 let (s, _, m) = seqs[i];
                 if let Some(thumbs) = thumbs {
                     let rel = format!("strips/{}-{}.png", s.name(), m.name());
-                    report::strip(&out.join(&rel), &thumbs, &t.gt, 5)?;
+                    frames::strip(&out.join(&rel), &thumbs, &t.gt, 5)?;
                     strips.push(StripFile {
                         scenario: s.name().into(),
                         method: m.name().into(),
@@ -776,7 +896,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                         .as_ref()
                         .map(|(t, _)| t.annotations.iter().map(|a| a.frame_id).collect())
                         .unwrap_or_default();
-                    still_camera_data(config, seqs[i].1, &ids, &params, &profile)
+                    still_camera_data(config, seqs[i].1, &ids, &params, profile)
                 })?;
                 still.extend(ours.into_iter().zip(made));
             }
@@ -813,8 +933,6 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         }
     }
     progress.done();
-    timings.insert("teach + train".into(), clock.elapsed().as_secs_f64());
-    timings.insert("train detectors (FALKON + RLS only)".into(), train_secs);
     let taught: Vec<(TeachResult, CocoGroundTruth)> = taught
         .into_iter()
         .map(|t| t.ok_or(ExperimentError::Skipped))
@@ -823,9 +941,22 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         .into_iter()
         .map(|d| d.ok_or(ExperimentError::Skipped))
         .collect::<Result<_>>()?;
+    Ok(Lessons {
+        seqs,
+        train_jobs,
+        taught,
+        detectors,
+        strips,
+        train_secs,
+    })
+}
 
+/// Each sequence's summary, and its trace and events written.
+fn write_sequences(run: &Run, lessons: &Lessons) -> Result<Vec<SequenceSummary>> {
+    let out = run.out;
+    let Lessons { seqs, taught, .. } = lessons;
     let mut sequences = Vec::new();
-    for ((s, o, m), (r, _)) in seqs.iter().zip(&taught) {
+    for ((s, o, m), (r, _)) in seqs.iter().zip(taught) {
         sequences.push(SequenceSummary {
             scenario: s.name().into(),
             object: o.name.into(),
@@ -847,17 +978,25 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         socialteach_types::fs::write_atomic(&p, log.as_bytes())
             .map_err(|e| ExperimentError::io(&p, e))?;
     }
+    Ok(sequences)
+}
 
-    // 3. Table I, and the collected datasets as COCO.
-    let clock = std::time::Instant::now();
+/// Stage 3: Table I (each method's collected boxes against the truth), and the collected
+/// datasets as COCO.
+fn annotation_quality(
+    run: &Run,
+    lessons: &Lessons,
+) -> Result<BTreeMap<String, BTreeMap<String, f64>>> {
+    let Run {
+        out,
+        cats,
+        profile,
+        k,
+        ..
+    } = *run;
+    let Lessons { seqs, taught, .. } = lessons;
     let mut annotation_map: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
-    let coco_cats: Vec<CocoCategory> = cats
-        .iter()
-        .map(|(n, &id)| CocoCategory {
-            id,
-            name: n.clone(),
-        })
-        .collect();
+    let coco_cats = coco_categories(cats);
     for s in TRAIN_SCENARIOS {
         for m in METHODS {
             let mut merged = Merged {
@@ -873,7 +1012,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 annotations: Vec::new(),
                 categories: coco_cats.clone(),
             };
-            for (i, ((ss, o, mm), (r, gt))) in seqs.iter().zip(&taught).enumerate() {
+            for (i, ((ss, o, mm), (r, gt))) in seqs.iter().zip(taught).enumerate() {
                 if *ss != s || *mm != m {
                     continue;
                 }
@@ -932,10 +1071,20 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 .insert(m.name().into(), map);
         }
     }
-    timings.insert("annotation quality".into(), clock.elapsed().as_secs_f64());
+    Ok(annotation_map)
+}
+
+/// Every detector's model file.
+fn save_models(run: &Run, lessons: &Lessons) -> Result<()> {
+    let out = run.out;
+    let Lessons {
+        train_jobs,
+        detectors,
+        ..
+    } = lessons;
     let models_dir = out.join("models");
     std::fs::create_dir_all(&models_dir).map_err(|e| ExperimentError::io(&models_dir, e))?;
-    for ((s, z, m), d) in train_jobs.iter().zip(&detectors) {
+    for ((s, z, m), d) in train_jobs.iter().zip(detectors) {
         d.save(&out.join("models").join(format!(
             "{}-{}-{}.json",
             s.name(),
@@ -943,10 +1092,41 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             m.name()
         )))?;
     }
+    Ok(())
+}
 
-    // 4. The test sets (a still camera): each frame's proposals and features once, scored by
-    //    every detector of its object's size as it comes.
-    let clock = std::time::Instant::now();
+/// The test sets' detections by every detector, their ground truth, and the proposals'
+/// recall.
+struct Tested {
+    /// The two test scenarios.
+    tests: [Scenario; 2],
+    /// Every (test scenario, object).
+    test_jobs: Vec<(Scenario, ObjectModel)>,
+    /// Per test job: each detector's detections, the ground truth, and (frames with the
+    /// object, those with a proposal on it).
+    tested: Vec<(TestDetections, CocoGroundTruth, (usize, usize))>,
+    /// Per test scenario and size, the share of frames with a proposal on the object.
+    proposal_recall: BTreeMap<String, BTreeMap<String, f64>>,
+}
+
+/// Stage 4: the test sets (a still camera): each frame's proposals and features once, scored
+/// by every detector of its object's size as it comes.
+fn test_sets(run: &Run, lessons: &Lessons) -> Result<Tested> {
+    let Run {
+        config,
+        out,
+        objects,
+        threads,
+        profile,
+        progress,
+        k,
+        ..
+    } = *run;
+    let Lessons {
+        train_jobs,
+        detectors,
+        ..
+    } = lessons;
     let tests = [Scenario::Test, Scenario::TestShifted];
     let test_jobs: Vec<(Scenario, ObjectModel)> = tests
         .iter()
@@ -966,9 +1146,9 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
                 .collect();
             let mut props = Timed::new(
                 DepthProposals::new(DepthProposalParams::default())?,
-                &profile,
+                profile,
             );
-            let mut fe = Timed::new(ClassicalFeatures::new(), &profile);
+            let mut fe = Timed::new(ClassicalFeatures::new(), profile);
             let mut writer = match config.keep_frames {
                 true => Some(SessionWriter::create(
                     &session_dir(out, t, o.name),
@@ -988,7 +1168,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             let mut dets: TestDetections = mine.iter().map(|&j| (j, Vec::new())).collect();
             // Frames with the object in view, and those with a proposal on it (IoU >= 0.5).
             let mut recall = (0usize, 0usize);
-            still_frames(&sim, &profile, |f, _| {
+            still_frames(&sim, profile, |f, _| {
                 if let Some(w) = writer.as_mut() {
                     profile.time(part::WRITE, || {
                         w.add_frame_with_truth(
@@ -1050,12 +1230,33 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         }
     }
     progress.done();
-    timings.insert(
-        "test (render, features, detect)".into(),
-        clock.elapsed().as_secs_f64(),
-    );
+    Ok(Tested {
+        tests,
+        test_jobs,
+        tested,
+        proposal_recall,
+    })
+}
 
-    let clock = std::time::Instant::now();
+/// Every detector's mAP on each test scenario (Tables II-IV).
+fn evaluate_detectors(run: &Run, lessons: &Lessons, tested: &Tested) -> Result<DetectionMap> {
+    let Run {
+        out,
+        cats,
+        threads,
+        profile,
+        progress,
+        k,
+        ..
+    } = *run;
+    let train_jobs = &lessons.train_jobs;
+    let Tested {
+        tests,
+        test_jobs,
+        tested,
+        ..
+    } = tested;
+    let coco_cats = coco_categories(cats);
     let mut detection_map: DetectionMap = BTreeMap::new();
     let eval_jobs: Vec<(usize, Scenario)> = (0..train_jobs.len())
         .flat_map(|j| tests.iter().map(move |&t| (j, t)))
@@ -1071,7 +1272,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             },
             dt: Vec::new(),
         };
-        for (i, ((tt, o), (dets, gt, _))) in test_jobs.iter().zip(&tested).enumerate() {
+        for (i, ((tt, o), (dets, gt, _))) in test_jobs.iter().zip(tested).enumerate() {
             if *tt != t || o.size != z {
                 continue;
             }
@@ -1125,24 +1326,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
             .or_default()
             .insert(size_name(z).into(), map);
     }
-    timings.insert("evaluate".into(), clock.elapsed().as_secs_f64());
-    let res = DemoResults {
-        config: RunConfig {
-            demo: config.clone(),
-            train_frames: config.train_frames(),
-            test_frames: config.test_frames(),
-            target_frames: config.target_frames(),
-        },
-        annotation_map,
-        detection_map,
-        sequences,
-        timings_s: timings,
-        profile_s: profile.seconds(),
-        strips,
-        proposal_recall,
-    };
-    write_json(&out.join("results.json"), &res)?;
-    Ok(res)
+    Ok(detection_map)
 }
 
 /// The camera experiment's training data for one object: its constrained sequence seen by a

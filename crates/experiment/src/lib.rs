@@ -8,6 +8,7 @@
 //!   simulator's).
 //! - [`detection`]: `socialteach train` and `detect`, the on-line detector on recorded data
 //!   (COCO annotations in, COCO results out).
+//! - [`frames`]: pictures of frames (boxes drawn, thumbnails, strips).
 //! - [`sessions`]: `socialteach sim`, simulated sessions written as recorded ones.
 //! - [`sim_scene`]: the simulator as a scene the robot takes part in (the camera follows the
 //!   gaze controller, the teacher reacts to being heard).
@@ -22,6 +23,7 @@ pub mod annotation;
 pub mod cues;
 pub mod demo;
 pub mod detection;
+pub mod frames;
 pub mod profile;
 pub mod report;
 pub mod sessions;

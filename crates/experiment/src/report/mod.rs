@@ -1,26 +1,23 @@
 //! The demo's report: the paper's four tables side by side with the paper's numbers
 //! (Markdown and HTML), a strip of annotated example frames per scenario and method, and the
-//! timings. In four files: `tables` (the tables, the gap check, the seeds page), `images`
-//! (annotated frames and their strips), `plots` (the bar and line charts) and `pages` (the
-//! Markdown and HTML pages).
+//! timings. In three files: `tables` (the tables, the gap check, the seeds page), `plots` (the
+//! bar and line charts) and `pages` (the Markdown and HTML pages); the pictures of frames are
+//! [`crate::frames`]'.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use image::{imageops, Rgb, RgbImage};
-use socialteach_formats::coco::CocoGroundTruth;
-use socialteach_types::{BBox, Mask, Rgb8Image};
+use image::RgbImage;
 
 use crate::demo::{DemoResults, METHODS, SIZES, TRAIN_SCENARIOS, TRUTH_BOXES, TRUTH_BOXES_STILL};
+use crate::frames::save_png;
 use crate::{ExperimentError, Result};
 use socialteach_pipeline::teach::Method;
 
-mod images;
 mod pages;
 mod plots;
 mod tables;
 
-pub use images::*;
 pub use pages::*;
 pub use plots::*;
 pub use tables::*;

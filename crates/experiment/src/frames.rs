@@ -1,8 +1,15 @@
-//! The pictures of frames: annotated frames, thumbnails and their strips, PNG output.
+//! Pictures of frames: a frame with its boxes drawn, thumbnails and their strips, PNG output
+//! (`socialteach annotate`'s drawings, the demo's strips).
 
-use super::*;
+use std::path::Path;
 
-pub(super) fn draw_box(img: &mut RgbImage, b: &BBox, c: [u8; 3], thick: u32) {
+use image::{imageops, Rgb, RgbImage};
+use socialteach_formats::coco::CocoGroundTruth;
+use socialteach_types::{BBox, Mask, Rgb8Image};
+
+use crate::{ExperimentError, Result};
+
+fn draw_box(img: &mut RgbImage, b: &BBox, c: [u8; 3], thick: u32) {
     let (w, h) = img.dimensions();
     let x0 = (b.x0.max(0.0) as u32).min(w - 1);
     let y0 = (b.y0.max(0.0) as u32).min(h - 1);
@@ -89,7 +96,7 @@ impl Thumb {
     }
 }
 
-pub(super) fn scaled(b: &BBox, (sx, sy): (f64, f64)) -> Option<BBox> {
+fn scaled(b: &BBox, (sx, sy): (f64, f64)) -> Option<BBox> {
     BBox::new(b.x0 * sx, b.y0 * sy, b.x1 * sx, b.y1 * sy).ok()
 }
 
