@@ -138,10 +138,10 @@ pub struct FalkonModel {
     /// The working precision it was trained in.
     pub precision: Precision,
     /// The centres, one per row.
-    #[serde(with = "crate::model_file::mat_serde")]
+    #[serde(with = "crate::mat_serde")]
     pub centres: Mat<f64>,
     /// The coefficients, one column per output.
-    #[serde(with = "crate::model_file::mat_serde")]
+    #[serde(with = "crate::mat_serde")]
     pub alpha: Mat<f64>,
     /// Indices of the centres in the training set.
     pub centre_indices: Vec<usize>,

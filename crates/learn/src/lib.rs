@@ -15,6 +15,7 @@ mod error;
 pub mod falkon;
 pub mod grid;
 pub mod kernel;
+pub mod mat_serde;
 pub mod model_file;
 pub mod platt;
 pub mod rls;

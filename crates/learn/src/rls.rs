@@ -22,12 +22,12 @@ pub struct BoxRegressor {
     /// Regulariser.
     pub lambda: f64,
     /// `(d + 1) x t`, last row the bias.
-    #[serde(with = "crate::model_file::mat_serde")]
+    #[serde(with = "crate::mat_serde")]
     pub weights: Mat<f64>,
     /// Mean of the targets.
     pub mu: Vec<f64>,
     /// Un-whitening matrix `V diag(sqrt(D + eps)) V'`.
-    #[serde(with = "crate::model_file::mat_serde")]
+    #[serde(with = "crate::mat_serde")]
     pub t_inv: Mat<f64>,
 }
 

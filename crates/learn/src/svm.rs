@@ -143,7 +143,7 @@ pub struct SvmModel {
     /// Kernel.
     pub kernel: Kernel,
     /// Support vectors, one per row.
-    #[serde(with = "crate::model_file::mat_serde")]
+    #[serde(with = "crate::mat_serde")]
     pub support_vectors: Mat<f64>,
     /// `alpha_i * y_i` per support vector.
     pub dual_coef: Vec<f64>,

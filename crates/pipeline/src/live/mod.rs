@@ -50,7 +50,7 @@ pub mod hearing;
 
 mod main_loop;
 mod ports;
-mod remote;
+pub(crate) mod remote;
 pub(crate) mod rpc;
 pub mod transport;
 

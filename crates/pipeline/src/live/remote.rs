@@ -11,14 +11,13 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-use socialteach_types::{Detection, Frame};
+use socialteach_types::{BBox, Detection, Frame};
 use socialteach_yarp::{NameServer, Port, PortOptions, RpcClient, Stamp, Value};
 
 use super::LiveConfig;
 use crate::learner::LiveLearner;
-use crate::modules::detection::annotation_bottle;
 use crate::teach::{Annotation, Learner, LogEvent};
-use crate::{yarp_err, Result};
+use crate::{yarp_err, PipelineError, Result};
 
 /// How long a training request may take on the module, seconds (the in-process training of
 /// one object takes about a second).
@@ -295,4 +294,48 @@ impl LoopDetector {
             _ => Ok(None),
         }
     }
+}
+
+/// `(frame label x_min y_min x_max y_max)`, as the loop's `annotations:o` sends it.
+pub fn parse_annotation(v: &[Value]) -> Result<Annotation> {
+    let bad = |problem: &str| PipelineError::AnnotationBottle {
+        problem: problem.into(),
+        text: socialteach_yarp::to_text(v),
+    };
+    let [frame, label, x0, y0, x1, y1] = v else {
+        return Err(bad(
+            "expected 6 values (frame label x_min y_min x_max y_max)",
+        ));
+    };
+    let Some(frame) = frame.as_f64().filter(|f| *f >= 0.0 && f.fract() == 0.0) else {
+        return Err(bad("a frame that is not a count"));
+    };
+    let Some(label) = label.as_str() else {
+        return Err(bad("a label that is not a string"));
+    };
+    socialteach_types::Label::new(label).map_err(|e| bad(&e.to_string()))?;
+    let num = |v: &Value| v.as_f64().filter(|x| x.is_finite());
+    let (Some(x0), Some(y0), Some(x1), Some(y1)) = (num(x0), num(y0), num(x1), num(y1)) else {
+        return Err(bad("a box that is not four finite numbers"));
+    };
+    let bbox = BBox::new(x0, y0, x1, y1).map_err(|e| bad(&e.to_string()))?;
+    Ok(Annotation {
+        frame_index: 0,
+        frame_id: frame as u64,
+        label: label.to_string(),
+        bbox,
+    })
+}
+
+/// The annotation Bottle of [`parse_annotation`].
+pub fn annotation_bottle(a: &Annotation) -> Vec<Value> {
+    let b = a.bbox;
+    vec![
+        Value::Int(a.frame_id as i64),
+        Value::Str(a.label.clone()),
+        Value::Float(b.x0),
+        Value::Float(b.y0),
+        Value::Float(b.x1),
+        Value::Float(b.y1),
+    ]
 }

@@ -27,12 +27,14 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use socialteach_detect::{DetectorParams, OnlineDetector};
-use socialteach_types::{BBox, Intrinsics};
+use socialteach_types::Intrinsics;
 use socialteach_yarp::{NameServer, Port, PortOptions, Received, Stamp, Value};
 
 use crate::learner::LiveLearner;
 use crate::live::events::{DetectionLog, EventLog};
 use crate::live::frame::camera_frame;
+/// The annotation Bottle between the loop and this module (on the loop's side of the wire).
+pub use crate::live::remote::{annotation_bottle, parse_annotation};
 use crate::live::rpc::{self, fail, ok, Rpc};
 use crate::teach::{Annotation, Learner};
 use crate::{yarp_err, PipelineError, Result};
@@ -574,54 +576,11 @@ fn keep(ring: &mut BTreeMap<i64, Received>, seq: i64, m: Received) {
     }
 }
 
-/// `(frame label x_min y_min x_max y_max)`, as the loop's `annotations:o` sends it.
-pub fn parse_annotation(v: &[Value]) -> Result<Annotation> {
-    let bad = |problem: &str| PipelineError::AnnotationBottle {
-        problem: problem.into(),
-        text: socialteach_yarp::to_text(v),
-    };
-    let [frame, label, x0, y0, x1, y1] = v else {
-        return Err(bad(
-            "expected 6 values (frame label x_min y_min x_max y_max)",
-        ));
-    };
-    let Some(frame) = frame.as_f64().filter(|f| *f >= 0.0 && f.fract() == 0.0) else {
-        return Err(bad("a frame that is not a count"));
-    };
-    let Some(label) = label.as_str() else {
-        return Err(bad("a label that is not a string"));
-    };
-    socialteach_types::Label::new(label).map_err(|e| bad(&e.to_string()))?;
-    let num = |v: &Value| v.as_f64().filter(|x| x.is_finite());
-    let (Some(x0), Some(y0), Some(x1), Some(y1)) = (num(x0), num(y0), num(x1), num(y1)) else {
-        return Err(bad("a box that is not four finite numbers"));
-    };
-    let bbox = BBox::new(x0, y0, x1, y1).map_err(|e| bad(&e.to_string()))?;
-    Ok(Annotation {
-        frame_index: 0,
-        frame_id: frame as u64,
-        label: label.to_string(),
-        bbox,
-    })
-}
-
-/// The annotation Bottle of [`parse_annotation`].
-pub fn annotation_bottle(a: &Annotation) -> Vec<Value> {
-    let b = a.bbox;
-    vec![
-        Value::Int(a.frame_id as i64),
-        Value::Str(a.label.clone()),
-        Value::Float(b.x0),
-        Value::Float(b.y0),
-        Value::Float(b.x1),
-        Value::Float(b.y1),
-    ]
-}
-
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+    use socialteach_types::BBox;
 
     #[test]
     fn annotations_round_trip_and_bad_ones_say_why() {
