@@ -407,7 +407,7 @@ fn start_run_without_teacher(
 fn replay(session: &Path) -> serde_json::Value {
     let o = Command::new(BIN)
         .args(["replay", "--yarp", "--name-server", "127.0.0.1:10000"])
-        .args(["--connect", "/socialteach", "--say", ""])
+        .args(["--connect", "/socialteach", "--say", "", "--lockstep"])
         .arg("--session")
         .arg(session)
         .env("RUST_LOG", "error")
@@ -438,7 +438,8 @@ fn wait_exit(run: &mut std::process::Child, err: &Path, limit: Duration) {
 /// Enrolment on line from real faces (paper Sec. III B): `run` starts knowing no one; rpc
 /// `enrol barack` while a recording of two real photos of one man (Barack Obama, 64 frames
 /// jittered in scale, position and mirror image, perceived by our perception, played 420
-/// frames long at 20 per second; a busy loop drops some) plays makes it collect his faces,
+/// frames long in lockstep, so that no frame is dropped and the faces collected are the same
+/// on any machine) plays makes it collect his faces,
 /// train after 300 (one batch) and say that it knows him; the teachers file keeps him. A second `run`
 /// started from that file recognises him in a third photo it never saw (obama2.jpg) and does
 /// not take another man (Joe Biden) for him.
