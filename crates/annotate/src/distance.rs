@@ -60,6 +60,32 @@ pub struct DispBlobberParams {
     pub margin: u32,
 }
 
+impl socialteach_types::params::ParamGuard for DispBlobberParams {
+    type Checked = ();
+
+    /// Blob sizes at least 1 and in order, the ratios finite, > 0 and in order.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{positive, ParamError};
+        if self.min_blob_size < 1 || self.min_blob_size > self.max_blob_size {
+            return Err(ParamError::new(
+                "min_blob_size, max_blob_size",
+                format!("{}, {}", self.min_blob_size, self.max_blob_size),
+                "need 1 <= min_blob_size <= max_blob_size",
+            ));
+        }
+        positive("ratio_low", self.ratio_low)?;
+        positive("ratio_high", self.ratio_high)?;
+        if self.ratio_low > self.ratio_high {
+            return Err(ParamError::new(
+                "ratio_low, ratio_high",
+                format!("{}, {}", self.ratio_low, self.ratio_high),
+                "the low end must not pass the high end",
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Default for DispBlobberParams {
     /// The iCub application values (640x480).
     fn default() -> Self {

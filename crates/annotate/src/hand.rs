@@ -39,6 +39,29 @@ pub struct HandParams {
     pub min_area: usize,
 }
 
+impl socialteach_types::params::ParamGuard for HandParams {
+    type Checked = ();
+
+    /// The confidence 0 to 1, the distances finite and > 0 (the step's growth >= 0), a blob of at least 1 pixel.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{at_least, non_negative, positive, ParamError};
+        if !(0.0..=1.0).contains(&self.min_confidence) {
+            return Err(ParamError::new(
+                "min_confidence",
+                self.min_confidence,
+                "must be 0 to 1",
+            ));
+        }
+        positive("max_extent_m", self.max_extent_m)?;
+        positive("step_base_m", self.step_base_m)?;
+        non_negative("step_per_m2", self.step_per_m2)?;
+        positive("hand_radius_m", self.hand_radius_m)?;
+        positive("forearm_radius_m", self.forearm_radius_m)?;
+        at_least("min_area", self.min_area, 1)?;
+        Ok(())
+    }
+}
+
 impl Default for HandParams {
     fn default() -> Self {
         Self {

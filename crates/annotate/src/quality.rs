@@ -36,6 +36,37 @@ pub struct QualityParams {
     pub recent_s: f64,
 }
 
+impl socialteach_types::params::ParamGuard for QualityParams {
+    type Checked = ();
+
+    /// Sizes and areas finite and > 0, each range's low end under its high end, the fraction at most 1.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{non_negative, positive, ParamError};
+        positive("min_area_px", self.min_area_px)?;
+        positive("max_area_frac", self.max_area_frac)?;
+        if self.max_area_frac > 1.0 {
+            return Err(ParamError::new(
+                "max_area_frac",
+                self.max_area_frac,
+                "a fraction of the image: at most 1",
+            ));
+        }
+        positive("min_size_m", self.min_size_m)?;
+        positive("max_size_m", self.max_size_m)?;
+        if self.min_size_m > self.max_size_m {
+            return Err(ParamError::new(
+                "min_size_m, max_size_m",
+                format!("{}, {}", self.min_size_m, self.max_size_m),
+                "the low end must not pass the high end",
+            ));
+        }
+        positive("max_depth_iqr_m", self.max_depth_iqr_m)?;
+        positive("max_jump", self.max_jump)?;
+        non_negative("recent_s", self.recent_s)?;
+        Ok(())
+    }
+}
+
 impl Default for QualityParams {
     fn default() -> Self {
         Self {
@@ -269,5 +300,36 @@ mod tests {
             f.check(&K, &d, &BBox::new(0.0, 0.0, 5.0, 5.0).unwrap(), &m, 4.0),
             Err(Implausible::TooSmall)
         );
+    }
+
+    #[test]
+    fn the_annotators_parameters_are_checked_naming_the_one_out_of_range() {
+        use socialteach_types::params::ParamGuard;
+        QualityParams::default().check().unwrap();
+        crate::distance::DispBlobberParams::default()
+            .check()
+            .unwrap();
+        crate::hand::HandParams::default().check().unwrap();
+        let e = QualityParams {
+            min_size_m: 0.5,
+            ..QualityParams::default()
+        }
+        .check()
+        .unwrap_err();
+        assert_eq!(e.name, "min_size_m, max_size_m", "{e}");
+        let e = crate::distance::DispBlobberParams {
+            min_blob_size: 0,
+            ..Default::default()
+        }
+        .check()
+        .unwrap_err();
+        assert!(e.name.starts_with("min_blob_size"), "{e}");
+        let e = crate::hand::HandParams {
+            min_confidence: 1.5,
+            ..Default::default()
+        }
+        .check()
+        .unwrap_err();
+        assert_eq!(e.name, "min_confidence", "{e}");
     }
 }

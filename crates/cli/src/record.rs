@@ -68,6 +68,7 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
         machine: MachineParams::default(),
         max_frames: a.max_frames,
     };
+    socialteach_types::params::ParamGuard::check(&config)?;
     let sum = record(
         &source,
         &mut cues,

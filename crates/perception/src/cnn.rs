@@ -30,6 +30,21 @@ pub struct CnnProposalParams {
     pub top_k: usize,
 }
 
+impl socialteach_types::params::ParamGuard for CnnProposalParams {
+    type Checked = ();
+
+    /// Peaks and kept boxes at least 1, the NMS overlap 0 to 1.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{at_least, ParamError};
+        at_least("peaks", self.peaks, 1)?;
+        at_least("top_k", self.top_k, 1)?;
+        if !(0.0..=1.0).contains(&self.nms_iou) {
+            return Err(ParamError::new("nms_iou", self.nms_iou, "must be 0 to 1"));
+        }
+        Ok(())
+    }
+}
+
 impl Default for CnnProposalParams {
     fn default() -> Self {
         Self {

@@ -265,6 +265,19 @@ impl socialteach_types::Classify for PerceptionError {
 #[cfg(all(test, feature = "onnx"))]
 mod tests {
     #[test]
+    fn the_cnn_proposals_parameters_are_checked() {
+        use socialteach_types::params::ParamGuard;
+        crate::cnn::CnnProposalParams::default().check().unwrap();
+        let e = crate::cnn::CnnProposalParams {
+            nms_iou: 1.5,
+            ..Default::default()
+        }
+        .check()
+        .unwrap_err();
+        assert_eq!(e.name, "nms_iou", "{e}");
+    }
+
+    #[test]
     fn the_real_face_bank_is_in_this_embedders_space() {
         assert_eq!(
             super::FACE_EMBEDDER,

@@ -16,6 +16,18 @@ pub struct GazeParams {
     pub eyes_tau_s: f64,
 }
 
+impl socialteach_types::params::ParamGuard for GazeParams {
+    type Checked = ();
+
+    /// Both time constants finite and > 0.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::positive;
+        positive("neck_tau_s", self.neck_tau_s)?;
+        positive("eyes_tau_s", self.eyes_tau_s)?;
+        Ok(())
+    }
+}
+
 impl Default for GazeParams {
     fn default() -> Self {
         Self {

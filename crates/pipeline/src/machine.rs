@@ -131,6 +131,46 @@ fn enrol_timeout_s() -> f64 {
     60.0
 }
 
+impl socialteach_types::params::ParamGuard for MachineParams {
+    type Checked = ();
+
+    /// Confidences 0 to 1 (a `confirm_hand_min` above `hand_confidence` turns the confirmation
+    /// off), counts at least 1, times finite (timeouts > 0, delays >= 0).
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{at_least, non_negative, positive, ParamError};
+        let unit = |name: &str, v: f64| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(ParamError::new(name, v, "must be 0 to 1"))
+            }
+        };
+        unit("hand_confidence", self.hand_confidence)?;
+        unit("confirm_hand_min", self.confirm_hand_min)?;
+        at_least("hand_frames", self.hand_frames, 1)?;
+        at_least("asks", self.asks, 1)?;
+        at_least("target_frames", self.target_frames, 1)?;
+        at_least("max_misses", self.max_misses, 1)?;
+        for (name, v) in [
+            ("hand_timeout_s", self.hand_timeout_s),
+            ("acquire_timeout_s", self.acquire_timeout_s),
+            ("engaged_timeout_s", self.engaged_timeout_s),
+            ("pause_s", self.pause_s),
+            ("abort_s", self.abort_s),
+            ("confirm_timeout_s", self.confirm_timeout_s),
+            ("enrol_timeout_s", self.enrol_timeout_s),
+        ] {
+            positive(name, v)?;
+        }
+        non_negative("reaction_delay_s", self.reaction_delay_s)?;
+        if let Some(a) = self.aversion_after_s {
+            positive("aversion_after_s", a)?;
+        }
+        non_negative("aversion_s", self.aversion_s)?;
+        Ok(())
+    }
+}
+
 impl Default for MachineParams {
     fn default() -> Self {
         Self {

@@ -37,6 +37,19 @@ pub struct RecordConfig {
 }
 
 /// Records `source` into `store` from where the store stands. `on_commit` hears of every
+impl socialteach_types::params::ParamGuard for RecordConfig {
+    type Checked = ();
+
+    /// The machine's parameters; a frame limit of at least 1.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        self.machine.check()?;
+        if let Some(n) = self.max_frames {
+            socialteach_types::params::at_least("max_frames (--max-frames)", n, 1)?;
+        }
+        Ok(())
+    }
+}
+
 /// committed frame (after it is durable).
 pub fn record(
     source: &dyn FrameSource,

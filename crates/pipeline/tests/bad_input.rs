@@ -233,3 +233,52 @@ fn broken_frames_are_refused_with_the_reason() {
     assert!(socialteach_pipeline::live::parse_faces(&faces, 1).is_err());
     let _ = Keypoint::new(0.0, 0.0, 0.0);
 }
+
+#[test]
+fn the_runtimes_parameters_are_checked_naming_the_one_out_of_range() {
+    use socialteach_pipeline::machine::MachineParams;
+    use socialteach_types::params::ParamGuard;
+    MachineParams::default().check().unwrap();
+    socialteach_pipeline::gaze_ctrl::GazeParams::default()
+        .check()
+        .unwrap();
+    socialteach_pipeline::live::LiveConfig::default()
+        .check()
+        .unwrap();
+    socialteach_pipeline::modules::detection::DetectionModule::default()
+        .check()
+        .unwrap();
+    let bad = MachineParams {
+        hand_confidence: 1.5,
+        ..MachineParams::default()
+    };
+    let e = bad.check().unwrap_err();
+    assert_eq!(e.name, "hand_confidence", "{e}");
+    // A configuration checks the parameters it holds.
+    let e = socialteach_pipeline::live::LiveConfig {
+        machine: bad,
+        ..Default::default()
+    }
+    .check()
+    .unwrap_err();
+    assert_eq!(e.name, "hand_confidence", "{e}");
+    let mut live = socialteach_pipeline::live::LiveConfig::default();
+    live.hearing.listen.vad.hangover_ms = 20;
+    let e = live.check().unwrap_err();
+    assert!(e.name.contains("--vad-hangover"), "{e}");
+    let e = socialteach_pipeline::record::RecordConfig {
+        method: socialteach_pipeline::teach::Method::Ours,
+        machine: MachineParams::default(),
+        max_frames: Some(0),
+    }
+    .check()
+    .unwrap_err();
+    assert!(e.name.starts_with("max_frames"), "{e}");
+    let e = socialteach_pipeline::gaze_ctrl::GazeParams {
+        neck_tau_s: f64::NAN,
+        ..Default::default()
+    }
+    .check()
+    .unwrap_err();
+    assert_eq!(e.name, "neck_tau_s", "{e}");
+}

@@ -419,6 +419,26 @@ pub struct TrackerParams {
     pub lost_s: f64,
 }
 
+impl socialteach_types::params::ParamGuard for TrackerParams {
+    type Checked = ();
+
+    /// The jump and times finite and > 0, the size ratio at least 1.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::{positive, ParamError};
+        positive("max_jump", self.max_jump)?;
+        if !(self.max_size_ratio.is_finite() && self.max_size_ratio >= 1.0) {
+            return Err(ParamError::new(
+                "max_size_ratio",
+                self.max_size_ratio,
+                "a ratio and its inverse: at least 1",
+            ));
+        }
+        positive("timeout_s", self.timeout_s)?;
+        positive("lost_s", self.lost_s)?;
+        Ok(())
+    }
+}
+
 impl Default for TrackerParams {
     fn default() -> Self {
         Self {

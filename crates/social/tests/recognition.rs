@@ -126,3 +126,30 @@ fn cue_model_trains_round_trips_and_checks_its_kind() {
     .to_string();
     assert!(e.contains("0 negative"), "{e}");
 }
+
+#[test]
+fn the_trackers_and_the_cue_trainings_parameters_are_checked() {
+    use socialteach_types::params::ParamGuard;
+    socialteach_social::TrackerParams::default()
+        .check()
+        .unwrap();
+    socialteach_social::CueTraining::default().check().unwrap();
+    let e = socialteach_social::TrackerParams {
+        max_size_ratio: 0.5,
+        ..Default::default()
+    }
+    .check()
+    .unwrap_err();
+    assert_eq!(e.name, "max_size_ratio", "{e}");
+    let e = socialteach_social::CueTraining {
+        folds: 1,
+        ..socialteach_social::CueTraining::coarse(2)
+    }
+    .check()
+    .unwrap_err();
+    assert!(e.name.starts_with("folds"), "{e}");
+    let e = socialteach_social::CueTraining::coarse(0)
+        .check()
+        .unwrap_err();
+    assert!(e.name.contains("--grid"), "{e}");
+}

@@ -15,6 +15,18 @@ pub struct ConfirmParams {
     pub max_questions: usize,
 }
 
+impl socialteach_types::params::ParamGuard for ConfirmParams {
+    type Checked = ();
+
+    /// A margin of 0 or more (pocketsphinx's log units), at least one question.
+    fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
+        use socialteach_types::params::at_least;
+        at_least("min_margin", self.min_margin, 0)?;
+        at_least("max_questions", self.max_questions, 1)?;
+        Ok(())
+    }
+}
+
 impl Default for ConfirmParams {
     fn default() -> Self {
         Self {

@@ -1181,4 +1181,28 @@ mod tests {
         assert!(found.len() >= 2, "{found:?}");
         assert_eq!(found[0].1 - found[0].0, 16_000 - p.onset_ms as usize * 16);
     }
+
+    #[test]
+    fn the_listeners_parameters_are_checked_naming_the_one_out_of_range() {
+        use socialteach_types::params::ParamGuard;
+        ListenParams::default().check().unwrap();
+        crate::dialogue::ConfirmParams::default().check().unwrap();
+        let mut p = ListenParams::default();
+        p.vad.min_ms = p.vad.max_ms + 1;
+        assert_eq!(p.check().unwrap_err().name, "vad.min_ms");
+        let e = ListenParams {
+            nbest: 0,
+            ..ListenParams::default()
+        }
+        .check()
+        .unwrap_err();
+        assert_eq!(e.name, "nbest", "{e}");
+        let e = crate::dialogue::ConfirmParams {
+            max_questions: 0,
+            ..Default::default()
+        }
+        .check()
+        .unwrap_err();
+        assert_eq!(e.name, "max_questions", "{e}");
+    }
 }

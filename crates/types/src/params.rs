@@ -72,6 +72,22 @@ where
     }
 }
 
+/// `value` is at least `min` (integers: counts).
+pub fn at_least<T>(name: &str, value: T, min: T) -> Result<(), ParamError>
+where
+    T: PartialOrd + Display,
+{
+    if value >= min {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            name,
+            &value,
+            format!("must be at least {min}"),
+        ))
+    }
+}
+
 impl crate::Classify for ParamError {
     /// A parameter out of its range is bad input.
     fn kind(&self) -> crate::Kind {

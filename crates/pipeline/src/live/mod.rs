@@ -116,6 +116,7 @@ impl socialteach_types::params::ParamGuard for LiveConfig {
         }
         self.detector.check()?;
         self.hearing.check()?;
+        self.machine.check()?;
         Ok(())
     }
 }
