@@ -54,6 +54,29 @@ fn each_kind_of_failure_has_its_exit_code_and_its_causes() {
     assert_eq!(code, Some(3), "{err}");
     assert!(err.contains("file not found"), "{err}");
     assert!(err.contains("because: "), "the cause is printed: {err}");
+    // A missing detector model and a missing CSV: exit 3 too, from the libraries' own errors.
+    let (code, err) = run(&[
+        "detect",
+        "--model",
+        gone.to_str().unwrap(),
+        "--images",
+        tmp.path().to_str().unwrap(),
+        "--out",
+        tmp.path().join("dt.json").to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(3), "{err}");
+    assert!(err.contains("nothing.json"), "{err}");
+    let (code, err) = run(&[
+        "classifier",
+        "fit",
+        "--method",
+        "svm",
+        "--data",
+        gone.to_str().unwrap(),
+        "--out",
+        tmp.path().join("m.json").to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(3), "{err}");
     // The network: a name server that is not there.
     let (code, err) = run(&[
         "run",

@@ -907,16 +907,24 @@ impl OnlineDetector {
 
     /// Reads a model file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| DetectError::ModelFile(format!("{}: {e}", path.display())))?;
-        Self::from_json(&text)
-            .map_err(|e| DetectError::ModelFile(format!("{}: {e}", path.display())))
+        let text = std::fs::read_to_string(path).map_err(|source| DetectError::ModelIo {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json(&text).map_err(|e| DetectError::InFile {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        })
     }
 
     /// Writes the model atomically (temporary file, fsync, rename).
     pub fn save(&self, path: &Path) -> Result<()> {
-        socialteach_types::fs::write_atomic(path, self.to_json()?.as_bytes())
-            .map_err(|e| DetectError::ModelFile(format!("{}: {e}", path.display())))
+        socialteach_types::fs::write_atomic(path, self.to_json()?.as_bytes()).map_err(|source| {
+            DetectError::ModelIo {
+                path: path.to_path_buf(),
+                source,
+            }
+        })
     }
 }
 

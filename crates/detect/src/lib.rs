@@ -109,9 +109,27 @@ pub enum DetectError {
     /// A parameter out of its range.
     #[error(transparent)]
     Param(#[from] socialteach_types::params::ParamError),
-    /// A model file that cannot be used.
+    /// A model file's text that is not a detector model (its header, or serde's words).
     #[error("detector model: {0}")]
     ModelFile(String),
+    /// A model file that cannot be read or written.
+    #[error("{}: {source}", path.display())]
+    ModelIo {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A model file whose content cannot be used.
+    #[error("{}: {source}", path.display())]
+    InFile {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        #[source]
+        source: Box<DetectError>,
+    },
 }
 
 /// The crate's result.
@@ -123,6 +141,8 @@ impl socialteach_types::Classify for DetectError {
             DetectError::Learn(e) => e.kind(),
             DetectError::Param(e) => e.kind(),
             DetectError::Thread(_) | DetectError::External(_) => socialteach_types::Kind::Internal,
+            DetectError::ModelIo { source, .. } => socialteach_types::Kind::of_io(source),
+            DetectError::InFile { source, .. } => source.kind(),
             _ => socialteach_types::Kind::BadInput,
         }
     }
