@@ -103,17 +103,27 @@ pub struct LiveConfig {
     pub hearing: HearingParams,
 }
 
+/// The waits of the loop and of the detection module, seconds: the pairing wait 0 or more, the
+/// idle stop more than 0.
+pub(crate) fn check_waits(
+    pairing_wait_s: f64,
+    idle_stop_s: Option<f64>,
+) -> std::result::Result<(), socialteach_types::params::ParamError> {
+    use socialteach_types::params::{non_negative, positive};
+    non_negative("pairing_wait_s (--pairing-wait)", pairing_wait_s)?;
+    if let Some(s) = idle_stop_s {
+        positive("idle_stop_s (--idle-stop)", s)?;
+    }
+    Ok(())
+}
+
 impl socialteach_types::params::ParamGuard for LiveConfig {
     type Checked = ();
 
     /// The waits in seconds (the pairing wait 0 or more, the idle stop more than 0), the
     /// detector's parameters and the hearing's.
     fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
-        use socialteach_types::params::{non_negative, positive};
-        non_negative("pairing_wait_s (--pairing-wait)", self.pairing_wait_s)?;
-        if let Some(s) = self.idle_stop_s {
-            positive("idle_stop_s (--idle-stop)", s)?;
-        }
+        check_waits(self.pairing_wait_s, self.idle_stop_s)?;
         self.detector.check()?;
         self.hearing.check()?;
         self.machine.check()?;

@@ -79,11 +79,7 @@ impl socialteach_types::params::ParamGuard for DetectionModule {
     /// The waits in seconds (the pairing wait 0 or more, the idle stop more than 0) and the
     /// detector's parameters.
     fn check(&self) -> std::result::Result<(), socialteach_types::params::ParamError> {
-        use socialteach_types::params::{non_negative, positive};
-        non_negative("pairing_wait_s (--pairing-wait)", self.pairing_wait_s)?;
-        if let Some(s) = self.idle_stop_s {
-            positive("idle_stop_s (--idle-stop)", s)?;
-        }
+        crate::live::check_waits(self.pairing_wait_s, self.idle_stop_s)?;
         self.detector.check()?;
         Ok(())
     }
