@@ -6,10 +6,11 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
+use socialteach_detect::detector::Runtime;
 use socialteach_detect::features::{ClassicalFeatures, FeatureExtractor};
 use socialteach_detect::proposals::DepthOrGrid;
 use socialteach_detect::{DetectorParams, OnlineDetector, ProposalSource};
-use socialteach_experiment::detection::{self, detect_images, train_detector};
+use socialteach_experiment::detection::{detect_images, train_detector};
 
 use crate::{bad, Failure};
 
@@ -214,7 +215,7 @@ pub fn train(a: TrainArgs) -> Result<(), Failure> {
     let trained = train_detector(
         &mut detector,
         &sets,
-        &mut detection::Parts {
+        &mut Runtime {
             proposals: parts.proposals.as_mut(),
             features: parts.features.as_mut(),
         },
@@ -296,7 +297,7 @@ pub fn detect(a: DetectArgs) -> Result<(), Failure> {
         &model,
         images,
         a.coco.as_deref(),
-        &mut detection::Parts {
+        &mut Runtime {
             proposals: parts.proposals.as_mut(),
             features: parts.features.as_mut(),
         },

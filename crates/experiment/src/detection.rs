@@ -7,29 +7,12 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use socialteach_detect::detector::{ClassData, Runtime, TrainReport};
-use socialteach_detect::{FeatureExtractor, OnlineDetector, ProposalSource, TrainImage, View};
+use socialteach_detect::{OnlineDetector, TrainImage, View};
 use socialteach_formats::coco::CocoGroundTruth;
 use socialteach_formats::dataset::{read_boxes, ImageSource, SourceImage};
 use socialteach_types::Label;
 
 use crate::{ExperimentError, Result};
-
-/// The proposal source and feature extractor the detector runs with.
-pub struct Parts<'a> {
-    /// Where the boxes come from.
-    pub proposals: &'a mut dyn ProposalSource,
-    /// What describes a box.
-    pub features: &'a mut dyn FeatureExtractor,
-}
-
-impl std::fmt::Debug for Parts<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Parts")
-            .field("proposals", &self.proposals.name())
-            .field("features", &self.features.name())
-            .finish()
-    }
-}
 
 fn view_of(im: &SourceImage) -> View<'_> {
     View {
@@ -54,7 +37,7 @@ pub struct Trained {
 pub fn train_detector(
     detector: &mut OnlineDetector,
     sets: &[(PathBuf, PathBuf)],
-    parts: &mut Parts,
+    parts: &mut Runtime,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Trained> {
     let mut per_class: BTreeMap<String, ClassData> = BTreeMap::new();
@@ -66,11 +49,7 @@ pub fn train_detector(
         for (label, images) in &boxes {
             for (&id, bs) in images {
                 let im = source.load(id)?;
-                let mut rt = Runtime {
-                    proposals: &mut *parts.proposals,
-                    features: &mut *parts.features,
-                };
-                let d = rt
+                let d = parts
                     .prepare(
                         &[TrainImage {
                             view: view_of(&im),
@@ -160,7 +139,7 @@ pub fn detect_images(
     model: &OnlineDetector,
     images: &Path,
     coco: Option<&Path>,
-    parts: &mut Parts,
+    parts: &mut Runtime,
     out: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Detected> {
@@ -184,11 +163,7 @@ pub fn detect_images(
     let timer = std::time::Instant::now();
     for (k, &id) in ids.iter().enumerate() {
         let im = source.load(id)?;
-        let mut rt = Runtime {
-            proposals: &mut *parts.proposals,
-            features: &mut *parts.features,
-        };
-        for d in rt.detect(model, &view_of(&im))? {
+        for d in parts.detect(model, &view_of(&im))? {
             detections.push(CocoDetection {
                 image_id: id,
                 category_id: category_ids

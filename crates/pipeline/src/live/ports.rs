@@ -211,15 +211,7 @@ impl Sink for YarpOutputs {
 
     /// A collected frame's annotation: `(frame label x_min y_min x_max y_max)`.
     fn annotation(&self, a: &Annotation) {
-        let b = a.bbox;
-        self.annotations.write(&[
-            Value::Int(a.frame_id as i64),
-            Value::Str(a.label.clone()),
-            Value::Float(b.x0),
-            Value::Float(b.y0),
-            Value::Float(b.x1),
-            Value::Float(b.y1),
-        ]);
+        self.annotations.write(&super::remote::annotation_bottle(a));
     }
 
     /// A frame's detections above the classifiers' decision boundary (score > 0), with the
