@@ -170,6 +170,18 @@ impl ProposalSource for DepthProposals {
             }
         }
         let fx = view.intrinsics.fx;
+        // The division-free tests' bounds, widened by a relative 1e-9 (far more than the
+        // rounding of either form); none where the intrinsics would turn the inequalities.
+        let widen = |v: f64, up: bool| v + if up { 1e-9 } else { -1e-9 } * v.abs();
+        let (size_lo, size_hi, contrast_at) = if fx > 0.0 && fx.is_finite() {
+            (
+                widen(p.object_size_m.0 * fx, false),
+                widen(p.object_size_m.1 * fx, true),
+                widen(1.0 + p.min_contrast, false),
+            )
+        } else {
+            (f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY)
+        };
         let mut cands = Best::new(p.top_k);
         for &s in &p.scales_px {
             for &a in &p.aspects {
@@ -206,16 +218,30 @@ impl ProposalSource for DepthProposals {
                         }
                         let (cw, ch) = (x1 - x0, y1 - y0);
                         let (si, ci) = rect(top, bottom, x0, x1);
+                        // Most windows fail the size or the contrast test: both are first
+                        // tried without a division, with a margin that cannot turn a pass
+                        // into a failure (the size `s * z_in / fx` in range as the inside's
+                        // depth sum in range for its count; the contrast `(z_ring - z_in) /
+                        // z_in >= min` as `z_ring * count >= (1 + min) * sum`), and the
+                        // windows that pass take the tests as they were.
                         if 2 * ci as usize >= cw * ch {
-                            let z_in = si / f64::from(ci);
+                            let cf = f64::from(ci);
+                            let sized = s * si;
+                            if sized < size_lo * cf || sized > size_hi * cf {
+                                continue;
+                            }
+                            let (ox0, ox1) = (x0.saturating_sub(gx), (x1 + gx).min(w));
+                            let (so, co) = rect(otop, obottom, ox0, ox1);
+                            let (sr, cr) = (so - si, co - ci);
+                            // Invalid ring pixels (beyond range, holes) count as far.
+                            let ring_px = ((ox1 - ox0) * (oy1 - oy0) - cw * ch) as f64;
+                            let far = (ring_px - f64::from(cr)) * p.depth_m.1;
+                            if (sr + far) * cf < contrast_at * si * ring_px.max(1.0) {
+                                continue;
+                            }
+                            let z_in = si / cf;
                             let size_m = s * z_in / fx;
                             if size_m >= p.object_size_m.0 && size_m <= p.object_size_m.1 {
-                                let (ox0, ox1) = (x0.saturating_sub(gx), (x1 + gx).min(w));
-                                let (so, co) = rect(otop, obottom, ox0, ox1);
-                                let (sr, cr) = (so - si, co - ci);
-                                // Invalid ring pixels (beyond range, holes) count as far.
-                                let ring_px = ((ox1 - ox0) * (oy1 - oy0) - cw * ch) as f64;
-                                let far = (ring_px - f64::from(cr)) * p.depth_m.1;
                                 let z_ring = (sr + far) / ring_px.max(1.0);
                                 let contrast = (z_ring - z_in) / z_in;
                                 if contrast >= p.min_contrast {
@@ -430,6 +456,148 @@ mod tests {
                 "{n} candidates, top {top_k}"
             );
             assert!(!kept.is_empty());
+        }
+    }
+
+    /// Every window scored plainly (a division per test, every window kept before the
+    /// selection): what the scan's division-free tests and bounded list must give.
+    fn plain_proposals(p: &DepthProposalParams, depth: &DepthImage, fx: f64) -> Vec<Proposal> {
+        let (w, h) = (depth.width() as usize, depth.height() as usize);
+        let d = depth.as_metres();
+        // The same integral images as the scan (so the same sums, to the bit).
+        let w1 = w + 1;
+        let (mut is, mut ic) = (vec![0.0f64; w1 * (h + 1)], vec![0u32; w1 * (h + 1)]);
+        for y in 0..h {
+            let (mut rs, mut rc) = (0.0, 0u32);
+            for x in 0..w {
+                let z = d[y * w + x];
+                if z > 0.0 && f64::from(z) >= p.depth_m.0 && f64::from(z) <= p.depth_m.1 {
+                    rs += f64::from(z);
+                    rc += 1;
+                }
+                is[(y + 1) * w1 + x + 1] = is[y * w1 + x + 1] + rs;
+                ic[(y + 1) * w1 + x + 1] = ic[y * w1 + x + 1] + rc;
+            }
+        }
+        let sum = |x0: usize, x1: usize, y0: usize, y1: usize| {
+            let (t, b) = (y0 * w1, y1 * w1);
+            let s = is[b + x1] - is[t + x1] - is[b + x0] + is[t + x0];
+            let c = ic[b + x1] + ic[t + x0] - ic[t + x1] - ic[b + x0];
+            (s, c)
+        };
+        let mut all = Vec::new();
+        for &s in &p.scales_px {
+            for &a in &p.aspects {
+                let bw = (s * a.sqrt()).round().max(4.0) as usize;
+                let bh = (s / a.sqrt()).round().max(4.0) as usize;
+                if bw >= w || bh >= h {
+                    continue;
+                }
+                let step = ((s * p.stride).round() as usize).max(2) as i64;
+                let gx = ((p.ring * bw as f64).round() as usize).max(2);
+                let gy = ((p.ring * bh as f64).round() as usize).max(2);
+                let (hx, hy) = (bw as i64 / 2, bh as i64 / 2);
+                let mut y = -hy;
+                while y + bh as i64 - hy <= h as i64 {
+                    let (y0, y1) = (y.max(0) as usize, ((y + bh as i64) as usize).min(h));
+                    let mut x = -hx;
+                    while x + bw as i64 - hx <= w as i64 {
+                        let (x0, x1) = (x.max(0) as usize, ((x + bw as i64) as usize).min(w));
+                        x += step;
+                        if x1 <= x0 + 2 || y1 <= y0 + 2 {
+                            continue;
+                        }
+                        let (si, ci) = sum(x0, x1, y0, y1);
+                        if (2 * ci as usize) < (x1 - x0) * (y1 - y0) {
+                            continue;
+                        }
+                        let z_in = si / f64::from(ci);
+                        let size_m = s * z_in / fx;
+                        if size_m < p.object_size_m.0 || size_m > p.object_size_m.1 {
+                            continue;
+                        }
+                        let (ox0, ox1) = (x0.saturating_sub(gx), (x1 + gx).min(w));
+                        let (oy0, oy1) = (y0.saturating_sub(gy), (y1 + gy).min(h));
+                        let (so, co) = sum(ox0, ox1, oy0, oy1);
+                        let ring_px = ((ox1 - ox0) * (oy1 - oy0) - (x1 - x0) * (y1 - y0)) as f64;
+                        let far = (ring_px - f64::from(co - ci)) * p.depth_m.1;
+                        let z_ring = (so - si + far) / ring_px.max(1.0);
+                        let contrast = (z_ring - z_in) / z_in;
+                        if contrast >= p.min_contrast {
+                            let b = BBox::new(x0 as f64, y0 as f64, x1 as f64, y1 as f64);
+                            all.push(Proposal {
+                                bbox: b.unwrap(),
+                                score: contrast,
+                            });
+                        }
+                    }
+                    y += step;
+                }
+            }
+        }
+        nms_top_k(all, p.nms_iou, p.top_k)
+    }
+
+    #[test]
+    fn the_scan_keeps_what_scoring_every_window_plainly_keeps() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::SmallRng::seed_from_u64(11);
+        // A smaller image and fewer scales than the defaults (the plain sums cost a window's
+        // area each), with boxes near and far, holes and depth beyond range, and windows at
+        // the size and contrast bounds.
+        let (w, h) = (96u32, 72u32);
+        let k = Intrinsics {
+            width: w,
+            height: h,
+            fx: 92.0,
+            fy: 92.0,
+            cx: 48.0,
+            cy: 36.0,
+        };
+        let params = DepthProposalParams {
+            scales_px: (0..8).map(|i| 6.0 * 2f64.powf(i as f64 / 3.0)).collect(),
+            // Every window that passes is kept (no suppression, no cut): a window lost or
+            // gained at a bound shows.
+            nms_iou: 1.0,
+            top_k: 100_000,
+            ..DepthProposalParams::default()
+        };
+        let mut props = DepthProposals::new(params.clone()).unwrap();
+        for round in 0..3 {
+            let mut d = vec![rng.random_range(1.5f32..3.5); (w * h) as usize];
+            for b in 0..rng.random_range(2..8) {
+                let (x0, y0) = (rng.random_range(0..w), rng.random_range(0..h));
+                let (bw, bh) = (rng.random_range(3..36), rng.random_range(3..30));
+                let z = match rng.random_range(0..4) {
+                    _ if b == 0 => rng.random_range(0.3f32..1.2),
+                    0 => 0.0,
+                    1 => 5.0,
+                    _ => rng.random_range(0.3f32..2.5),
+                };
+                for y in y0..(y0 + bh).min(h) {
+                    for x in x0..(x0 + bw).min(w) {
+                        d[(y * w + x) as usize] = z;
+                    }
+                }
+            }
+            for v in d.iter_mut().filter(|v| **v > 0.0) {
+                *v += rng.random_range(-0.004f32..0.004);
+            }
+            let depth = DepthImage::from_metres(w, h, d).unwrap();
+            let rgb = Rgb8Image::new(w, h);
+            let view = View {
+                rgb: &rgb,
+                depth: Some(&depth),
+                intrinsics: &k,
+            };
+            let got = props.propose(&view).unwrap();
+            let want = plain_proposals(&params, &depth, k.fx);
+            assert!(
+                want.len() > 100,
+                "round {round}: {} proposals to compare",
+                want.len()
+            );
+            assert_eq!(got, want, "round {round}");
         }
     }
 
