@@ -51,8 +51,15 @@ pub const MAX_COMMANDS: usize = 4;
 pub const MAX_IMAGES_PER_S: f64 = 10.0;
 /// JPEGs kept for the page to fetch.
 pub const KEEP_FRAMES: usize = 4;
+/// The strip charts' span: the last this many seconds of the frames' time.
+pub const HISTORY_S: f64 = 20.0;
+/// At most this many frames in the strip charts (a bound on memory and on each snapshot's size
+/// whatever the frame rate).
+pub const HISTORY_FRAMES: usize = 600;
 const PAGE: &str = include_str!("page.html");
 const KEEP_TEXT: usize = 12;
+/// Titles listed as shown so far (the paper-scale demo shows about 40 sequences).
+const KEEP_TITLES: usize = 64;
 const MIN_CONFIDENCE: f32 = 0.3;
 
 /// Why the view could not start.
@@ -92,7 +99,11 @@ impl socialteach_types::Classify for ViewError {
 struct Shared {
     /// The newest frame's snapshot and its number (counting every one published).
     snapshot: Arc<String>,
-    snapshot_frame: Option<u64>,
+    snapshot_frame: Option<(u64, u64)>,
+    /// Counts the runs of frames (a frame numbered below the last starts the next: the demo's
+    /// sequences, a replay from its start); snapshots are ordered by (epoch, frame).
+    epoch: u64,
+    last_frame: Option<u64>,
     version: u64,
     /// The newest snapshot that came with its image, and its number.
     image_snapshot: Option<Arc<String>>,
@@ -103,16 +114,48 @@ struct Shared {
     heard: VecDeque<serde_json::Value>,
     said: VecDeque<serde_json::Value>,
     collected: BTreeMap<String, usize>,
+    /// The strip charts' points, oldest first.
+    history: VecDeque<Point>,
+    /// The titles shown (the demo's sequences), with the frame and time each began.
+    titles: VecDeque<serde_json::Value>,
     frame_times: VecDeque<Instant>,
     /// When the last image was offered to the encoder.
     last_image: Option<Instant>,
+}
+
+/// One frame's point in the strip charts (in the snapshot: `[t, p, ep, label, score]`, each
+/// `null` where the frame had none).
+#[derive(Clone, Debug)]
+struct Point {
+    /// The frame's time, seconds.
+    t: f64,
+    /// The eye-contact probability, where the cues had the teacher's face.
+    p: Option<f32>,
+    /// The eye-contact episode so far, seconds (the engagement timer).
+    ep: Option<f64>,
+    /// The detector's best detection: label and score, where it ran and found one.
+    det: Option<(String, f32)>,
+}
+
+/// Adds `p` to the strip charts: a frame earlier than the last starts them again (a new
+/// sequence, a replay from its start); points older than [`HISTORY_S`] before it, and beyond
+/// [`HISTORY_FRAMES`], are dropped.
+fn record(h: &mut VecDeque<Point>, p: Point) {
+    if h.back().is_some_and(|l| p.t < l.t) {
+        h.clear();
+    }
+    let t = p.t;
+    push(h, p, HISTORY_FRAMES);
+    while h.front().is_some_and(|f| f.t < t - HISTORY_S) {
+        h.pop_front();
+    }
 }
 
 /// The numbers of the newest state and image snapshots an event stream has sent.
 type Seen = (u64, u64);
 
 /// A frame to encode: its id, its image and its snapshot, published once the JPEG is there.
-type Encode = (u64, Rgb8Image, serde_json::Value);
+type Encode = ((u64, u64), Rgb8Image, serde_json::Value);
 
 /// The view's state: a [`Sink`] for the loop, read by the server's threads.
 pub struct Hub {
@@ -179,7 +222,7 @@ impl Hub {
         let _ = std::thread::Builder::new()
             .name("view-jpeg".into())
             .spawn(move || {
-                while let Ok((id, rgb, mut snap)) = rx.recv() {
+                while let Ok((key, rgb, mut snap)) = rx.recv() {
                     let Some(hub) = weak.upgrade() else { break };
                     let mut out = Vec::new();
                     let ok = image::RgbImage::from_raw(rgb.width(), rgb.height(), rgb.into_raw())
@@ -188,14 +231,20 @@ impl Hub {
                                 .encode_image(&img)
                                 .is_ok()
                         });
-                    if ok {
-                        if let Ok(mut s) = hub.shared.lock() {
-                            push(&mut s.frames, (id, Arc::new(out)), KEEP_FRAMES);
-                        }
-                    } else {
+                    // An image of an earlier run of frames is not kept: its number may be
+                    // one of the new run's.
+                    let ok = ok
+                        && hub.shared.lock().is_ok_and(|mut s| {
+                            let now = s.epoch == key.0;
+                            if now {
+                                push(&mut s.frames, (key.1, Arc::new(out)), KEEP_FRAMES);
+                            }
+                            now
+                        });
+                    if !ok {
                         snap["jpeg"] = serde_json::Value::Bool(false);
                     }
-                    hub.publish(&snap, id, ok);
+                    hub.publish(&snap, key, ok);
                 }
             });
         hub
@@ -204,7 +253,7 @@ impl Hub {
     /// Publishes `snap` (of frame `frame`, with its image or not) and wakes the event
     /// streams. An image's snapshot may come after a newer frame's, sent while the image was
     /// encoding: it is then the newest image, not the newest state.
-    fn publish(&self, snap: &serde_json::Value, frame: u64, with_image: bool) {
+    fn publish(&self, snap: &serde_json::Value, frame: (u64, u64), with_image: bool) {
         if let Ok(mut s) = self.shared.lock() {
             let text = Arc::new(snap.to_string());
             if with_image {
@@ -275,6 +324,12 @@ impl Sink for Hub {
         };
         let f = v.frame;
         let now = Instant::now();
+        if s.last_frame.is_some_and(|l| f.id < l) {
+            s.epoch += 1;
+            s.frames.clear();
+        }
+        s.last_frame = Some(f.id);
+        let key = (s.epoch, f.id);
         push(&mut s.frame_times, now, 30);
         let fps = match (s.frame_times.front(), s.frame_times.len()) {
             (Some(first), n) if n > 1 => {
@@ -308,6 +363,15 @@ impl Sink for Hub {
                 KEEP_TEXT,
             );
         }
+        if let Some(title) = v.title {
+            if s.titles.back().and_then(|b| b["title"].as_str()) != Some(title) {
+                push(
+                    &mut s.titles,
+                    serde_json::json!({"t": f.timestamp_s, "frame": f.id, "title": title}),
+                    KEEP_TITLES,
+                );
+            }
+        }
         let teacher = v.cues.and_then(|c| c.teacher);
         let people: Vec<serde_json::Value> = v
             .skeletons
@@ -323,7 +387,24 @@ impl Sink for Hub {
             .collect();
         let gaze = v.cues.map(|c| c.gaze);
         let hand = v.cues.and_then(|c| c.hand);
+        let best = v
+            .detections
+            .iter()
+            .max_by(|a, b| a.score.total_cmp(&b.score))
+            .map(|d| (d.label.as_str().to_string(), d.score as f32));
+        record(
+            &mut s.history,
+            Point {
+                t: f.timestamp_s,
+                p: gaze.and_then(|g| g.probability).map(|p| p as f32),
+                ep: gaze.and_then(|g| g.episode_s),
+                det: best,
+            },
+        );
         let snap = serde_json::json!({
+            "epoch": key.0,
+            "title": v.title,
+            "titles": s.titles,
             "frame": f.id,
             "t": f.timestamp_s,
             "width": f.rgb.width(),
@@ -358,6 +439,12 @@ impl Sink for Hub {
             "heard": s.heard,
             "said": s.said,
             "collected": s.collected,
+            "history": {
+                "span_s": HISTORY_S,
+                "points": s.history.iter().map(|p| serde_json::json!([
+                    p.t, p.p, p.ep, p.det.as_ref().map(|d| &d.0), p.det.as_ref().map(|d| d.1)
+                ])).collect::<Vec<_>>(),
+            },
             "trained": v.trained.iter().map(|(l, t)| serde_json::json!({"label": l, "train_s": t})).collect::<Vec<_>>(),
             "fps": fps,
             "timings_ms": v.timings_ms.iter().map(|(k, ms)| (k.to_string(), serde_json::json!(ms))).collect::<serde_json::Map<_, _>>(),
@@ -378,7 +465,7 @@ impl Sink for Hub {
         // earlier frame, it goes out at once without one (the page updates its panel and keeps
         // the last image).
         let snap = if image_due {
-            match self.encoder.try_send((f.id, f.rgb.clone(), snap)) {
+            match self.encoder.try_send((key, f.rgb.clone(), snap)) {
                 Ok(()) => return,
                 Err(
                     TrySendError::Full((_, _, snap)) | TrySendError::Disconnected((_, _, snap)),
@@ -389,7 +476,7 @@ impl Sink for Hub {
         };
         let mut snap = snap;
         snap["jpeg"] = serde_json::Value::Bool(false);
-        self.publish(&snap, f.id, false);
+        self.publish(&snap, key, false);
     }
 
     fn gaze(&self, _: &GazeTarget) {}

@@ -45,8 +45,8 @@ def main():
         last_frame, last_change = None, time.time()
         while time.time() - t0 < a.limit:
             s = d.execute_script("return window.lastSnapshot;")
-            if s is not None and s["frame"] != last_frame:
-                last_frame, last_change = s["frame"], time.time()
+            if s is not None and (s.get("epoch"), s["frame"]) != last_frame:
+                last_frame, last_change = (s.get("epoch"), s["frame"]), time.time()
             elif s is not None and time.time() - last_change > a.quiet:
                 break
             drawn = d.execute_script("return window.drawnSnapshot;")
@@ -62,12 +62,30 @@ def main():
                  ["state", "collected", "trained", "heard", "said", "transitions", "fps",
                   "timings", "teacher", "eye", "hand"]}
         out = {"states": d.execute_script("return window.seenStates;"),
+               "titles": d.execute_script("return window.seenTitles;"),
+               "charts": d.execute_script("return window.chartsDrawn;"),
+               "chart_px": chart_pixels(d, shots / "end.png"),
                "last": d.execute_script("return window.lastSnapshot;"),
                "panel": panel, "shots": seen}
-        d.save_screenshot(str(shots / "end.png"))
         Path(a.out).write_text(json.dumps(out))
     finally:
         d.quit()
+
+
+def chart_pixels(d, path):
+    """Screenshot now (the page as it ends); per strip chart, how many of its pixels are
+    coloured (its lines and bars: the background, grid and text are white or grey)."""
+    d.save_screenshot(str(path))
+    img = Image.open(path).convert("RGB")
+    out = {}
+    for cid in ["chart-eye", "chart-score", "chart-collected"]:
+        r = d.execute_script(
+            f"const r = document.getElementById('{cid}').getBoundingClientRect();"
+            "return [r.left, r.top, r.width, r.height];")
+        box = img.crop((round(r[0]) + 2, round(r[1]) + 2, round(r[0] + r[2]) - 2, round(r[1] + r[3]) - 2))
+        b = box.tobytes()
+        out[cid] = sum(1 for i in range(0, len(b), 3) if max(b[i:i + 3]) - min(b[i:i + 3]) > 40)
+    return out
 
 
 def shoot(d, path):
@@ -79,7 +97,7 @@ def shoot(d, path):
         before = d.execute_script("return window.drawnSnapshot;")
         d.save_screenshot(str(path))
         after = d.execute_script("return window.drawnSnapshot;")
-        if before and after and before["frame"] == after["frame"]:
+        if before and after and (before.get("epoch"), before["frame"]) == (after.get("epoch"), after["frame"]):
             break
         time.sleep(0.02)
     s = after

@@ -543,6 +543,7 @@ impl Loop<'_> {
         let rejected = out.rejected.as_ref().map(|r| format!("{r:?}"));
         let trained = self.learner.trained();
         outputs.seen(&View {
+            title: None,
             frame,
             skeletons,
             teacher_name,

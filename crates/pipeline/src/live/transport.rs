@@ -91,6 +91,9 @@ pub trait Source: Send + Sync {
 /// One stepped frame as the loop saw it, for views of what the robot perceives and decides.
 #[derive(Clone, Copy, Debug)]
 pub struct View<'a> {
+    /// What is being run, where the run has several parts (the demo's sequence: scenario,
+    /// object, method); `None` for a live loop.
+    pub title: Option<&'a str>,
     /// The frame.
     pub frame: &'a Frame,
     /// The people in it.

@@ -19,6 +19,7 @@ pub fn step(sink: &dyn Sink, f: &Frame) {
 /// A frame with these detections (a large snapshot when there are many).
 pub fn step_with(sink: &dyn Sink, f: &Frame, detections: &[Detection]) {
     sink.seen(&View {
+        title: None,
         frame: f,
         skeletons: &[],
         cues: None,
