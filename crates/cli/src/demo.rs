@@ -54,11 +54,21 @@ pub struct DemoArgs {
     /// (renders those sequences once more: about a sixth more time).
     #[arg(long)]
     still_ceiling: bool,
+    /// Show the run live in a browser at ADDR (IP:PORT; default 127.0.0.1 and a free port,
+    /// printed at start; only that address listens): one sequence at a time, the enrolment,
+    /// each lesson with its state machine, eye contact and collected boxes, then the test
+    /// frames with a detector's boxes. The page is served while the demo runs.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:0")]
+    view: Option<String>,
 }
 
-struct Bars(Mutex<Option<ProgressBar>>);
+/// The progress bars, and the view the run is shown on.
+struct Bars<'a>(
+    Mutex<Option<ProgressBar>>,
+    Option<&'a (dyn socialteach_pipeline::live::transport::Sink + Send + Sync)>,
+);
 
-impl Progress for Bars {
+impl Progress for Bars<'_> {
     fn stage(&self, name: &str, len: usize) {
         let pb = ProgressBar::new(len as u64);
         if let Ok(s) = ProgressStyle::with_template("{msg:>16} [{bar:30}] {pos}/{len} {elapsed}") {
@@ -82,6 +92,9 @@ impl Progress for Bars {
                 b.finish();
             }
         }
+    }
+    fn view(&self) -> Option<&(dyn socialteach_pipeline::live::transport::Sink + Sync)> {
+        self.1.map(|s| s as _)
     }
 }
 
@@ -122,8 +135,14 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
         still_ceiling: a.still_ceiling,
     };
     socialteach_types::params::ParamGuard::check(&config)?;
+    let view = a
+        .view
+        .as_deref()
+        .map(|addr| crate::live::start_view(addr, false))
+        .transpose()?;
+    let sink = view.as_ref().map(|v| v.sink());
     let Some(seeds) = a.seeds.clone() else {
-        one(&config)?;
+        one(&config, sink)?;
         return Ok(());
     };
     let timer = std::time::Instant::now();
@@ -137,7 +156,7 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
             seed,
             ..config.clone()
         };
-        results.push(one(&c)?);
+        results.push(one(&c, sink)?);
         runs.push((seed, dir));
     }
     socialteach_experiment::report::write_seeds(&a.out, &results, &runs)?;
@@ -160,11 +179,14 @@ pub fn run(a: DemoArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// One seed's demo into `config.out`, with its report.
-fn one(config: &DemoConfig) -> Result<demo::DemoResults, Failure> {
+/// One seed's demo into `config.out`, with its report (and shown on `view`).
+fn one(
+    config: &DemoConfig,
+    view: Option<&(dyn socialteach_pipeline::live::transport::Sink + Send + Sync)>,
+) -> Result<demo::DemoResults, Failure> {
     let out = &config.out;
     let timer = std::time::Instant::now();
-    let bars = Bars(Mutex::new(None));
+    let bars = Bars(Mutex::new(None), view);
     let r = demo::run(config, &bars)?;
     // Example traces: the first object of each scenario, ours.
     let mut traces = Vec::new();

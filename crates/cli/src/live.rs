@@ -250,25 +250,11 @@ pub fn run(mut a: RunArgs) -> Result<(), Failure> {
         .map(|p| p as &mut dyn live::PeoplePerceiver);
     #[cfg(not(feature = "perception"))]
     let perceiver_ref: Option<&mut dyn live::PeoplePerceiver> = None;
-    let view = match &a.view {
-        Some(addr) => {
-            let server = socialteach_view::ViewServer::start(
-                addr,
-                a.view_commands,
-                socialteach_social::EyeContactParams::default().window_s,
-            )?;
-            eprintln!(
-                "socialteach: view at http://{}/{}",
-                server.addr(),
-                match server.token() {
-                    Some(t) => format!(" (commands on; the page's token: {t})"),
-                    None => String::new(),
-                }
-            );
-            Some(server)
-        }
-        None => None,
-    };
+    let view = a
+        .view
+        .as_deref()
+        .map(|addr| start_view(addr, a.view_commands))
+        .transpose()?;
     let beside = view.as_ref().map(|v| live::Beside {
         sink: v.sink(),
         requests: v.requests(),
@@ -421,6 +407,32 @@ pub struct ReplayArgs {
     /// greeting.
     #[arg(long, value_name = "SECONDS", num_args = 0..=1, default_missing_value = "60", requires = "connect")]
     lockstep: Option<f64>,
+    /// Show the frames being played in a browser at ADDR (IP:PORT; default 127.0.0.1 and a
+    /// free port, printed at start): each frame with its people, what the teacher said and
+    /// the robot answered, and (with --lockstep) the loop's state as it reported it.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:0")]
+    view: Option<String>,
+}
+
+/// The live view at `addr` (`--view` of `run`, `replay` and `demo`), its address printed.
+pub(crate) fn start_view(
+    addr: &str,
+    commands: bool,
+) -> Result<socialteach_view::ViewServer, Failure> {
+    let server = socialteach_view::ViewServer::start(
+        addr,
+        commands,
+        socialteach_social::EyeContactParams::default().window_s,
+    )?;
+    eprintln!(
+        "socialteach: view at http://{}/{}",
+        server.addr(),
+        match server.token() {
+            Some(t) => format!(" (commands on; the page's token: {t})"),
+            None => String::new(),
+        }
+    );
+    Ok(server)
 }
 
 pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
@@ -443,8 +455,19 @@ pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
         ..ReplayConfig::default()
     };
     socialteach_types::params::ParamGuard::check(&config)?;
+    let view = a
+        .view
+        .as_deref()
+        .map(|addr| start_view(addr, false))
+        .transpose()?;
     let stop = stop_on_ctrl_c();
-    let sum = replay::replay(&ns, &session, &config, &stop)?;
+    let sum = replay::replay_shown(
+        &ns,
+        &session,
+        &config,
+        &stop,
+        view.as_ref().map(|v| v.sink() as _),
+    )?;
     let text = serde_json::to_string_pretty(&sum).map_err(|e| Failure::other(e.to_string()))?;
     outln!("{text}");
     Ok(())

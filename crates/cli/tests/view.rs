@@ -282,6 +282,22 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
             orange[0] > 200 && (80..170).contains(&orange[1]) && orange[2] < 70,
             "detection box pixel {orange:?}"
         );
+        // The strip charts at the end: the last HISTORY_S seconds of eye contact and of the
+        // detector's best score, drawn (coloured pixels in each chart of the screenshot), and
+        // one bar of collected frames, the mug's.
+        let charts = &seen["charts"];
+        let last = &seen["last"];
+        let points = last["history"]["points"].as_array().unwrap();
+        assert_eq!(charts["points"], points.len(), "{charts}");
+        let span = points.last().unwrap()[0].as_f64().unwrap() - points[0][0].as_f64().unwrap();
+        assert!(span <= socialteach_view::HISTORY_S, "{span}");
+        assert!(points.len() > 50, "{} points", points.len());
+        assert_eq!(charts["labels"], serde_json::json!(["025_mug"]), "{charts}");
+        assert_eq!(charts["collected"], 1, "{charts}");
+        for c in ["chart-eye", "chart-score", "chart-collected"] {
+            let n = seen["chart_px"][c].as_u64().unwrap();
+            assert!(n > 100, "{c}: {n} coloured pixels");
+        }
         if let Some(keep) = std::env::var_os("SOCIALTEACH_KEEP_SHOTS") {
             let keep = Path::new(&keep);
             std::fs::create_dir_all(keep).unwrap();
@@ -293,4 +309,110 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
             "the view in Chromium: states {states:?}; collected box on frame {frame} IoU {overlap:.2} with the truth; {n} collected, trained in {train_s:.2} s; the detection drawn on frame {tframe} IoU {det_overlap:.2} with the truth"
         );
     });
+}
+
+/// `demo --quick --view` watched in Chromium from its start to its end: the page follows one
+/// sequence at a time through the enrolment, the lessons (both methods) and the test frames,
+/// the states of the machine in each, and draws its strip charts; the demo's tables are those
+/// of the same run without the view.
+#[test]
+fn the_demo_in_chromium_shows_each_stage() {
+    if !have_browser() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut demo = Command::new(BIN)
+        .args(["demo", "--quick", "--view", "--out"])
+        .arg(d.join("demo"))
+        .env("RUST_LOG", "error")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = std::io::BufReader::new(demo.stderr.take().unwrap());
+    let t = Instant::now();
+    let url = loop {
+        let mut line = String::new();
+        assert!(err.read_line(&mut line).unwrap() > 0, "demo ended: no view");
+        if let Some(rest) = line.split("view at ").nth(1) {
+            break rest.split_whitespace().next().unwrap().to_string();
+        }
+        assert!(t.elapsed() < 60 * SEC, "no view address");
+    };
+    std::thread::spawn(move || for _ in err.lines() {});
+    let browser = Command::new("python3")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../view/tests/browser.py"
+        ))
+        .args([&url])
+        .arg(d.join("seen.json"))
+        .arg(d.join("shots"))
+        .args(["--quiet", "8", "--limit", "900"])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let st = demo.wait().unwrap();
+    assert!(st.success(), "demo failed");
+    let o = browser.wait_with_output().unwrap();
+    assert!(o.status.success(), "browser.py failed");
+    let seen = json(&d.join("seen.json"));
+    // The titles the page lists as shown so far (the view keeps the last 64: all of them
+    // here), from the demo's start, whenever the browser came.
+    let titles: Vec<&str> = seen["last"]["titles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["title"].as_str().unwrap())
+        .collect();
+    eprintln!(
+        "titles shown: {titles:#?}\nstates shown: {}",
+        seen["states"]
+    );
+    assert!(titles[0].starts_with("enrolment"), "{titles:?}");
+    for m in ["ours", "distance-based"] {
+        assert!(
+            titles
+                .iter()
+                .any(|t| t.starts_with("teaching:") && t.contains(&format!("/ {m} ("))),
+            "no lesson of {m}: {titles:?}"
+        );
+    }
+    assert!(
+        titles.last().unwrap().starts_with("testing on"),
+        "{titles:?}"
+    );
+    let states: Vec<&str> = seen["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    for s in ["Engaged", "Acquiring", "Testing"] {
+        assert!(states.contains(&s), "{s} not shown: {states:?}");
+    }
+    // It ends on a test sequence: the detector's scores and the frames collected are drawn
+    // (eye contact has no points there; the live loop's test holds that chart).
+    for c in ["chart-score", "chart-collected"] {
+        let n = seen["chart_px"][c].as_u64().unwrap();
+        assert!(n > 100, "{c}: {n} coloured pixels");
+    }
+    // The view changes nothing of the run.
+    let with = json(&d.join("demo/results.json"));
+    let o = Command::new(BIN)
+        .args(["demo", "--quick", "--out"])
+        .arg(d.join("plain"))
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let without = json(&d.join("plain/results.json"));
+    for k in ["annotation_map", "detection_map", "sequences"] {
+        assert_eq!(with[k], without[k], "{k}");
+    }
+    if let Some(keep) = std::env::var_os("SOCIALTEACH_KEEP_SHOTS") {
+        let keep = Path::new(&keep);
+        std::fs::create_dir_all(keep).unwrap();
+        let _ = std::fs::copy(d.join("shots/end.png"), keep.join("demo-end.png"));
+    }
 }

@@ -36,9 +36,11 @@ use socialteach_types::{BBox, Frame, Hand, Intrinsics, Label};
 use crate::frames::{self, Thumb};
 use crate::profile::{part, Profile, Timed};
 use crate::sim_scene::{ObjectBox, SimScene};
+use crate::watch::Watch;
 use crate::{ExperimentError, Result};
+use socialteach_pipeline::live::transport::Sink;
 use socialteach_pipeline::machine::MachineParams;
-use socialteach_pipeline::teach::{teach_in_with, Learner, Method, ScriptedTeacher, TeachResult};
+use socialteach_pipeline::teach::{teach_in_each, Learner, Method, ScriptedTeacher, TeachResult};
 
 /// The scenarios the robot is taught in (the paper's three).
 pub const TRAIN_SCENARIOS: [Scenario; 3] = [
@@ -208,6 +210,11 @@ pub trait Progress: Sync {
     fn tick(&self);
     /// The stage is done.
     fn done(&self);
+    /// The live view the run is shown on (`demo --view`), if any: one sequence at a time
+    /// ([`crate::watch`]).
+    fn view(&self) -> Option<&(dyn Sink + Sync)> {
+        None
+    }
 }
 
 /// Test set -> training scenario -> method -> object size -> mAP@0.5 (%).
@@ -364,6 +371,7 @@ fn enrol_on_line(
     (gaze_model, hand_model): (&CueModel, &CueModel),
     machine: MachineParams,
     profile: &Profile,
+    watch: Option<&Watch<'_>>,
 ) -> Result<(
     TeacherRecognizer,
     Vec<socialteach_pipeline::machine::Transition>,
@@ -383,6 +391,11 @@ fn enrol_on_line(
     ));
     // The sequences follow one another: each starts a frame after the last one ended.
     let mut offset = 0.0;
+    let shown = watch.and_then(|w| {
+        w.take(
+            "enrolment: the teacher says \"I am teacher\" and stands alone before the robot".into(),
+        )
+    });
     for o in objects {
         let (mut last, mut dt) = (0.0, 0.0);
         let sim = SimConfig {
@@ -396,16 +409,26 @@ fn enrol_on_line(
             dt = frame.timestamp_s - last;
             last = frame.timestamp_s;
             frame.timestamp_s += offset;
-            profile.time(part::LOOP, || {
+            let heard = said.take();
+            let out = profile.time(part::LOOP, || {
                 stepper.step(
                     &mut cues,
                     &frame,
                     &f.skeletons,
                     &faces,
-                    said.take().as_ref(),
+                    heard.as_ref(),
                     &mut NoLearner,
                 )
             })?;
+            if let Some(v) = &shown {
+                v.stepped(&socialteach_pipeline::teach::Stepped {
+                    frame: &frame,
+                    skeletons: &f.skeletons,
+                    out: &out,
+                    machine: stepper.machine(),
+                    said: heard.as_ref().map(|u| &u.command),
+                });
+            }
             Ok(!cues.recognizer.is_enrolled("teacher"))
         })?;
         if cues.recognizer.is_enrolled("teacher") {
@@ -622,6 +645,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
     let objects = config.objects();
     let cats = category_ids(&objects);
     let profile = Profile::default();
+    let watch = progress.view().map(Watch::new);
     let run = Run {
         config,
         out,
@@ -630,6 +654,7 @@ pub fn run(config: &DemoConfig, progress: &dyn Progress) -> Result<DemoResults> 
         threads: config.threads.max(1),
         profile: &profile,
         progress,
+        watch: watch.as_ref(),
         k: Intrinsics::default(),
     };
     let mut timings = BTreeMap::new();
@@ -694,6 +719,7 @@ struct Run<'a> {
     threads: usize,
     profile: &'a Profile,
     progress: &'a dyn Progress,
+    watch: Option<&'a Watch<'a>>,
     k: Intrinsics,
 }
 
@@ -715,6 +741,7 @@ fn enrol(run: &Run) -> Result<(TeacherRecognizer, CueModel, CueModel)> {
         out,
         objects,
         profile,
+        watch,
         ..
     } = *run;
     let gaze_model = socialteach_social::shipped::cue_model_or(
@@ -750,6 +777,7 @@ fn enrol(run: &Run) -> Result<(TeacherRecognizer, CueModel, CueModel)> {
             ..MachineParams::default()
         },
         profile,
+        watch,
     )?;
     let recognizer = enrolment.0;
     write_json(
@@ -793,6 +821,7 @@ fn teach_and_train(
         threads,
         profile,
         progress,
+        watch,
         ..
     } = *run;
     let seqs: Vec<(Scenario, ObjectModel, Method)> = TRAIN_SCENARIOS
@@ -860,6 +889,7 @@ fn teach_and_train(
                         params: &params,
                         profile,
                         cues: &make_cues,
+                        watch,
                     };
                     teach_one(&ctx, seqs[i], o.name == first)
                 })?;
@@ -1119,6 +1149,7 @@ fn test_sets(run: &Run, lessons: &Lessons) -> Result<Tested> {
         threads,
         profile,
         progress,
+        watch,
         k,
         ..
     } = *run;
@@ -1163,6 +1194,18 @@ fn test_sets(run: &Run, lessons: &Lessons) -> Result<Tested> {
                 )?),
                 false => None,
             };
+            // The view shows ours' detector trained in the constrained scenario.
+            let shown_det = mine.iter().copied().find(|&j| {
+                train_jobs[j] == (CEILING_SCENARIO, o.size, Boxes::Method(Method::Ours))
+            });
+            let shown = watch.and_then(|w| {
+                w.take(format!(
+                    "testing on {} / {}: the detector ours trained in {}",
+                    t.name(),
+                    o.name,
+                    CEILING_SCENARIO.name()
+                ))
+            });
             let mut gt = GroundTruthBuilder::new(o.name);
             let mut truth = Vec::new();
             let mut dets: TestDetections = mine.iter().map(|&j| (j, Vec::new())).collect();
@@ -1196,6 +1239,9 @@ fn test_sets(run: &Run, lessons: &Lessons) -> Result<Tested> {
                     let found = profile.time(part::SCORE, || {
                         detectors[*j].detect_features(&boxes, &feats, w, h)
                     })?;
+                    if let (Some(v), true) = (&shown, shown_det == Some(*j)) {
+                        v.tested(&f.frame, &f.skeletons, &found);
+                    }
                     d.push((f.frame.id, found));
                 }
                 Ok(true)
@@ -1382,6 +1428,7 @@ struct Context<'a> {
     params: &'a DetectorParams,
     profile: &'a Profile,
     cues: &'a (dyn Fn() -> Result<SocialCues> + Sync),
+    watch: Option<&'a Watch<'a>>,
 }
 
 /// One training sequence through the loop, collecting the detector's training data as it
@@ -1397,6 +1444,7 @@ fn teach_one(
         params,
         profile,
         cues,
+        watch,
     } = *ctx;
     let out = &config.out;
     let frames_dir = seen_dir(out, s, o.name, m);
@@ -1439,14 +1487,29 @@ fn teach_one(
         thumbs: thumbs.then(Vec::new),
         secs: 0.0,
     };
-    let r = teach_in_with(
+    let shown = watch.and_then(|w| {
+        w.take(format!(
+            "teaching: {} / {} / {} (seed {})",
+            s.name(),
+            o.name,
+            m.name(),
+            config.seed
+        ))
+    });
+    let r = teach_in_each(
         &mut scene,
         &mut cues,
         m,
         *machine,
         &mut teacher,
         &mut learner,
+        &mut |st| {
+            if let Some(v) = &shown {
+                v.stepped(&st);
+            }
+        },
     )?;
+    drop(shown);
     profile.add(part::LOOP, (r.compute_s - learner.secs).max(0.0));
     let gt = scene.finish()?;
     write_json(&seq_dir.join("ground_truth.json"), &gt)?;

@@ -16,6 +16,7 @@
 //!   baseline, the annotations scored, detectors trained and tested, as in Tables I-IV.
 //! - [`report`]: the tables beside the paper's, strips of annotated frames, bar charts, the
 //!   Markdown and HTML reports.
+//! - [`watch`]: the demo shown live on a view (`demo --view`), one sequence at a time.
 
 #![warn(missing_docs)]
 
@@ -28,6 +29,7 @@ pub mod profile;
 pub mod report;
 pub mod sessions;
 pub mod sim_scene;
+pub mod watch;
 
 /// What can go wrong in the experiment.
 #[derive(Debug, thiserror::Error)]

@@ -24,6 +24,7 @@ use socialteach_social::session::frame_faces;
 use socialteach_yarp::{NameServer, Port, PortOptions, Stamp, Value};
 
 use crate::live::faces_bottle;
+use crate::live::transport::{Sink, View};
 use crate::machine::GREETING;
 use crate::{yarp_err, PipelineError, Result};
 
@@ -101,6 +102,19 @@ pub fn replay(
     session: &Session,
     config: &ReplayConfig,
     stop: &AtomicBool,
+) -> Result<ReplaySummary> {
+    replay_shown(ns, session, config, stop, None)
+}
+
+/// [`replay`], each frame also shown on `view` (`replay --view`) after it is sent: the
+/// frame and its people, what the teacher said and what the robot said back, and, in
+/// lockstep, the loop's state as it reported it.
+pub fn replay_shown(
+    ns: &NameServer,
+    session: &Session,
+    config: &ReplayConfig,
+    stop: &AtomicBool,
+    view: Option<&dyn Sink>,
 ) -> Result<ReplaySummary> {
     if !(config.rate.is_finite() && config.rate > 0.0) {
         return Err(PipelineError::Rate { rate: config.rate });
@@ -198,6 +212,7 @@ pub fn replay(
         } else if (now - due).as_secs_f64() > period {
             sum.late_frames += 1;
         }
+        let (heard_before, said_before) = (sum.heard.len(), sum.said.len());
         // The robot's speech: the teacher answers the greeting.
         while let Some(m) = hear.read(Duration::ZERO).map_err(yarp_err)? {
             let text = m
@@ -262,6 +277,7 @@ pub fn replay(
         )
         .map_err(yarp_err)?;
         sum.frames += 1;
+        let mut loop_state = None;
         if let (Some(ack), Some(wait_s)) = (&ack, config.lockstep) {
             let done = wait_done(ack, frame.id as i64, wait_s)?;
             match done {
@@ -280,7 +296,8 @@ pub fn replay(
                         }
                     }
                 }
-                Some(said) => {
+                Some((state, said)) => {
+                    loop_state = state;
                     let greeted = said.iter().any(|s| s == GREETING);
                     if greeted
                         && config.say.is_some()
@@ -291,6 +308,35 @@ pub fn replay(
                     }
                 }
             }
+        }
+        if let Some(v) = view {
+            let robot: Vec<&str> = sum.heard[heard_before..]
+                .iter()
+                .map(String::as_str)
+                .collect();
+            let state = loop_state.as_deref().unwrap_or("Replaying");
+            v.state(frame.id, frame.timestamp_s, state, &robot);
+            let title = format!(
+                "replaying {} ({} of {} frames{})",
+                session.root().display(),
+                i + 1,
+                session.len(),
+                if ack.is_some() { ", in lockstep" } else { "" }
+            );
+            v.seen(&View {
+                title: Some(&title),
+                frame: &frame,
+                skeletons: &frame_people,
+                cues: None,
+                teacher_name: None,
+                state,
+                annotation: None,
+                detections: &[],
+                rejected: None,
+                heard: &sum.said[said_before..],
+                trained: &[],
+                timings_ms: &[],
+            });
         }
     }
     // Let the last messages leave before the ports close.
@@ -304,9 +350,9 @@ pub fn replay(
     Ok(sum)
 }
 
-/// Waits (at most `wait_s`) for the loop's report of frame `seq` on `ack`; what the robot said
-/// in that frame, or `None` when no report came.
-fn wait_done(ack: &Port, seq: i64, wait_s: f64) -> Result<Option<Vec<String>>> {
+/// Waits (at most `wait_s`) for the loop's report of frame `seq` on `ack`; the machine's state
+/// and what the robot said in that frame, or `None` when no report came.
+fn wait_done(ack: &Port, seq: i64, wait_s: f64) -> Result<Option<(Option<String>, Vec<String>)>> {
     let deadline = Instant::now() + Duration::from_secs_f64(wait_s.max(0.0));
     loop {
         let left = deadline.saturating_duration_since(Instant::now());
@@ -329,7 +375,8 @@ fn wait_done(ack: &Port, seq: i64, wait_s: f64) -> Result<Option<Vec<String>>> {
                     .collect(),
                 _ => Vec::new(),
             };
-            return Ok(Some(said));
+            let state = v.get(1).and_then(Value::as_str).map(String::from);
+            return Ok(Some((state, said)));
         }
     }
 }

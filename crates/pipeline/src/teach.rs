@@ -690,6 +690,42 @@ pub fn teach_in_with(
     teacher: &mut ScriptedTeacher,
     learner: &mut dyn Learner,
 ) -> Result<TeachResult> {
+    teach_in_each(
+        source,
+        cues,
+        method,
+        machine_params,
+        teacher,
+        learner,
+        &mut |_| {},
+    )
+}
+
+/// One stepped frame of [`teach_in_each`], for a caller that shows the loop as it runs.
+#[derive(Debug)]
+pub struct Stepped<'a> {
+    /// The frame.
+    pub frame: &'a Frame,
+    /// Its people.
+    pub skeletons: &'a [Skeleton],
+    /// What the step made of it.
+    pub out: &'a StepOut,
+    /// The machine after it.
+    pub machine: &'a Machine,
+    /// What the scripted teacher said on it.
+    pub said: Option<&'a Command>,
+}
+
+/// [`teach_in_with`], handing `each` every frame after its step (the demo's live view).
+pub fn teach_in_each(
+    source: &mut dyn Scene,
+    cues: &mut SocialCues,
+    method: Method,
+    machine_params: MachineParams,
+    teacher: &mut ScriptedTeacher,
+    learner: &mut dyn Learner,
+    each: &mut dyn FnMut(Stepped<'_>),
+) -> Result<TeachResult> {
     cues.reset();
     let mut stepper = Stepper::new(method, machine_params);
     let mut res = TeachResult {
@@ -715,6 +751,16 @@ pub fn teach_in_with(
         let out;
         (said, out) =
             stepper.step_scripted_with(cues, (&frame, &skeletons, &faces), teacher, learner)?;
+        // What `each` does (drawing the frame for a view) is not the loop's time.
+        let shown = std::time::Instant::now();
+        each(Stepped {
+            frame: &frame,
+            skeletons: &skeletons,
+            out: &out,
+            machine: stepper.machine(),
+            said: said.as_ref(),
+        });
+        let shown = shown.elapsed();
         if said.is_some() {
             res.command_at_s.get_or_insert(t);
         }
@@ -743,7 +789,7 @@ pub fn teach_in_with(
                 .or_default() += 1;
         }
         res.events.extend(out.events);
-        res.compute_s += clock.elapsed().as_secs_f64();
+        res.compute_s += clock.elapsed().saturating_sub(shown).as_secs_f64();
     }
     res.trace = stepper.machine().trace().to_vec();
     Ok(res)
