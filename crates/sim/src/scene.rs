@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 use serde_json::json;
 use socialteach_formats::coco::{CocoAnnotation, CocoCategory, CocoGroundTruth, CocoImage};
@@ -249,15 +250,9 @@ fn smooth(prev: V3, target: V3, alpha: f64) -> V3 {
 /// RealSense-like depth: per-pixel noise `sigma = 0.004 z^2` (the stereo relation
 /// `sigma = z^2 * subpixel / (f B)` with 0.08 px subpixel, f = 385 px, B = 50 mm), holes at
 /// depth edges and grazing surfaces, nothing nearer than 0.2 m or beyond 6 m.
-///
-/// Each pixel's standard normal draw is one of [`NORMAL_LEVELS`] equiprobable quantiles
-/// ([`normal_quantiles`]), picked by 12 bits of a 64-bit draw (five pixels a draw): a
-/// Gaussian sampler per pixel was a fifth of a frame's rendering.
 pub(crate) fn sensor_depth(b: &Buffers, rng: &mut impl Rng) -> Vec<f32> {
     let (w, h) = (b.width as usize, b.height as usize);
-    let q = normal_quantiles();
     let mut out = vec![0.0f32; w * h];
-    let (mut bits, mut left) = (0u64, 0u32);
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
@@ -266,91 +261,19 @@ pub(crate) fn sensor_depth(b: &Buffers, rng: &mut impl Rng) -> Vec<f32> {
                 continue;
             }
             let mut edge = 0.0f32;
-            if x > 0 && x + 1 < w && y > 0 && y + 1 < h {
-                for j in [i - 1, i + 1, i - w, i + w] {
-                    edge = edge.max((b.depth[j] - z).abs());
-                }
-            } else {
-                for j in [i.wrapping_sub(1), i + 1, i.wrapping_sub(w), i + w] {
-                    if let Some(&zn) = b.depth.get(j) {
-                        edge = edge.max((zn - z).abs());
-                    }
+            for j in [i.wrapping_sub(1), i + 1, i.wrapping_sub(w), i + w] {
+                if let Some(&zn) = b.depth.get(j) {
+                    edge = edge.max((zn - z).abs());
                 }
             }
             if edge > 0.05 + 0.02 * z && rng.random::<f32>() < 0.6 {
                 continue;
             }
-            if left == 0 {
-                (bits, left) = (rng.random::<u64>(), 5);
-            }
-            let g = q[(bits & (NORMAL_LEVELS as u64 - 1)) as usize];
-            (bits, left) = (bits >> 12, left - 1);
+            let g: f32 = StandardNormal.sample(rng);
             out[i] = (z + 0.004 * z * z * g).max(0.0);
         }
     }
     out
-}
-
-/// Equiprobable levels of the depth sensor's standard normal noise.
-pub(crate) const NORMAL_LEVELS: usize = 4096;
-
-/// The standard normal's quantiles at `(i + 0.5) / NORMAL_LEVELS`, `i` in `0..NORMAL_LEVELS`
-/// (so +-3.67 at the ends; a draw of one of them at random has mean 0 and variance 0.9997),
-/// by Acklam's rational approximation (relative error under 1.2e-9), made once.
-pub(crate) fn normal_quantiles() -> &'static [f32] {
-    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
-    TABLE.get_or_init(|| {
-        (0..NORMAL_LEVELS)
-            .map(|i| normal_quantile((i as f64 + 0.5) / NORMAL_LEVELS as f64) as f32)
-            .collect()
-    })
-}
-
-/// The standard normal's quantile at `p` in (0, 1): Acklam's approximation.
-fn normal_quantile(p: f64) -> f64 {
-    const A: [f64; 6] = [
-        -3.969_683_028_665_376e1,
-        2.209_460_984_245_205e2,
-        -2.759_285_104_469_687e2,
-        1.383_577_518_672_69e2,
-        -3.066_479_806_614_716e1,
-        2.506_628_277_459_239,
-    ];
-    const B: [f64; 5] = [
-        -5.447_609_879_822_406e1,
-        1.615_858_368_580_409e2,
-        -1.556_989_798_598_866e2,
-        6.680_131_188_771_972e1,
-        -1.328_068_155_288_572e1,
-    ];
-    const C: [f64; 6] = [
-        -7.784_894_002_430_293e-3,
-        -3.223_964_580_411_365e-1,
-        -2.400_758_277_161_838,
-        -2.549_732_539_343_734,
-        4.374_664_141_464_968,
-        2.938_163_982_698_783,
-    ];
-    const D: [f64; 4] = [
-        7.784_695_709_041_462e-3,
-        3.224_671_290_700_398e-1,
-        2.445_134_137_142_996,
-        3.754_408_661_907_416,
-    ];
-    let tail = |q: f64| {
-        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
-            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
-    };
-    if p < 0.02425 {
-        tail((-2.0 * p.ln()).sqrt())
-    } else if p > 1.0 - 0.02425 {
-        -tail((-2.0 * (1.0 - p).ln()).sqrt())
-    } else {
-        let q = p - 0.5;
-        let r = q * q;
-        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
-            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
-    }
 }
 
 /// Linear colour to 8-bit (gamma 2.2) with a little sensor noise.
@@ -949,34 +872,6 @@ mod tests {
             .map(|&v| f64::from(v - z))
             .collect();
         (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt()
-    }
-
-    /// Python's `statistics.NormalDist().inv_cdf((i + 0.5) / 4096)` (Wichura's AS241), to 9
-    /// decimals, at the ends, near the middle and between.
-    #[test]
-    fn the_noise_quantiles_are_the_normal_distributions() {
-        let oracle = [
-            (0, -3.668329285),
-            (1, -3.377145906),
-            (7, -2.905889339),
-            (100, -1.967963256),
-            (1000, -0.692656107),
-            (2047, -0.000305985),
-            (2048, 0.000305985),
-            (3000, 0.620525138),
-            (4095, 3.668329285),
-        ];
-        let q = normal_quantiles();
-        assert_eq!(q.len(), NORMAL_LEVELS);
-        for (i, want) in oracle {
-            let got = normal_quantile((i as f64 + 0.5) / NORMAL_LEVELS as f64);
-            assert!((got - want).abs() < 1e-8, "quantile {i}: {got} vs {want}");
-            assert_eq!(q[i], got as f32);
-        }
-        let mean = q.iter().map(|&v| f64::from(v)).sum::<f64>() / q.len() as f64;
-        let var = q.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / q.len() as f64;
-        assert!(mean.abs() < 1e-6, "{mean}");
-        assert!((var - 0.999_679).abs() < 1e-5, "{var}");
     }
 
     #[test]
