@@ -50,6 +50,19 @@ fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
+/// `GET /state.json` of the view at `addr`, when it answers with a snapshot.
+fn state_json(addr: &str) -> Option<serde_json::Value> {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).ok()?;
+    s.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
+    s.write_all(b"GET /state.json HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+        .ok()?;
+    let mut out = Vec::new();
+    let _ = s.read_to_end(&mut out);
+    let text = String::from_utf8_lossy(&out).into_owned();
+    serde_json::from_str(text.split("\r\n\r\n").nth(1)?).ok()
+}
+
 fn iou(a: &[f64], b: &[f64]) -> f64 {
     let ix = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
     let iy = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
@@ -129,7 +142,11 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
         let mut line = String::new();
         bout.read_line(&mut line).unwrap();
         assert_eq!(line.trim(), "ready", "the browser did not load the page");
-        let o = Command::new(BIN)
+        // The replay shown on a view of its own too (`replay --view`; the test's own network
+        // namespace, so a fixed port): polled while it plays, what it shows is the frames it
+        // sends and, in lockstep, the states the loop reported for them.
+        const REPLAY_VIEW: &str = "127.0.0.1:18094";
+        let replay = Command::new(BIN)
             .args(["replay", "--yarp", "--name-server", "127.0.0.1:10000"])
             .args([
                 "--connect",
@@ -137,11 +154,46 @@ fn the_live_view_in_chromium_shows_what_the_loop_decides() {
                 "--lockstep",
                 "--session",
                 &p("teach/025_mug"),
+                "--view",
+                REPLAY_VIEW,
             ])
             .env("RUST_LOG", "error")
-            .output()
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
             .unwrap();
+        let mut replay_shown: Vec<(String, String)> = Vec::new();
+        let mut replay = replay;
+        while replay.try_wait().unwrap().is_none() {
+            if let Some(v) = state_json(REPLAY_VIEW) {
+                let seen = (
+                    v["state"].as_str().unwrap_or_default().to_string(),
+                    v["title"].as_str().unwrap_or_default().to_string(),
+                );
+                if replay_shown.last() != Some(&seen) {
+                    replay_shown.push(seen);
+                }
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let o = replay.wait_with_output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(&format!("view at http://{REPLAY_VIEW}/")),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let replay_states: Vec<&str> = replay_shown.iter().map(|s| s.0.as_str()).collect();
+        assert!(
+            replay_shown
+                .iter()
+                .all(|s| s.1.starts_with("replaying ") && s.1.ends_with(", in lockstep)")),
+            "{replay_shown:?}"
+        );
+        assert!(
+            replay_states.contains(&"Acquiring"),
+            "the replay's view showed {replay_states:?}"
+        );
         let st = browser.wait().unwrap();
         assert!(st.success(), "browser.py failed");
         let t = Instant::now();

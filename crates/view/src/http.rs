@@ -401,10 +401,22 @@ pub fn respond<W: Write>(
         body.len(),
         if keep_alive { "keep-alive" } else { "close" },
     );
-    w.write_all(head.as_bytes())?;
-    w.write_all(body)?;
+    // A short reply goes out in one write (one segment on the wire), so that a client that
+    // reads once (or is cut by the close after an error reply) gets its body with its head.
+    if body.len() <= ONE_WRITE_BYTES {
+        let mut all = Vec::with_capacity(head.len() + body.len());
+        all.extend_from_slice(head.as_bytes());
+        all.extend_from_slice(body);
+        w.write_all(&all)?;
+    } else {
+        w.write_all(head.as_bytes())?;
+        w.write_all(body)?;
+    }
     w.flush()
 }
+
+/// Replies up to this size (head apart) are written with their head in one write.
+const ONE_WRITE_BYTES: usize = 16 * 1024;
 
 /// A listening server: accepts connections on a thread of its own and hands each to
 /// `serve` on a thread of its own, at most [`MAX_CONNECTIONS`] at once.

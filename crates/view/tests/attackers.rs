@@ -109,6 +109,9 @@ fn slow_heads_and_bodies_that_never_come_are_cut_at_request_timeout() {
                                 Err(_) => {}
                             }
                             if !got.is_empty() {
+                                // The rest of the reply, until the server closes.
+                                c.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+                                let _ = c.read_to_end(&mut got);
                                 break;
                             }
                         }
