@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """What watching the demo in a browser costs it: `socialteach demo --view` with Debian's
-Chromium (headless, driven by Selenium through chromedriver, as the view's tests do) on the page
-the whole run, against the same demo without the view, alternated in one run.
+Chromium (headless, the page open the whole run, as a person would have it) against the same
+demo without the view, alternated in one run.
 
 Usage:
     cargo build --release -p socialteach
@@ -20,7 +20,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = ROOT / "target/release/socialteach"
-BROWSER = ROOT / "crates/view/tests/browser.py"
 
 
 def run(extra, out, view):
@@ -33,14 +32,17 @@ def run(extra, out, view):
             if "view at " in line:
                 url = line.split("view at ")[1].split()[0]
                 watcher = subprocess.Popen(
-                    [sys.executable, str(BROWSER), url, str(out) + "-seen.json", str(out) + "-shots",
-                     "--quiet", "5", "--limit", "3600"], stdout=subprocess.DEVNULL)
+                    ["/usr/bin/chromium", "--headless=new", "--no-sandbox", "--disable-gpu",
+                     "--window-size=1280,1000", "--remote-debugging-port=0",
+                     f"--user-data-dir={out}-chromium", url],
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                 break
     p.stderr.read()
     if p.wait() != 0:
         sys.exit(f"demo failed: {args}")
     wall = time.time() - t
     if watcher:
+        watcher.terminate()
         watcher.wait()
     return wall
 

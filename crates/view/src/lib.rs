@@ -49,6 +49,9 @@ pub const MAX_COMMANDS: usize = 4;
 /// Images encoded per second at most (the panel is updated every frame): a view needs no
 /// more, and each costs the machine's cores some milliseconds.
 pub const MAX_IMAGES_PER_S: f64 = 10.0;
+/// Snapshots made per second at most (besides those of a new state, title or run of frames,
+/// a collected box or words heard, made at once).
+pub const MAX_SNAPSHOTS_PER_S: f64 = 30.0;
 /// JPEGs kept for the page to fetch.
 pub const KEEP_FRAMES: usize = 4;
 /// The strip charts' span: the last this many seconds of the frames' time.
@@ -121,6 +124,8 @@ struct Shared {
     frame_times: VecDeque<Instant>,
     /// When the last image was offered to the encoder.
     last_image: Option<Instant>,
+    /// When the last snapshot was made.
+    last_snapshot: Option<Instant>,
 }
 
 /// One frame's point in the strip charts (in the snapshot: `[t, p, ep, label, score]`, each
@@ -324,7 +329,8 @@ impl Sink for Hub {
         };
         let f = v.frame;
         let now = Instant::now();
-        if s.last_frame.is_some_and(|l| f.id < l) {
+        let restarted = s.last_frame.is_some_and(|l| f.id < l);
+        if restarted {
             s.epoch += 1;
             s.frames.clear();
         }
@@ -355,7 +361,8 @@ impl Sink for Hub {
             .next()
             .unwrap_or(v.state)
             .to_string();
-        if state_name != s.last_state {
+        let state_changed = state_name != s.last_state;
+        if state_changed {
             let from = std::mem::replace(&mut s.last_state, state_name.clone());
             push(
                 &mut s.transitions,
@@ -363,8 +370,10 @@ impl Sink for Hub {
                 KEEP_TEXT,
             );
         }
+        let mut title_changed = false;
         if let Some(title) = v.title {
             if s.titles.back().and_then(|b| b["title"].as_str()) != Some(title) {
+                title_changed = true;
                 push(
                     &mut s.titles,
                     serde_json::json!({"t": f.timestamp_s, "frame": f.id, "title": title}),
@@ -401,6 +410,25 @@ impl Sink for Hub {
                 det: best,
             },
         );
+        // The snapshot (its JSON, the charts' points) is made at most MAX_SNAPSHOTS_PER_S
+        // times a second, and at once on a new state, title or run of frames, a collected box
+        // or words heard: a loop faster than that (the demo) is not slowed by building and
+        // sending what no page can show, and no state is left out.
+        let at_once = restarted
+            || state_changed
+            || title_changed
+            || v.annotation.is_some()
+            || !v.heard.is_empty();
+        if !at_once
+            && !due(
+                s.last_snapshot,
+                now,
+                Duration::from_secs_f64(1.0 / MAX_SNAPSHOTS_PER_S),
+            )
+        {
+            return;
+        }
+        s.last_snapshot = Some(now);
         let snap = serde_json::json!({
             "epoch": key.0,
             "title": v.title,

@@ -118,6 +118,11 @@ fn bad_clients_do_not_stop_the_view_or_the_loop() {
     // them), and the newest is what a new request sees.
     let sink = view.sink();
     for id in 0..300 {
+        // Snapshots are made at most MAX_SNAPSHOTS_PER_S times a second: the last frame comes
+        // after that time, so that it has one.
+        if id == 299 {
+            std::thread::sleep(Duration::from_millis(100));
+        }
         step(sink, &frame(id));
     }
     // A frame given to the encoder is published once its JPEG is made, so the newest state
@@ -136,6 +141,9 @@ fn bad_clients_do_not_stop_the_view_or_the_loop() {
     drop(streams);
     // A stream whose browser went away is freed at the next event it cannot send.
     for id in 300..305 {
+        if id == 304 {
+            std::thread::sleep(Duration::from_millis(100));
+        }
         step(sink, &frame(id));
     }
     std::thread::sleep(Duration::from_millis(300));

@@ -70,6 +70,11 @@ fn the_strip_charts_hold_the_last_seconds_and_start_again_with_a_new_sequence() 
         } else {
             vec![]
         };
+        // Snapshots are made at most MAX_SNAPSHOTS_PER_S times a second; the charts' points
+        // of every frame, and the last frame's snapshot once that time has passed.
+        if i == 299 {
+            std::thread::sleep(Duration::from_millis(100));
+        }
         step_with(sink, &frame_at(i, i as f64 / 10.0), &dets);
     }
     let s = state_of(view.addr(), 299);
@@ -94,6 +99,9 @@ fn the_strip_charts_hold_the_last_seconds_and_start_again_with_a_new_sequence() 
 
     // 100 frames a second: HISTORY_FRAMES bounds the points before HISTORY_S does.
     for i in 0..(2 * HISTORY_FRAMES as u64) {
+        if i + 1 == 2 * HISTORY_FRAMES as u64 {
+            std::thread::sleep(Duration::from_millis(100));
+        }
         step_with(sink, &frame_at(1000 + i, 30.0 + i as f64 / 100.0), &[]);
     }
     let id = 1000 + 2 * HISTORY_FRAMES as u64 - 1;
@@ -103,9 +111,10 @@ fn the_strip_charts_hold_the_last_seconds_and_start_again_with_a_new_sequence() 
         HISTORY_FRAMES
     );
 
-    // A frame earlier than the last (the next sequence) starts the charts again.
-    step_with(sink, &frame_at(id + 1, 0.0), &[det("mug", 0.9)]);
-    let s = state_of(view.addr(), id + 1);
+    // The next sequence (its frames numbered from 0 again, its time from 0) starts the charts
+    // again, and its first frame's snapshot is made at once.
+    step_with(sink, &frame_at(0, 0.0), &[det("mug", 0.9)]);
+    let s = state_of(view.addr(), 0);
     let points = s["history"]["points"].as_array().unwrap();
     assert_eq!(points.len(), 1);
     assert_eq!(points[0][3], "mug");
