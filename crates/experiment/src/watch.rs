@@ -10,7 +10,6 @@
 use std::sync::Mutex;
 
 use socialteach_pipeline::live::transport::{Sink, View};
-use socialteach_pipeline::machine::Action;
 use socialteach_pipeline::teach::Stepped;
 use socialteach_types::{Detection, Frame, Skeleton};
 
@@ -86,15 +85,7 @@ impl Shown<'_, '_> {
     pub fn stepped(&self, s: &Stepped<'_>) {
         let sink = self.watch.sink;
         let state = format!("{:?}", s.machine.state());
-        let said: Vec<&str> = s
-            .out
-            .actions
-            .iter()
-            .filter_map(|a| match a {
-                Action::Say { text } => Some(text.as_str()),
-                _ => None,
-            })
-            .collect();
+        let said = s.out.said();
         sink.state(s.frame.id, s.frame.timestamp_s, &state, &said);
         if let Some(a) = &s.out.annotation {
             sink.annotation(a);

@@ -314,6 +314,19 @@ pub struct StepOut {
     pub cues: Option<socialteach_social::FrameCues>,
 }
 
+impl StepOut {
+    /// What the robot said on the frame, in order.
+    pub fn said(&self) -> Vec<&str> {
+        self.actions
+            .iter()
+            .filter_map(|a| match a {
+                Action::Say { text } => Some(text.as_str()),
+                _ => None,
+            })
+            .collect()
+    }
+}
+
 /// What learns from the loop's annotations: features of each accepted frame, then a class
 /// on `Action::Train`.
 pub trait Learner {

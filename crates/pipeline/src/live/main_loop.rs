@@ -530,14 +530,7 @@ impl Loop<'_> {
             let events = std::mem::take(&mut r.events);
             self.log.write(&events)?;
         }
-        let said: Vec<&str> = out
-            .actions
-            .iter()
-            .filter_map(|a| match a {
-                Action::Say { text } => Some(text.as_str()),
-                _ => None,
-            })
-            .collect();
+        let said = out.said();
         let state = format!("{:?}", self.stepper.machine().state());
         outputs.state(id, t, &state, &said);
         let rejected = out.rejected.as_ref().map(|r| format!("{r:?}"));
